@@ -1,0 +1,288 @@
+"""Dynamic load carrying capacity: the paper's method (eqs. 11–19) and an exact search.
+
+Paper method (section 4), from a no-load run (nl) and a run with the initial
+load m_e (e), at each point j of the discretised path:
+
+* accuracy, eq. 11–13:  C_p,j = (R_p − Def_e,j) / (max Def_e − max Def_nl)
+* torque, eq. 14–17:    τ_e = τ(m_e) − τ_nl,  τ± = U± − τ_e − τ_nl,
+                        C_a,j = min_i τ_a,i / τ_e,i
+* eq. 18–19:            C = min_j min(C_p,j, C_a,j),   m_load = C · m_e
+
+Departures from the paper, on purpose:
+
+* Eq. 16 as printed, τ_a = max(τ⁺, τ⁻), always picks τ⁺ (U⁺ > U⁻), which makes
+  C_a negative whenever τ_e < 0 although the joint has head-room. We use the
+  sign-correct reading: τ_a = τ⁺ where τ_e > 0 and τ⁻ where τ_e < 0 (the load
+  pushes the torque towards that bound). The as-printed value is reported too.
+* Eq. 12's denominator may be ≤ 0 (the load does not increase the peak
+  deviation). The linear extrapolation then sets no accuracy limit: C_p = +∞,
+  flagged in the result.
+* Eq. 19 is ambiguous: the derivation of C_a and C_p (head-room divided by the
+  effect of one m_e) counts *additional* multiples of m_e, so the total would be
+  (1 + C) m_e; as printed, m_load = C m_e is the total. Both are reported.
+
+The exact DLCC is the largest payload for which the closed-loop simulation
+keeps every joint torque within U± and the deviation within R_p at every
+output instant, found by bracketing and Brent's method on a continuous margin.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from dlcc.problem import Problem
+from dlcc.simulate import SimulationResult, simulate
+from fem_model.errors import SimulationDivergedError
+
+
+@dataclass(frozen=True)
+class Binding:
+    """Where the capacity is decided."""
+
+    constraint: str  # "torque" | "accuracy"
+    joint: int | None  # 1-based joint, None for accuracy
+    time_s: float
+
+
+@dataclass(frozen=True)
+class LoadCoefficients:
+    """The paper's load coefficients along the path (eqs. 11–18).
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (m,)
+    accuracy : ndarray, shape (m,)
+        C_p,j (eq. 12); +∞ where the method sets no accuracy limit.
+    torque : ndarray, shape (m, N)
+        C_a per joint, sign-correct eq. 16.
+    torque_as_printed : ndarray, shape (m, N)
+        C_a per joint with eq. 16 as printed (τ_a = τ⁺).
+    combined : ndarray, shape (m,)
+        C_j = min(C_p,j, min_i C_a,ij) (eq. 18 before the minimum over j).
+    coefficient : float
+        C.
+    coefficient_as_printed : float
+        C with eq. 16 as printed.
+    accuracy_denominator_m : float
+        max Def_e − max Def_nl of eq. 12.
+    accuracy_unbounded : bool
+        True when that denominator is ≤ 0.
+    binding : Binding
+    initial_payload_kg : float
+    """
+
+    t_s: np.ndarray = field(repr=False)
+    accuracy: np.ndarray = field(repr=False)
+    torque: np.ndarray = field(repr=False)
+    torque_as_printed: np.ndarray = field(repr=False)
+    combined: np.ndarray = field(repr=False)
+    coefficient: float
+    coefficient_as_printed: float
+    accuracy_denominator_m: float
+    accuracy_unbounded: bool
+    binding: Binding
+    initial_payload_kg: float
+
+    @property
+    def dlcc_as_printed_kg(self) -> float:
+        """Eq. 19 as printed: m_load = C · m_e."""
+        return self.coefficient * self.initial_payload_kg
+
+    @property
+    def dlcc_total_kg(self) -> float:
+        """Reading 'C · m_e is the total payload' (identical to eq. 19 as printed)."""
+        return self.coefficient * self.initial_payload_kg
+
+    @property
+    def dlcc_additional_kg(self) -> float:
+        """Reading 'C · m_e is added to m_e': the total payload (1 + C) m_e."""
+        return (1.0 + self.coefficient) * self.initial_payload_kg
+
+
+def _safe_ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = num / den
+    return np.where(den == 0.0, np.inf, out)
+
+
+def load_coefficients(
+    no_load: SimulationResult,
+    loaded: SimulationResult,
+    accuracy_bound_m: float,
+    initial_payload_kg: float,
+) -> LoadCoefficients:
+    """Compute eqs. 11–18 from a no-load and an initially loaded run on the same grid.
+
+    Parameters
+    ----------
+    no_load, loaded : SimulationResult
+        Completed runs without payload and with ``initial_payload_kg``.
+    accuracy_bound_m : float
+        R_p [m].
+    initial_payload_kg : float
+        m_e [kg].
+    """
+    for run, what in ((no_load, "no-load"), (loaded, "initial-load")):
+        if not run.completed:
+            raise SimulationDivergedError(f"the {what} run did not complete: {run.message}")
+    def_nl = no_load.deviation_norm_m
+    def_e = loaded.deviation_norm_m
+    denom = float(def_e.max() - def_nl.max())  # eq. 12 denominator
+    unbounded = not denom > 0.0
+    cp = np.full(def_e.shape, np.inf) if unbounded else (accuracy_bound_m - def_e) / denom  # eq. 12
+    tau_nl = no_load.torque_nm
+    tau_e = loaded.torque_nm - tau_nl  # torque due to the load
+    tau_plus = loaded.upper_bound_nm - tau_e - tau_nl  # eq. 15 (U± from the loaded run's joint rates)
+    tau_minus = loaded.lower_bound_nm - tau_e - tau_nl
+    tau_a = np.where(tau_e >= 0.0, tau_plus, tau_minus)  # eq. 16, sign-correct reading
+    ca = _safe_ratio(tau_a, tau_e)  # eq. 17 per joint
+    ca_printed = _safe_ratio(np.maximum(tau_plus, tau_minus), tau_e)  # eq. 16 as printed
+    ca_min = ca.min(axis=1)
+    combined = np.minimum(cp, ca_min)  # eq. 18
+    j = int(np.argmin(combined))
+    if ca_min[j] <= cp[j]:
+        binding = Binding("torque", int(np.argmin(ca[j])) + 1, float(loaded.t_s[j]))
+    else:
+        binding = Binding("accuracy", None, float(loaded.t_s[j]))
+    return LoadCoefficients(
+        t_s=loaded.t_s, accuracy=cp, torque=ca, torque_as_printed=ca_printed, combined=combined,
+        coefficient=float(combined[j]),
+        coefficient_as_printed=float(np.minimum(cp, ca_printed.min(axis=1)).min()),
+        accuracy_denominator_m=denom, accuracy_unbounded=unbounded, binding=binding,
+        initial_payload_kg=initial_payload_kg)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Constraint margins of one run (the paper's section 5-1 check)."""
+
+    payload_kg: float
+    status: str
+    peak_deviation_m: float
+    accuracy_bound_m: float
+    peak_torque_usage: list[float]  # per joint, max_t |τ + k2 θ̇| / k1 (1 = on a bound)
+    peak_torque_nm: list[float]
+    feasible: bool
+    binding: Binding | None
+    margin: float
+
+
+def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
+    """Check a run against both constraints at every output instant.
+
+    The margin is min(1 − peak deviation / R_p, min_i (1 − peak torque usage_i)),
+    ≥ 0 exactly when the run is feasible; a diverged run has margin −1.
+    """
+    if not run.completed:
+        return Verification(run.payload_kg, run.status, float("nan"), accuracy_bound_m, [], [], False,
+                            None, -1.0)
+    dev = run.deviation_norm_m
+    usage = run.torque_usage
+    acc_margin = 1.0 - dev.max() / accuracy_bound_m
+    joint_margin = 1.0 - usage.max(axis=0)
+    margin = float(min(acc_margin, joint_margin.min()))
+    if joint_margin.min() <= acc_margin:
+        i = int(np.argmin(joint_margin))
+        binding = Binding("torque", i + 1, float(run.t_s[np.argmax(usage[:, i])]))
+    else:
+        binding = Binding("accuracy", None, float(run.t_s[np.argmax(dev)]))
+    return Verification(
+        payload_kg=run.payload_kg, status=run.status, peak_deviation_m=float(dev.max()),
+        accuracy_bound_m=accuracy_bound_m, peak_torque_usage=usage.max(axis=0).tolist(),
+        peak_torque_nm=np.abs(run.torque_nm).max(axis=0).tolist(), feasible=margin >= 0.0,
+        binding=binding, margin=margin)
+
+
+@dataclass(frozen=True)
+class ExactCapacity:
+    """Result of the exact search.
+
+    Attributes
+    ----------
+    status : str
+        ``"found"``, ``"infeasible_without_load"`` or ``"not_bracketed"`` (feasible up to the
+        search limit).
+    payload_kg : float
+        Largest payload verified feasible (lower end of the final bracket).
+    upper_kg : float
+        Smallest payload found infeasible (upper end); upper − lower ≤ tolerance when found.
+    binding : Binding or None
+        The constraint that binds just above the capacity.
+    evaluations : list of (payload_kg, margin)
+    """
+
+    status: str
+    payload_kg: float
+    upper_kg: float
+    binding: Binding | None
+    evaluations: list[tuple[float, float]]
+
+
+def exact_capacity(
+    problem: Problem,
+    guess_kg: float,
+    tolerance_kg: float | None = None,
+    max_kg: float | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    run: Callable[[float], SimulationResult] | None = None,
+) -> ExactCapacity:
+    """Largest payload whose closed-loop run satisfies both constraints at every instant.
+
+    Parameters
+    ----------
+    problem : Problem
+    guess_kg : float
+        Starting estimate (for example the paper-method value); only speeds up bracketing.
+    tolerance_kg : float, optional
+        Final bracket width; default ``case.dlcc.search_tolerance_kg``.
+    max_kg : float, optional
+        Search limit; default ``case.dlcc.search_max_kg``.
+    progress : callable, optional
+        Called as ``progress(payload_kg, margin)`` after each simulation.
+    run : callable, optional
+        ``run(payload_kg) -> SimulationResult``; default :func:`dlcc.simulate.simulate`.
+    """
+    tol = tolerance_kg or problem.case.dlcc.search_tolerance_kg
+    limit = max_kg or problem.case.dlcc.search_max_kg
+    bound = problem.case.dlcc.accuracy_bound_m
+    runner = run or (lambda m: simulate(problem, m))
+    evals: list[tuple[float, float]] = []
+    last: dict[float, Verification] = {}
+
+    def margin(m: float) -> float:
+        v = verify(runner(m), bound)
+        evals.append((m, v.margin))
+        last[m] = v
+        if progress is not None:
+            progress(m, v.margin)
+        return v.margin
+
+    if margin(0.0) < 0.0:
+        return ExactCapacity("infeasible_without_load", 0.0, 0.0, last[0.0].binding, evals)
+    lo, hi = 0.0, max(float(guess_kg), 4.0 * tol) * 1.25
+    while True:
+        if hi > limit:
+            hi = limit
+        g = margin(hi)
+        if g < 0.0:
+            break
+        lo = hi
+        if hi >= limit:
+            return ExactCapacity("not_bracketed", lo, float("inf"), last[lo].binding, evals)
+        hi *= 2.0
+    brentq(margin, lo, hi, xtol=tol / 4.0, rtol=4 * np.finfo(float).eps)
+    feas = [m for m, g in evals if g >= 0.0]
+    infeas = [m for m, g in evals if g < 0.0]
+    lo = max(feas)
+    hi = min(m for m in infeas if m > lo) if any(m > lo for m in infeas) else min(infeas)
+    while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin
+        mid = 0.5 * (lo + hi)
+        if margin(mid) >= 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return ExactCapacity("found", lo, hi, last[hi].binding, evals)

@@ -1,0 +1,312 @@
+"""Case files: a TOML description of one arm, its path, its motors and the DLCC task.
+
+The schema is below as pydantic models (unknown keys are errors, so a typo is
+caught). :func:`load_case` turns any problem into one :class:`CaseFileError`
+that names the file, the field and the value. Paths are data: polynomials,
+sinusoids, sums, straight segments and circular arcs with a speed profile;
+nothing in a case file is ever evaluated as code.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
+
+from fem_model import paths as P
+from fem_model.errors import CaseFileError
+
+Positive = Annotated[float, Field(gt=0.0)]
+NonNegative = Annotated[float, Field(ge=0.0)]
+Point = tuple[float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# ----------------------------------------------------------------- scalar functions of time
+class PolynomialSpec(_Strict):
+    """f(t) = Σ c_k t^k; ``coefficients`` in ascending powers of t [s]."""
+
+    type: Literal["polynomial"]
+    coefficients: list[float] = Field(min_length=1)
+
+
+class SinusoidSpec(_Strict):
+    """f(t) = offset + amplitude · sin(2π frequency_hz · t + phase_rad)."""
+
+    type: Literal["sinusoid"]
+    amplitude: float
+    frequency_hz: float
+    phase_rad: float = 0.0
+    offset: float = 0.0
+
+
+class ScalarSumSpec(_Strict):
+    type: Literal["sum"]
+    terms: list[ScalarSpec] = Field(min_length=1)
+
+
+def _scalar_tag(v: Any) -> str:
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return "number"
+    if isinstance(v, dict):
+        return str(v.get("type", "missing-type"))
+    return getattr(v, "type", "invalid")
+
+
+ScalarSpec = Annotated[
+    Annotated[float, Tag("number")] | Annotated[PolynomialSpec, Tag("polynomial")] | Annotated[SinusoidSpec, Tag("sinusoid")] | Annotated[ScalarSumSpec, Tag("sum")],
+    Discriminator(_scalar_tag, custom_error_type="invalid_function",
+                  custom_error_message="expected a number or a table with type = "
+                  "'polynomial', 'sinusoid' or 'sum'"),
+]
+
+
+# ----------------------------------------------------------------- planar paths
+class ProfileSpec(_Strict):
+    """Speed profile along a segment or arc (see :mod:`fem_model.paths`)."""
+
+    type: Literal["trapezoidal", "constant_acceleration", "quintic"]
+    accel_fraction: Annotated[float, Field(gt=0.0, le=0.5)] = 0.25
+    duration_s: Positive | None = None  # default: path.duration_s
+    start_s: NonNegative = 0.0
+
+
+class ComponentsSpec(_Strict):
+    type: Literal["components"]
+    x: ScalarSpec
+    y: ScalarSpec
+
+
+class SegmentSpec(_Strict):
+    type: Literal["segment"]
+    start: Point
+    end: Point
+    profile: ProfileSpec
+
+
+class ArcSpec(_Strict):
+    """Arc about ``center`` from ``start_angle_deg`` through ``sweep_deg`` (< 0: clockwise)."""
+
+    type: Literal["arc"]
+    center: Point
+    radius_m: Positive
+    start_angle_deg: float
+    sweep_deg: float
+    profile: ProfileSpec
+
+    @model_validator(mode="after")
+    def _nonzero_sweep(self) -> ArcSpec:
+        if self.sweep_deg == 0.0:
+            raise ValueError("sweep_deg must be non-zero")
+        return self
+
+
+class PlanarSumSpec(_Strict):
+    type: Literal["sum"]
+    terms: list[PlanarSpec] = Field(min_length=1)
+
+
+PlanarSpec = Annotated[
+    ComponentsSpec | SegmentSpec | ArcSpec | PlanarSumSpec, Field(discriminator="type")
+]
+ScalarSumSpec.model_rebuild()
+PlanarSumSpec.model_rebuild()
+
+
+# ----------------------------------------------------------------- the arm
+class MotorSpec(_Strict):
+    """DC motor torque–speed bounds U± = ±k1 − k2 q̇ (paper eq. 14)."""
+
+    stall_torque_nm: Positive  # k1 = T_s
+    speed_coefficient_nm_s_rad: NonNegative  # k2 = T_s / ω_nl
+
+
+class LinkSpecModel(_Strict):
+    length_m: Positive
+    mass_per_length_kg_m: Positive
+    youngs_modulus_pa: Positive
+    area_moment_m4: Positive
+    n_elements: Annotated[int, Field(ge=1, le=64)] = 1
+    hub_mass_kg: NonNegative = 0.0
+    hub_inertia_kg_m2: NonNegative = 0.0
+    damping_ratio: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    damping_stiffness_s: NonNegative = 0.0
+    motor: MotorSpec
+
+
+class PathSpec(_Strict):
+    duration_s: Positive
+    elbow: Literal["up", "down"] = "up"
+    base: PlanarSpec
+    end_effector: PlanarSpec | None = None
+    joints: list[ScalarSpec] | None = None
+
+    @model_validator(mode="after")
+    def _one_reference(self) -> PathSpec:
+        if (self.end_effector is None) == (self.joints is None):
+            raise ValueError("give exactly one of path.end_effector (two-link arms) or path.joints")
+        return self
+
+
+class ControlSpec(_Strict):
+    """Gains of eq. 10; eq. 11 is stable for λ1 > 0 and λ2 > 0."""
+
+    lambda1: Positive  # [1/s]
+    lambda2: Positive  # [1/s²]
+
+
+class DlccSpec(_Strict):
+    initial_payload_kg: Positive
+    accuracy_bound_m: Positive
+    payload_gyration_radius_m: NonNegative = 0.0
+    search_tolerance_kg: Positive = 1e-3
+    search_max_kg: Positive = 1000.0
+
+
+class SimulationSpec(_Strict):
+    output_step_s: Positive = 5e-4
+    rtol: Positive = 1e-8
+    atol: Positive = 1e-10
+    divergence_deflection_fraction: Positive = 0.1
+
+
+class BaseSpec(_Strict):
+    mass_kg: NonNegative = 0.0
+
+
+class Case(_Strict):
+    """A whole case file."""
+
+    name: str
+    description: str = ""
+    links: list[LinkSpecModel] = Field(min_length=1, max_length=12)
+    base: BaseSpec = BaseSpec()
+    path: PathSpec
+    control: ControlSpec
+    dlcc: DlccSpec
+    simulation: SimulationSpec = SimulationSpec()
+
+    @model_validator(mode="after")
+    def _reference_matches_links(self) -> Case:
+        if self.path.end_effector is not None and len(self.links) != 2:
+            raise ValueError(f"path.end_effector needs exactly 2 links (inverse kinematics), the case "
+                             f"has {len(self.links)}; give path.joints instead")
+        if self.path.joints is not None and len(self.path.joints) != len(self.links):
+            raise ValueError(f"path.joints has {len(self.path.joints)} entries for {len(self.links)} links")
+        return self
+
+
+# ----------------------------------------------------------------- loading
+def models_dir() -> Path:
+    """Folder holding the shipped case files (``models/`` of the source tree or the wheel)."""
+    here = Path(__file__).resolve().parent
+    for cand in (here / "models", here.parent / "models"):
+        if (cand / "case1.toml").is_file():
+            return cand
+    raise CaseFileError(f"cannot find the shipped case files next to {here}")
+
+
+def resolve_case_path(name_or_path: str) -> Path:
+    """A case file path from a path, or from a shipped case name such as ``case1``."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise CaseFileError(f"case file {str(p)!r} does not exist")
+        return p
+    shipped = models_dir() / f"{name_or_path}.toml"
+    if shipped.is_file():
+        return shipped
+    names = ", ".join(sorted(f.stem for f in models_dir().glob("*.toml")))
+    raise CaseFileError(f"no case file {name_or_path!r}: give a .toml path or one of: {names}")
+
+
+def _loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("number", "polynomial", "sinusoid", "sum", "components", "segment", "arc"):
+            continue  # union tags add nothing for a reader
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def format_validation_error(source: str, err: ValidationError) -> str:
+    lines = []
+    for e in err.errors(include_url=False):
+        got = e.get("input")
+        shown = "" if isinstance(got, dict) else f" (got {got!r})"
+        msg = e["msg"].removeprefix("Value error, ")
+        lines.append(f"  field {_loc(e['loc'])}: {msg}{shown}")
+    head = f"case file {source}: {len(lines)} problem{'s' if len(lines) > 1 else ''}"
+    return head + "\n" + "\n".join(lines)
+
+
+def parse_case(data: dict, source: str = "<memory>") -> Case:
+    """Validate a case given as a dict (as read from TOML)."""
+    try:
+        return Case.model_validate(data)
+    except ValidationError as err:
+        raise CaseFileError(format_validation_error(source, err)) from None
+
+
+def load_case(name_or_path: str | Path) -> tuple[Case, str]:
+    """Read and validate a case file.
+
+    Returns
+    -------
+    case : Case
+    text : str
+        The TOML text as read (for logs and provenance).
+    """
+    path = resolve_case_path(str(name_or_path))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise CaseFileError(f"cannot read case file {str(path)!r}: {err.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise CaseFileError(f"case file {str(path)!r} is not valid TOML: {err}") from None
+    return parse_case(data, repr(str(path))), text
+
+
+# ----------------------------------------------------------------- spec → path objects
+def scalar_function(spec: Any) -> P.ScalarFunction:
+    if isinstance(spec, (int, float)):
+        return P.Constant(float(spec))
+    if isinstance(spec, PolynomialSpec):
+        return P.Polynomial(tuple(spec.coefficients))
+    if isinstance(spec, SinusoidSpec):
+        return P.Sinusoid(spec.amplitude, spec.frequency_hz, spec.phase_rad, spec.offset)
+    if isinstance(spec, ScalarSumSpec):
+        return P.ScalarSum(tuple(scalar_function(t) for t in spec.terms))
+    raise TypeError(f"not a scalar function spec: {spec!r}")
+
+
+def _profile(spec: ProfileSpec, distance_m: float, default_duration_s: float) -> P.SpeedProfile:
+    return P.SpeedProfile(spec.type, distance_m, spec.duration_s or default_duration_s,
+                          spec.accel_fraction, spec.start_s)
+
+
+def planar_path(spec: Any, default_duration_s: float) -> P.PlanarPath:
+    if isinstance(spec, ComponentsSpec):
+        return P.Components(scalar_function(spec.x), scalar_function(spec.y))
+    if isinstance(spec, SegmentSpec):
+        dist = math.dist(spec.start, spec.end)
+        return P.Segment(tuple(spec.start), tuple(spec.end), _profile(spec.profile, dist, default_duration_s))
+    if isinstance(spec, ArcSpec):
+        sweep = math.radians(spec.sweep_deg)
+        prof = _profile(spec.profile, spec.radius_m * abs(sweep), default_duration_s)
+        return P.Arc(tuple(spec.center), spec.radius_m, math.radians(spec.start_angle_deg),
+                     math.copysign(1.0, sweep), prof)
+    if isinstance(spec, PlanarSumSpec):
+        return P.PlanarSum(tuple(planar_path(t, default_duration_s) for t in spec.terms))
+    raise TypeError(f"not a planar path spec: {spec!r}")

@@ -1,0 +1,163 @@
+"""Partial feedback linearization of the joint angles (paper eqs. 4–10) and the closed loop.
+
+With the base prescribed, the rows of eq. 1 for the unprescribed coordinates
+q' = [θ, q_f] read (eq. 4)
+
+    A q̈' = r + B τ,   A = M'_2,   r = −(h + C q̇ + K q)' − M'_1 ẍ_b.
+
+Eq. 5–6 write q̈' = F + G τ with F = A⁻¹ r and G the joint columns of A⁻¹;
+eq. 7 keeps the joint rows, θ̈ = F_θ + G_θ τ, and the control law (eq. 9)
+
+    τ = G_θ⁻¹ (−F_θ + ν),   ν = θ̈_d − λ1 (θ̇ − θ̇_d) − λ2 (θ − θ_d)    (eq. 10)
+
+makes θ̈ = ν. We evaluate eq. 9 without forming A⁻¹: by the Schur complement,
+G_θ⁻¹ (ν − F_θ) = A_θθ ν + A_θf q̈_f − r_θ with q̈_f = A_ff⁻¹ (r_f − A_fθ ν),
+which is algebraically identical and also yields the internal (flexural)
+dynamics of eq. 12, q̈_f, in the same solve. When the controller's model is the
+plant (same payload) this is the whole closed loop; when the controller
+assumes another payload, its torque is applied to the plant, q̈' = A⁻¹ (r + B τ).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from fem_model.dynamics import dynamics_kernel
+
+
+@njit(cache=True)
+def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
+    """Torque of eq. 9 and the resulting accelerations q̈ (θ̈ = ν, q̈_f of eq. 12).
+
+    Parameters
+    ----------
+    mass : ndarray, shape (n, n)
+    bias : ndarray, shape (n,)
+        h + C q̇ + K q.
+    base_acc : ndarray, shape (2,)
+        Prescribed base acceleration [m/s²].
+    nu : ndarray, shape (N,)
+        New input ν of eq. 10 [rad/s²].
+    th_idx : ndarray of int, shape (N,)
+    fl_all : ndarray of int, shape (nf,)
+    qdd : ndarray, shape (n,)
+        Output accelerations; base entries set to ``base_acc``.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Joint torques τ [N·m].
+    """
+    n_j = th_idx.shape[0]
+    n_f = fl_all.shape[0]
+    r = np.empty(mass.shape[0])
+    for i in range(mass.shape[0]):
+        r[i] = -bias[i] - mass[i, 0] * base_acc[0] - mass[i, 1] * base_acc[1]
+    aff = np.empty((n_f, n_f))
+    rhs = np.empty(n_f)
+    for i in range(n_f):
+        fi = fl_all[i]
+        acc = r[fi]
+        for j in range(n_j):
+            acc -= mass[fi, th_idx[j]] * nu[j]
+        rhs[i] = acc
+        for j in range(n_f):
+            aff[i, j] = mass[fi, fl_all[j]]
+    qdd_f = np.linalg.solve(aff, rhs)
+    tau = np.empty(n_j)
+    for j in range(n_j):
+        tj = th_idx[j]
+        acc = -r[tj]
+        for k in range(n_j):
+            acc += mass[tj, th_idx[k]] * nu[k]
+        for i in range(n_f):
+            acc += mass[tj, fl_all[i]] * qdd_f[i]
+        tau[j] = acc
+    qdd[0] = base_acc[0]
+    qdd[1] = base_acc[1]
+    for j in range(n_j):
+        qdd[th_idx[j]] = nu[j]
+    for i in range(n_f):
+        qdd[fl_all[i]] = qdd_f[i]
+    return tau
+
+
+@njit(cache=True)
+def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
+    """Forward dynamics of the unprescribed coordinates under joint torques ``tau`` (eq. 5)."""
+    n = mass.shape[0]
+    nu_ = n - 2
+    a = np.empty((nu_, nu_))
+    rhs = np.empty(nu_)
+    for i in range(nu_):
+        rhs[i] = -bias[i + 2] - mass[i + 2, 0] * base_acc[0] - mass[i + 2, 1] * base_acc[1]
+        for j in range(nu_):
+            a[i, j] = mass[i + 2, j + 2]
+    for j in range(th_idx.shape[0]):
+        rhs[th_idx[j] - 2] += tau[j]
+    sol = np.linalg.solve(a, rhs)
+    qdd[0] = base_acc[0]
+    qdd[1] = base_acc[1]
+    for i in range(nu_):
+        qdd[i + 2] = sol[i]
+
+
+@njit(cache=True)
+def closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip,
+                     slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias, jac, ee):
+    """State derivative of the closed loop at one instant; also leaves τ, q, q̇, q̈ and the tip.
+
+    Parameters
+    ----------
+    t_ref : ndarray, shape (6 + 3 N,)
+        Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d.
+    y : ndarray, shape (2 (n − 2),)
+        State [q', q̇'] of the unprescribed coordinates.
+    lam1, lam2 : float
+        Gains of eq. 10.
+    ctrl_payload : ndarray, shape (2,)
+        Payload mass and inertia the controller assumes.
+    matched : bool
+        True when ``ctrl_payload`` equals the plant's payload.
+    q, qd, qdd, mass, bias, jac, ee : work arrays (outputs)
+
+    Returns
+    -------
+    dy : ndarray, shape (2 (n − 2),)
+    tau : ndarray, shape (N,)
+    """
+    n = q.shape[0]
+    m_u = n - 2
+    n_j = th_idx.shape[0]
+    q[0] = t_ref[0]
+    q[1] = t_ref[1]
+    qd[0] = t_ref[2]
+    qd[1] = t_ref[3]
+    for i in range(m_u):
+        q[i + 2] = y[i]
+        qd[i + 2] = y[m_u + i]
+    base_acc = t_ref[4:6]
+    nu = np.empty(n_j)
+    for j in range(n_j):
+        ti = th_idx[j]
+        nu[j] = t_ref[6 + 2 * n_j + j] - lam1 * (qd[ti] - t_ref[6 + n_j + j]) \
+            - lam2 * (q[ti] - t_ref[6 + j])
+    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
+                    mass, bias, jac, ee)
+    if matched:
+        tau = feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd)
+    else:
+        mass_c = np.empty_like(mass)
+        bias_c = np.empty_like(bias)
+        jac_c = np.empty_like(jac)
+        ee_c = np.empty_like(ee)
+        dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx,
+                        ctrl_payload, mass_c, bias_c, jac_c, ee_c)
+        tau = feedback_linearization(mass_c, bias_c, base_acc, nu, th_idx, fl_all, qdd)
+        plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd)
+    dy = np.empty(2 * m_u)
+    for i in range(m_u):
+        dy[i] = qd[i + 2]
+        dy[m_u + i] = qdd[i + 2]
+    return dy, tau

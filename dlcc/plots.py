@@ -1,0 +1,133 @@
+"""Figures like the paper's figs. 4–14 (and 19, 23) from a study result."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from dlcc.study import StudyResult  # noqa: E402
+
+_STYLE = {"no_load": ("no load", "tab:gray", "-"),
+          "initial_load": ("initial load", "tab:blue", "-"),
+          "paper_dlcc": ("paper DLCC (C m_e)", "tab:orange", "--"),
+          "exact_dlcc": ("exact DLCC", "tab:red", "-")}
+
+
+def _label(study: StudyResult, key: str) -> str:
+    return f"{_STYLE[key][0]}, {study.runs[key].payload_kg:.3f} kg"
+
+
+def _runs(study: StudyResult, keys: tuple[str, ...]):
+    for k in keys:
+        r = study.runs.get(k)
+        if r is not None and r.completed:
+            yield k, r
+
+
+def plot_study(study: StudyResult, out_dir: Path) -> list[Path]:
+    """Write all figures of a study into ``out_dir``; returns the files written."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [_path(study, out_dir), _deviation(study, out_dir), _flexural(study, out_dir),
+             _coefficients(study, out_dir)]
+    files += [_torque(study, out_dir, j) for j in range(study.problem.arm.n_links)]
+    plt.close("all")
+    return files
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _path(study: StudyResult, out: Path) -> Path:
+    """Figs. 4, 11, 16, 20, 26: desired and actual end-effector path."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    r0 = study.runs["initial_load"]
+    ax.plot(*r0.desired_tip_m.T, "k-", lw=2.5, alpha=0.35, label="desired")
+    for k, r in _runs(study, ("initial_load", "exact_dlcc", "paper_dlcc")):
+        ax.plot(*r.tip_m.T, color=_STYLE[k][1], ls=_STYLE[k][2], lw=1, label=_label(study, k))
+    base = study.problem.base_ref
+    ax.plot(base[:, 0], base[:, 1], ":", color="tab:green", label="base")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(f"{study.problem.name}: end-effector path")
+    ax.legend(fontsize=8)
+    return _save(fig, out / "path.png")
+
+
+def _deviation(study: StudyResult, out: Path) -> Path:
+    """Fig. 12: deviation from the desired path, with the accuracy bound."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for k, r in _runs(study, ("no_load", "initial_load", "paper_dlcc", "exact_dlcc")):
+        ax.plot(r.t_s, r.deviation_norm_m * 1e3, color=_STYLE[k][1], ls=_STYLE[k][2], lw=1,
+                label=_label(study, k))
+    ax.axhline(study.problem.case.dlcc.accuracy_bound_m * 1e3, color="k", ls="--", lw=1,
+               label="bound R_p")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|tip − desired| [mm]")
+    ax.set_title(f"{study.problem.name}: end-effector deviation")
+    ax.legend(fontsize=8)
+    return _save(fig, out / "deviation.png")
+
+
+def _torque(study: StudyResult, out: Path, j: int) -> Path:
+    """Figs. 5, 6, 13, 14, 17, 18, 21: joint torque with its bounds."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for k, r in _runs(study, ("no_load", "initial_load", "paper_dlcc", "exact_dlcc")):
+        ax.plot(r.t_s, r.torque_nm[:, j], color=_STYLE[k][1], ls=_STYLE[k][2], lw=1,
+                label=_label(study, k))
+    ref = study.runs.get("exact_dlcc") or study.runs["initial_load"]
+    ax.plot(ref.t_s, ref.upper_bound_nm[:, j], "k--", lw=0.8, label="U⁺, U⁻ (eq. 14)")
+    ax.plot(ref.t_s, ref.lower_bound_nm[:, j], "k--", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"τ{j + 1} [N·m]")
+    ax.set_title(f"{study.problem.name}: torque of joint {j + 1}")
+    ax.legend(fontsize=8)
+    return _save(fig, out / f"torque_joint{j + 1}.png")
+
+
+def _flexural(study: StudyResult, out: Path) -> Path:
+    """Figs. 7–10: tip deflection and tip slope of every link (initial load)."""
+    arm = study.problem.arm
+    fig, axes = plt.subplots(arm.n_links, 2, figsize=(8.0, 2.6 * arm.n_links), squeeze=False)
+    for i in range(arm.n_links):
+        s = arm.link_flex_slice(i)
+        for k, r in _runs(study, ("initial_load", "exact_dlcc")):
+            axes[i, 0].plot(r.t_s, r.q[:, s.stop - 2] * 1e3, color=_STYLE[k][1], lw=0.8,
+                            label=_label(study, k))
+            axes[i, 1].plot(r.t_s, r.q[:, s.stop - 1] * 1e3, color=_STYLE[k][1], lw=0.8)
+        axes[i, 0].set_ylabel(f"link {i + 1} tip deflection [mm]")
+        axes[i, 1].set_ylabel(f"link {i + 1} tip slope [mrad]")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"{study.problem.name}: flexural variables")
+    return _save(fig, out / "flexural.png")
+
+
+def _coefficients(study: StudyResult, out: Path) -> Path:
+    """Figs. 19, 23: load coefficients C_p, C_a and C along the path."""
+    c = study.coefficients
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    finite = np.concatenate([c.combined[np.isfinite(c.combined)], [c.coefficient]])
+    top = max(5.0 * abs(c.coefficient), 1.0, np.percentile(finite, 20) * 3)
+    if not c.accuracy_unbounded:
+        ax.plot(c.t_s, np.clip(c.accuracy, -top, top), color="tab:purple", lw=1, label="C_p (eq. 12)")
+    for j in range(c.torque.shape[1]):
+        ax.plot(c.t_s, np.clip(c.torque[:, j], -top, top), lw=1, label=f"C_a joint {j + 1} (eq. 17)")
+    ax.plot(c.t_s, np.clip(c.combined, -top, top), "k-", lw=1.8, alpha=0.6, label="C_j (eq. 18)")
+    ax.plot([c.binding.time_s], [c.coefficient], "ro", label=f"C = {c.coefficient:.3g}")
+    ax.set_ylim(min(0.0, c.coefficient * 1.2), top)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("load coefficient [-]")
+    ax.set_title(f"{study.problem.name}: load coefficients (clipped at {top:.3g})")
+    ax.legend(fontsize=8)
+    return _save(fig, out / "coefficients.png")

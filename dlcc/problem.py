@@ -1,0 +1,149 @@
+"""The immutable problem built once from a case: arm model, reference motion, motors, grid.
+
+Everything that does not change between the simulations of one DLCC study
+(no-load run, loaded run, verification, exact search) is computed here once:
+the finite-element model, the prescribed base motion and the desired joint
+motion sampled on the output grid (which also checks, before any simulation,
+that the whole path is reachable and non-singular).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dlcc.case import Case, planar_path, scalar_function
+from fem_model.arm import ArmModel, LinkSpec, build_arm, with_payload
+from fem_model.inverse_kinematics import (
+    ELBOW_SIGN,
+    JointReference,
+    JointSpaceReference,
+    TwoLinkReference,
+)
+from fem_model.paths import PlanarPath
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One case, ready to simulate.
+
+    Attributes
+    ----------
+    case : Case
+    case_text : str
+        The case file as read.
+    arm : ArmModel
+        The arm without payload.
+    base_path : PlanarPath
+    end_effector_path : PlanarPath or None
+        Desired tip path (None when the case gives joint trajectories).
+    reference : JointReference
+    stall_torque_nm, speed_coefficient_nm_s_rad : ndarray, shape (N,)
+        k1 and k2 of each motor (eq. 14).
+    t_s : ndarray, shape (k,)
+        Output grid: the paper's "discretised trajectory" points.
+    base_ref : ndarray, shape (k, 6)
+        Base (x, y, ẋ, ẏ, ẍ, ÿ) on the grid.
+    joint_ref : ndarray, shape (k, 3, N)
+        θ_d, θ̇_d, θ̈_d on the grid.
+    desired_tip_m : ndarray, shape (k, 2)
+    breakpoints_s : tuple of float
+        Times inside (0, T) where the reference acceleration may jump; the
+        integrator restarts there.
+    """
+
+    case: Case
+    case_text: str
+    arm: ArmModel
+    base_path: PlanarPath
+    end_effector_path: PlanarPath | None
+    reference: JointReference
+    stall_torque_nm: np.ndarray
+    speed_coefficient_nm_s_rad: np.ndarray
+    t_s: np.ndarray = field(repr=False)
+    base_ref: np.ndarray = field(repr=False)
+    joint_ref: np.ndarray = field(repr=False)
+    desired_tip_m: np.ndarray = field(repr=False)
+    breakpoints_s: tuple[float, ...] = ()
+
+    @property
+    def name(self) -> str:
+        return self.case.name
+
+    @property
+    def duration_s(self) -> float:
+        return self.case.path.duration_s
+
+    def arm_with_payload(self, payload_kg: float) -> ArmModel:
+        """The arm carrying ``payload_kg`` (rotary inertia m k² from the case's gyration radius)."""
+        k = self.case.dlcc.payload_gyration_radius_m
+        return with_payload(self.arm, payload_kg, payload_kg * k * k)
+
+
+def link_specs(case: Case, n_elements: int | None = None) -> list[LinkSpec]:
+    """Finite-element link descriptions, optionally overriding every link's element count."""
+    return [
+        LinkSpec(
+            length_m=lk.length_m,
+            mass_per_length_kg_m=lk.mass_per_length_kg_m,
+            youngs_modulus_pa=lk.youngs_modulus_pa,
+            area_moment_m4=lk.area_moment_m4,
+            n_elements=n_elements or lk.n_elements,
+            hub_mass_kg=lk.hub_mass_kg,
+            hub_inertia_kg_m2=lk.hub_inertia_kg_m2,
+            damping_stiffness_s=lk.damping_stiffness_s,
+            damping_ratio=lk.damping_ratio,
+        )
+        for lk in case.links
+    ]
+
+
+def rigid_tip(base_xy: np.ndarray, theta: np.ndarray, lengths_m: np.ndarray) -> np.ndarray:
+    """Rigid-link tip position [m] for joint angles ``theta`` of shape (k, N); returns (k, 2)."""
+    phi = np.cumsum(theta, axis=-1)
+    return base_xy + np.stack([(lengths_m * np.cos(phi)).sum(-1), (lengths_m * np.sin(phi)).sum(-1)], -1)
+
+
+def build_problem(case: Case, case_text: str = "", n_elements: int | None = None) -> Problem:
+    """Build the problem of a validated case.
+
+    Parameters
+    ----------
+    case : Case
+    case_text : str
+        The TOML text (kept for logs).
+    n_elements : int, optional
+        Override the number of finite elements of every link.
+
+    Raises
+    ------
+    UnreachablePathError, SingularConfigurationError
+        If the desired path leaves the workspace or crosses a singularity.
+    """
+    duration = case.path.duration_s
+    arm = build_arm(link_specs(case, n_elements), base_mass_kg=case.base.mass_kg)
+    base = planar_path(case.path.base, duration)
+    ee = planar_path(case.path.end_effector, duration) if case.path.end_effector is not None else None
+    if ee is not None:
+        reference: JointReference = TwoLinkReference(
+            base, ee, case.links[0].length_m, case.links[1].length_m, ELBOW_SIGN[case.path.elbow])
+    else:
+        reference = JointSpaceReference(tuple(scalar_function(f) for f in case.path.joints))
+    step = case.simulation.output_step_s
+    n_out = max(2, int(round(duration / step)) + 1)
+    t = np.linspace(0.0, duration, n_out)
+    base_ref = base.sample(t)
+    base_arr = np.stack([base_ref[0][:, 0], base_ref[0][:, 1], base_ref[1][:, 0], base_ref[1][:, 1],
+                         base_ref[2][:, 0], base_ref[2][:, 1]], axis=1)
+    joint_ref = reference.sample(t)  # raises on an unreachable or singular point
+    if ee is not None:
+        desired = ee.sample(t)[0]
+    else:
+        lengths = np.array([lk.length_m for lk in case.links])
+        desired = rigid_tip(base_arr[:, :2], joint_ref[:, 0, :], lengths)
+    breaks = tuple(b for b in reference.breakpoints() if 0.0 < b < duration)
+    k1 = np.array([lk.motor.stall_torque_nm for lk in case.links])
+    k2 = np.array([lk.motor.speed_coefficient_nm_s_rad for lk in case.links])
+    return Problem(case, case_text, arm, base, ee, reference, k1, k2, t, base_arr, joint_ref,
+                   desired, breaks)

@@ -1,0 +1,147 @@
+"""The study's result as JSON and as a printed summary table."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from dlcc.study import StudyResult
+
+#: Values the paper reports for its three case studies (closed loop).
+PAPER_DLCC_KG = {"case1": 1.37, "case2": 0.25, "case3": 0.77}
+
+
+def _clean(obj):
+    """JSON-safe copy: dataclasses to dicts, arrays to lists, ±inf/NaN to strings."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: _clean(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.repr}
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else ("inf" if f > 0 else "-inf" if f < 0 else "nan")
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def result_dict(study: StudyResult) -> dict:
+    """The content of ``result.json``."""
+    c = study.coefficients
+    p = study.problem
+    out = {
+        "case": p.name,
+        "status": study.status,
+        "n_elements": [s.n_elements for s in p.arm.links],
+        "initial_payload_kg": c.initial_payload_kg,
+        "accuracy_bound_m": p.case.dlcc.accuracy_bound_m,
+        "load_coefficient": c.coefficient,
+        "load_coefficient_eq16_as_printed": c.coefficient_as_printed,
+        "dlcc_kg": c.dlcc_as_printed_kg,
+        "dlcc_total_kg": c.dlcc_total_kg,
+        "dlcc_additional_kg": c.dlcc_additional_kg,
+        "eq19_readings": {
+            "dlcc_kg": "eq. 19 as printed: C * m_e",
+            "dlcc_total_kg": "reading 'C * m_e is the total payload' (= dlcc_kg)",
+            "dlcc_additional_kg": "reading 'C * m_e is added to m_e': total payload (1 + C) * m_e",
+        },
+        "accuracy_denominator_m": c.accuracy_denominator_m,
+        "accuracy_unbounded_by_method": c.accuracy_unbounded,
+        "binding": _clean(c.binding),
+        "verification": _clean(study.verification),
+        "verification_additional": _clean(study.verification_additional),
+        "exact_dlcc_kg": None,
+        "exact": None,
+        "exact_over_paper_method": None,
+        "paper_value_kg": PAPER_DLCC_KG.get(p.name),
+        "runs": {
+            k: {"status": r.status, "message": r.message, "payload_kg": r.payload_kg,
+                "peak_deviation_m": r.peak_deviation_m if r.completed else None,
+                "peak_torque_usage": r.torque_usage.max(axis=0).tolist() if r.completed else None,
+                "wall_time_s": r.wall_time_s, "rhs_evaluations": r.n_rhs}
+            for k, r in study.runs.items() if not k.startswith("exact_search")
+        },
+        "timing_s": study.timing_s,
+    }
+    if study.exact is not None:
+        e = study.exact
+        out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0
+        out["exact"] = {"status": e.status, "payload_kg": e.payload_kg, "upper_kg": e.upper_kg,
+                        "binding": _clean(e.binding), "simulations": len(e.evaluations),
+                        "evaluations": [{"payload_kg": m, "margin": g} for m, g in e.evaluations]}
+        if c.dlcc_as_printed_kg > 0:
+            out["exact_over_paper_method"] = {
+                "vs_dlcc_kg": e.payload_kg / c.dlcc_as_printed_kg,
+                "vs_dlcc_additional_kg": e.payload_kg / c.dlcc_additional_kg,
+            }
+    return _clean(out)
+
+
+def write_result(study: StudyResult, out_dir: Path) -> Path:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "result.json"
+    path.write_text(json.dumps(result_dict(study), indent=2) + "\n", encoding="utf-8")
+    return path
+
+
+def _binding_text(b: dict | None) -> str:
+    if not b:
+        return "-"
+    where = f"joint {b['joint']}" if b.get("joint") else "tip deviation"
+    return f"{b['constraint']} ({where}) at t = {b['time_s']:.3f} s"
+
+
+def summary_table(res: dict) -> str:
+    """A human-readable summary of ``result_dict``."""
+    rows = [
+        ("case", res["case"]),
+        ("status", res["status"]),
+        ("elements per link", ", ".join(map(str, res["n_elements"]))),
+        ("initial payload m_e", f"{res['initial_payload_kg']:.3f} kg"),
+        ("load coefficient C", f"{_num(res['load_coefficient'])}"),
+        ("DLCC, eq. 19 as printed (C m_e)", f"{_num(res['dlcc_kg'])} kg"),
+        ("DLCC, reading (1 + C) m_e", f"{_num(res['dlcc_additional_kg'])} kg"),
+        ("binding (paper method)", _binding_text(res["binding"])),
+    ]
+    v = res["verification"]
+    if v.get("feasible") is not None:
+        rows.append(("verification at C m_e",
+                     f"{'feasible' if v['feasible'] else 'INFEASIBLE'}, peak deviation "
+                     f"{_num(v['peak_deviation_m'])} m, torque usage "
+                     + "/".join(f"{u:.3f}" for u in v["peak_torque_usage"])))
+    va = res["verification_additional"]
+    if va.get("feasible") is not None:
+        rows.append(("verification at (1 + C) m_e",
+                     f"{'feasible' if va['feasible'] else 'INFEASIBLE'}, peak deviation "
+                     f"{_num(va['peak_deviation_m'])} m, torque usage "
+                     + "/".join(f"{u:.3f}" for u in va["peak_torque_usage"])))
+    if res["exact"] is not None:
+        e = res["exact"]
+        rows.append(("exact DLCC", f"{_num(res['exact_dlcc_kg'])} kg ({e['status']}, "
+                     f"{e['simulations']} simulations)"))
+        rows.append(("binding (exact)", _binding_text(e["binding"])))
+        if res["exact_over_paper_method"]:
+            r = res["exact_over_paper_method"]
+            rows.append(("exact / paper method", f"{r['vs_dlcc_kg']:.3f} (vs C m_e), "
+                         f"{r['vs_dlcc_additional_kg']:.3f} (vs (1 + C) m_e)"))
+    if res.get("paper_value_kg") is not None:
+        rows.append(("paper's value", f"{res['paper_value_kg']} kg"))
+    rows.append(("wall time", f"{res['timing_s']['total']:.2f} s"))
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def _num(x) -> str:
+    if isinstance(x, str):
+        return x
+    if x is None:
+        return "-"
+    return f"{x:.4g}"

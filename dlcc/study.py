@@ -1,0 +1,113 @@
+"""One DLCC study of a case: the paper's procedure end to end, plus the exact search.
+
+:func:`run_study` is the path from a problem to a DLCC number: no-load run,
+initially loaded run, load coefficients (eqs. 11–19), verification runs at
+both readings of eq. 19, and the exact capacity. Figures and files are written
+elsewhere (:mod:`dlcc.report`, :mod:`dlcc.plots`) from the returned result.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from dlcc.capacity import (
+    ExactCapacity,
+    LoadCoefficients,
+    Verification,
+    exact_capacity,
+    load_coefficients,
+    verify,
+)
+from dlcc.problem import Problem
+from dlcc.simulate import SimulationResult, simulate
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Everything one ``dlcc run`` computes.
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"``, or ``"infeasible_initial_load"`` when C < 0 (the initial load already
+        violates a constraint), ``"infeasible_without_load"``.
+    runs : dict of str to SimulationResult
+        ``no_load``, ``initial_load``, ``paper_dlcc`` (eq. 19 as printed),
+        ``paper_dlcc_additional`` and, with the exact search, ``exact_dlcc``.
+    coefficients : LoadCoefficients
+    verification : Verification
+        At the eq.-19-as-printed payload (the paper's section 5-1 check).
+    verification_additional : Verification
+        At the (1 + C) m_e payload.
+    exact : ExactCapacity or None
+    timing_s : dict of str to float
+    """
+
+    status: str
+    problem: Problem = field(repr=False)
+    runs: dict[str, SimulationResult] = field(repr=False)
+    coefficients: LoadCoefficients
+    verification: Verification
+    verification_additional: Verification
+    exact: ExactCapacity | None
+    timing_s: dict[str, float]
+
+
+def run_study(
+    problem: Problem,
+    exact: bool = True,
+    on_simulation: Callable[[str, SimulationResult], None] | None = None,
+) -> StudyResult:
+    """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
+
+    Parameters
+    ----------
+    problem : Problem
+    exact : bool
+        Also run the exact capacity search.
+    on_simulation : callable, optional
+        Called as ``on_simulation(label, result)`` after every simulation (progress, logging).
+    """
+    t0 = time.perf_counter()
+    spec = problem.case.dlcc
+    runs: dict[str, SimulationResult] = {}
+
+    def sim(label: str, payload_kg: float) -> SimulationResult:
+        r = simulate(problem, max(payload_kg, 0.0))
+        if on_simulation is not None:
+            on_simulation(label, r)
+        return r
+
+    runs["no_load"] = sim("no_load", 0.0)
+    runs["initial_load"] = sim("initial_load", spec.initial_payload_kg)
+    coeffs = load_coefficients(runs["no_load"], runs["initial_load"], spec.accuracy_bound_m,
+                               spec.initial_payload_kg)
+    t_method = time.perf_counter()
+    runs["paper_dlcc"] = sim("paper_dlcc", coeffs.dlcc_as_printed_kg)
+    runs["paper_dlcc_additional"] = sim("paper_dlcc_additional", coeffs.dlcc_additional_kg)
+    ver = verify(runs["paper_dlcc"], spec.accuracy_bound_m)
+    ver_add = verify(runs["paper_dlcc_additional"], spec.accuracy_bound_m)
+    t_verify = time.perf_counter()
+    found: ExactCapacity | None = None
+    if exact:
+        searched: dict[float, SimulationResult] = {}
+
+        def run_exact(m: float) -> SimulationResult:
+            searched[m] = sim(f"exact_search_{len(searched) + 1}", m)
+            return searched[m]
+
+        found = exact_capacity(problem, max(coeffs.dlcc_additional_kg, spec.initial_payload_kg),
+                               run=run_exact)
+        if found.status != "infeasible_without_load":
+            runs["exact_dlcc"] = searched[found.payload_kg]
+    t_end = time.perf_counter()
+    status = "ok"
+    if coeffs.coefficient < 0.0:
+        status = "infeasible_initial_load"
+    if found is not None and found.status == "infeasible_without_load":
+        status = "infeasible_without_load"
+    timing = {"paper_method": t_method - t0, "verification": t_verify - t_method,
+              "exact_search": t_end - t_verify, "total": t_end - t0}
+    return StudyResult(status, problem, runs, coeffs, ver, ver_add, found, timing)

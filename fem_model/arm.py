@@ -1,0 +1,240 @@
+"""The immutable finite-element model of a planar flexible-link arm on a moving base.
+
+Generalized coordinates (paper section 2-1, generalized to N links and n_e
+elements per link, and to a base moving in x and y)::
+
+    q = [x0, y0, θ1, δ1 (2 n_e1 dofs), θ2, δ2, ..., θN, δN]
+
+x0, y0 [m] are the base position (prescribed), θi [rad] the joint angles and δi
+the flexural dofs of link i (node displacement [m] and slope [rad], node by
+node, see :mod:`fem_model.beam`). For two links with one element each this is
+the paper's q = [x0 θ1 u3 u4 θ2 w3 w4] with y0 added.
+
+Joint i+1 sits on the deformed tip of link i and its housing rotates with that
+tip's slope, so the direction of link i+1 is φ_{i+1} = φ_i + v_i'(L_i) + θ_{i+1}.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from fem_model.beam import LinkIntegrals, link_integrals
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """Physical description of one uniform flexible link.
+
+    Attributes
+    ----------
+    length_m : float
+        Link length L [m].
+    mass_per_length_kg_m : float
+        ρA [kg/m].
+    youngs_modulus_pa : float
+        E [Pa].
+    area_moment_m4 : float
+        Second moment of area I [m⁴] about the bending axis (normal to the plane).
+    n_elements : int
+        Number of Euler–Bernoulli elements (the paper uses 1).
+    hub_mass_kg : float
+        Point mass at this link's joint (motor), located on the joint axis.
+    hub_inertia_kg_m2 : float
+        Rotary inertia at this link's joint, rotating with the link's root frame.
+    damping_stiffness_s : float
+        Stiffness-proportional structural damping β [s]: C = β K.
+    damping_ratio : float
+        Modal damping ratio ζ of every clamped–free mode of the link.
+    """
+
+    length_m: float
+    mass_per_length_kg_m: float
+    youngs_modulus_pa: float
+    area_moment_m4: float
+    n_elements: int = 1
+    hub_mass_kg: float = 0.0
+    hub_inertia_kg_m2: float = 0.0
+    damping_stiffness_s: float = 0.0
+    damping_ratio: float = 0.0
+
+    @property
+    def flexural_rigidity_nm2(self) -> float:
+        """EI [N·m²]."""
+        return self.youngs_modulus_pa * self.area_moment_m4
+
+
+def _link_damping(spec: LinkSpec, integ: LinkIntegrals) -> np.ndarray:
+    """Damping matrix of one link, shape (nf, nf) [N·s/m, ...].
+
+    C = β K + M Φ diag(2 ζ ω_k) Φᵀ M, with Φ the mass-normalized clamped–free
+    modes of the link (Φᵀ M Φ = I), so each mode gets ratio ζ on top of β K.
+    """
+    c = spec.damping_stiffness_s * integ.stiffness_matrix
+    if spec.damping_ratio > 0.0:
+        from scipy.linalg import eigh
+
+        w2, phi = eigh(integ.stiffness_matrix, integ.mass_matrix)
+        omega = np.sqrt(np.clip(w2, 0.0, None))
+        mp = integ.mass_matrix @ phi
+        c = c + mp @ np.diag(2.0 * spec.damping_ratio * omega) @ mp.T
+    return c
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """Immutable model: link data, payload and the packed arrays the kernels use.
+
+    Build it with :func:`build_arm`; change the payload with :func:`with_payload`
+    (a new model, the old one is untouched).
+
+    Attributes
+    ----------
+    links : tuple of LinkSpec
+    integrals : tuple of LinkIntegrals
+    payload_kg : float
+        Point mass at the last tip [kg].
+    payload_inertia_kg_m2 : float
+        Rotary inertia of the payload, rotating with the last tip's slope [kg·m²].
+    base_mass_kg : float
+        Mass of the base itself; enters only the base force.
+    n_q : int
+        Number of generalized coordinates (2 base + N joints + flexural dofs).
+    theta_index : ndarray of int, shape (N,)
+        Index of θi in q.
+    flex_index : ndarray of int, shape (N,)
+        Index of the first flexural dof of link i in q.
+    """
+
+    links: tuple[LinkSpec, ...]
+    integrals: tuple[LinkIntegrals, ...]
+    payload_kg: float
+    payload_inertia_kg_m2: float
+    base_mass_kg: float
+    n_q: int
+    theta_index: np.ndarray
+    flex_index: np.ndarray
+    packed: tuple = field(repr=False)
+
+    @property
+    def n_links(self) -> int:
+        return len(self.links)
+
+    @property
+    def base_index(self) -> np.ndarray:
+        """Indices of x0, y0 in q."""
+        return np.array([0, 1])
+
+    @property
+    def joint_index(self) -> np.ndarray:
+        """Indices of θ1..θN in q."""
+        return self.theta_index
+
+    @property
+    def flexural_index(self) -> np.ndarray:
+        """Indices of all flexural dofs in q, link by link (the paper's q_f)."""
+        return np.concatenate(
+            [np.arange(f, f + 2 * s.n_elements) for f, s in zip(self.flex_index, self.links)]
+        )
+
+    @property
+    def actuated_index(self) -> np.ndarray:
+        """Indices of the unprescribed coordinates q' = [θ1, δ1, θ2, ...] (paper eq. 4)."""
+        return np.arange(2, self.n_q)
+
+    def link_flex_slice(self, i: int) -> slice:
+        """Slice of link i's flexural dofs in q."""
+        f = int(self.flex_index[i])
+        return slice(f, f + 2 * self.links[i].n_elements)
+
+    def stiffness_matrix(self) -> np.ndarray:
+        """Global stiffness K, shape (n_q, n_q), zero on base and joint rows."""
+        k = np.zeros((self.n_q, self.n_q))
+        for i, integ in enumerate(self.integrals):
+            s = self.link_flex_slice(i)
+            k[s, s] = integ.stiffness_matrix
+        return k
+
+
+def _pack(
+    links: tuple[LinkSpec, ...],
+    integrals: tuple[LinkIntegrals, ...],
+    payload_kg: float,
+    payload_inertia_kg_m2: float,
+    theta_index: np.ndarray,
+    flex_index: np.ndarray,
+) -> tuple:
+    n = len(links)
+    nf = np.array([2 * s.n_elements for s in links], dtype=np.int64)
+    nfmax = int(nf.max())
+    scal = np.zeros((n, 6))
+    a = np.zeros((n, nfmax))
+    b = np.zeros((n, nfmax))
+    mff = np.zeros((n, nfmax, nfmax))
+    kff = np.zeros((n, nfmax, nfmax))
+    cff = np.zeros((n, nfmax, nfmax))
+    tip = np.zeros((n, nfmax))
+    slope = np.zeros((n, nfmax))
+    for i, (s, g) in enumerate(zip(links, integrals)):
+        k = nf[i]
+        scal[i] = [s.length_m, g.mass_kg, g.first_moment_kg_m, g.second_moment_kg_m2,
+                   s.hub_mass_kg, s.hub_inertia_kg_m2]
+        a[i, :k] = g.a
+        b[i, :k] = g.b
+        mff[i, :k, :k] = g.mass_matrix
+        kff[i, :k, :k] = g.stiffness_matrix
+        cff[i, :k, :k] = _link_damping(s, g)
+        tip[i, :k] = g.tip_shape
+        slope[i, :k] = g.tip_slope_shape
+    payload = np.array([payload_kg, payload_inertia_kg_m2])
+    return (scal, a, b, mff, kff, cff, tip, slope, nf,
+            theta_index.astype(np.int64), flex_index.astype(np.int64), payload)
+
+
+def build_arm(
+    links: list[LinkSpec] | tuple[LinkSpec, ...],
+    payload_kg: float = 0.0,
+    payload_inertia_kg_m2: float = 0.0,
+    base_mass_kg: float = 0.0,
+) -> ArmModel:
+    """Build the immutable arm model.
+
+    Parameters
+    ----------
+    links : sequence of LinkSpec
+        Links from the base outwards, at least one.
+    payload_kg, payload_inertia_kg_m2 : float
+        Payload point mass [kg] and rotary inertia [kg·m²] at the last tip.
+    base_mass_kg : float
+        Base mass [kg] (base force only).
+
+    Returns
+    -------
+    ArmModel
+    """
+    links = tuple(links)
+    if not links:
+        raise ValueError("an arm needs at least one link")
+    integrals = tuple(
+        link_integrals(s.length_m, s.mass_per_length_kg_m, s.flexural_rigidity_nm2, s.n_elements)
+        for s in links
+    )
+    theta_index, flex_index = [], []
+    k = 2
+    for s in links:
+        theta_index.append(k)
+        flex_index.append(k + 1)
+        k += 1 + 2 * s.n_elements
+    theta = np.array(theta_index, dtype=np.int64)
+    flex = np.array(flex_index, dtype=np.int64)
+    packed = _pack(links, integrals, payload_kg, payload_inertia_kg_m2, theta, flex)
+    return ArmModel(links, integrals, float(payload_kg), float(payload_inertia_kg_m2),
+                    float(base_mass_kg), k, theta, flex, packed)
+
+
+def with_payload(model: ArmModel, payload_kg: float, payload_inertia_kg_m2: float | None = None) -> ArmModel:
+    """Return a copy of ``model`` carrying another payload (the link data is shared)."""
+    inertia = model.payload_inertia_kg_m2 if payload_inertia_kg_m2 is None else payload_inertia_kg_m2
+    packed = model.packed[:-1] + (np.array([float(payload_kg), float(inertia)]),)
+    return replace(model, payload_kg=float(payload_kg), payload_inertia_kg_m2=float(inertia), packed=packed)
