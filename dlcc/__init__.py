@@ -1,3 +1,3 @@
-"""Dynamic load carrying capacity of flexible-link arms on a moving base under feedback-linearization control."""
+"""Dynamic load carrying capacity of flexible-link arms on a moving base under feedback linearization."""
 
 __version__ = "0.1.0"

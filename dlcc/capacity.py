@@ -254,6 +254,9 @@ def exact_capacity(
     last: dict[float, Verification] = {}
 
     def margin(m: float) -> float:
+        for m_done, g in evals:  # brentq re-evaluates the bracket ends
+            if m_done == m:
+                return g
         v = verify(runner(m), bound)
         evals.append((m, v.margin))
         last[m] = v

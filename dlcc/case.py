@@ -60,7 +60,10 @@ def _scalar_tag(v: Any) -> str:
 
 
 ScalarSpec = Annotated[
-    Annotated[float, Tag("number")] | Annotated[PolynomialSpec, Tag("polynomial")] | Annotated[SinusoidSpec, Tag("sinusoid")] | Annotated[ScalarSumSpec, Tag("sum")],
+    Annotated[float, Tag("number")]
+    | Annotated[PolynomialSpec, Tag("polynomial")]
+    | Annotated[SinusoidSpec, Tag("sinusoid")]
+    | Annotated[ScalarSumSpec, Tag("sum")],
     Discriminator(_scalar_tag, custom_error_type="invalid_function",
                   custom_error_message="expected a number or a table with type = "
                   "'polynomial', 'sinusoid' or 'sum'"),
@@ -170,9 +173,12 @@ class DlccSpec(_Strict):
 
 
 class SimulationSpec(_Strict):
+    """Integration settings. The defaults were chosen by a tolerance study (benchmarks/convergence.py):
+    at rtol 1e-7 the peak torque usage agrees with rtol 1e-11 to 1e-7 and the deviation to 1e-9 m."""
+
     output_step_s: Positive = 5e-4
-    rtol: Positive = 1e-8
-    atol: Positive = 1e-10
+    rtol: Positive = 1e-7
+    atol: Positive = 1e-9
     divergence_deflection_fraction: Positive = 0.1
 
 

@@ -76,7 +76,8 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     problem = _load(args.case, args.elements)
     out = args.out or Path("out") / problem.name
-    bar = tqdm(desc=f"{problem.name}: simulations", unit="sim", delay=1.0, leave=False)
+    bar = tqdm(desc=f"{problem.name}: simulations", unit="sim", delay=1.0, leave=False,
+               disable=None)
 
     def progress(label: str, r) -> None:
         bar.set_postfix_str(f"{label} {r.payload_kg:.3f} kg")

@@ -25,6 +25,49 @@ from fem_model.paths import PlanarPath
 
 
 @dataclass(frozen=True)
+class ReferenceSegment:
+    """Reference samples on [t_start, t_end] for :func:`dlcc.integrator.integrate`.
+
+    Attributes
+    ----------
+    t_start_s, t_end_s : float
+    t_nodes_s : ndarray, shape (k,)
+        Sample times: the output grid inside the segment plus both ends.
+    value, rate, accel : ndarray, shape (k, 2 + N)
+        Columns [base x, base y, θ1..θN] and their first and second time
+        derivatives; the end samples are the one-sided limits inside the segment.
+    """
+
+    t_start_s: float
+    t_end_s: float
+    t_nodes_s: np.ndarray = field(repr=False)
+    value: np.ndarray = field(repr=False)
+    rate: np.ndarray = field(repr=False)
+    accel: np.ndarray = field(repr=False)
+
+
+def sample_reference(base: PlanarPath, reference: JointReference, t_s: np.ndarray):
+    """Base motion and θ_d at times ``t_s``: arrays (k, 2 + N) of values, rates, accelerations."""
+    b = np.array([base.at(float(t)) for t in t_s]).reshape(-1, 6)
+    j = reference.sample(t_s)
+    return (np.concatenate([b[:, 0:2], j[:, 0]], axis=1), np.concatenate([b[:, 2:4], j[:, 1]], axis=1),
+            np.concatenate([b[:, 4:6], j[:, 2]], axis=1))
+
+
+def _segments(base: PlanarPath, reference: JointReference, t: np.ndarray,
+              breaks: tuple[float, ...]) -> tuple[ReferenceSegment, ...]:
+    edges = [float(t[0]), *breaks, float(t[-1])]
+    out = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        inner = t[(t > a) & (t < b)]
+        nodes = np.concatenate([[np.nextafter(a, b)], inner, [np.nextafter(b, a)]])
+        v, r, acc = sample_reference(base, reference, nodes)
+        nodes[0], nodes[-1] = a, b
+        out.append(ReferenceSegment(a, b, nodes, v, r, acc))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class Problem:
     """One case, ready to simulate.
 
@@ -51,6 +94,9 @@ class Problem:
     breakpoints_s : tuple of float
         Times inside (0, T) where the reference acceleration may jump; the
         integrator restarts there.
+    segments : tuple of ReferenceSegment
+        The reference sampled for the compiled integrator, one segment between
+        consecutive breakpoints.
     """
 
     case: Case
@@ -66,6 +112,7 @@ class Problem:
     joint_ref: np.ndarray = field(repr=False)
     desired_tip_m: np.ndarray = field(repr=False)
     breakpoints_s: tuple[float, ...] = ()
+    segments: tuple[ReferenceSegment, ...] = field(default=(), repr=False)
 
     @property
     def name(self) -> str:
@@ -145,5 +192,6 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
     breaks = tuple(b for b in reference.breakpoints() if 0.0 < b < duration)
     k1 = np.array([lk.motor.stall_torque_nm for lk in case.links])
     k2 = np.array([lk.motor.speed_coefficient_nm_s_rad for lk in case.links])
+    segments = _segments(base, reference, t, breaks)
     return Problem(case, case_text, arm, base, ee, reference, k1, k2, t, base_arr, joint_ref,
-                   desired, breaks)
+                   desired, breaks, segments)

@@ -2,11 +2,11 @@
 
 :func:`simulate` integrates the closed loop of :mod:`dlcc.control` from the
 desired initial state (joints on the reference, links undeformed and at rest)
-with scipy's DOP853 (explicit Runge–Kutta of order 8). An explicit method is
-chosen on purpose: the clamped link modes are undamped unless the case adds
-damping, and an implicit stiff solver would damp that ringing numerically.
-The integration restarts at every time where the reference acceleration jumps
-(trapezoidal speed profiles), so no step straddles a discontinuity.
+with the compiled Dormand–Prince 5(4) integrator of :mod:`dlcc.integrator`.
+An explicit method is chosen on purpose: the clamped link modes are undamped
+unless the case adds damping, and an implicit stiff solver would damp that
+ringing numerically. The integration restarts at every time where the
+reference acceleration jumps (trapezoidal speed profiles).
 
 A run whose links deflect by more than ``divergence_deflection_fraction`` of
 their length (the linear small-deflection model is void there) or whose state
@@ -20,11 +20,19 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from dlcc.control import closed_loop_step
+from dlcc.integrator import (
+    STATUS_DIVERGED,
+    STATUS_DONE,
+    STATUS_STEP_TOO_SMALL,
+    closed_loop_outputs,
+    integrate,
+)
 from dlcc.problem import Problem
 from fem_model.arm import ArmModel
+
+#: Safety cap on accepted steps per segment (a run needing more is reported, not hung).
+MAX_STEPS = 5_000_000
 
 
 @dataclass(frozen=True)
@@ -40,6 +48,7 @@ class SimulationResult:
     payload_kg, controller_payload_kg : float
         Payload carried, and payload the controller's model assumes.
     t_s : ndarray, shape (k,)
+        Output times (shorter than the grid when the run stopped early).
     q, qd, qdd : ndarray, shape (k, n_q)
         Generalized coordinates, rates and accelerations.
     torque_nm : ndarray, shape (k, N)
@@ -100,9 +109,9 @@ class SimulationResult:
         return np.abs(self.torque_nm - mid) / half
 
 
-def _flex_tip_index(arm: ArmModel) -> np.ndarray:
-    """Positions in the state vector y of each link's tip deflection dof."""
-    return np.array([arm.link_flex_slice(i).stop - 2 - 2 for i in range(arm.n_links)])
+def _tip_state_index(arm: ArmModel) -> np.ndarray:
+    """Positions in the state y = [q', q̇'] of each link's tip deflection dof."""
+    return np.array([arm.link_flex_slice(i).stop - 2 - 2 for i in range(arm.n_links)], dtype=np.int64)
 
 
 def simulate(
@@ -130,107 +139,69 @@ def simulate(
     start = time.perf_counter()
     plant = arm if arm is not None else problem.arm_with_payload(payload_kg)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
-    ctrl = problem.arm_with_payload(ctrl_kg)
-    ctrl_payload = ctrl.packed[-1]
+    ctrl_payload = problem.arm_with_payload(ctrl_kg).packed[-1]
     matched = bool(np.array_equal(ctrl_payload, plant.packed[-1]))
-    packed = plant.packed
     fl_all = plant.flexural_index.astype(np.int64)
     n = plant.n_q
-    n_j = plant.n_links
     lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
-    work = (np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)),
-            np.empty(4))
-    base_path, reference = problem.base_path, problem.reference
-    ref = np.empty(6 + 3 * n_j)
-    counter = [0]
-
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        counter[0] += 1
-        ref[:6] = base_path.at(t)
-        ref[6:] = reference.at(t).ravel()
-        return closed_loop_step(ref, y, lam1, lam2, ctrl_payload, matched, *packed, fl_all, *work)[0]
-
     sim = problem.case.simulation
-    tip_idx = _flex_tip_index(plant)
+    tip_idx = _tip_state_index(plant)
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
-    def blow_up(t: float, y: np.ndarray) -> float:
-        v = np.abs(y[tip_idx]) / limits
-        return 1.0 - float(np.max(v)) if np.all(np.isfinite(y)) else -1.0
-
-    blow_up.terminal = True  # type: ignore[attr-defined]
-
     t_grid = problem.t_s
-    y = np.zeros(2 * (n - 2))
+    states = np.zeros((len(t_grid), 2 * (n - 2)))
     th = plant.theta_index - 2
-    y[th] = problem.joint_ref[0, 0]
-    y[(n - 2) + th] = problem.joint_ref[0, 1]
-    edges = [0.0, *problem.breakpoints_s, problem.duration_s]
-    ys, status, message = [y[None, :]], "completed", ""
-    for t_a, t_b in zip(edges[:-1], edges[1:]):
-        t_eval = t_grid[(t_grid > t_a) & (t_grid <= t_b)]
-        sol = solve_ivp(rhs, (t_a, t_b), ys[-1][-1] if ys[-1].ndim == 2 else ys[-1], method="DOP853",
-                        t_eval=t_eval, rtol=sim.rtol, atol=sim.atol, events=blow_up)
-        if sol.y.shape[1]:
-            ys.append(sol.y.T)
-        if sol.status == 1 or not sol.success:
-            t_fail = float(sol.t_events[0][0]) if sol.status == 1 else float(sol.t[-1])
-            y_fail = sol.y_events[0][0] if sol.status == 1 else sol.y[:, -1]
+    states[0, th] = problem.joint_ref[0, 0]
+    states[0, (n - 2) + th] = problem.joint_ref[0, 1]
+    y = states[0].copy()
+    filled, n_rhs, status, message = 1, 0, "completed", ""
+    for seg in problem.segments:
+        sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= seg.t_end_s))[0]
+        code, n_out, t_reached, y, evals = integrate(
+            y, seg.t_start_s, seg.t_end_s, t_grid[sel], seg.t_nodes_s, seg.value, seg.rate, seg.accel,
+            sim.rtol, sim.atol, MAX_STEPS, lam1, lam2, ctrl_payload, matched, *plant.packed, fl_all,
+            tip_idx, limits, states[sel[0]:sel[-1] + 1] if len(sel) else states[:0])
+        n_rhs += evals
+        filled += n_out
+        if code != STATUS_DONE:
             status = "diverged"
-            message = _divergence_message(plant, y_fail, t_fail, limits, tip_idx, sol.message)
+            message = _failure_message(code, y, t_reached, limits, tip_idx)
             break
-        y_last = sol.y[:, -1] if sol.y.shape[1] else ys[-1][-1]
-        ys[-1] = ys[-1] if ys[-1].ndim == 2 else ys[-1][None, :]
-        if sol.y.shape[1] == 0:
-            ys.append(y_last[None, :])
-    states = np.concatenate([s if s.ndim == 2 else s[None, :] for s in ys])
-    # de-duplicate a repeated sample at a restart (empty t_eval segment)
-    k = min(len(states), len(t_grid))
-    result = _outputs(problem, plant, ctrl_payload, matched, states[:k], k)
+    k = filled
+    outputs = _outputs(problem, plant, ctrl_payload, matched, states[:k])
     return SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
-        **result, wall_time_s=time.perf_counter() - start, n_rhs=counter[0])
+        **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs))
 
 
-def _divergence_message(arm: ArmModel, y: np.ndarray, t: float, limits: np.ndarray,
-                        tip_idx: np.ndarray, solver_message: str) -> str:
-    if not np.all(np.isfinite(y)):
-        return f"the simulation diverged at t = {t:.4g} s: the state is no longer finite ({solver_message})"
-    ratio = np.abs(y[tip_idx]) / limits
-    i = int(np.argmax(ratio))
-    if ratio[i] < 0.999:
-        return f"the integrator failed at t = {t:.4g} s: {solver_message}"
-    return (f"the internal (flexural) dynamics diverged at t = {t:.4g} s: link {i + 1} tip deflection "
-            f"{y[tip_idx[i]]:.4g} m exceeds {limits[i]:.4g} m, the range of the small-deflection model")
+def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip_idx: np.ndarray) -> str:
+    if code == STATUS_DIVERGED:
+        ratio = np.abs(y[tip_idx]) / limits
+        i = int(np.argmax(ratio))
+        return (f"the internal (flexural) dynamics diverged at t = {t:.4g} s: link {i + 1} tip "
+                f"deflection {y[tip_idx[i]]:.4g} m exceeds {limits[i]:.4g} m, the range of the "
+                "small-deflection model")
+    if code == STATUS_STEP_TOO_SMALL:
+        what = "the state is no longer finite" if not np.all(np.isfinite(y)) else "the step size vanished"
+        return f"the simulation diverged at t = {t:.4g} s: {what}"
+    return f"the simulation stopped at t = {t:.4g} s: more than {MAX_STEPS} steps"
 
 
 def _outputs(problem: Problem, plant: ArmModel, ctrl_payload: np.ndarray, matched: bool,
-             states: np.ndarray, k: int) -> dict:
+             states: np.ndarray) -> dict:
     """Recompute τ, q̈, tip and base force at the output samples from the states."""
+    k = len(states)
     n = plant.n_q
     n_j = plant.n_links
     lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
-    fl_all = plant.flexural_index.astype(np.int64)
-    q_out = np.empty((k, n))
-    qd_out = np.empty((k, n))
-    qdd_out = np.empty((k, n))
-    tau = np.empty((k, n_j))
-    tip = np.empty((k, 2))
-    force = np.empty((k, 2))
-    q, qd, qdd = np.empty(n), np.empty(n), np.empty(n)
-    mass, bias, jac, ee = np.empty((n, n)), np.empty(n), np.empty((2, n)), np.empty(4)
-    ref = np.empty(6 + 3 * n_j)
-    base_mass = plant.base_mass_kg
-    for i in range(k):
-        ref[:6] = problem.base_ref[i]
-        ref[6:] = problem.joint_ref[i].ravel()
-        _, tau_i = closed_loop_step(ref, states[i], lam1, lam2, ctrl_payload, matched, *plant.packed,
-                                    fl_all, q, qd, qdd, mass, bias, jac, ee)
-        q_out[i], qd_out[i], qdd_out[i], tau[i] = q, qd, qdd, tau_i
-        tip[i] = ee[:2]
-        force[i] = mass[:2] @ qdd + bias[:2] + base_mass * ref[4:6]
-    joint_rate = qd_out[:, plant.theta_index]
+    t_ref = np.concatenate([problem.base_ref[:k], problem.joint_ref[:k].reshape(k, 3 * n_j)], axis=1)
+    q, qd, qdd = np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
+    tau, tip, force = np.empty((k, n_j)), np.empty((k, 2)), np.empty((k, 2))
+    closed_loop_outputs(states, t_ref, lam1, lam2, ctrl_payload, matched, *plant.packed,
+                        plant.flexural_index.astype(np.int64), plant.base_mass_kg, q, qd, qdd, tau, tip,
+                        force)
+    joint_rate = qd[:, plant.theta_index]
     k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
-    return dict(t_s=problem.t_s[:k].copy(), q=q_out, qd=qd_out, qdd=qdd_out, torque_nm=tau,
+    return dict(t_s=problem.t_s[:k].copy(), q=q, qd=qd, qdd=qdd, torque_nm=tau,
                 upper_bound_nm=k1 - k2 * joint_rate, lower_bound_nm=-k1 - k2 * joint_rate,
                 tip_m=tip, desired_tip_m=problem.desired_tip_m[:k].copy(), base_force_n=force)

@@ -175,7 +175,9 @@ def dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl
     ee_out[3] = co1
 
 
-def evaluate(model: ArmModel, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def evaluate(
+    model: ArmModel, q: np.ndarray, qd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Evaluate the model at one state.
 
     Parameters

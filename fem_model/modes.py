@@ -31,7 +31,9 @@ def link_frequencies_hz(model: ArmModel, i: int) -> np.ndarray:
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
 
 
-def clamped_free_beta_l(n_modes: int, tip_mass_ratio: float = 0.0, tip_inertia_ratio: float = 0.0) -> np.ndarray:
+def clamped_free_beta_l(
+    n_modes: int, tip_mass_ratio: float = 0.0, tip_inertia_ratio: float = 0.0
+) -> np.ndarray:
     """Roots βL of the Euler–Bernoulli clamped–free frequency equation.
 
     With a tip mass M_t and tip rotary inertia J_t, μ = M_t / (ρ A L) and
