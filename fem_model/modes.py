@@ -40,7 +40,7 @@ def clamped_free_beta_l(
     η = J_t / (ρ A L³); the equation is (Blevins)
 
         1 + cos x cosh x + μ x (cos x sinh x − sin x cosh x)
-          − η x³ (cosh x sin x + sinh x cos x) − μ η x⁴ (1 − cos x cosh x) = 0,
+          − η x³ (cosh x sin x + sinh x cos x) + μ η x⁴ (1 − cos x cosh x) = 0,
 
     which reduces to 1 + cos x cosh x = 0 (x = 1.8751, 4.6941, 7.8548, ...) without them.
     ω = (βL)² √(EI / (ρA L⁴)).
@@ -50,7 +50,7 @@ def clamped_free_beta_l(
     def f(x: float) -> float:
         c, s, ch, sh = math.cos(x), math.sin(x), math.cosh(x), math.sinh(x)
         val = 1 + c * ch + mu * x * (c * sh - s * ch) - eta * x**3 * (ch * s + sh * c) \
-            - mu * eta * x**4 * (1 - c * ch)
+            + mu * eta * x**4 * (1 - c * ch)
         return val / ch  # scaled: same roots, no overflow
 
     roots: list[float] = []

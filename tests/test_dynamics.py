@@ -1,0 +1,130 @@
+"""The mass matrix and velocity terms against independent computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from fem_model.arm import LinkSpec, build_arm
+from fem_model.beam import _GAUSS_W, _GAUSS_X
+from fem_model.dynamics import evaluate, kinetic_energy, mass_matrix, strain_energy
+from fem_model.shapes import link_points
+
+
+@pytest.fixture(scope="module")
+def arm():
+    links = [LinkSpec(1.2, 0.8, 2e11, 5.5e-8, n_elements=2, hub_mass_kg=0.3, hub_inertia_kg_m2=0.01),
+             LinkSpec(1.0, 0.6, 2e11, 5.5e-8, n_elements=3, hub_mass_kg=0.2, hub_inertia_kg_m2=0.02)]
+    return build_arm(links, payload_kg=0.5, payload_inertia_kg_m2=0.003)
+
+
+def _frames(arm, q):
+    """Joint origins and link angles by position-level kinematics (independent of the kernel)."""
+    origins, phis, phi = [q[:2]], [], 0.0
+    for i, s in enumerate(arm.links):
+        phi += q[arm.theta_index[i]]
+        phis.append(phi)
+        d = q[arm.link_flex_slice(i)]
+        c, sn = np.cos(phi), np.sin(phi)
+        origins.append(origins[-1] + np.array([c * s.length_m - sn * d[-2], sn * s.length_m + c * d[-2]]))
+        phi += d[-1]
+    phis.append(phi)
+    return origins, phis
+
+
+def kinetic_energy_by_quadrature(arm, q, qd, eps=1e-6):
+    """½ ∫ ρA |ṙ|² dx with ṙ from central differences of positions, plus hubs and payload."""
+    total = 0.0
+    for i, s in enumerate(arm.links):
+        le = s.length_m / s.n_elements
+        xf = np.concatenate([(e + 0.5 * (_GAUSS_X + 1)) * le for e in range(s.n_elements)]) / s.length_m
+        w = np.tile(0.5 * _GAUSS_W * le, s.n_elements)
+        v = (link_points(arm, q + eps * qd, xf)[i] - link_points(arm, q - eps * qd, xf)[i]) / (2 * eps)
+        total += 0.5 * s.mass_per_length_kg_m * np.sum(w * np.sum(v * v, axis=1))
+    op, pp = _frames(arm, q + eps * qd)
+    om, pm = _frames(arm, q - eps * qd)
+    for i, s in enumerate(arm.links):
+        v, w = (op[i] - om[i]) / (2 * eps), (pp[i] - pm[i]) / (2 * eps)
+        total += 0.5 * s.hub_mass_kg * v @ v + 0.5 * s.hub_inertia_kg_m2 * w**2
+    v, w = (op[-1] - om[-1]) / (2 * eps), (pp[-1] - pm[-1]) / (2 * eps)
+    return total + 0.5 * arm.payload_kg * v @ v + 0.5 * arm.payload_inertia_kg_m2 * w**2
+
+
+def test_kinetic_energy_matches_quadrature_of_differenced_positions(arm):
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q, qd = rng.normal(size=arm.n_q) * 0.3, rng.normal(size=arm.n_q)
+        # central differences: error O(eps²) ~ 1e-12 relative, quadrature exact
+        assert kinetic_energy(arm, q, qd) == pytest.approx(kinetic_energy_by_quadrature(arm, q, qd), rel=1e-8)
+
+
+def test_velocity_terms_match_finite_difference_lagrangian(arm):
+    """h = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q, from central differences of M(q)."""
+    rng = np.random.default_rng(2)
+    q, qd = rng.normal(size=arm.n_q) * 0.3, rng.normal(size=arm.n_q)
+    eps = 1e-6
+    m_dot = np.zeros((arm.n_q, arm.n_q))
+    d_t = np.zeros(arm.n_q)
+    for k in range(arm.n_q):
+        dq = np.zeros(arm.n_q)
+        dq[k] = eps
+        dm = (mass_matrix(arm, q + dq) - mass_matrix(arm, q - dq)) / (2 * eps)
+        m_dot += dm * qd[k]
+        d_t[k] = 0.5 * qd @ dm @ qd
+    h_fd = m_dot @ qd - d_t
+    h = evaluate(arm, q, qd)[1] - arm.stiffness_matrix() @ q
+    np.testing.assert_allclose(h, h_fd, atol=1e-7 * np.abs(h_fd).max())
+
+
+def test_end_effector_jacobian_and_bias_acceleration(arm):
+    rng = np.random.default_rng(3)
+    q, qd = rng.normal(size=arm.n_q) * 0.3, rng.normal(size=arm.n_q)
+    _, _, jac, ee = evaluate(arm, q, qd)
+    one = np.array([1.0])
+    np.testing.assert_allclose(ee[:2], link_points(arm, q, one)[-1][0], atol=1e-14)
+    eps = 1e-6
+    jac_fd = np.array([(link_points(arm, q + eps * e, one)[-1][0] - link_points(arm, q - eps * e, one)[-1][0])
+                       / (2 * eps) for e in np.eye(arm.n_q)]).T
+    np.testing.assert_allclose(jac, jac_fd, atol=1e-8)
+    jdot_qd = sum((evaluate(arm, q + eps * e, qd)[2] - evaluate(arm, q - eps * e, qd)[2]) / (2 * eps) * qd[k]
+                  for k, e in enumerate(np.eye(arm.n_q))) @ qd
+    np.testing.assert_allclose(ee[2:], jdot_qd, atol=1e-7)
+
+
+def test_mass_matrix_symmetric_positive_definite_along_a_path(case1_problem):
+    from dlcc.simulate import simulate
+
+    run = simulate(case1_problem, 0.5)
+    arm = case1_problem.arm_with_payload(0.5)
+    for q in run.q[:: len(run.q) // 40]:
+        m = mass_matrix(arm, q)
+        np.testing.assert_allclose(m, m.T, atol=1e-14)
+        assert np.linalg.eigvalsh(m).min() > 0.0
+
+
+def test_energy_is_conserved_with_zero_torque_fixed_base_and_no_damping(arm):
+    """Free vibration integrated by scipy (independent of the package's integrator)."""
+    n = arm.n_q
+    free = np.arange(2, n)
+
+    def rhs(t, y):
+        q = np.concatenate([[0.0, 0.0], y[: n - 2]])
+        qd = np.concatenate([[0.0, 0.0], y[n - 2:]])
+        m, bias, _, _ = evaluate(arm, q, qd)
+        qdd = np.linalg.solve(m[np.ix_(free, free)], -bias[free])
+        return np.concatenate([y[n - 2:], qdd])
+
+    rng = np.random.default_rng(4)
+    y0 = np.concatenate([rng.normal(size=n - 2) * 1e-3, rng.normal(size=n - 2)])
+    y0[arm.theta_index - 2] = [0.4, -0.9]
+
+    def energy(y):
+        q = np.concatenate([[0.0, 0.0], y[: n - 2]])
+        qd = np.concatenate([[0.0, 0.0], y[n - 2:]])
+        return kinetic_energy(arm, q, qd) + strain_energy(arm, q)
+
+    sol = solve_ivp(rhs, (0, 0.3), y0, method="DOP853", rtol=1e-11, atol=1e-13, dense_output=True)
+    e0 = energy(y0)
+    drift = max(abs(energy(sol.sol(t)) - e0) for t in np.linspace(0, 0.3, 31)) / e0
+    assert drift < 1e-8  # integration error at rtol 1e-11 over ~100 periods of the fastest mode
