@@ -1,0 +1,125 @@
+"""Closed-loop simulation: tracking, the rigid limit, the integrator, divergence."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from dlcc.control import closed_loop_step
+from dlcc.simulate import simulate
+from tests.conftest import case_dict, reduced_problem
+
+
+def test_joint_angles_follow_the_reference_exactly(case1_problem):
+    """Eq. 11 with zero initial error: θ − θ_d stays at integration round-off."""
+    run = simulate(case1_problem, 0.5)
+    err = run.q[:, case1_problem.arm.theta_index] - case1_problem.joint_ref[:, 0]
+    assert run.completed and np.abs(err).max() < 1e-7
+    assert run.peak_deviation_m > 1e-3  # the links do flex: the tip leaves the path
+
+
+def test_compiled_integrator_agrees_with_scipy_dop853():
+    p = reduced_problem("case1", duration_s=0.3)
+    run = simulate(p, 0.5)
+    plant = p.arm_with_payload(0.5)
+    n = plant.n_q
+    work = (np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)),
+            np.empty(4))
+    fl = plant.flexural_index.astype(np.int64)
+    ref = np.empty(12)
+
+    def rhs(t, y):
+        ref[:6] = p.base_path.at(t)
+        ref[6:] = p.reference.at(t).ravel()
+        return closed_loop_step(ref, y, 1.1, 0.1, plant.packed[-1], True, *plant.packed, fl, *work)[0]
+
+    sol = solve_ivp(rhs, (0, 0.3), np.concatenate([run.q[0, 2:], run.qd[0, 2:]]),
+                    method="DOP853", t_eval=p.t_s, rtol=1e-11, atol=1e-13)
+    # package default rtol 1e-7 vs scipy at 1e-11: states agree to ~1e-8 of their scale
+    np.testing.assert_allclose(run.q[:, 2:], sol.y[: n - 2].T, atol=1e-8)
+    np.testing.assert_allclose(run.qd[:, 2:], sol.y[n - 2:].T, atol=1e-5)
+
+
+def _rigid_two_link_torque(m1, m2, l1, l2, payload, th, thd, thdd, base_acc):
+    """Closed-form inverse dynamics of two uniform rigid rods with a tip mass on an accelerating base.
+
+    Link i: mass m_i, centre at l_i/2, inertia m_i l_i²/12 about it. The base acceleration
+    acts like a gravity field −a_b on every mass.
+    """
+    c2, s2 = np.cos(th[1]), np.sin(th[1])
+    i1, i2 = m1 * l1**2 / 12, m2 * l2**2 / 12
+    r2 = l2 / 2
+    m11 = i1 + m1 * (l1 / 2) ** 2 + i2 + m2 * (l1**2 + r2**2 + 2 * l1 * r2 * c2) \
+        + payload * (l1**2 + l2**2 + 2 * l1 * l2 * c2)
+    m12 = i2 + m2 * (r2**2 + l1 * r2 * c2) + payload * (l2**2 + l1 * l2 * c2)
+    m22 = i2 + m2 * r2**2 + payload * l2**2
+    hh = -(m2 * l1 * r2 + payload * l1 * l2) * s2
+    tau = np.array([m11 * thdd[0] + m12 * thdd[1] + hh * (2 * thd[0] * thd[1] + thd[1] ** 2),
+                    m12 * thdd[0] + m22 * thdd[1] - hh * thd[0] ** 2])
+    t1, t12 = th[0], th[0] + th[1]
+    # Jacobians of the mass centres (and the tip) times the base acceleration
+    j1 = np.array([[-l1 / 2 * np.sin(t1), 0], [l1 / 2 * np.cos(t1), 0]])
+    j2 = np.array([[-l1 * np.sin(t1) - r2 * np.sin(t12), -r2 * np.sin(t12)],
+                   [l1 * np.cos(t1) + r2 * np.cos(t12), r2 * np.cos(t12)]])
+    jt = np.array([[-l1 * np.sin(t1) - l2 * np.sin(t12), -l2 * np.sin(t12)],
+                   [l1 * np.cos(t1) + l2 * np.cos(t12), l2 * np.cos(t12)]])
+    return tau + (m1 * j1.T + m2 * j2.T + payload * jt.T) @ base_acc
+
+
+def test_rigid_limit_matches_closed_form_rigid_inverse_dynamics():
+    """Stiffer links: torques converge to rigid-link inverse dynamics.
+
+    On a rest-to-rest quintic motion the start excites ringing through the jerk only, so the
+    flexible-minus-rigid torque falls like the vibration amplitude, ∝ 1/ω ∝ 1/√EI.
+    """
+    from dlcc.case import parse_case
+    from dlcc.problem import build_problem
+
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 1.0
+    data["path"]["base"] = {"type": "segment", "start": [0.0, 0.0], "end": [0.3, 0.1],
+                            "profile": {"type": "quintic"}}
+    data["path"]["end_effector"] = {"type": "segment", "start": [1.5, 0.3], "end": [1.2, 1.0],
+                                    "profile": {"type": "quintic"}}
+    errors = []
+    for stiffening in (10.0, 100.0):
+        d = copy.deepcopy(data)
+        for lk in d["links"]:
+            lk["youngs_modulus_pa"] *= stiffening
+        p = build_problem(parse_case(d))
+        run = simulate(p, 0.5)
+        rigid = np.array([_rigid_two_link_torque(0.96, 0.96, 1.2, 1.2, 0.5, r[0], r[1], r[2], b[4:6])
+                          for r, b in zip(p.joint_ref, p.base_ref)])
+        errors.append(np.abs(run.torque_nm - rigid).max() / np.abs(rigid).max())
+    assert errors[1] < 0.02  # measured 0.0127
+    assert errors[0] / errors[1] > 2.5  # √10 = 3.16 expected, measured 3.2
+
+
+def test_divergence_is_reported_with_time_and_link_never_nan():
+    p = reduced_problem("case1", duration_s=0.5, simulation={"divergence_deflection_fraction": 1e-5})
+    run = simulate(p, 0.5)
+    assert run.status == "diverged"
+    assert "link" in run.message and "t = " in run.message and "exceeds" in run.message
+    assert len(run.t_s) < len(p.t_s) and np.all(np.isfinite(run.torque_nm))
+
+
+def test_mismatched_controller_equals_nominal_when_payloads_match():
+    p = reduced_problem("case1", duration_s=0.3)
+    a = simulate(p, 0.5)
+    b = simulate(p, 0.5, controller_payload_kg=0.5)
+    np.testing.assert_array_equal(a.torque_nm, b.torque_nm)
+    c = simulate(p, 0.5, controller_payload_kg=0.45)  # controller underestimates the load: joints drift
+    err = np.abs(c.q[:, p.arm.theta_index] - p.joint_ref[:, 0]).max()
+    assert err > 1e-5 and c.completed
+
+
+def test_base_force_is_the_arm_reaction_plus_base_mass():
+    p = reduced_problem("case1", duration_s=0.3)
+    heavy = dataclasses.replace(p, arm=dataclasses.replace(p.arm, base_mass_kg=10.0))
+    a, b = simulate(p, 0.5), simulate(heavy, 0.5, arm=dataclasses.replace(p.arm_with_payload(0.5),
+                                                                           base_mass_kg=10.0))
+    np.testing.assert_allclose(b.base_force_n - a.base_force_n, 10.0 * p.base_ref[:, 4:6], atol=1e-9)
