@@ -6,7 +6,6 @@ import copy
 import dataclasses
 
 import numpy as np
-import pytest
 from scipy.integrate import solve_ivp
 
 from dlcc.control import closed_loop_step

@@ -1,0 +1,89 @@
+"""DLCC coefficients against hand computations, and the exact search on a known margin."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dlcc.capacity import exact_capacity, load_coefficients, verify
+from dlcc.simulate import SimulationResult
+from tests.conftest import reduced_problem
+
+
+def _run(payload, dev, tau, rate=None, k1=10.0, k2=1.0):
+    tau = np.asarray(tau, dtype=float)
+    m, n = tau.shape
+    rate = np.zeros((m, n)) if rate is None else np.asarray(rate, dtype=float)
+    t = np.linspace(0.0, 1.0, m)
+    tip = np.stack([np.asarray(dev, dtype=float), np.zeros(m)], axis=1)
+    zeros = np.zeros((m, 2))
+    return SimulationResult("completed", "", payload, payload, t, np.zeros((m, 2 + n)), np.zeros((m, 2 + n)),
+                            np.zeros((m, 2 + n)), tau, k1 - k2 * rate, -k1 - k2 * rate, tip, zeros, zeros)
+
+
+def test_coefficients_match_a_hand_computation():
+    # three path points, two joints; U± = ±10 − 1·θ̇
+    nl = _run(0.0, [0.001, 0.004, 0.002], [[1.0, 2.0], [2.0, -1.0], [0.0, 0.0]])
+    e = _run(0.5, [0.002, 0.006, 0.005], [[3.0, 3.0], [1.0, -2.0], [0.0, 4.0]], rate=[[0, 0], [2, 0], [0, 0]])
+    c = load_coefficients(nl, e, accuracy_bound_m=0.03, initial_payload_kg=0.5)
+    # eq. 12: denominator max Def_e − max Def_nl = 0.006 − 0.004 = 0.002
+    assert c.accuracy_denominator_m == pytest.approx(0.002)
+    np.testing.assert_allclose(c.accuracy, [(0.03 - 0.002) / 0.002, (0.03 - 0.006) / 0.002,
+                                            (0.03 - 0.005) / 0.002])
+    # eq. 15–17, joint 1 at j = 0: τ_e = 2 > 0, τ⁺ = 10 − 3 = 7 → 3.5
+    # joint 1 at j = 1: τ_e = −1 < 0, U⁻ = −10 − 2 = −12, τ⁻ = −12 − 1 = −13 → 13 (sign-correct)
+    # joint 2 at j = 1: τ_e = −1, τ⁻ = −10 + 2 = −8 → 8;  at j = 2: τ_e = 4, τ⁺ = 10 − 4 = 6 → 1.5
+    assert c.torque[0, 0] == pytest.approx(3.5)
+    assert c.torque[1, 0] == pytest.approx(13.0)
+    assert c.torque[1, 1] == pytest.approx(8.0)
+    assert c.torque[2, 1] == pytest.approx(1.5)
+    assert c.torque[2, 0] == np.inf  # τ_e = 0: the load does not load this joint here
+    # as printed, eq. 16 takes τ⁺ = U⁺ − τ = 8 − 1 = 7 with τ_e = −1 → −7
+    assert c.torque_as_printed[1, 0] == pytest.approx(-7.0)
+    assert c.coefficient == pytest.approx(1.5)
+    assert c.binding.constraint == "torque" and c.binding.joint == 2 and c.binding.time_s == 1.0
+    assert c.dlcc_as_printed_kg == pytest.approx(0.75)
+    assert c.dlcc_additional_kg == pytest.approx(1.25)
+
+
+def test_accuracy_binds_and_non_positive_denominator_is_unbounded():
+    nl = _run(0.0, [0.01, 0.02], [[1.0], [1.0]])
+    e = _run(0.5, [0.015, 0.025], [[1.1], [1.1]])
+    c = load_coefficients(nl, e, 0.03, 0.5)
+    assert c.binding.constraint == "accuracy" and c.coefficient == pytest.approx(1.0)
+    e2 = _run(0.5, [0.015, 0.019], [[1.1], [1.1]])  # the load lowers the peak deviation
+    c2 = load_coefficients(nl, e2, 0.03, 0.5)
+    assert c2.accuracy_unbounded and np.all(np.isinf(c2.accuracy)) and c2.binding.constraint == "torque"
+
+
+def test_verify_margins():
+    r = _run(1.0, [0.01, 0.02], [[5.0, -9.0], [2.0, 0.0]], rate=[[0, 1.5], [0, 0]])
+    v = verify(r, 0.03)
+    # joint 2 at t0: |τ + k2 θ̇| / k1 = |−9 + 1.5| / 10 = 0.75
+    np.testing.assert_allclose(v.peak_torque_usage, [0.5, 0.75])
+    assert v.margin == pytest.approx(0.25) and v.feasible and v.binding.joint == 2
+
+
+def test_exact_search_finds_a_known_capacity_to_tolerance():
+    """A synthetic plant whose torque grows linearly with the payload: capacity 2.345 kg."""
+    p = reduced_problem("case1", duration_s=0.2)
+
+    def runner(m):
+        return _run(m, [0.0, 0.0], [[1.0 + 3.0 * m, 0.0], [0.0, 0.0]], k1=1.0 + 3.0 * 2.345, k2=0.0)
+
+    found = exact_capacity(p, guess_kg=0.5, tolerance_kg=1e-3, run=runner)
+    assert found.status == "found"
+    assert found.payload_kg <= 2.345 < found.upper_kg and found.upper_kg - found.payload_kg <= 1e-3
+    assert len(found.evaluations) < 20
+
+
+def test_exact_capacity_brackets_the_feasibility_boundary_of_the_real_model():
+    """The search's contract on a real closed loop: feasible at the result, infeasible just above."""
+    from dlcc.simulate import simulate
+
+    p = reduced_problem("case2", duration_s=3.25)
+    found = exact_capacity(p, guess_kg=1.0)
+    assert found.status == "found" and found.upper_kg - found.payload_kg <= 1e-3
+    bound = p.case.dlcc.accuracy_bound_m
+    assert verify(simulate(p, found.payload_kg), bound).feasible
+    assert not verify(simulate(p, found.upper_kg), bound).feasible

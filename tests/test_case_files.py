@@ -1,0 +1,61 @@
+"""Case files: the shipped ones load; bad ones give one message naming the field and value."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from dlcc.case import load_case, parse_case
+from fem_model.errors import CaseFileError
+from tests.conftest import case_dict
+
+
+@pytest.mark.parametrize("name", ["case1", "case2", "case3"])
+def test_shipped_cases_load(name):
+    case, text = load_case(name)
+    assert case.name == name and "[[links]]" in text
+
+
+def _bad(mutate) -> str:
+    data = copy.deepcopy(case_dict("case1"))
+    mutate(data)
+    with pytest.raises(CaseFileError) as err:
+        parse_case(data, "'bad.toml'")
+    return str(err.value)
+
+
+def test_missing_field_is_named():
+    msg = _bad(lambda d: d["links"][1].pop("area_moment_m4"))
+    assert "links[1].area_moment_m4" in msg and "Field required" in msg
+
+
+def test_invalid_value_is_named_with_the_value():
+    msg = _bad(lambda d: d["links"][0].update(length_m=-1.2))
+    assert "links[0].length_m" in msg and "greater than 0" in msg and "-1.2" in msg
+
+
+def test_unknown_key_is_rejected():
+    msg = _bad(lambda d: d["dlcc"].update(acuracy_bound_m=0.01))
+    assert "dlcc.acuracy_bound_m" in msg and "Extra inputs" in msg
+
+
+def test_bad_path_function_type():
+    msg = _bad(lambda d: d["path"]["end_effector"].update(y={"type": "spline", "points": [1, 2]}))
+    assert "path.end_effector" in msg and "'polynomial', 'sinusoid' or 'sum'" in msg
+
+
+def test_end_effector_path_needs_two_links():
+    msg = _bad(lambda d: d["links"].append(copy.deepcopy(d["links"][0])))
+    assert "needs exactly 2 links" in msg
+
+
+def test_toml_syntax_error_and_missing_file(tmp_path):
+    f = tmp_path / "broken.toml"
+    f.write_text("name = 'x'\n[links\n")
+    with pytest.raises(CaseFileError, match="is not valid TOML"):
+        load_case(f)
+    with pytest.raises(CaseFileError, match="does not exist"):
+        load_case(tmp_path / "nope.toml")
+    with pytest.raises(CaseFileError, match="give a .toml path or one of: case1, case2, case3"):
+        load_case("case9")

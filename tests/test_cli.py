@@ -1,0 +1,58 @@
+"""The dlcc command as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tomllib
+
+from dlcc.case import resolve_case_path
+
+
+def _write_short_case(tmp_path, duration_s=0.4):
+    """case1 with a short path, written as TOML by hand (no extra dependency)."""
+    src = resolve_case_path("case1").read_text()
+    src = src.replace("duration_s = 2.0", f"duration_s = {duration_s}")
+    assert tomllib.loads(src)["path"]["duration_s"] == duration_s
+    f = tmp_path / "short.toml"
+    f.write_text(src)
+    return f
+
+
+def _dlcc(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "dlcc.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def test_run_writes_result_json_and_figures(tmp_path):
+    case = _write_short_case(tmp_path)
+    out = tmp_path / "out"
+    proc = _dlcc("run", case, "--out", out)
+    assert proc.returncode in (0, 1), proc.stderr
+    res = json.loads((out / "result.json").read_text())
+    for key in ("case", "dlcc_kg", "dlcc_total_kg", "dlcc_additional_kg", "load_coefficient", "binding",
+                "exact_dlcc_kg", "verification", "timing_s"):
+        assert key in res
+    assert res["binding"]["constraint"] in ("torque", "accuracy")
+    assert res["dlcc_additional_kg"] == res["dlcc_kg"] + res["initial_payload_kg"]
+    assert {"payload_kg", "peak_deviation_m", "peak_torque_usage", "feasible"} <= set(res["verification"])
+    for fig in ("path", "deviation", "flexural", "coefficients", "torque_joint1", "torque_joint2"):
+        assert (out / f"{fig}.png").stat().st_size > 10_000
+    assert "exact DLCC" in proc.stdout
+
+
+def test_modes_json():
+    proc = _dlcc("modes", "case1", "--json")
+    res = json.loads(proc.stdout)
+    assert len(res["locked_joints_hz"]) == 4
+    lk = res["links_clamped_free"][0]
+    assert abs(lk["fe_hz"][0] / lk["euler_bernoulli_hz"][0] - 1) < 0.005
+
+
+def test_bad_case_is_one_message_without_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_write_short_case(tmp_path).read_text().replace("length_m = 1.2", "length_m = -1.2", 1))
+    proc = _dlcc("run", bad, "--out", tmp_path / "o")
+    assert proc.returncode == 2
+    assert "links[0].length_m" in proc.stderr and "Traceback" not in proc.stderr
