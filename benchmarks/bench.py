@@ -1,0 +1,74 @@
+"""Wall-time benchmark and convergence study (not a test: run by hand, report the figures).
+
+    python benchmarks/bench.py            # timings of one simulation and of `dlcc run` per case
+    python benchmarks/bench.py --convergence   # tolerance and element-count convergence of case 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+
+from dlcc.capacity import verify
+from dlcc.case import load_case
+from dlcc.problem import build_problem
+from dlcc.simulate import simulate
+from dlcc.study import run_study
+
+
+def _time(fn, repeat: int) -> tuple[float, float]:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times), statistics.median(times)
+
+
+def timings() -> None:
+    for name in ("case1", "case2", "case3"):
+        case, text = load_case(name)
+        problem = build_problem(case, text)
+        simulate(problem, 0.5)  # compile / warm the numba cache
+        best, med = _time(lambda p=problem: simulate(p, case.dlcc.initial_payload_kg), 5)
+        r = simulate(problem, case.dlcc.initial_payload_kg)
+        study_best, study_med = _time(lambda p=problem: run_study(p, exact=True), 3)
+        s = run_study(problem, exact=True)
+        n_sims = len(s.runs) - 1 + (len(s.exact.evaluations) if s.exact else 0)
+        print(f"{name}: one simulation {best:.3f} s (median {med:.3f}), {r.n_rhs} rhs evaluations, "
+              f"{case.path.duration_s} s simulated; full study {study_best:.2f} s (median {study_med:.2f}) "
+              f"with {n_sims} simulations")
+
+
+def convergence() -> None:
+    case, text = load_case("case1")
+    problem = build_problem(case, text)
+    print("tolerance study, case 1, payload 0.5 kg (reference rtol 1e-11):")
+    ref = None
+    for rtol in (1e-11, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5):
+        sim = case.simulation.model_copy(update={"rtol": rtol, "atol": rtol * 1e-2})
+        p = dataclasses.replace(problem, case=case.model_copy(update={"simulation": sim}))
+        r = simulate(p, 0.5)
+        ref = ref or r
+        print(f"  rtol {rtol:.0e}: {r.wall_time_s:.3f} s, peak deviation {r.peak_deviation_m:.9f} m, "
+              f"max |Δτ| {abs(r.torque_nm - ref.torque_nm).max():.2e} N·m, peak usage "
+              f"{r.torque_usage.max(axis=0).round(7).tolist()}")
+    print("element-count study, case 1 (exact DLCC and peak deviation at 0.5 kg):")
+    for ne in (1, 2, 4):
+        p = build_problem(case, text, n_elements=ne)
+        t = time.perf_counter()
+        s = run_study(p, exact=True)
+        v = verify(s.runs["initial_load"], case.dlcc.accuracy_bound_m)
+        print(f"  {ne} element(s)/link: C = {s.coefficients.coefficient:.4f}, C m_e = "
+              f"{s.coefficients.dlcc_as_printed_kg:.4f} kg, exact = {s.exact.payload_kg:.4f} kg, "
+              f"peak deviation {v.peak_deviation_m * 1e3:.4f} mm, usage {[round(u, 4) for u in v.peak_torque_usage]}"
+              f", {time.perf_counter() - t:.1f} s")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--convergence", action="store_true")
+    args = ap.parse_args()
+    convergence() if args.convergence else timings()
