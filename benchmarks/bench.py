@@ -32,7 +32,8 @@ def timings() -> None:
         case, text = load_case(name)
         problem = build_problem(case, text)
         simulate(problem, 0.5)  # compile / warm the numba cache
-        best, med = _time(lambda p=problem: simulate(p, case.dlcc.initial_payload_kg), 5)
+        m_e = case.dlcc.initial_payload_kg
+        best, med = _time(lambda p=problem, m=m_e: simulate(p, m), 5)
         r = simulate(problem, case.dlcc.initial_payload_kg)
         study_best, study_med = _time(lambda p=problem: run_study(p, exact=True), 3)
         s = run_study(problem, exact=True)
