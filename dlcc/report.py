@@ -112,14 +112,16 @@ def summary_table(res: dict) -> str:
         ("binding (paper method)", _binding_text(res["binding"])),
     ]
     v = res["verification"]
+    if res["dlcc_kg"] < 0:
+        rows.append(("verification", "at 0 kg: C < 0, the initial load already violates a constraint"))
     if v.get("feasible") is not None:
-        rows.append(("verification at C m_e",
+        rows.append((f"verification at C m_e ({v['payload_kg']:.4g} kg)",
                      f"{'feasible' if v['feasible'] else 'INFEASIBLE'}, peak deviation "
                      f"{_num(v['peak_deviation_m'])} m, torque usage "
                      + "/".join(f"{u:.3f}" for u in v["peak_torque_usage"])))
     va = res["verification_additional"]
     if va.get("feasible") is not None:
-        rows.append(("verification at (1 + C) m_e",
+        rows.append((f"verification at (1 + C) m_e ({va['payload_kg']:.4g} kg)",
                      f"{'feasible' if va['feasible'] else 'INFEASIBLE'}, peak deviation "
                      f"{_num(va['peak_deviation_m'])} m, torque usage "
                      + "/".join(f"{u:.3f}" for u in va["peak_torque_usage"])))
