@@ -101,6 +101,13 @@ def hermite5(t, t_nodes, f0, f1, f2, out):
 
 
 @njit(cache=True)
+def _work_arrays(n):
+    """Scratch arrays of :func:`dlcc.control.closed_loop_step` for n generalized coordinates."""
+    return (np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)),
+            np.empty(4))
+
+
+@njit(cache=True)
 def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
     """Fill t_ref = [base x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at time t."""
     hermite5(t, t_nodes, f0, f1, f2, interp)
@@ -151,13 +158,7 @@ def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_st
     n = y0.shape[0] // 2 + 2
     ny = y0.shape[0]
     n_j = th_idx.shape[0]
-    q = np.empty(n)
-    qd = np.empty(n)
-    qdd = np.empty(n)
-    mass = np.empty((n, n))
-    bias = np.empty(n)
-    jac = np.empty((2, n))
-    ee = np.empty(4)
+    q, qd, qdd, mass, bias, jac, ee = _work_arrays(n)
     interp = np.empty((3, 2 + n_j))
     t_ref = np.empty(6 + 3 * n_j)
     k_st = np.empty((7, ny))
@@ -248,14 +249,8 @@ def closed_loop_outputs(states, t_ref_rows, lam1, lam2, ctrl_payload, matched, s
                         cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, base_mass,
                         q_out, qd_out, qdd_out, tau_out, tip_out, force_out):
     """τ, q, q̇, q̈, tip position and base force at each output sample."""
+    q, qd, qdd, mass, bias, jac, ee = _work_arrays(q_out.shape[1])
     n = q_out.shape[1]
-    q = np.empty(n)
-    qd = np.empty(n)
-    qdd = np.empty(n)
-    mass = np.empty((n, n))
-    bias = np.empty(n)
-    jac = np.empty((2, n))
-    ee = np.empty(4)
     for i in range(states.shape[0]):
         _, tau = closed_loop_step(t_ref_rows[i], states[i], lam1, lam2, ctrl_payload, matched, scal, a,
                                   b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
