@@ -54,15 +54,16 @@ def sample_reference(base: PlanarPath, reference: JointReference, t_s: np.ndarra
             np.concatenate([b[:, 4:6], j[:, 2]], axis=1))
 
 
-def _segments(base: PlanarPath, reference: JointReference, t: np.ndarray,
+def _segments(base: PlanarPath, reference: JointReference, t: np.ndarray, grid: tuple,
               breaks: tuple[float, ...]) -> tuple[ReferenceSegment, ...]:
+    """Cut the grid samples at the breakpoints; only the one-sided end samples are evaluated anew."""
     edges = [float(t[0]), *breaks, float(t[-1])]
     out = []
     for a, b in zip(edges[:-1], edges[1:], strict=True):
-        inner = t[(t > a) & (t < b)]
-        nodes = np.concatenate([[np.nextafter(a, b)], inner, [np.nextafter(b, a)]])
-        v, r, acc = sample_reference(base, reference, nodes)
-        nodes[0], nodes[-1] = a, b
+        inner = (t > a) & (t < b)
+        ends = sample_reference(base, reference, np.array([np.nextafter(a, b), np.nextafter(b, a)]))
+        v, r, acc = (np.concatenate([e[:1], g[inner], e[1:]]) for e, g in zip(ends, grid, strict=True))
+        nodes = np.concatenate([[a], t[inner], [b]])
         out.append(ReferenceSegment(a, b, nodes, v, r, acc))
     return tuple(out)
 
@@ -180,10 +181,9 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
     step = case.simulation.output_step_s
     n_out = max(2, int(round(duration / step)) + 1)
     t = np.linspace(0.0, duration, n_out)
-    base_ref = base.sample(t)
-    base_arr = np.stack([base_ref[0][:, 0], base_ref[0][:, 1], base_ref[1][:, 0], base_ref[1][:, 1],
-                         base_ref[2][:, 0], base_ref[2][:, 1]], axis=1)
-    joint_ref = reference.sample(t)  # raises on an unreachable or singular point
+    grid = sample_reference(base, reference, t)  # raises on an unreachable or singular point
+    base_arr = np.concatenate([g[:, :2] for g in grid], axis=1)
+    joint_ref = np.stack([g[:, 2:] for g in grid], axis=1)
     if ee is not None:
         desired = ee.sample(t)[0]
     else:
@@ -192,6 +192,6 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
     breaks = tuple(b for b in reference.breakpoints() if 0.0 < b < duration)
     k1 = np.array([lk.motor.stall_torque_nm for lk in case.links])
     k2 = np.array([lk.motor.speed_coefficient_nm_s_rad for lk in case.links])
-    segments = _segments(base, reference, t, breaks)
+    segments = _segments(base, reference, t, grid, breaks)
     return Problem(case, case_text, arm, base, ee, reference, k1, k2, t, base_arr, joint_ref,
                    desired, breaks, segments)

@@ -214,11 +214,6 @@ def mass_matrix(model: ArmModel, q: np.ndarray) -> np.ndarray:
     return evaluate(model, q, np.zeros(model.n_q))[0]
 
 
-def end_effector_position(model: ArmModel, q: np.ndarray) -> np.ndarray:
-    """Position of the last link's deformed tip [m], shape (2,)."""
-    return evaluate(model, q, np.zeros(model.n_q))[3][:2]
-
-
 def kinetic_energy(model: ArmModel, q: np.ndarray, qd: np.ndarray) -> float:
     """½ q̇ᵀ M q̇ [J]."""
     mass = mass_matrix(model, q)

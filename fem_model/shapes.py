@@ -46,7 +46,3 @@ def link_points(model: ArmModel, q: np.ndarray, x_fraction: np.ndarray) -> list[
         phi += delta[-1]
     return out
 
-
-def tip_position(model: ArmModel, q: np.ndarray) -> np.ndarray:
-    """Deformed tip of the last link [m], shape (2,)."""
-    return link_points(model, q, np.array([1.0]))[-1][0]
