@@ -32,6 +32,21 @@ def _parser() -> argparse.ArgumentParser:
                      help="finite elements per link (overrides the case file)")
     run.add_argument("--no-exact", action="store_true", help="skip the exact capacity search")
     run.add_argument("--no-plots", action="store_true", help="do not write figures")
+    run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log DIR/run.mcap")
+    replay = sub.add_parser(
+        "replay", help="read an MCAP run log: summary, figures, resimulation, overlay of two logs",
+        description="List a log's channels, message counts, duration and recorded summary, and regenerate "
+                    "the figures from the log alone into DIR. With --resimulate, re-run every logged run from "
+                    "the embedded case and print the largest difference from the logged signals. With two "
+                    "logs, overlay their tip deviations (DIR/deviation_overlay.png) and print the difference.")
+    replay.add_argument("logs", nargs="+", type=Path, metavar="LOG.mcap", help="one or two log files")
+    replay.add_argument("--out", type=Path, default=None, help="folder for figures (default: LOG folder/replay)")
+    replay.add_argument("--resimulate", action="store_true", help="re-run from the embedded case and compare")
+    export = sub.add_parser("export", help="write one CSV per channel of an MCAP run log",
+                            description="Write one CSV file per channel of the log into DIR (column log_time_s, "
+                                        "then the flattened message fields).")
+    export.add_argument("log", type=Path, metavar="LOG.mcap")
+    export.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
     modes = sub.add_parser(
         "modes", help="natural frequencies of the arm with its joints locked",
         description="Natural frequencies (Hz) of the arm linearized at the initial configuration of "
@@ -48,6 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "replay":
+            return _replay(args)
+        if args.command == "export":
+            return _export(args)
         return _modes(args)
     except DlccError as err:
         print(f"dlcc: error: {err}", file=sys.stderr)
@@ -78,25 +97,90 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or Path("out") / problem.name
     bar = tqdm(desc=f"{problem.name}: simulations", unit="sim", delay=1.0, leave=False,
                disable=None)
+    log = None if args.no_log else _open_log(problem, out, args.elements)
 
     def progress(label: str, r) -> None:
         bar.set_postfix_str(f"{label} {r.payload_kg:.3f} kg")
         bar.update()
+        if log is not None and not label.startswith("exact_search"):
+            log.add_run(label, r)
 
     try:
         study = run_study(problem, exact=not args.no_exact, on_simulation=progress)
+    except BaseException as err:
+        if log is not None:
+            log.close("failed", str(err))
+        raise
     finally:
         bar.close()
     res = result_dict(study)
     path = write_result(study, out)
+    if log is not None:
+        if "exact_dlcc" in study.runs:
+            log.add_run("exact_dlcc", study.runs["exact_dlcc"])
+        log.add_coefficients(study.coefficients)
+        log.close("completed", summary=res)
     print(summary_table(res))
-    print(f"wrote {path}")
+    print(f"wrote {path}" + (f" and the run log {log.path}" if log is not None else ""))
     if not args.no_plots:
         from dlcc.plots import plot_study
 
         files = plot_study(study, out)
         print(f"wrote {len(files)} figures to {out}/ ({time.perf_counter() - t0:.1f} s in all)")
     return 0 if study.status == "ok" else 1
+
+
+def _open_log(problem, out: Path, elements: int | None):
+    from dlcc.runlog import RunLog
+
+    sim = problem.case.simulation
+    settings = {"integrator": "Dormand-Prince 5(4), compiled, dense output", "rtol": sim.rtol,
+                "atol": sim.atol, "output_step_s": sim.output_step_s,
+                "divergence_deflection_fraction": sim.divergence_deflection_fraction,
+                "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links]}
+    return RunLog(out / "run.mcap", "analytic", problem.name, problem.case_text, problem.arm, settings)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from dlcc.replay import describe, overlay, read_log, replot, resimulate
+
+    if len(args.logs) > 2:
+        raise DlccError(f"replay takes one or two logs, got {len(args.logs)}")
+    logs = [read_log(p) for p in args.logs]
+    out = args.out or args.logs[0].parent / "replay"
+    for log in logs:
+        print(describe(log))
+    if len(logs) == 2:
+        stats = overlay(logs[0], logs[1], out)
+        print(f"deviation difference (A = {args.logs[0]}, B = {args.logs[1]}):")
+        for label, s in stats.items():
+            print(f"  {label}: peak A {s['peak_deviation_a_m']:.4g} m, peak B {s['peak_deviation_b_m']:.4g} m, "
+                  f"max |A - B| {s['max_difference_m']:.3g} m, RMS {s['rms_difference_m']:.3g} m, "
+                  f"NRMSE {s['deviation_nrmse']:.3g}")
+        print(f"wrote {out / 'deviation_overlay.png'}")
+    else:
+        files = replot(logs[0], out)
+        print(f"wrote {len(files)} figures from the log to {out}/")
+    if args.resimulate:
+        for log in logs:
+            diffs = resimulate(log)
+            print(f"resimulation of {log.path} from its embedded case (largest |logged - new|):")
+            for label, d in diffs.items():
+                print(f"  {label}: theta {d['theta_rad']:.3g} rad, flexural {d['flexural']:.3g}, "
+                      f"torque {d['torque_nm']:.3g} N·m, tip {d['tip_m']:.3g} m, base force "
+                      f"{d['base_force_n']:.3g} N over {d['samples_compared']} samples")
+    return 1 if any(log.error for log in logs) else 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from dlcc.replay import export_csv, read_log
+
+    log = read_log(args.log)
+    if log.error:
+        print(f"dlcc: warning: {log.error}", file=sys.stderr)
+    files = export_csv(log, args.csv)
+    print(f"wrote {len(files)} CSV files to {args.csv}/")
+    return 1 if log.error else 0
 
 
 def _modes(args: argparse.Namespace) -> int:

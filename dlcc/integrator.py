@@ -13,6 +13,9 @@ magnitude. So the loop runs in numba:
   O(h⁶) in f and O(h⁴) in f̈ — about 1e-10 relative at the 0.5 ms default
   spacing for the paper's paths (tested). Samples sit on both sides of every
   time where the reference acceleration jumps, and integration restarts there.
+
+Both loops release the GIL (``nogil``), so a run log can be encoded in another
+thread while the next simulation runs (:mod:`dlcc.runlog`).
 """
 
 from __future__ import annotations
@@ -120,7 +123,7 @@ def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
             t_ref[6 + r * n_j + j] = interp[r, 2 + j]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_steps,
               lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip, slope, nf,
               th_idx, fl_idx, payload, fl_all, tip_state_idx, tip_limit_m, y_out):
@@ -244,7 +247,7 @@ def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_st
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def closed_loop_outputs(states, t_ref_rows, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff,
                         cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, base_mass,
                         q_out, qd_out, qdd_out, tau_out, tip_out, force_out):

@@ -22,6 +22,11 @@ def _label(study: StudyResult, key: str) -> str:
     return f"{_STYLE[key][0]}, {study.runs[key].payload_kg:.3f} kg"
 
 
+def _reference_run(study: StudyResult, prefer: str = "initial_load"):
+    """The run whose desired path and bounds a figure draws (any run when that one is missing)."""
+    return study.runs.get(prefer) or study.runs.get("initial_load") or next(iter(study.runs.values()))
+
+
 def _runs(study: StudyResult, keys: tuple[str, ...]):
     for k in keys:
         r = study.runs.get(k)
@@ -30,10 +35,17 @@ def _runs(study: StudyResult, keys: tuple[str, ...]):
 
 
 def plot_study(study: StudyResult, out_dir: Path) -> list[Path]:
-    """Write all figures of a study into ``out_dir``; returns the files written."""
+    """Write all figures of a study into ``out_dir``; returns the files written.
+
+    Works on partial studies too (a replayed truncated log): figures whose data is
+    missing are skipped.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = [_path(study, out_dir), _deviation(study, out_dir), _flexural(study, out_dir),
-             _coefficients(study, out_dir)]
+    if not study.runs:
+        return []
+    files = [_path(study, out_dir), _deviation(study, out_dir), _flexural(study, out_dir)]
+    if study.coefficients is not None:
+        files.append(_coefficients(study, out_dir))
     files += [_torque(study, out_dir, j) for j in range(study.problem.arm.n_links)]
     plt.close("all")
     return files
@@ -49,7 +61,7 @@ def _save(fig, path: Path) -> Path:
 def _path(study: StudyResult, out: Path) -> Path:
     """Figs. 4, 11, 16, 20, 26: desired and actual end-effector path."""
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    r0 = study.runs["initial_load"]
+    r0 = _reference_run(study)
     ax.plot(*r0.desired_tip_m.T, "k-", lw=2.5, alpha=0.35, label="desired")
     for k, r in _runs(study, ("initial_load", "exact_dlcc", "paper_dlcc")):
         ax.plot(*r.tip_m.T, color=_STYLE[k][1], ls=_STYLE[k][2], lw=1, label=_label(study, k))
@@ -84,7 +96,7 @@ def _torque(study: StudyResult, out: Path, j: int) -> Path:
     for k, r in _runs(study, ("no_load", "initial_load", "paper_dlcc", "exact_dlcc")):
         ax.plot(r.t_s, r.torque_nm[:, j], color=_STYLE[k][1], ls=_STYLE[k][2], lw=1,
                 label=_label(study, k))
-    ref = study.runs.get("exact_dlcc") or study.runs["initial_load"]
+    ref = _reference_run(study, prefer="exact_dlcc")
     ax.plot(ref.t_s, ref.upper_bound_nm[:, j], "k--", lw=0.8, label="U⁺, U⁻ (eq. 14)")
     ax.plot(ref.t_s, ref.lower_bound_nm[:, j], "k--", lw=0.8)
     ax.set_xlabel("t [s]")

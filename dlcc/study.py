@@ -37,6 +37,7 @@ class StudyResult:
         ``no_load``, ``initial_load``, ``paper_dlcc`` (eq. 19 as printed),
         ``paper_dlcc_additional`` and, with the exact search, ``exact_dlcc``.
     coefficients : LoadCoefficients
+        (None only in a study rebuilt from a truncated log.)
     verification : Verification
         At the eq.-19-as-printed payload (the paper's section 5-1 check).
     verification_additional : Verification

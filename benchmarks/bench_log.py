@@ -1,0 +1,58 @@
+"""Cost of the MCAP run log on a whole case-1 study (not a test: run by hand).
+
+    python benchmarks/bench_log.py [CASE] [--repeat N]
+
+Alternates studies with and without the log (the log includes its final drain
+and file close) and prints best and median times of each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from dlcc.case import load_case
+from dlcc.problem import build_problem
+from dlcc.report import result_dict
+from dlcc.runlog import RunLog
+from dlcc.study import run_study
+
+
+def logged_study(problem, text: str, path: Path) -> None:
+    log = RunLog(path, "analytic", problem.name, text, problem.arm, {})
+    study = run_study(problem, on_simulation=lambda label, r: label.startswith("exact_search")
+                      or log.add_run(label, r))
+    log.add_run("exact_dlcc", study.runs["exact_dlcc"])
+    log.add_coefficients(study.coefficients)
+    log.close("completed", summary=result_dict(study))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("case", nargs="?", default="case1")
+    ap.add_argument("--repeat", type=int, default=7)
+    args = ap.parse_args()
+    case, text = load_case(args.case)
+    problem = build_problem(case, text)
+    run_study(problem)  # warm up
+    plain, logged = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            run_study(problem)
+            plain.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            logged_study(problem, text, Path(tmp) / "run.mcap")
+            logged.append(time.perf_counter() - t)
+        size = (Path(tmp) / "run.mcap").stat().st_size
+    for name, xs in (("without log", plain), ("with log", logged)):
+        print(f"{name}: best {min(xs):.3f} s, median {statistics.median(xs):.3f} s")
+    print(f"overhead: best vs best {min(logged) / min(plain) - 1:+.1%}, median vs median "
+          f"{statistics.median(logged) / statistics.median(plain) - 1:+.1%}; log size {size / 1e6:.2f} MB")
+
+
+if __name__ == "__main__":
+    main()

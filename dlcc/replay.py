@@ -1,0 +1,332 @@
+"""Reading run logs back: listing, figures from the log alone, resimulation, overlays, CSV export.
+
+Logs are read record by record with the MCAP stream reader and CRC validation,
+so a truncated or corrupted file yields everything before the damage plus a
+message saying where reading stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import orjson
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from dlcc.capacity import Binding, LoadCoefficients
+from dlcc.case import parse_case
+from dlcc.problem import Problem, build_problem
+from dlcc.simulate import SimulationResult, simulate
+from fem_model.errors import DlccError
+
+_SIGNALS = ("joints", "flexural", "end_effector", "base")
+
+
+@dataclass
+class ChannelData:
+    topic: str
+    schema_name: str
+    schema: dict
+    log_time_ns: list[int] = field(default_factory=list)
+    messages: list[dict] = field(default_factory=list)
+
+
+@dataclass
+class LogContents:
+    """Everything read from one log.
+
+    Attributes
+    ----------
+    channels : dict of topic to ChannelData
+    metadata : dict of name to dict
+    attachments : dict of name to bytes
+    error : str or None
+        Why reading stopped early (truncated or corrupted file), None when the file is intact.
+    """
+
+    path: Path
+    channels: dict[str, ChannelData]
+    metadata: dict[str, dict[str, str]]
+    attachments: dict[str, bytes]
+    error: str | None
+
+    @property
+    def status(self) -> str:
+        return self.metadata.get("status", {}).get("status", "unfinished (no status record)")
+
+    @property
+    def summary(self) -> dict | None:
+        text = self.metadata.get("status", {}).get("summary_json")
+        return json.loads(text) if text else None
+
+    def runs(self) -> dict[str, str]:
+        """Run label → source, for every run whose four signal channels were read."""
+        out = {}
+        for topic in self.channels:
+            parts = topic.strip("/").split("/")
+            if len(parts) == 3 and parts[1] != "dlcc" and all(
+                    f"/{parts[0]}/{parts[1]}/{s}" in self.channels for s in _SIGNALS):
+                out[parts[1]] = parts[0]
+        return out
+
+    def duration_s(self) -> float:
+        times = [c.log_time_ns[-1] for c in self.channels.values() if c.log_time_ns]
+        return max(times) / 1e9 if times else 0.0
+
+
+def read_log(path: str | Path) -> LogContents:
+    """Read a log as far as it is intact (CRCs validated)."""
+    path = Path(path)
+    if not path.is_file():
+        raise DlccError(f"log file {str(path)!r} does not exist")
+    schemas: dict[int, Schema] = {}
+    chans: dict[int, ChannelData] = {}
+    channels: dict[str, ChannelData] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    attachments: dict[str, bytes] = {}
+    error = None
+    count = 0
+    last_ns = 0
+    with open(path, "rb") as f:
+        try:
+            for rec in StreamReader(f, validate_crcs=True).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    sch = schemas.get(rec.schema_id)
+                    data = ChannelData(rec.topic, sch.name if sch else "",
+                                       json.loads(sch.data) if sch and sch.data else {})
+                    chans[rec.id] = data
+                    channels.setdefault(rec.topic, data)
+                elif isinstance(rec, Message):
+                    ch = chans[rec.channel_id]
+                    ch.log_time_ns.append(rec.log_time)
+                    ch.messages.append(orjson.loads(rec.data))
+                    count += 1
+                    last_ns = rec.log_time
+                elif isinstance(rec, Metadata):
+                    metadata[rec.name] = dict(rec.metadata)
+                elif isinstance(rec, Attachment):
+                    attachments[rec.name] = bytes(rec.data)
+        except Exception as err:  # any damage (McapError, EOF, CRC, zstd): keep what was read
+            error = (f"the log {str(path)!r} is damaged or truncated: read {count} messages "
+                     f"(last at log time {last_ns / 1e9:.4g} s) before {type(err).__name__}: {err}")
+    return LogContents(path, channels, metadata, attachments, error)
+
+
+# ---------------------------------------------------------------------------- back to objects
+def _arr(msgs: list[dict], key: str) -> np.ndarray:
+    return np.array([m[key] for m in msgs], dtype=float)
+
+
+def _xy(msgs: list[dict], key: str) -> np.ndarray:
+    return np.array([[m[key]["x"], m[key]["y"]] for m in msgs], dtype=float)
+
+
+def problem_from_log(log: LogContents) -> Problem:
+    """Rebuild the (simulation-free) problem from the case embedded in the log."""
+    case_meta = log.metadata.get("case")
+    if not case_meta:
+        raise DlccError(f"the log {str(log.path)!r} has no embedded case: {log.error or 'not a dlcc log'}")
+    import tomllib
+
+    case = parse_case(tomllib.loads(case_meta["toml"]), f"embedded in {log.path}")
+    settings = log.metadata.get("settings", {})
+    n_el = settings.get("n_elements_override")
+    return build_problem(case, case_meta["toml"], n_elements=int(n_el) if n_el not in (None, "", "None") else None)
+
+
+def result_from_log(log: LogContents, label: str, problem: Problem) -> SimulationResult:
+    """Rebuild one run's SimulationResult from its logged signals (q̈ is not logged: zeros)."""
+    src = log.runs()[label]
+    get = lambda s: log.channels[f"/{src}/{label}/{s}"]  # noqa: E731
+    joints, flex, ee, base = get("joints"), get("flexural"), get("end_effector"), get("base")
+    k = min(len(joints.messages), len(flex.messages), len(ee.messages), len(base.messages))
+    arm = problem.arm
+    q = np.zeros((k, arm.n_q))
+    qd = np.zeros((k, arm.n_q))
+    q[:, :2] = _xy(base.messages[:k], "position_m")
+    qd[:, :2] = _xy(base.messages[:k], "velocity_m_s")
+    q[:, arm.theta_index] = _arr(joints.messages[:k], "theta_rad")
+    qd[:, arm.theta_index] = _arr(joints.messages[:k], "theta_rate_rad_s")
+    q[:, arm.flexural_index] = _arr(flex.messages[:k], "q")
+    qd[:, arm.flexural_index] = _arr(flex.messages[:k], "q_rate")
+    meta = log.metadata.get(f"run/{label}", {})
+    return SimulationResult(
+        status=meta.get("status", "unknown"), message=meta.get("message", ""),
+        payload_kg=float(meta.get("payload_kg", "nan")),
+        controller_payload_kg=float(meta.get("controller_payload_kg", "nan")),
+        t_s=np.array(joints.log_time_ns[:k]) / 1e9, q=q, qd=qd, qdd=np.zeros_like(q),
+        torque_nm=_arr(joints.messages[:k], "torque_nm"),
+        upper_bound_nm=_arr(joints.messages[:k], "torque_upper_nm"),
+        lower_bound_nm=_arr(joints.messages[:k], "torque_lower_nm"),
+        tip_m=_xy(ee.messages[:k], "actual_m"), desired_tip_m=_xy(ee.messages[:k], "desired_m"),
+        base_force_n=_xy(base.messages[:k], "force_n"),
+        wall_time_s=float(meta.get("wall_time_s", "nan")), n_rhs=int(meta.get("n_rhs", "0")))
+
+
+def coefficients_from_log(log: LogContents) -> LoadCoefficients | None:
+    topic = next((t for t in log.channels if t.endswith("/dlcc/coefficients")), None)
+    summary = log.summary
+    if topic is None or summary is None:
+        return None
+    ch = log.channels[topic]
+    inf = lambda v: np.inf if v is None else v  # noqa: E731
+    acc = np.array([inf(m["accuracy"]) for m in ch.messages], dtype=float)
+    tor = np.array([[inf(v) for v in m["torque"]] for m in ch.messages], dtype=float)
+    comb = np.array([inf(m["combined"]) for m in ch.messages], dtype=float)
+    b = summary["binding"]
+    return LoadCoefficients(
+        t_s=np.array(ch.log_time_ns) / 1e9, accuracy=acc, torque=tor, torque_as_printed=tor, combined=comb,
+        coefficient=float(summary["load_coefficient"]),
+        coefficient_as_printed=float(summary["load_coefficient_eq16_as_printed"]),
+        accuracy_denominator_m=float(summary["accuracy_denominator_m"]),
+        accuracy_unbounded=bool(summary["accuracy_unbounded_by_method"]),
+        binding=Binding(b["constraint"], b["joint"], float(b["time_s"])),
+        initial_payload_kg=float(summary["initial_payload_kg"]))
+
+
+# ---------------------------------------------------------------------------- commands
+def describe(log: LogContents) -> str:
+    """Channels, message counts, duration, status and the recorded summary."""
+    lines = [f"log {log.path}", f"status: {log.status}"]
+    msg = log.metadata.get("status", {}).get("message")
+    if msg:
+        lines.append(f"message: {msg}")
+    if log.error:
+        lines.append(f"WARNING: {log.error}")
+    lines.append(f"duration: {log.duration_s():.4g} s of simulated time")
+    width = max((len(t) for t in log.channels), default=10)
+    lines.append(f"{'channel':<{width}}  {'schema':<24}  messages")
+    for topic, ch in log.channels.items():
+        lines.append(f"{topic:<{width}}  {ch.schema_name:<24}  {len(ch.messages)}")
+    for name in sorted(n for n in log.metadata if n.startswith("run/")):
+        m = log.metadata[name]
+        lines.append(f"{name}: payload {float(m['payload_kg']):.4g} kg, {m['status']}"
+                     + (f" ({m['message']})" if m.get("message") else ""))
+    if log.summary:
+        from dlcc.report import summary_table
+
+        lines.append("recorded summary:")
+        lines.append(summary_table(log.summary))
+    return "\n".join(lines)
+
+
+def replot(log: LogContents, out_dir: Path) -> list[Path]:
+    """Regenerate the study figures from the log (no simulation)."""
+    from dlcc.plots import plot_study
+    from dlcc.study import StudyResult
+
+    problem = problem_from_log(log)
+    runs = {label: result_from_log(log, label, problem) for label in log.runs()}
+    if not runs:
+        raise DlccError(f"the log {str(log.path)!r} holds no complete run to plot "
+                        f"({log.error or 'status ' + log.status})")
+    study = StudyResult(log.status, problem, runs, coefficients_from_log(log),  # type: ignore[arg-type]
+                        None, None, None, {})
+    return plot_study(study, out_dir)
+
+
+def resimulate(log: LogContents) -> dict[str, dict[str, float]]:
+    """Re-run every logged analytic run from the embedded case; largest |difference| per signal."""
+    problem = problem_from_log(log)
+    out: dict[str, dict[str, float]] = {}
+    for label, src in log.runs().items():
+        if src != "analytic":
+            continue
+        logged = result_from_log(log, label, problem)
+        meta = log.metadata.get(f"run/{label}", {})
+        ctrl = float(meta.get("controller_payload_kg", logged.payload_kg))
+        fresh = simulate(problem, logged.payload_kg, controller_payload_kg=ctrl)
+        # the log may keep every k-th output sample: compare at the logged times
+        idx = np.searchsorted(fresh.t_s, logged.t_s - 0.5e-9)
+        keep = (idx < len(fresh.t_s)) & (np.abs(fresh.t_s[np.minimum(idx, len(fresh.t_s) - 1)] - logged.t_s) < 1e-9)
+        i, lg = idx[keep], np.nonzero(keep)[0]
+        th, fl = problem.arm.theta_index, problem.arm.flexural_index
+        out[label] = {
+            "theta_rad": float(np.abs(fresh.q[i][:, th] - logged.q[lg][:, th]).max()),
+            "flexural": float(np.abs(fresh.q[i][:, fl] - logged.q[lg][:, fl]).max()),
+            "torque_nm": float(np.abs(fresh.torque_nm[i] - logged.torque_nm[lg]).max()),
+            "tip_m": float(np.abs(fresh.tip_m[i] - logged.tip_m[lg]).max()),
+            "base_force_n": float(np.abs(fresh.base_force_n[i] - logged.base_force_n[lg]).max()),
+            "samples_compared": int(keep.sum()), "samples_logged": len(logged.t_s),
+        }
+    return out
+
+
+def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str, float]]:
+    """Compare the deviation of every run the two logs share; writes deviation_overlay.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    common = sorted(set(a.runs()) & set(b.runs()))
+    if not common:
+        raise DlccError(f"the logs share no run: {sorted(a.runs())} vs {sorted(b.runs())}")
+    stats: dict[str, dict[str, float]] = {}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(len(common), 1, figsize=(7, 2.6 * len(common)), squeeze=False)
+    for ax, label in zip(axes[:, 0], common, strict=True):
+        series = []
+        for log in (a, b):
+            ch = log.channels[f"/{log.runs()[label]}/{label}/end_effector"]
+            series.append((np.array(ch.log_time_ns) / 1e9, _xy(ch.messages, "deviation_m")))
+        (ta, da), (tb, db) = series
+        db_on_a = np.stack([np.interp(ta, tb, db[:, j]) for j in range(2)], axis=1)
+        inside = ta <= tb[-1]
+        diff = np.hypot(*(da[inside] - db_on_a[inside]).T)
+        peak_a = float(np.hypot(*da.T).max())
+        stats[label] = {"peak_deviation_a_m": peak_a, "peak_deviation_b_m": float(np.hypot(*db.T).max()),
+                        "max_difference_m": float(diff.max()),
+                        "rms_difference_m": float(np.sqrt(np.mean(diff**2))),
+                        "deviation_nrmse": float(np.sqrt(np.mean(diff**2)) / peak_a) if peak_a > 0 else 0.0}
+        ax.plot(ta, np.hypot(*da.T) * 1e3, label=f"A: {a.runs()[label]}, {a.path}", lw=1)
+        ax.plot(tb, np.hypot(*db.T) * 1e3, "--", label=f"B: {b.runs()[label]}, {b.path}", lw=1)
+        ax.set_ylabel(f"{label}\n|deviation| [mm]")
+        ax.legend(fontsize=7)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(out_dir / "deviation_overlay.png", dpi=120)
+    plt.close(fig)
+    return stats
+
+
+def _flatten(prefix: str, value, row: dict) -> None:
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _flatten(f"{prefix}.{k}" if prefix else k, v, row)
+    elif isinstance(value, list):
+        if value and isinstance(value[0], dict):  # scene primitives: not tabular
+            row[prefix] = json.dumps(value)
+        else:
+            for i, v in enumerate(value):
+                _flatten(f"{prefix}[{i}]", v, row)
+    else:
+        row[prefix] = value
+
+
+def export_csv(log: LogContents, out_dir: Path) -> list[Path]:
+    """One CSV per channel (column ``log_time_s`` then the flattened message fields)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = []
+    for topic, ch in log.channels.items():
+        if ch.schema_name == "foxglove.SceneUpdate":
+            continue
+        path = out_dir / (topic.strip("/").replace("/", "__") + ".csv")
+        rows = []
+        for t, m in zip(ch.log_time_ns, ch.messages, strict=True):
+            row = {"log_time_s": t / 1e9}
+            _flatten("", m, row)
+            rows.append(row)
+        with open(path, "w", newline="") as f:
+            if rows:
+                w = csv.DictWriter(f, fieldnames=list(rows[0]))
+                w.writeheader()
+                w.writerows(rows)
+        files.append(path)
+    return files

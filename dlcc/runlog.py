@@ -1,0 +1,324 @@
+"""Run logs in MCAP: JSON messages with a JSON Schema per channel, readable by standard MCAP tools.
+
+One log holds every run of a study under ``/<source>/<run>/<signal>`` (source
+``analytic``; ``mujoco`` for the cross-check), log time = simulation time in
+nanoseconds:
+
+* ``joints``: θ [rad], θ̇ [rad/s], commanded τ [N·m], bounds U± [N·m]
+* ``flexural``: the flexural coordinates and their rates, tip deflection [m] and slope [rad] of each link
+* ``end_effector``: desired, actual, deviation [m] and its magnitude
+* ``base``: position [m], velocity [m/s], force [N]
+* ``links``: the deformed links as a ``foxglove.SceneUpdate`` of line strips (at most 50 Hz)
+* ``/<source>/dlcc/coefficients``: C_p, C_a per joint and C along the path (null = unbounded, +∞)
+
+Metadata records hold the case file, versions, integrator settings, each run's
+payload and status, the study's status and summary; the case TOML is also an
+attachment. Messages are encoded (orjson) and written by a worker thread while the next
+simulation runs (the compiled integrator releases the GIL), and a study that
+fails part-way still closes the file with status ``failed`` and the message.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import queue
+import sys
+import threading
+import time
+from collections.abc import Callable
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import numpy as np
+import orjson
+from mcap.writer import CompressionType, Writer
+
+from dlcc.capacity import LoadCoefficients
+from dlcc.simulate import SimulationResult
+from fem_model.arm import ArmModel
+from fem_model.shapes import link_points
+
+SCENE_PERIOD_S = 0.02
+
+
+def _vec(n: int) -> dict:
+    return {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
+
+
+def _xy(desc: str) -> dict:
+    return {"type": "object", "description": desc, "required": ["x", "y"], "additionalProperties": False,
+            "properties": {"x": {"type": "number"}, "y": {"type": "number"}}}
+
+
+def _obj(title: str, props: dict) -> dict:
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": title, "type": "object",
+            "required": list(props), "additionalProperties": False, "properties": props}
+
+
+def schemas(n_joints: int, n_flex: int) -> dict[str, dict]:
+    """JSON Schemas of every channel for an arm with ``n_joints`` joints and ``n_flex`` flexural dofs."""
+    n = n_joints
+    xyz = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
+    time_schema = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
+    line = {"type": "object", "properties": {
+        "type": {"type": "integer"}, "pose": {"type": "object", "properties": {
+            "position": xyz, "orientation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}}},
+        "thickness": {"type": "number"}, "scale_invariant": {"type": "boolean"},
+        "points": {"type": "array", "items": xyz},
+        "color": {"type": "object", "properties": {k: {"type": "number"} for k in "rgba"}},
+        "colors": {"type": "array"}, "indices": {"type": "array"}}}
+    entity = {"type": "object", "properties": {
+        "timestamp": time_schema, "frame_id": {"type": "string"}, "id": {"type": "string"},
+        "lifetime": time_schema, "frame_locked": {"type": "boolean"}, "metadata": {"type": "array"},
+        "arrows": {"type": "array"}, "cubes": {"type": "array"}, "spheres": {"type": "array"},
+        "cylinders": {"type": "array"}, "lines": {"type": "array", "items": line},
+        "triangles": {"type": "array"}, "texts": {"type": "array"}, "models": {"type": "array"}}}
+    nullable = {"type": ["number", "null"]}
+    return {
+        "dlcc.JointState": _obj("dlcc.JointState", {
+            "theta_rad": _vec(n), "theta_rate_rad_s": _vec(n), "torque_nm": _vec(n),
+            "torque_upper_nm": _vec(n), "torque_lower_nm": _vec(n)}),
+        "dlcc.Flexural": _obj("dlcc.Flexural", {
+            "q": _vec(n_flex), "q_rate": _vec(n_flex), "tip_deflection_m": _vec(n), "tip_slope_rad": _vec(n)}),
+        "dlcc.EndEffector": _obj("dlcc.EndEffector", {
+            "desired_m": _xy("desired tip position"), "actual_m": _xy("actual tip position"),
+            "deviation_m": _xy("actual minus desired"), "deviation_norm_m": {"type": "number", "minimum": 0}}),
+        "dlcc.Base": _obj("dlcc.Base", {
+            "position_m": _xy("base position"), "velocity_m_s": _xy("base velocity"),
+            "force_n": _xy("force the base applies to follow its path")}),
+        "dlcc.LoadCoefficients": _obj("dlcc.LoadCoefficients", {
+            "accuracy": nullable, "torque": {"type": "array", "items": nullable, "minItems": n, "maxItems": n},
+            "combined": nullable}),
+        "foxglove.SceneUpdate": {"$schema": "https://json-schema.org/draft/2020-12/schema",
+                                 "title": "foxglove.SceneUpdate", "type": "object",
+                                 "properties": {"deletions": {"type": "array"},
+                                                "entities": {"type": "array", "items": entity}}},
+    }
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in ("dlcc", "numpy", "scipy", "numba", "pydantic", "mcap", "matplotlib"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def _xyd(v) -> dict:
+    return {"x": v[0], "y": v[1]}
+
+
+def _finite_or_none(row) -> list:
+    return [x if np.isfinite(x) else None for x in row]
+
+
+def _every(t_s: np.ndarray, log_step_s: float) -> int:
+    """Keep every k-th output sample so that samples are ``log_step_s`` apart (k ≥ 1)."""
+    dt = t_s[1] - t_s[0] if len(t_s) > 1 else log_step_s
+    return max(1, int(round(log_step_s / dt)))
+
+
+def run_messages(result: SimulationResult, arm: ArmModel, log_step_s: float = 0.0
+                 ) -> dict[str, tuple[str, list[tuple[int, bytes]]]]:
+    """Encode one run: signal name → (schema name, [(log_time_ns, JSON bytes)]).
+
+    ``log_step_s`` thins the output grid (0: every sample).
+    """
+    result = _thin(result, _every(result.t_s, log_step_s))
+    t_ns = np.round(result.t_s * 1e9).astype(np.int64).tolist()
+    th = arm.theta_index
+    flex = arm.flexural_index
+    tip_d = [arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]
+    tip_s = [arm.link_flex_slice(i).stop - 1 for i in range(arm.n_links)]
+    q, qd = result.q, result.qd
+    cols = {
+        "theta": q[:, th].tolist(), "rate": qd[:, th].tolist(), "tau": result.torque_nm.tolist(),
+        "up": result.upper_bound_nm.tolist(), "lo": result.lower_bound_nm.tolist(),
+        "qf": q[:, flex].tolist(), "qfd": qd[:, flex].tolist(), "tipd": q[:, tip_d].tolist(),
+        "tips": q[:, tip_s].tolist(), "des": result.desired_tip_m.tolist(), "act": result.tip_m.tolist(),
+        "dev": result.deviation_m.tolist(), "devn": result.deviation_norm_m.tolist(),
+        "bp": q[:, :2].tolist(), "bv": qd[:, :2].tolist(), "bf": result.base_force_n.tolist()}
+    enc = orjson.dumps
+    joints, flexural, ee, base = [], [], [], []
+    for i, t in enumerate(t_ns):
+        joints.append((t, enc({"theta_rad": cols["theta"][i], "theta_rate_rad_s": cols["rate"][i],
+                               "torque_nm": cols["tau"][i], "torque_upper_nm": cols["up"][i],
+                               "torque_lower_nm": cols["lo"][i]})))
+        flexural.append((t, enc({"q": cols["qf"][i], "q_rate": cols["qfd"][i],
+                                 "tip_deflection_m": cols["tipd"][i], "tip_slope_rad": cols["tips"][i]})))
+        ee.append((t, enc({"desired_m": _xyd(cols["des"][i]), "actual_m": _xyd(cols["act"][i]),
+                           "deviation_m": _xyd(cols["dev"][i]), "deviation_norm_m": cols["devn"][i]})))
+        base.append((t, enc({"position_m": _xyd(cols["bp"][i]), "velocity_m_s": _xyd(cols["bv"][i]),
+                             "force_n": _xyd(cols["bf"][i])})))
+    return {"joints": ("dlcc.JointState", joints), "flexural": ("dlcc.Flexural", flexural),
+            "end_effector": ("dlcc.EndEffector", ee), "base": ("dlcc.Base", base),
+            "links": ("foxglove.SceneUpdate", _scene(result, arm, t_ns))}
+
+
+def _thin(result: SimulationResult, every: int) -> SimulationResult:
+    if every == 1:
+        return result
+    from dataclasses import fields, replace
+
+    arrays = {f.name: getattr(result, f.name)[::every] for f in fields(result)
+              if isinstance(getattr(result, f.name), np.ndarray)}
+    return replace(result, **arrays)
+
+
+def _scene(result: SimulationResult, arm: ArmModel, t_ns: list[int]) -> list[tuple[int, bytes]]:
+    dt = result.t_s[1] - result.t_s[0] if len(result.t_s) > 1 else SCENE_PERIOD_S
+    every = max(1, int(round(SCENE_PERIOD_S / dt)))
+    x = np.linspace(0.0, 1.0, 11)
+    colors = [{"r": 0.1, "g": 0.4, "b": 0.9, "a": 1.0}, {"r": 0.9, "g": 0.4, "b": 0.1, "a": 1.0}]
+    out = []
+    for i in range(0, len(t_ns), every):
+        t = t_ns[i]
+        stamp = {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000}
+        lines = [{"type": 0, "pose": {"position": {"x": 0, "y": 0, "z": 0},
+                                      "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+                  "thickness": 0.02, "scale_invariant": False,
+                  "points": [{"x": p[0], "y": p[1], "z": 0.0} for p in pts.tolist()],
+                  "color": colors[k % 2], "colors": [], "indices": []}
+                 for k, pts in enumerate(link_points(arm, result.q[i], x))]
+        msg = {"deletions": [], "entities": [{
+            "timestamp": stamp, "frame_id": "world", "id": "arm", "lifetime": {"sec": 0, "nsec": 0},
+            "frame_locked": False, "metadata": [], "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
+            "lines": lines, "triangles": [], "texts": [], "models": []}]}
+        out.append((t, orjson.dumps(msg)))
+    return out
+
+
+def coefficient_messages(c: LoadCoefficients, log_step_s: float = 0.0) -> list[tuple[int, bytes]]:
+    k = _every(c.t_s, log_step_s)
+    t_ns = np.round(c.t_s[::k] * 1e9).astype(np.int64).tolist()
+    acc, tor, comb = c.accuracy[::k].tolist(), c.torque[::k].tolist(), c.combined[::k].tolist()
+    fin = lambda x: x if np.isfinite(x) else None  # noqa: E731
+    return [(t, orjson.dumps({"accuracy": fin(acc[i]), "torque": _finite_or_none(tor[i]),
+                              "combined": fin(comb[i])})) for i, t in enumerate(t_ns)]
+
+
+class RunLog:
+    """Writer of one study's MCAP log; use as a context manager.
+
+    Parameters
+    ----------
+    path : Path
+    source : str
+        ``"analytic"`` or ``"mujoco"``: the first part of every topic.
+    case_name, case_text : str
+        The case as loaded (metadata and attachment).
+    arm : ArmModel
+        The arm as simulated (payload-free); sets the channel shapes.
+    settings : dict
+        Integrator and model settings recorded as metadata.
+    log_step_s : float
+        Spacing of the logged samples [s]; 0 logs every output sample. The default 1 ms keeps
+        the 500 Hz Nyquist band (above case 1's highest clamped mode, 451 Hz) at half the cost.
+    """
+
+    def __init__(self, path: Path, source: str, case_name: str, case_text: str, arm: ArmModel,
+                 settings: dict[str, str], log_step_s: float = 1e-3) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self.source = source
+        self.log_step_s = log_step_s
+        self._arm = arm
+        self._schemas = schemas(arm.n_links, len(arm.flexural_index))
+        self._file = open(path, "wb")  # noqa: SIM115 - closed in close()
+        self._writer = Writer(self._file, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        self._writer.start(profile="", library=f"dlcc {versions()['dlcc']}")
+        self._schema_ids: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._queue: queue.Queue = queue.Queue()
+        self._error: BaseException | None = None
+        # The simulation thread needs the GIL back briefly between compiled (nogil) calls; with
+        # the default 5 ms switch interval it would wait behind the encoder each time.
+        self._switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(min(self._switch_interval, 1e-4))
+        self._thread = threading.Thread(target=self._work, name="dlcc-runlog", daemon=True)
+        self._thread.start()
+        now = time.time_ns()
+        self._do(lambda: self._writer.add_attachment(now, 0, f"{case_name}.toml", "application/toml",
+                                                     case_text.encode()))
+        self._do(lambda: self._writer.add_metadata("case", {"name": case_name, "toml": case_text}))
+        self._do(lambda: self._writer.add_metadata("versions", versions()))
+        settings = {**settings, "log_step_s": log_step_s}
+        self._do(lambda: self._writer.add_metadata("settings", {k: str(v) for k, v in settings.items()}))
+        self._closed = False
+
+    # ------------------------------------------------------------------ worker
+    def _do(self, job: Callable[[], None]) -> None:
+        self._queue.put(job)
+
+    def _work(self) -> None:
+        while True:
+            job = self._queue.get()
+            if job is None:
+                return
+            if self._error is None:
+                try:
+                    job()
+                except BaseException as err:  # reported by close()
+                    self._error = err
+
+    def _channel(self, topic: str, schema_name: str) -> int:
+        if schema_name not in self._schema_ids:
+            self._schema_ids[schema_name] = self._writer.register_schema(
+                schema_name, "jsonschema", json.dumps(self._schemas[schema_name]).encode())
+        if topic not in self._channels:
+            self._channels[topic] = self._writer.register_channel(topic, "json", self._schema_ids[schema_name])
+        return self._channels[topic]
+
+    def _write(self, topic: str, schema_name: str, messages: list[tuple[int, bytes]]) -> None:
+        cid = self._channel(topic, schema_name)
+        add = self._writer.add_message
+        for seq, (t, data) in enumerate(messages):
+            add(cid, log_time=t, data=data, publish_time=t, sequence=seq)
+
+    # ------------------------------------------------------------------ API
+    def add_run(self, label: str, result: SimulationResult) -> None:
+        """Queue one simulation for writing (returns at once)."""
+        arm = self._arm
+
+        def job() -> None:
+            for signal, (schema, msgs) in run_messages(result, arm, self.log_step_s).items():
+                self._write(f"/{self.source}/{label}/{signal}", schema, msgs)
+            self._writer.add_metadata(f"run/{label}", {
+                "source": self.source, "payload_kg": repr(result.payload_kg),
+                "controller_payload_kg": repr(result.controller_payload_kg), "status": result.status,
+                "message": result.message, "wall_time_s": repr(result.wall_time_s), "n_rhs": str(result.n_rhs)})
+
+        self._do(job)
+
+    def add_coefficients(self, coefficients: LoadCoefficients) -> None:
+        self._do(lambda: self._write(f"/{self.source}/dlcc/coefficients", "dlcc.LoadCoefficients",
+                                     coefficient_messages(coefficients, self.log_step_s)))
+
+    def close(self, status: str, message: str = "", summary: dict | None = None) -> None:
+        """Record the final status and summary, finish the file and wait for the writer."""
+        if self._closed:
+            return
+        self._closed = True
+        meta = {"status": status, "message": message}
+        if summary is not None:
+            meta["summary_json"] = json.dumps(summary)
+        self._do(lambda: self._writer.add_metadata("status", meta))
+        self._do(self._writer.finish)
+        self._queue.put(None)
+        self._thread.join()
+        sys.setswitchinterval(self._switch_interval)
+        self._file.close()
+        if self._error is not None:
+            raise RuntimeError(f"writing the run log {self.path} failed: {self._error}") from self._error
+
+    def __enter__(self) -> RunLog:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc is not None:
+            self.close("failed", f"{type(exc).__name__}: {exc}")
+        else:
+            self.close("completed")
