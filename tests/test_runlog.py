@@ -1,0 +1,144 @@
+"""MCAP run logs: write → read round trip, schemas, replay, resimulation, damaged files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import jsonschema
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from dlcc.replay import export_csv, read_log, replot, resimulate, result_from_log
+from dlcc.report import result_dict
+from dlcc.runlog import RunLog
+from dlcc.study import run_study
+from tests.conftest import reduced_problem
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory):
+    """A reduced case-1 study logged at full output rate and at the default 1 ms."""
+    p = reduced_problem("case1", duration_s=0.3)
+    study = run_study(p, exact=False)
+    paths = {}
+    for step in (0.0, 1e-3):
+        path = tmp_path_factory.mktemp("log") / "run.mcap"
+        with RunLog(path, "analytic", p.name, "# embedded\n" + _case_text(p), p.arm, {"rtol": 1e-7},
+                    log_step_s=step) as log:
+            for label, run in study.runs.items():
+                log.add_run(label, run)
+            log.add_coefficients(study.coefficients)
+            log.close("completed", summary=result_dict(study))
+        paths[step] = path
+    return p, study, paths
+
+
+def _case_text(problem) -> str:
+    """The reduced case as TOML text (the shipped file with the shorter duration)."""
+    from dlcc.case import resolve_case_path
+
+    return resolve_case_path("case1").read_text().replace("duration_s = 2.0", "duration_s = 0.3")
+
+
+def test_round_trip_keeps_every_signal_bit_for_bit(logged):
+    p, study, paths = logged
+    log = read_log(paths[0.0])
+    assert log.error is None and log.status == "completed"
+    assert set(log.runs()) == set(study.runs)
+    for label, run in study.runs.items():
+        back = result_from_log(log, label, p)
+        np.testing.assert_allclose(back.t_s, run.t_s, rtol=0, atol=1e-9)  # log time is integer ns
+        np.testing.assert_array_equal(back.q[:, 2:], run.q[:, 2:])
+        np.testing.assert_array_equal(back.torque_nm, run.torque_nm)
+        np.testing.assert_array_equal(back.tip_m, run.tip_m)
+        assert back.payload_kg == run.payload_kg
+    assert log.attachments["case1.toml"].decode().startswith("# embedded")
+    assert log.metadata["versions"]["mcap"] and log.summary["case"] == "case1"
+    assert len(log.channels["/analytic/dlcc/coefficients"].messages) == len(study.coefficients.t_s)
+
+
+def test_thinned_log_keeps_every_kth_sample(logged):
+    _, study, paths = logged
+    log = read_log(paths[1e-3])
+    t = np.array(log.channels["/analytic/initial_load/joints"].log_time_ns) / 1e9
+    np.testing.assert_allclose(t, study.runs["initial_load"].t_s[::2], atol=1e-9)
+
+
+def test_schemas_are_valid_and_every_message_validates(logged):
+    _, _, paths = logged
+    log = read_log(paths[1e-3])
+    for topic, ch in log.channels.items():
+        jsonschema.Draft202012Validator.check_schema(ch.schema)
+        validator = jsonschema.Draft202012Validator(ch.schema)
+        for msg in ch.messages:
+            errors = list(validator.iter_errors(msg))
+            assert not errors, f"{topic}: {errors[0].message}"
+
+
+def test_standard_reader_with_summary_and_crcs(logged):
+    _, _, paths = logged
+    with open(paths[0.0], "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        n = sum(1 for _ in reader.iter_messages())
+    assert summary.statistics.message_count == n
+    assert sum(len(c.messages) for c in read_log(paths[0.0]).channels.values()) == n
+
+
+def test_figures_from_the_log_alone_and_resimulation(logged, tmp_path):
+    _, _, paths = logged
+    log = read_log(paths[1e-3])
+    files = replot(log, tmp_path / "fig")
+    assert {f.name for f in files} >= {"path.png", "deviation.png", "coefficients.png", "torque_joint1.png"}
+    diffs = resimulate(log)
+    assert set(diffs) == set(log.runs())
+    for d in diffs.values():  # same machine, same versions: identical
+        assert d["torque_nm"] == 0.0 and d["tip_m"] == 0.0 and d["samples_compared"] == d["samples_logged"]
+
+
+def test_truncated_and_corrupted_logs_are_read_as_far_as_intact(logged, tmp_path):
+    _, _, paths = logged
+    data = paths[0.0].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    log = read_log(cut)
+    assert log.error and "truncated" in log.error and log.status.startswith("unfinished")
+    assert 0 < sum(len(c.messages) for c in log.channels.values())
+    bad = bytearray(data)
+    bad[len(data) // 3] ^= 0xFF
+    broken = tmp_path / "bad.mcap"
+    broken.write_bytes(bytes(bad))
+    assert read_log(broken).error  # a CRC (chunk or data section) catches the flipped byte
+
+
+def test_export_csv(logged, tmp_path):
+    _, _, paths = logged
+    files = export_csv(read_log(paths[1e-3]), tmp_path / "csv")
+    ee = tmp_path / "csv" / "analytic__initial_load__end_effector.csv"
+    assert ee in files
+    header = ee.read_text().splitlines()[0].split(",")
+    assert header[:3] == ["log_time_s", "desired_m.x", "desired_m.y"]
+
+
+def _dlcc(*args):
+    return subprocess.run([sys.executable, "-m", "dlcc.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_cli_failed_run_still_leaves_a_finished_log(tmp_path):
+    from dlcc.case import resolve_case_path
+
+    text = resolve_case_path("case1").read_text().replace("duration_s = 2.0", "duration_s = 0.3")
+    text = text.replace("[control]", "[simulation]\ndivergence_deflection_fraction = 1e-5\n\n[control]")
+    case = tmp_path / "diverges.toml"
+    case.write_text(text)
+    proc = _dlcc("run", case, "--out", tmp_path / "o", "--no-plots")
+    assert proc.returncode == 2 and "diverged" in proc.stderr and "Traceback" not in proc.stderr
+    log = read_log(tmp_path / "o" / "run.mcap")
+    assert log.error is None and log.status == "failed"
+    assert "diverged" in log.metadata["status"]["message"]
+    assert "no_load" in log.runs() and log.metadata["run/no_load"]["status"] == "diverged"
+    proc = _dlcc("replay", tmp_path / "o" / "run.mcap", "--out", tmp_path / "r")
+    assert proc.returncode == 0 and "status: failed" in proc.stdout
