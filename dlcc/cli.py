@@ -115,18 +115,22 @@ def _run(args: argparse.Namespace) -> int:
         bar.close()
     res = result_dict(study)
     path = write_result(study, out)
-    if log is not None:
+    if log is not None:  # the writer finishes while the figures are drawn
         if "exact_dlcc" in study.runs:
             log.add_run("exact_dlcc", study.runs["exact_dlcc"])
         log.add_coefficients(study.coefficients)
-        log.close("completed", summary=res)
+        log.close("completed", summary=res, wait=False)
     print(summary_table(res))
-    print(f"wrote {path}" + (f" and the run log {log.path}" if log is not None else ""))
+    print(f"wrote {path}")
     if not args.no_plots:
         from dlcc.plots import plot_study
 
         files = plot_study(study, out)
-        print(f"wrote {len(files)} figures to {out}/ ({time.perf_counter() - t0:.1f} s in all)")
+        print(f"wrote {len(files)} figures to {out}/")
+    if log is not None:
+        log.wait()
+        print(f"wrote the run log {log.path}")
+    print(f"{time.perf_counter() - t0:.1f} s in all")
     return 0 if study.status == "ok" else 1
 
 

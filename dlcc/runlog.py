@@ -297,20 +297,30 @@ class RunLog:
         self._do(lambda: self._write(f"/{self.source}/dlcc/coefficients", "dlcc.LoadCoefficients",
                                      coefficient_messages(coefficients, self.log_step_s)))
 
-    def close(self, status: str, message: str = "", summary: dict | None = None) -> None:
-        """Record the final status and summary, finish the file and wait for the writer."""
-        if self._closed:
-            return
-        self._closed = True
-        meta = {"status": status, "message": message}
-        if summary is not None:
-            meta["summary_json"] = json.dumps(summary)
-        self._do(lambda: self._writer.add_metadata("status", meta))
-        self._do(self._writer.finish)
-        self._queue.put(None)
-        self._thread.join()
-        sys.setswitchinterval(self._switch_interval)
-        self._file.close()
+    def close(self, status: str, message: str = "", summary: dict | None = None, wait: bool = True) -> None:
+        """Record the final status and summary and finish the file.
+
+        With ``wait=False`` the writer finishes in the background (for example while figures are
+        drawn); call :meth:`wait` before the process ends.
+        """
+        if not self._closed:
+            self._closed = True
+            meta = {"status": status, "message": message}
+            if summary is not None:
+                meta["summary_json"] = json.dumps(summary)
+            self._do(lambda: self._writer.add_metadata("status", meta))
+            self._do(self._writer.finish)
+            self._queue.put(None)
+        if wait:
+            self.wait()
+
+    def wait(self) -> None:
+        """Wait until the file is complete; raise if writing failed."""
+        if self._thread.is_alive():
+            self._thread.join()
+        if not self._file.closed:
+            sys.setswitchinterval(self._switch_interval)
+            self._file.close()
         if self._error is not None:
             raise RuntimeError(f"writing the run log {self.path} failed: {self._error}") from self._error
 
