@@ -33,6 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-exact", action="store_true", help="skip the exact capacity search")
     run.add_argument("--no-plots", action="store_true", help="do not write figures")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log DIR/run.mcap")
+    run.add_argument("--log-search", action="store_true",
+                     help="also log every simulation of the exact search (exact_search_N)")
     replay = sub.add_parser(
         "replay", help="read an MCAP run log: summary, figures, resimulation, overlay of two logs",
         description="List a log's channels, message counts, duration and recorded summary, and regenerate "
@@ -102,7 +104,7 @@ def _run(args: argparse.Namespace) -> int:
     def progress(label: str, r) -> None:
         bar.set_postfix_str(f"{label} {r.payload_kg:.3f} kg")
         bar.update()
-        if log is not None and not label.startswith("exact_search"):
+        if log is not None and (args.log_search or not label.startswith("exact_search")):
             log.add_run(label, r)
 
     try:
