@@ -197,6 +197,20 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
         binding=binding, margin=margin)
 
 
+def _next_trial(evals: list[tuple[float, float]], lo: float, fallback: float, tol: float) -> float:
+    """Payload to try above the feasible ``lo``: the margin's secant root through the two largest
+    feasible payloads, pushed 2 % past it so that it most likely brackets (at most 4 lo);
+    else ``fallback``."""
+    feas = sorted((m, g) for m, g in evals if g >= 0.0)
+    if len(feas) >= 2:
+        (m1, g1), (m2, g2) = feas[-2], feas[-1]
+        if m2 > m1 and g2 < g1:
+            root = m2 + g2 * (m2 - m1) / (g1 - g2)
+            if root > lo:
+                return min(max(root * 1.02, lo + 2.0 * tol), 4.0 * max(lo, tol))
+    return fallback
+
+
 @dataclass(frozen=True)
 class ExactCapacity:
     """Result of the exact search.
@@ -213,6 +227,9 @@ class ExactCapacity:
     binding : Binding or None
         The constraint that binds just above the capacity.
     evaluations : list of (payload_kg, margin)
+        Every payload whose margin the search used, including the ``known`` runs.
+    simulations : int
+        Simulations the search itself ran.
     """
 
     status: str
@@ -220,6 +237,7 @@ class ExactCapacity:
     upper_kg: float
     binding: Binding | None
     evaluations: list[tuple[float, float]]
+    simulations: int = 0
 
 
 def exact_capacity(
@@ -229,6 +247,7 @@ def exact_capacity(
     max_kg: float | None = None,
     progress: Callable[[float, float], None] | None = None,
     run: Callable[[float], SimulationResult] | None = None,
+    known: dict[float, SimulationResult] | None = None,
 ) -> ExactCapacity:
     """Largest payload whose closed-loop run satisfies both constraints at every instant.
 
@@ -245,6 +264,8 @@ def exact_capacity(
         Called as ``progress(payload_kg, margin)`` after each simulation.
     run : callable, optional
         ``run(payload_kg) -> SimulationResult``; default :func:`dlcc.simulate.simulate`.
+    known : dict of payload_kg to SimulationResult, optional
+        Runs already made (no-load, initial load, verification): they seed the bracket.
     """
     tol = tolerance_kg or problem.case.dlcc.search_tolerance_kg
     limit = max_kg or problem.case.dlcc.search_max_kg
@@ -264,20 +285,30 @@ def exact_capacity(
             progress(m, v.margin)
         return v.margin
 
+    for m, result in sorted((known or {}).items()):  # runs the study already made
+        v = verify(result, bound)
+        evals.append((m, v.margin))
+        last[m] = v
+    n_known = len(evals)
     if margin(0.0) < 0.0:
-        return ExactCapacity("infeasible_without_load", 0.0, 0.0, last[0.0].binding, evals)
-    lo, hi = 0.0, max(float(guess_kg), 4.0 * tol) * 1.25
-    while True:
-        if hi > limit:
-            hi = limit
-        g = margin(hi)
-        if g < 0.0:
-            break
-        lo = hi
-        if hi >= limit:
-            return ExactCapacity("not_bracketed", lo, float("inf"), last[lo].binding, evals)
-        hi *= 2.0
-    brentq(margin, lo, hi, xtol=tol / 4.0, rtol=4 * np.finfo(float).eps)
+        return ExactCapacity("infeasible_without_load", 0.0, 0.0, last[0.0].binding, evals, len(evals) - n_known)
+    lo = max(m for m, g in evals if g >= 0.0)
+    above = [m for m, g in evals if g < 0.0 and m > lo]
+    if above:
+        hi = min(above)
+    else:
+        hi = _next_trial(evals, lo, max(float(guess_kg), lo, 4.0 * tol) * 1.25, tol)
+        while True:
+            if hi > limit:
+                hi = limit
+            if margin(hi) < 0.0:
+                break
+            lo = hi
+            if hi >= limit:
+                return ExactCapacity("not_bracketed", lo, float("inf"), last[lo].binding, evals,
+                                     len(evals) - n_known)
+            hi = _next_trial(evals, lo, 2.0 * lo, tol)
+    brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
     feas = [m for m, g in evals if g >= 0.0]
     infeas = [m for m, g in evals if g < 0.0]
     lo = max(feas)
@@ -288,4 +319,4 @@ def exact_capacity(
             lo = mid
         else:
             hi = mid
-    return ExactCapacity("found", lo, hi, last[hi].binding, evals)
+    return ExactCapacity("found", lo, hi, last[hi].binding, evals, len(evals) - n_known)

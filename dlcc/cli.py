@@ -49,6 +49,28 @@ def _parser() -> argparse.ArgumentParser:
                                         "then the flattened message fields).")
     export.add_argument("log", type=Path, metavar="LOG.mcap")
     export.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
+    sweep = sub.add_parser(
+        "sweep", help="DLCC over a grid of case-file variations (local processes or a Dask cluster)",
+        description="Evaluate the DLCC (paper method and exact) for every combination of the --vary values, "
+                    "or for --samples random combinations, and append one row per design to DIR/sweep.csv "
+                    "as it finishes (status, message, DLCC, binding constraint, peak deviation and torque "
+                    "usage, wall time). Figures: DIR/dlcc_vs_FIELD.png and, with two fields, DIR/heatmap.png. "
+                    "FIELD is a dotted path into the case file (links.0.area_moment_m4, path.duration_s, "
+                    "links.*.motor.stall_torque_nm); SPEC is a,b,c or lin:START:STOP:N or log:START:STOP:N.")
+    sweep.add_argument("case", help="case file (.toml) or shipped case name")
+    sweep.add_argument("--vary", action="append", required=True, metavar="FIELD=SPEC",
+                       help="a field and its values (repeat for a grid)")
+    sweep.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-sweep)")
+    sweep.add_argument("--samples", type=int, default=None, metavar="K",
+                       help="evaluate K random designs of the grid (seeded)")
+    sweep.add_argument("--seed", type=int, default=0, help="seed of --samples (default 0)")
+    sweep.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="local worker processes (default: all cores; 1 = in this process)")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on an existing Dask cluster, e.g. tcp://host:8786")
+    sweep.add_argument("--resume", action="store_true", help="keep DIR/sweep.csv and compute the missing designs")
+    sweep.add_argument("--no-exact", action="store_true", help="paper method only")
+    sweep.add_argument("--no-plots", action="store_true", help="do not write figures")
     modes = sub.add_parser(
         "modes", help="natural frequencies of the arm with its joints locked",
         description="Natural frequencies (Hz) of the arm linearized at the initial configuration of "
@@ -69,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
             return _replay(args)
         if args.command == "export":
             return _export(args)
+        if args.command == "sweep":
+            return _sweep(args)
         return _modes(args)
     except DlccError as err:
         print(f"dlcc: error: {err}", file=sys.stderr)
@@ -187,6 +211,52 @@ def _export(args: argparse.Namespace) -> int:
     files = export_csv(log, args.csv)
     print(f"wrote {len(files)} CSV files to {args.csv}/")
     return 1 if log.error else 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import tomllib
+
+    from tqdm import tqdm
+
+    from dlcc.case import parse_case, resolve_case_path
+    from dlcc.sweep import designs, parse_vary, plot_sweep, read_table, run_sweep
+
+    path = resolve_case_path(args.case)
+    base = tomllib.loads(path.read_text())
+    name = parse_case(base, repr(str(path))).name
+    fields = [parse_vary(v) for v in args.vary]
+    out = args.out or Path("out") / f"{name}-sweep"
+    table = out / "sweep.csv"
+    n_total = len(designs(fields, args.samples, args.seed))
+    n_done = len(read_table(table)) if args.resume else 0
+    client = None
+    if args.scheduler:
+        from distributed import Client
+
+        client = Client(args.scheduler)
+    counts = {"done": 0, "failed": 0}
+    bar = tqdm(total=max(n_total - n_done, 0), desc=f"{name} sweep", unit="design", disable=None)
+
+    def progress(row: dict) -> None:
+        counts["done"] += 1
+        counts["failed"] += row["status"] != "ok"
+        bar.set_postfix(done=counts["done"], failed=counts["failed"])
+        bar.update()
+
+    try:
+        res = run_sweep(base, fields, table, samples=args.samples, seed=args.seed, exact=not args.no_exact,
+                        workers=args.workers, client=client, resume=args.resume, progress=progress)
+    finally:
+        bar.close()
+        if client is not None:
+            client.close()
+    rate = res.computed / res.wall_time_s if res.wall_time_s > 0 else float("nan")
+    print(f"{name}: {len(res.rows)} designs in {table} ({res.computed} computed, {res.skipped} kept from "
+          f"before, {res.failed} not ok) in {res.wall_time_s:.1f} s, {rate:.2f} designs/s")
+    if not args.no_plots:
+        files = plot_sweep(res, out)
+        print(f"wrote {len(files)} figures to {out}/")
+    return 0
 
 
 def _modes(args: argparse.Namespace) -> int:

@@ -75,7 +75,7 @@ def result_dict(study: StudyResult) -> dict:
         e = study.exact
         out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0
         out["exact"] = {"status": e.status, "payload_kg": e.payload_kg, "upper_kg": e.upper_kg,
-                        "binding": _clean(e.binding), "simulations": len(e.evaluations),
+                        "binding": _clean(e.binding), "simulations": e.simulations,
                         "evaluations": [{"payload_kg": m, "margin": g} for m, g in e.evaluations]}
         if c.dlcc_as_printed_kg > 0:
             out["exact_over_paper_method"] = {

@@ -99,10 +99,11 @@ def run_study(
             searched[m] = sim(f"exact_search_{len(searched) + 1}", m)
             return searched[m]
 
+        known = {r.payload_kg: r for r in runs.values()}
         found = exact_capacity(problem, max(coeffs.dlcc_additional_kg, spec.initial_payload_kg),
-                               run=run_exact)
+                               run=run_exact, known=known)
         if found.status != "infeasible_without_load":
-            runs["exact_dlcc"] = searched[found.payload_kg]
+            runs["exact_dlcc"] = searched.get(found.payload_kg) or known[found.payload_kg]
     t_end = time.perf_counter()
     status = "ok"
     if coeffs.coefficient < 0.0:

@@ -1,0 +1,352 @@
+"""Design studies: the DLCC over a grid of case-file variations, in parallel.
+
+A design is the case with some fields replaced (``--vary links.0.area_moment_m4=log:1e-8:1e-7:5``).
+Each design is an independent ``run_study``; designs run in local processes
+(``concurrent.futures``) or on a Dask cluster (``dask.distributed``), and every
+finished design is appended to the table at once, so an interrupted sweep keeps
+its rows and ``resume`` computes only the missing ones. A design that fails
+(invalid value, unreachable path, diverging simulation, infeasible even without
+load) is a row with its status and message.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import itertools
+import math
+import multiprocessing as mp
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fem_model.errors import CaseFileError, DlccError
+
+#: Columns of the result table after the varied fields.
+RESULT_COLUMNS = [
+    "status", "message", "load_coefficient", "dlcc_kg", "dlcc_additional_kg", "exact_dlcc_kg",
+    "exact_status", "binding_constraint", "binding_joint", "binding_time_s", "exact_binding_constraint",
+    "exact_binding_joint", "exact_binding_time_s", "peak_deviation_m", "peak_torque_usage", "wall_time_s",
+]
+
+
+# ---------------------------------------------------------------------------- specifications
+def parse_values(spec: str) -> list[Any]:
+    """Values of a ``--vary`` spec: ``a,b,c``, ``lin:start:stop:n`` or ``log:start:stop:n``.
+
+    Numbers are read as int or float, anything else stays a string (for ``path.elbow=up,down``).
+    """
+    spec = spec.strip()
+    for kind in ("lin", "log"):
+        if spec.startswith(kind + ":"):
+            parts = spec.split(":")
+            if len(parts) != 4:
+                raise CaseFileError(f"range {spec!r} must be {kind}:START:STOP:N")
+            try:
+                a, b, n = float(parts[1]), float(parts[2]), int(parts[3])
+            except ValueError:
+                raise CaseFileError(f"range {spec!r}: START and STOP must be numbers, N an integer") from None
+            if n < 1:
+                raise CaseFileError(f"range {spec!r}: N must be >= 1")
+            if kind == "log":
+                if a <= 0 or b <= 0:
+                    raise CaseFileError(f"log range {spec!r} needs positive ends")
+                return np.geomspace(a, b, n).tolist()
+            return np.linspace(a, b, n).tolist()
+    values = [v.strip() for v in spec.split(",") if v.strip()]
+    if not values:
+        raise CaseFileError(f"empty value list {spec!r}")
+    return [_number(v) for v in values]
+
+
+def _number(text: str) -> Any:
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_vary(arg: str) -> tuple[str, list[Any]]:
+    """``FIELD=SPEC`` → (field path, values)."""
+    field, sep, spec = arg.partition("=")
+    if not sep or not field.strip():
+        raise CaseFileError(f"--vary needs FIELD=SPEC, got {arg!r}")
+    return field.strip(), parse_values(spec)
+
+
+def set_field(data: dict, path: str, value: Any) -> None:
+    """Set ``path`` (dots; list indices as numbers; ``*`` = every list entry) in a case dict, in place."""
+    parts = path.split(".")
+
+    def walk(node: Any, i: int, where: str) -> None:
+        key = parts[i]
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            if key == "*":
+                for k in range(len(node)):
+                    walk_into(node, k, i, f"{where}.{k}")
+                return
+            if not key.isdigit() or int(key) >= len(node):
+                raise CaseFileError(f"field {path!r}: {where or 'the case'} is a list of {len(node)}, "
+                                    f"{key!r} is not an index into it")
+            walk_into(node, int(key), i, f"{where}.{key}")
+        elif isinstance(node, dict):
+            if last:
+                node[key] = value
+            elif key not in node:
+                raise CaseFileError(f"field {path!r}: no {key!r} under {where or 'the case'}")
+            else:
+                walk(node[key], i + 1, f"{where}.{key}".lstrip("."))
+        else:
+            raise CaseFileError(f"field {path!r}: {where} is a value, not a table")
+
+    def walk_into(node: list, k: int, i: int, where: str) -> None:
+        if i == len(parts) - 1:
+            node[k] = value
+        else:
+            walk(node[k], i + 1, where.lstrip("."))
+
+    walk(data, 0, "")
+
+
+def designs(fields: list[tuple[str, list[Any]]], samples: int | None = None, seed: int = 0
+            ) -> list[dict[str, Any]]:
+    """The full grid of field values, or ``samples`` distinct random points of it (seeded)."""
+    names = [f for f, _ in fields]
+    grid = [dict(zip(names, combo, strict=True)) for combo in itertools.product(*(v for _, v in fields))]
+    if samples is not None and samples < len(grid):
+        pick = np.random.default_rng(seed).choice(len(grid), size=samples, replace=False)
+        grid = [grid[i] for i in sorted(pick)]
+    return grid
+
+
+# ---------------------------------------------------------------------------- one design
+def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = True) -> dict[str, Any]:
+    """Run the DLCC study of one design and return its table row (never raises on a bad design)."""
+    from dlcc.case import parse_case
+    from dlcc.problem import build_problem
+    from dlcc.study import run_study
+
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {k: None for k in RESULT_COLUMNS}
+    row.update(overrides)
+    try:
+        data = copy.deepcopy(base_case)
+        for path, value in overrides.items():
+            set_field(data, path, value)
+        study = run_study(build_problem(parse_case(data, "(sweep design)")), exact=exact)
+    except DlccError as err:
+        row.update(status="failed", message=str(err).replace("\n", " "))
+    else:
+        c = study.coefficients
+        loaded = study.runs["initial_load"]
+        row.update(status=study.status, message="", load_coefficient=c.coefficient, dlcc_kg=c.dlcc_as_printed_kg,
+                   dlcc_additional_kg=c.dlcc_additional_kg, binding_constraint=c.binding.constraint,
+                   binding_joint=c.binding.joint, binding_time_s=c.binding.time_s,
+                   peak_deviation_m=loaded.peak_deviation_m,
+                   peak_torque_usage=max(loaded.torque_usage.max(axis=0)))
+        if study.exact is not None:
+            e = study.exact
+            row.update(exact_dlcc_kg=e.payload_kg, exact_status=e.status)
+            if e.binding is not None:
+                row.update(exact_binding_constraint=e.binding.constraint, exact_binding_joint=e.binding.joint,
+                           exact_binding_time_s=e.binding.time_s)
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
+
+
+# ---------------------------------------------------------------------------- the table
+def _key(row: dict[str, Any], names: list[str]) -> tuple[str, ...]:
+    return tuple(repr(_number(str(row[n]))) for n in names)
+
+
+def read_table(path: Path) -> list[dict[str, Any]]:
+    """Rows of a (possibly interrupted) sweep table; a torn last line is dropped."""
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        text = f.read()
+    lines = text.splitlines()
+    if lines and not text.endswith("\n"):  # the last row was being written when the sweep stopped
+        lines = lines[:-1]
+    if not lines:
+        return []
+    rows = list(csv.DictReader(lines))
+    return [r for r in rows if None not in r and None not in r.values() and r.get("status")]
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Status of a sweep: the table file and how many designs did what."""
+
+    table: Path
+    fields: list[str]
+    rows: list[dict[str, Any]]
+    computed: int
+    skipped: int
+    failed: int
+    wall_time_s: float
+
+
+def run_sweep(
+    base_case: dict,
+    fields: list[tuple[str, list[Any]]],
+    table: Path,
+    *,
+    samples: int | None = None,
+    seed: int = 0,
+    exact: bool = True,
+    workers: int | None = None,
+    client: Any = None,
+    resume: bool = False,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> SweepResult:
+    """Evaluate every design and append each row to ``table`` (CSV) as soon as it is done.
+
+    Parameters
+    ----------
+    base_case : dict
+        The case as read from TOML.
+    fields : list of (field path, values)
+    table : Path
+        CSV file, created or (with ``resume``) completed.
+    samples, seed : optional
+        Evaluate ``samples`` random grid points instead of the full grid.
+    exact : bool
+        Also run the exact capacity search for each design.
+    workers : int, optional
+        Local worker processes (default: CPU count; 1 runs in this process).
+    client : dask.distributed.Client, optional
+        Run on this Dask cluster instead of local processes.
+    resume : bool
+        Keep the rows already in ``table`` and compute only the missing designs.
+    progress : callable, optional
+        Called with each finished row.
+    """
+    t0 = time.perf_counter()
+    names = [f for f, _ in fields]
+    todo = designs(fields, samples, seed)
+    for path, _ in fields:  # fail fast on a misspelt field, before any work
+        set_field(copy.deepcopy(base_case), path, fields[names.index(path)][1][0])
+    columns = names + RESULT_COLUMNS
+    done_rows = read_table(table) if resume else []
+    if done_rows and list(done_rows[0]) != columns:
+        raise CaseFileError(f"cannot resume {table}: its columns {list(done_rows[0])} do not match this sweep")
+    done = {_key(r, names) for r in done_rows}
+    pending = [d for d in todo if _key(d, names) not in done]
+    table.parent.mkdir(parents=True, exist_ok=True)
+    with open(table, "w", newline="") as f:  # rewrite the intact rows, then append as designs finish
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(done_rows)
+        f.flush()
+        rows = list(done_rows)
+        for row in _execute(base_case, pending, exact, workers, client):
+            writer.writerow({k: _cell(row.get(k)) for k in columns})
+            f.flush()
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+    failed = sum(1 for r in rows if r["status"] != "ok")
+    return SweepResult(table, names, rows, len(pending), len(todo) - len(pending), failed,
+                       time.perf_counter() - t0)
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return "inf" if v > 0 else "-inf" if v < 0 else "nan"
+    return "" if v is None else v
+
+
+def _execute(base_case: dict, pending: list[dict], exact: bool, workers: int | None, client: Any
+             ) -> Iterable[dict[str, Any]]:
+    if not pending:
+        return
+    if client is not None:
+        from distributed import as_completed as dask_completed
+
+        futures = [client.submit(evaluate_design, base_case, d, exact, pure=False) for d in pending]
+        for fut in dask_completed(futures):
+            yield fut.result()
+        return
+    n = workers or mp.cpu_count()
+    if n <= 1:
+        for d in pending:
+            yield evaluate_design(base_case, d, exact)
+        return
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    with ProcessPoolExecutor(max_workers=min(n, len(pending)), mp_context=ctx) as pool:
+        futures = [pool.submit(evaluate_design, base_case, d, exact) for d in pending]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+# ---------------------------------------------------------------------------- figures
+def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
+    """DLCC against each varied field, and a heat map of the exact DLCC when two fields vary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def num(v: Any) -> float:
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            return float("nan")
+
+    rows = [r for r in result.rows if r["status"] == "ok"]
+    files: list[Path] = []
+    if not rows:
+        return files
+    for name in result.fields:
+        xs = [r[name] for r in rows]
+        numeric = all(isinstance(_number(str(x)), (int, float)) for x in xs)
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        for key, label, style in (("exact_dlcc_kg", "exact DLCC", "o"), ("dlcc_kg", "paper method, C m_e", "s"),
+                                  ("dlcc_additional_kg", "paper method, (1 + C) m_e", "^")):
+            ys = [num(r[key]) for r in rows]
+            if numeric:
+                ax.plot([num(x) for x in xs], ys, style, ms=4, label=label, alpha=0.8)
+            else:
+                ax.plot([str(x) for x in xs], ys, style, ms=4, label=label, alpha=0.8)
+        if numeric and len({num(x) for x in xs}) > 2 and min(num(x) for x in xs) > 0 and \
+                max(num(x) for x in xs) / min(num(x) for x in xs) > 20:
+            ax.set_xscale("log")
+        ax.set_xlabel(name)
+        ax.set_ylabel("payload [kg]")
+        ax.set_title(f"DLCC against {name}")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out_dir / f"dlcc_vs_{name.replace('.', '_').replace('*', 'all')}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        files.append(path)
+    if len(result.fields) == 2:
+        a, b = result.fields
+        xa = sorted({num(r[a]) for r in rows})
+        xb = sorted({num(r[b]) for r in rows})
+        grid = np.full((len(xb), len(xa)), np.nan)
+        for r in rows:
+            grid[xb.index(num(r[b])), xa.index(num(r[a]))] = num(r["exact_dlcc_kg"] or r["dlcc_kg"])
+        fig, ax = plt.subplots(figsize=(6.4, 4.8))
+        im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+        ax.set_xticks(range(len(xa)), [f"{x:.3g}" for x in xa], rotation=45)
+        ax.set_yticks(range(len(xb)), [f"{x:.3g}" for x in xb])
+        ax.set_xlabel(a)
+        ax.set_ylabel(b)
+        fig.colorbar(im, label="exact DLCC [kg]")
+        ax.set_title("exact DLCC")
+        fig.tight_layout()
+        path = out_dir / "heatmap.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        files.append(path)
+    return files

@@ -1,0 +1,91 @@
+"""Design sweeps: specs, field paths, serial = processes = Dask, resume, failing designs."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from dlcc.sweep import designs, parse_values, parse_vary, read_table, run_sweep, set_field
+from fem_model.errors import CaseFileError
+from tests.conftest import case_dict
+
+
+@pytest.fixture(scope="module")
+def base():
+    data = copy.deepcopy(case_dict("case1"))
+    data["path"]["duration_s"] = 0.3
+    return data
+
+
+FIELDS = [("links.*.area_moment_m4", [3e-8, 5.5e-8]), ("links.1.motor.stall_torque_nm", [60.0, 160.0])]
+
+
+def _values(rows):
+    keys = ("status", "dlcc_kg", "exact_dlcc_kg", "binding_constraint", "peak_deviation_m")
+    return sorted(tuple(str(r[k]) for k in (f for f, _ in FIELDS)) + tuple(str(r[k]) for k in keys) for r in rows)
+
+
+def test_specs_and_field_paths():
+    assert parse_values("1,2.5,up") == [1, 2.5, "up"]
+    assert parse_values("lin:0:1:3") == [0.0, 0.5, 1.0]
+    assert parse_values("log:1e-8:1e-6:3") == pytest.approx([1e-8, 1e-7, 1e-6])
+    assert parse_vary("path.duration_s=1,2") == ("path.duration_s", [1, 2])
+    with pytest.raises(CaseFileError, match="FIELD=SPEC"):
+        parse_vary("path.duration_s")
+    with pytest.raises(CaseFileError, match="positive ends"):
+        parse_values("log:0:1:3")
+    data = case_dict("case1")
+    set_field(data, "links.*.motor.stall_torque_nm", 99.0)
+    assert [lk["motor"]["stall_torque_nm"] for lk in data["links"]] == [99.0, 99.0]
+    set_field(data, "links.0.damping_ratio", 0.02)  # an optional field absent from the file
+    assert data["links"][0]["damping_ratio"] == 0.02
+    with pytest.raises(CaseFileError, match="list of 2"):
+        set_field(data, "links.2.length_m", 1.0)
+    with pytest.raises(CaseFileError, match="no 'pth'"):
+        set_field(data, "pth.duration_s", 1.0)
+    assert len(designs(FIELDS)) == 4 and len(designs(FIELDS, samples=3, seed=1)) == 3
+
+
+def test_serial_processes_and_dask_give_the_same_rows(base, tmp_path):
+    serial = run_sweep(base, FIELDS, tmp_path / "s.csv", workers=1)
+    procs = run_sweep(base, FIELDS, tmp_path / "p.csv", workers=2)
+    assert serial.computed == 4 and serial.failed == 0
+    assert _values(serial.rows) == _values(procs.rows)
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        dask = run_sweep(base, FIELDS, tmp_path / "d.csv", client=client)
+    assert _values(dask.rows) == _values(serial.rows)
+    on_disk = read_table(tmp_path / "d.csv")
+    assert _values(on_disk) == _values(serial.rows)
+
+
+def test_resume_completes_an_interrupted_table_without_recomputing(base, tmp_path):
+    table = tmp_path / "t.csv"
+    seen = []
+
+    def interrupt(row):
+        seen.append(row)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(base, FIELDS, table, workers=1, progress=interrupt)
+    kept = read_table(table)
+    assert len(kept) == 2
+    with open(table, "a") as f:  # a torn last line, as a kill mid-write would leave
+        f.write("3e-08,60.0,o")
+    res = run_sweep(base, FIELDS, table, workers=1, resume=True)
+    assert res.computed == 2 and res.skipped == 2 and len(read_table(table)) == 4
+    assert _values(read_table(table)[:2]) == _values(kept)
+
+
+def test_failing_designs_are_rows_not_crashes(base, tmp_path):
+    fields = [("links.0.length_m", [-1.0, 1.2]), ("path.end_effector.x.coefficients.0", [1.84, 3.0])]
+    res = run_sweep(base, fields, tmp_path / "f.csv", workers=1, exact=False)
+    by = {(r["links.0.length_m"], r["path.end_effector.x.coefficients.0"]): r for r in res.rows}
+    assert by[(-1.0, 1.84)]["status"] == "failed" and "links[0].length_m" in by[(-1.0, 1.84)]["message"]
+    assert by[(1.2, 3.0)]["status"] == "failed" and "out of reach" in by[(1.2, 3.0)]["message"]
+    assert by[(1.2, 1.84)]["status"] == "ok"
