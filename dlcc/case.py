@@ -173,8 +173,12 @@ class DlccSpec(_Strict):
 
 
 class SimulationSpec(_Strict):
-    """Integration settings. The defaults were chosen by a tolerance study (benchmarks/convergence.py):
-    at rtol 1e-7 the peak torque usage agrees with rtol 1e-11 to 1e-7 and the deviation to 1e-9 m."""
+    """Integration settings, chosen by the tolerance study of ``benchmarks/bench.py --convergence``.
+
+    Against rtol 1e-11, case 1 at rtol 1e-7 has torque errors ≤ 1.1e-3 N·m, peak torque usage within
+    1e-7 and peak deviation within 1e-9 m. rtol 1e-6 would be 30 % faster and still fine for the exact
+    DLCC, but the paper method's C, a ratio of small torque differences τ_e, then moves by 0.15 % on
+    case 2 (8.179 vs 8.192 converged) and its binding instant jumps between two near-equal minima."""
 
     output_step_s: Positive = 5e-4
     rtol: Positive = 1e-7

@@ -22,7 +22,7 @@ def test_joint_angles_follow_the_reference_exactly(case1_problem):
 
 
 def test_compiled_integrator_agrees_with_scipy_dop853():
-    p = reduced_problem("case1", duration_s=0.3)
+    p = reduced_problem("case1", duration_s=0.3, simulation={"rtol": 1e-9, "atol": 1e-11})
     run = simulate(p, 0.5)
     plant = p.arm_with_payload(0.5)
     n = plant.n_q
@@ -38,9 +38,9 @@ def test_compiled_integrator_agrees_with_scipy_dop853():
 
     sol = solve_ivp(rhs, (0, 0.3), np.concatenate([run.q[0, 2:], run.qd[0, 2:]]),
                     method="DOP853", t_eval=p.t_s, rtol=1e-11, atol=1e-13)
-    # package default rtol 1e-7 vs scipy at 1e-11: states agree to ~1e-8 of their scale
-    np.testing.assert_allclose(run.q[:, 2:], sol.y[: n - 2].T, atol=1e-8)
-    np.testing.assert_allclose(run.qd[:, 2:], sol.y[n - 2:].T, atol=1e-5)
+    # DOPRI5 at rtol 1e-9 vs scipy's DOP853 at 1e-11: the states agree to the looser tolerance
+    np.testing.assert_allclose(run.q[:, 2:], sol.y[: n - 2].T, atol=1e-9)
+    np.testing.assert_allclose(run.qd[:, 2:], sol.y[n - 2:].T, atol=1e-6)
 
 
 def _rigid_two_link_torque(m1, m2, l1, l2, payload, th, thd, thdd, base_acc):
