@@ -302,7 +302,7 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         except (TypeError, ValueError):
             return float("nan")
 
-    rows = [r for r in result.rows if r["status"] == "ok"]
+    rows = [r for r in result.rows if r["status"] != "failed"]  # infeasible designs still have values
     files: list[Path] = []
     if not rows:
         return files
