@@ -49,6 +49,16 @@ def _parser() -> argparse.ArgumentParser:
                                         "then the flattened message fields).")
     export.add_argument("log", type=Path, metavar="LOG.mcap")
     export.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
+    comp = sub.add_parser(
+        "compare", help="closed-loop vs open-loop DLCC (the paper's comparison)",
+        description="Run the DLCC study under feedback-linearization control and open loop (rigid-link inverse "
+                    "dynamics of the desired motion with the payload, no feedback) and write DIR/compare.json "
+                    "(both DLCCs by the paper method and exact, bindings, ratios) and overlay figures of path, "
+                    "deviation and torques.")
+    comp.add_argument("case", nargs="?", default=DEFAULT_CASE, help="case file or shipped case name")
+    comp.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-compare)")
+    comp.add_argument("--elements", type=int, default=None, metavar="N", help="elements per link")
+    comp.add_argument("--no-exact", action="store_true", help="paper method only")
     sweep = sub.add_parser(
         "sweep", help="DLCC over a grid of case-file variations (local processes or a Dask cluster)",
         description="Evaluate the DLCC (paper method and exact) for every combination of the --vary values, "
@@ -93,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
             return _export(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "compare":
+            return _compare(args)
         return _modes(args)
     except DlccError as err:
         print(f"dlcc: error: {err}", file=sys.stderr)
@@ -211,6 +223,18 @@ def _export(args: argparse.Namespace) -> int:
     files = export_csv(log, args.csv)
     print(f"wrote {len(files)} CSV files to {args.csv}/")
     return 1 if log.error else 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from dlcc.compare import compare, compare_table, write_compare
+
+    problem = _load(args.case, args.elements)
+    out = args.out or Path("out") / f"{problem.name}-compare"
+    result, closed, opened = compare(problem, exact=not args.no_exact)
+    files = write_compare(result, closed, opened, out)
+    print(compare_table(result))
+    print(f"wrote {files[0]} and {len(files) - 1} figures to {out}/")
+    return 0
 
 
 def _sweep(args: argparse.Namespace) -> int:

@@ -161,3 +161,83 @@ def closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mf
         dy[i] = qd[i + 2]
         dy[m_u + i] = qdd[i + 2]
     return dy, tau
+
+
+#: How the joint torques are produced (``mode`` of :func:`system_step`).
+MODES = {"closed_loop": 0, "rigid_feedforward": 1, "fe_feedforward": 2}
+
+
+@njit(cache=True)
+def rigid_feedforward(t_ref, ctrl_payload, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx,
+                      mass, bias, jac, ee, q, qd):
+    """Open-loop torque of rigid-link inverse dynamics of the desired motion (the paper's ref. [9] approach).
+
+    The finite-element model with δ = δ̇ = δ̈ = 0 is exactly a rigid arm with the same distributed mass,
+    so τ = M_θθ θ̈_d + M_θb ẍ_b + h_θ evaluated on the reference, carrying ``ctrl_payload``.
+    """
+    n = q.shape[0]
+    n_j = th_idx.shape[0]
+    for i in range(n):
+        q[i] = 0.0
+        qd[i] = 0.0
+    q[0], q[1], qd[0], qd[1] = t_ref[0], t_ref[1], t_ref[2], t_ref[3]
+    for j in range(n_j):
+        q[th_idx[j]] = t_ref[6 + j]
+        qd[th_idx[j]] = t_ref[6 + n_j + j]
+    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, ctrl_payload,
+                    mass, bias, jac, ee)
+    tau = np.empty(n_j)
+    for j in range(n_j):
+        tj = th_idx[j]
+        acc = bias[tj] + mass[tj, 0] * t_ref[4] + mass[tj, 1] * t_ref[5]
+        for k in range(n_j):
+            acc += mass[tj, th_idx[k]] * t_ref[6 + 2 * n_j + k]
+        tau[j] = acc
+    return tau
+
+
+@njit(cache=True)
+def system_step(mode, t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip, slope,
+                nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias, jac, ee):
+    """State derivative of the arm under one of the torque sources of :data:`MODES`.
+
+    * 0, closed loop: :func:`closed_loop_step` (eqs. 9–10).
+    * 1, rigid feed-forward: τ(t) from :func:`rigid_feedforward`, no feedback.
+    * 2, finite-element feed-forward: the state is [y_nominal, y_plant]; a nominal arm carrying
+      ``ctrl_payload`` runs the closed loop (its torque is the FE inverse dynamics of the desired
+      joint motion) and that torque drives the plant open loop, with no interpolation.
+
+    Returns
+    -------
+    dy : ndarray
+    tau : ndarray, shape (N,)
+        Torque applied to the plant; the work arrays hold the plant's q, q̇, q̈, tip.
+    """
+    if mode == 0:
+        return closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip,
+                                slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias, jac, ee)
+    n = q.shape[0]
+    m_u = n - 2
+    off = 0
+    if mode == 1:
+        tau = rigid_feedforward(t_ref, ctrl_payload, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx,
+                                mass, bias, jac, ee, q, qd)
+        dy = np.empty(2 * m_u)
+    else:
+        dy_nom, tau = closed_loop_step(t_ref, y[: 2 * m_u], lam1, lam2, ctrl_payload, True, scal, a, b, mff,
+                                       kff, cff, tip, slope, nf, th_idx, fl_idx, ctrl_payload, fl_all, q, qd,
+                                       qdd, mass, bias, jac, ee)
+        dy = np.empty(4 * m_u)
+        dy[: 2 * m_u] = dy_nom
+        off = 2 * m_u
+    q[0], q[1], qd[0], qd[1] = t_ref[0], t_ref[1], t_ref[2], t_ref[3]
+    for i in range(m_u):
+        q[i + 2] = y[off + i]
+        qd[i + 2] = y[off + m_u + i]
+    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, mass, bias,
+                    jac, ee)
+    plant_acceleration(mass, bias, t_ref[4:6], tau, th_idx, qdd)
+    for i in range(m_u):
+        dy[off + i] = qd[i + 2]
+        dy[off + m_u + i] = qdd[i + 2]
+    return dy, tau

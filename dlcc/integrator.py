@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dlcc.control import closed_loop_step
+from dlcc.control import system_step
 
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array([
@@ -124,15 +124,17 @@ def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
 
 
 @njit(cache=True, nogil=True)
-def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_steps,
+def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_steps,
               lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip, slope, nf,
               th_idx, fl_idx, payload, fl_all, tip_state_idx, tip_limit_m, y_out):
     """Integrate the closed loop from ``t_start`` to ``t_end`` with DOPRI5.
 
     Parameters
     ----------
+    mode : int
+        Torque source, see :data:`dlcc.control.MODES`.
     y0 : ndarray, shape (ny,)
-        State [q', q̇'] at t_start.
+        State at t_start: [q', q̇'] (twice that, nominal then plant, in mode 2).
     t_out : ndarray, shape (m,)
         Output times in (t_start, t_end], increasing.
     t_nodes, f0, f1, f2 : arrays
@@ -158,7 +160,7 @@ def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_st
     y_reached : ndarray, shape (ny,)
     n_rhs : int
     """
-    n = y0.shape[0] // 2 + 2
+    n = 2 + th_idx.shape[0] + fl_all.shape[0]
     ny = y0.shape[0]
     n_j = th_idx.shape[0]
     q, qd, qdd, mass, bias, jac, ee = _work_arrays(n)
@@ -168,7 +170,7 @@ def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_st
     y = y0.copy()
     t = t_start
     _reference(t, t_nodes, f0, f1, f2, interp, t_ref)
-    f, _ = closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff,
+    f, _ = system_step(mode, t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff,
                             tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias,
                             jac, ee)
     n_rhs = 1
@@ -195,7 +197,7 @@ def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_st
                     acc += _A[s, r] * k_st[r, c]
                 y_tmp[c] = y[c] + h * acc
             _reference(t + _C[s] * h, t_nodes, f0, f1, f2, interp, t_ref)
-            k_st[s], _ = closed_loop_step(t_ref, y_tmp, lam1, lam2, ctrl_payload, matched, scal, a, b,
+            k_st[s], _ = system_step(mode, t_ref, y_tmp, lam1, lam2, ctrl_payload, matched, scal, a, b,
                                           mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
                                           fl_all, q, qd, qdd, mass, bias, jac, ee)
         for c in range(ny):
@@ -205,7 +207,7 @@ def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_st
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         _reference(t_new, t_nodes, f0, f1, f2, interp, t_ref)
-        f_new, _ = closed_loop_step(t_ref, y_new, lam1, lam2, ctrl_payload, matched, scal, a, b, mff,
+        f_new, _ = system_step(mode, t_ref, y_new, lam1, lam2, ctrl_payload, matched, scal, a, b, mff,
                                     kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd,
                                     qdd, mass, bias, jac, ee)
         k_st[6] = f_new
@@ -248,14 +250,14 @@ def integrate(y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_st
 
 
 @njit(cache=True, nogil=True)
-def closed_loop_outputs(states, t_ref_rows, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff,
+def closed_loop_outputs(mode, states, t_ref_rows, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff,
                         cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, base_mass,
                         q_out, qd_out, qdd_out, tau_out, tip_out, force_out):
     """τ, q, q̇, q̈, tip position and base force at each output sample."""
     q, qd, qdd, mass, bias, jac, ee = _work_arrays(q_out.shape[1])
     n = q_out.shape[1]
     for i in range(states.shape[0]):
-        _, tau = closed_loop_step(t_ref_rows[i], states[i], lam1, lam2, ctrl_payload, matched, scal, a,
+        _, tau = system_step(mode, t_ref_rows[i], states[i], lam1, lam2, ctrl_payload, matched, scal, a,
                                   b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
                                   q, qd, qdd, mass, bias, jac, ee)
         q_out[i] = q

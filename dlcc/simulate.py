@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dlcc.control import MODES
 from dlcc.integrator import (
     STATUS_DIVERGED,
     STATUS_DONE,
@@ -46,7 +47,7 @@ class SimulationResult:
     message : str
         Empty, or what went wrong and when.
     payload_kg, controller_payload_kg : float
-        Payload carried, and payload the controller's model assumes.
+        Payload carried, and payload the controller's model (or the feed-forward) assumes.
     t_s : ndarray, shape (k,)
         Output times (shorter than the grid when the run stopped early).
     q, qd, qdd : ndarray, shape (k, n_q)
@@ -79,6 +80,7 @@ class SimulationResult:
     base_force_n: np.ndarray = field(repr=False)
     wall_time_s: float = 0.0
     n_rhs: int = 0
+    control: str = "closed_loop"
 
     @property
     def completed(self) -> bool:
@@ -119,8 +121,9 @@ def simulate(
     payload_kg: float,
     controller_payload_kg: float | None = None,
     arm: ArmModel | None = None,
+    control: str = "closed_loop",
 ) -> SimulationResult:
-    """Simulate the closed loop carrying ``payload_kg``.
+    """Simulate the arm carrying ``payload_kg`` under closed-loop control or an open-loop torque.
 
     Parameters
     ----------
@@ -131,12 +134,20 @@ def simulate(
         Payload assumed by the controller's model; default: the true payload.
     arm : ArmModel, optional
         Plant model to use instead of ``problem.arm`` with the payload (for studies).
+    control : str
+        ``"closed_loop"`` (eqs. 9–10), or an open-loop baseline: ``"rigid_feedforward"`` (rigid-link
+        inverse dynamics of the desired motion with ``controller_payload_kg``) or ``"fe_feedforward"``
+        (the finite-element model's torques for ``controller_payload_kg``, see
+        :func:`dlcc.control.system_step`).
 
     Returns
     -------
     SimulationResult
     """
     start = time.perf_counter()
+    if control not in MODES:
+        raise ValueError(f"control must be one of {sorted(MODES)}, got {control!r}")
+    mode = MODES[control]
     plant = arm if arm is not None else problem.arm_with_payload(payload_kg)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
     ctrl_payload = problem.arm_with_payload(ctrl_kg).packed[-1]
@@ -145,20 +156,23 @@ def simulate(
     n = plant.n_q
     lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
     sim = problem.case.simulation
-    tip_idx = _tip_state_index(plant)
+    n_u = 2 * (n - 2)
+    copies = 2 if mode == 2 else 1  # mode 2 carries the nominal arm's state before the plant's
+    tip_idx = _tip_state_index(plant) + (copies - 1) * n_u
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
     t_grid = problem.t_s
-    states = np.zeros((len(t_grid), 2 * (n - 2)))
+    states = np.zeros((len(t_grid), copies * n_u))
     th = plant.theta_index - 2
-    states[0, th] = problem.joint_ref[0, 0]
-    states[0, (n - 2) + th] = problem.joint_ref[0, 1]
+    for c in range(copies):
+        states[0, c * n_u + th] = problem.joint_ref[0, 0]
+        states[0, c * n_u + (n - 2) + th] = problem.joint_ref[0, 1]
     y = states[0].copy()
     filled, n_rhs, status, message = 1, 0, "completed", ""
     for seg in problem.segments:
         sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= seg.t_end_s))[0]
         code, n_out, t_reached, y, evals = integrate(
-            y, seg.t_start_s, seg.t_end_s, t_grid[sel], seg.t_nodes_s, seg.value, seg.rate, seg.accel,
+            mode, y, seg.t_start_s, seg.t_end_s, t_grid[sel], seg.t_nodes_s, seg.value, seg.rate, seg.accel,
             sim.rtol, sim.atol, MAX_STEPS, lam1, lam2, ctrl_payload, matched, *plant.packed, fl_all,
             tip_idx, limits, states[sel[0]:sel[-1] + 1] if len(sel) else states[:0])
         n_rhs += evals
@@ -168,10 +182,10 @@ def simulate(
             message = _failure_message(code, y, t_reached, limits, tip_idx)
             break
     k = filled
-    outputs = _outputs(problem, plant, ctrl_payload, matched, states[:k])
+    outputs = _outputs(problem, plant, ctrl_payload, matched, states[:k], mode)
     return SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
-        **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs))
+        **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=control)
 
 
 def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip_idx: np.ndarray) -> str:
@@ -188,7 +202,7 @@ def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip
 
 
 def _outputs(problem: Problem, plant: ArmModel, ctrl_payload: np.ndarray, matched: bool,
-             states: np.ndarray) -> dict:
+             states: np.ndarray, mode: int = 0) -> dict:
     """Recompute τ, q̈, tip and base force at the output samples from the states."""
     k = len(states)
     n = plant.n_q
@@ -197,7 +211,7 @@ def _outputs(problem: Problem, plant: ArmModel, ctrl_payload: np.ndarray, matche
     t_ref = np.concatenate([problem.base_ref[:k], problem.joint_ref[:k].reshape(k, 3 * n_j)], axis=1)
     q, qd, qdd = np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
     tau, tip, force = np.empty((k, n_j)), np.empty((k, 2)), np.empty((k, 2))
-    closed_loop_outputs(states, t_ref, lam1, lam2, ctrl_payload, matched, *plant.packed,
+    closed_loop_outputs(mode, states, t_ref, lam1, lam2, ctrl_payload, matched, *plant.packed,
                         plant.flexural_index.astype(np.int64), plant.base_mass_kg, q, qd, qdd, tau, tip,
                         force)
     joint_rate = qd[:, plant.theta_index]

@@ -60,6 +60,7 @@ def run_study(
     problem: Problem,
     exact: bool = True,
     on_simulation: Callable[[str, SimulationResult], None] | None = None,
+    control: str = "closed_loop",
 ) -> StudyResult:
     """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
 
@@ -70,13 +71,16 @@ def run_study(
         Also run the exact capacity search.
     on_simulation : callable, optional
         Called as ``on_simulation(label, result)`` after every simulation (progress, logging).
+    control : str
+        ``"closed_loop"`` (the paper), or an open-loop baseline of :func:`dlcc.simulate.simulate`
+        whose torques are computed for each run's own payload.
     """
     t0 = time.perf_counter()
     spec = problem.case.dlcc
     runs: dict[str, SimulationResult] = {}
 
     def sim(label: str, payload_kg: float) -> SimulationResult:
-        r = simulate(problem, max(payload_kg, 0.0))
+        r = simulate(problem, max(payload_kg, 0.0), control=control)
         if on_simulation is not None:
             on_simulation(label, r)
         return r

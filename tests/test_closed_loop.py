@@ -122,3 +122,52 @@ def test_base_force_is_the_arm_reaction_plus_base_mass():
     a, b = simulate(p, 0.5), simulate(heavy, 0.5, arm=dataclasses.replace(p.arm_with_payload(0.5),
                                                                            base_mass_kg=10.0))
     np.testing.assert_allclose(b.base_force_n - a.base_force_n, 10.0 * p.base_ref[:, 4:6], atol=1e-9)
+
+
+def test_rigid_feedforward_torque_is_rigid_inverse_dynamics():
+    from dlcc.control import rigid_feedforward
+
+    p = reduced_problem("case1", duration_s=0.3)
+    plant = p.arm_with_payload(0.5)
+    n = plant.n_q
+    work = (np.empty((n, n)), np.empty(n), np.empty((2, n)), np.empty(4), np.empty(n), np.empty(n))
+    for i in range(0, len(p.t_s), 60):
+        ref = np.concatenate([p.base_ref[i], p.joint_ref[i].ravel()])
+        tau = rigid_feedforward(ref, plant.packed[-1], *plant.packed[:-1], *work)
+        r, b = p.joint_ref[i], p.base_ref[i]
+        np.testing.assert_allclose(tau, _rigid_two_link_torque(0.96, 0.96, 1.2, 1.2, 0.5, r[0], r[1], r[2], b[4:6]),
+                                   rtol=1e-10, atol=1e-9)
+
+
+def test_open_loop_torques_reproduce_the_desired_motion_on_a_rigid_arm():
+    """Rigid-link feed-forward on stiffer and stiffer links: joint and tip errors fall like 1/EI."""
+    from dlcc.case import parse_case
+    from dlcc.problem import build_problem
+
+    errors = []
+    for stiffening in (1.0, 100.0):
+        data = case_dict("case1")
+        data["path"]["duration_s"] = 1.0
+        for lk in data["links"]:
+            lk["youngs_modulus_pa"] *= stiffening
+        p = build_problem(parse_case(data))
+        run = simulate(p, 0.5, control="rigid_feedforward")
+        assert run.completed
+        errors.append((run.peak_deviation_m, np.abs(run.q[:, p.arm.theta_index] - p.joint_ref[:, 0]).max()))
+    assert errors[1][0] < 5e-6 and errors[1][1] < 1e-4  # measured 2.4e-6 m and 4.9e-5 rad at EI × 100
+    assert errors[0][0] / errors[1][0] > 50 and errors[0][1] / errors[1][1] > 50  # ∝ 1/EI: 100 expected
+
+
+def test_fe_feedforward_at_the_nominal_payload_is_the_closed_loop():
+    """Computed-torque of the FE model replayed open loop on the same arm: identical motion;
+    on a heavier arm the joints drift (no feedback)."""
+    p = reduced_problem("case1", duration_s=0.5)
+    closed = simulate(p, 0.5)
+    replay = simulate(p, 0.5, control="fe_feedforward")
+    np.testing.assert_allclose(replay.q, closed.q, atol=1e-9)
+    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-5)
+    heavy = simulate(p, 0.8, controller_payload_kg=0.5, control="fe_feedforward")
+    # the same torque history to integration accuracy (the nominal arm rides in another ODE with its
+    # own steps; at rtol 1e-7 torques carry errors up to 1.1e-3 N·m, see benchmarks/bench.py --convergence)
+    np.testing.assert_allclose(heavy.torque_nm, closed.torque_nm, atol=2e-3)
+    assert np.abs(heavy.q[:, p.arm.theta_index] - p.joint_ref[:, 0]).max() > 1e-3

@@ -1,0 +1,23 @@
+"""Closed loop vs open loop: the compare command on a reduced case."""
+
+from __future__ import annotations
+
+import json
+
+from dlcc.compare import compare, compare_table, write_compare
+from tests.conftest import reduced_problem
+
+
+def test_compare_writes_both_studies_and_their_ratio(tmp_path):
+    p = reduced_problem("case2", duration_s=3.25)
+    result, closed, opened = compare(p, exact=True)
+    files = write_compare(result, closed, opened, tmp_path)
+    saved = json.loads((tmp_path / "compare.json").read_text())
+    assert saved["closed_loop"]["control"] == "closed_loop"
+    assert saved["open_loop_result"]["control"] == "rigid_feedforward"
+    c, o = saved["closed_loop"], saved["open_loop_result"]
+    assert c["initial_load_peak_joint_error_rad"] < 1e-8 < o["initial_load_peak_joint_error_rad"]
+    assert saved["closed_over_open"]["exact_dlcc_kg"] == c["exact_dlcc_kg"] / o["exact_dlcc_kg"]
+    assert {f.name for f in files} >= {"compare.json", "compare_path.png", "compare_deviation.png",
+                                        "compare_torque_joint1.png"}
+    assert "exact DLCC" in compare_table(saved)
