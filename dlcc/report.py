@@ -71,6 +71,11 @@ def result_dict(study: StudyResult) -> dict:
         },
         "timing_s": study.timing_s,
     }
+    loaded = study.runs["initial_load"]
+    if loaded.completed:
+        from dlcc.internal import internal_dynamics
+
+        out["internal_dynamics"] = _clean(internal_dynamics(p, loaded))
     if study.exact is not None:
         e = study.exact
         out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0
@@ -136,6 +141,11 @@ def summary_table(res: dict) -> str:
                          f"{r['vs_dlcc_additional_kg']:.3f} (vs (1 + C) m_e)"))
     if res.get("paper_value_kg") is not None:
         rows.append(("paper's value", f"{res['paper_value_kg']} kg"))
+    idyn = res.get("internal_dynamics")
+    if idyn:
+        rows.append(("internal dynamics (m_e)", f"{'GROWING' if idyn['growing'] else 'bounded'}: max Re λ "
+                     f"{idyn['max_real_eigenvalue_per_s']:.3g} /s at t = {idyn['time_of_max_s']:.3f} s, "
+                     f"amplitude growth {idyn['growth_ratio']:.2f}"))
     rows.append(("wall time", f"{res['timing_s']['total']:.2f} s"))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)

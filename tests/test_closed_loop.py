@@ -171,3 +171,25 @@ def test_fe_feedforward_at_the_nominal_payload_is_the_closed_loop():
     # own steps; at rtol 1e-7 torques carry errors up to 1.1e-3 N·m, see benchmarks/bench.py --convergence)
     np.testing.assert_allclose(heavy.torque_nm, closed.torque_nm, atol=2e-3)
     assert np.abs(heavy.q[:, p.arm.theta_index] - p.joint_ref[:, 0]).max() > 1e-3
+
+
+def test_internal_dynamics_are_bounded_undamped_and_decay_with_damping():
+    from dlcc.case import parse_case
+    from dlcc.internal import internal_dynamics
+    from dlcc.problem import build_problem
+
+    p = reduced_problem("case1", duration_s=1.0)
+    free = internal_dynamics(p, simulate(p, 0.5))
+    # the fastest internal mode is the clamped second mode of the links (~450-490 Hz at this load)
+    assert 400 < free.max_frequency_hz < 600 and not free.growing
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 1.0
+    for lk in data["links"]:
+        lk["damping_ratio"] = 0.05
+    pd = build_problem(parse_case(data))
+    damped = internal_dynamics(pd, simulate(pd, 0.5))
+    # undamped: eigenvalues on the imaginary axis up to the weak non-conservative coupling of the moving
+    # frame (measured 0.2 /s against ω ≈ 3000 /s); 5 % damping moves them all left (measured −0.42 /s)
+    assert abs(free.max_real_eigenvalue_per_s) < 1e-3 * 2 * np.pi * free.max_frequency_hz
+    assert damped.max_real_eigenvalue_per_s < -0.1
+    assert damped.growth_ratio < free.growth_ratio
