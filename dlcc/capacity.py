@@ -21,9 +21,13 @@ Departures from the paper, on purpose:
   effect of one m_e) counts *additional* multiples of m_e, so the total would be
   (1 + C) m_e; as printed, m_load = C m_e is the total. Both are reported.
 
-The exact DLCC is the largest payload for which the closed-loop simulation
-keeps every joint torque within U± and the deviation within R_p at every
-output instant, found by bracketing and Brent's method on a continuous margin.
+The exact DLCC is the largest payload m* such that every payload in [0, m*]
+keeps every joint torque within U± and the deviation within R_p at every output
+instant of its closed-loop simulation. It is found by bracketing and Brent's
+method on a continuous margin, then checked at ``search_scan_points`` lighter
+payloads: undamped ringing makes feasibility non-monotone in the payload (a
+heavier payload can be feasible again), and a designer needs every lighter
+payload to work too.
 """
 
 from __future__ import annotations
@@ -230,6 +234,9 @@ class ExactCapacity:
         Every payload whose margin the search used, including the ``known`` runs.
     simulations : int
         Simulations the search itself ran.
+    non_monotone : bool
+        A payload above the capacity was found feasible again: the feasible set is not an interval,
+        and the capacity reported is the first boundary above zero.
     """
 
     status: str
@@ -238,6 +245,7 @@ class ExactCapacity:
     binding: Binding | None
     evaluations: list[tuple[float, float]]
     simulations: int = 0
+    non_monotone: bool = False
 
 
 def exact_capacity(
@@ -268,6 +276,7 @@ def exact_capacity(
         Runs already made (no-load, initial load, verification): they seed the bracket.
     """
     tol = tolerance_kg or problem.case.dlcc.search_tolerance_kg
+    scan = problem.case.dlcc.search_scan_points
     limit = max_kg or problem.case.dlcc.search_max_kg
     bound = problem.case.dlcc.accuracy_bound_m
     runner = run or (lambda m: simulate(problem, m))
@@ -308,15 +317,28 @@ def exact_capacity(
                 return ExactCapacity("not_bracketed", lo, float("inf"), last[lo].binding, evals,
                                      len(evals) - n_known)
             hi = _next_trial(evals, lo, 2.0 * lo, tol)
-    brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
-    feas = [m for m, g in evals if g >= 0.0]
-    infeas = [m for m, g in evals if g < 0.0]
-    lo = max(feas)
-    hi = min(m for m in infeas if m > lo) if any(m > lo for m in infeas) else min(infeas)
-    while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin
-        mid = 0.5 * (lo + hi)
-        if margin(mid) >= 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return ExactCapacity("found", lo, hi, last[hi].binding, evals, len(evals) - n_known)
+    def first_boundary() -> tuple[float, float]:
+        """Lowest infeasible payload evaluated, and the largest feasible one below it."""
+        bad = min(m for m, g in evals if g < 0.0)
+        return max(m for m, g in evals if g >= 0.0 and m < bad), bad
+
+    while True:
+        lo, hi = first_boundary()
+        if hi - lo > tol:
+            brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
+            lo, hi = first_boundary()
+        while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin
+            mid = 0.5 * (lo + hi)
+            if margin(mid) >= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        # Feasibility need not be monotone in the payload (the ringing's phase moves with it):
+        # check lighter payloads too, and restart below the first infeasible one found.
+        trial = [m for m in np.linspace(0.0, lo, scan + 2)[1:-1]
+                 if min(abs(m - e) for e, _ in evals) > tol]
+        if all(margin(float(m)) >= 0.0 for m in trial):
+            break
+    lo, hi = first_boundary()
+    non_monotone = any(g >= 0.0 and m > hi for m, g in evals)
+    return ExactCapacity("found", lo, hi, last[hi].binding, evals, len(evals) - n_known, non_monotone)

@@ -103,7 +103,7 @@ def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
         qdd[i + 2] = sol[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined into system_step: no extra call in the RK stages
 def closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip,
                      slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias, jac, ee):
     """State derivative of the closed loop at one instant; also leaves τ, q, q̇, q̈ and the tip.

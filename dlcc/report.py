@@ -81,6 +81,7 @@ def result_dict(study: StudyResult) -> dict:
         out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0
         out["exact"] = {"status": e.status, "payload_kg": e.payload_kg, "upper_kg": e.upper_kg,
                         "binding": _clean(e.binding), "simulations": e.simulations,
+                        "non_monotone": e.non_monotone,
                         "evaluations": [{"payload_kg": m, "margin": g} for m, g in e.evaluations]}
         if c.dlcc_as_printed_kg > 0:
             out["exact_over_paper_method"] = {
@@ -133,7 +134,8 @@ def summary_table(res: dict) -> str:
     if res["exact"] is not None:
         e = res["exact"]
         rows.append(("exact DLCC", f"{_num(res['exact_dlcc_kg'])} kg ({e['status']}, "
-                     f"{e['simulations']} simulations)"))
+                     f"{e['simulations']} simulations"
+                     + ("; heavier payloads feasible again: non-monotone" if e.get("non_monotone") else "") + ")"))
         rows.append(("binding (exact)", _binding_text(e["binding"])))
         if res["exact_over_paper_method"]:
             r = res["exact_over_paper_method"]

@@ -77,6 +77,22 @@ def test_exact_search_finds_a_known_capacity_to_tolerance():
     assert len(found.evaluations) < 20
 
 
+def test_exact_search_stops_at_the_first_boundary_when_feasibility_is_not_monotone():
+    """Feasible on [0, 2] and again on [3.2, 5] (as ringing can make it): the capacity is 2, not 5.
+
+    The lighter-payload scan (4 points below the capacity) sees gaps wider than capacity / 5."""
+    p = reduced_problem("case1", duration_s=0.2)
+
+    def runner(m):
+        usage = 0.5 * m if m <= 3.2 else (0.5 + 0.2 * abs(m - 3.75) if m <= 5.0 else 2.0)
+        return _run(m, [0.0, 0.0], [[usage, 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    known = {0.0: runner(0.0), 4.0: runner(4.0)}  # a feasible point beyond the gap, as a study may hold
+    found = exact_capacity(p, guess_kg=3.5, tolerance_kg=1e-3, run=runner, known=known)
+    assert found.status == "found" and found.payload_kg <= 2.0 < found.upper_kg <= 2.001
+    assert found.non_monotone
+
+
 def test_exact_capacity_brackets_the_feasibility_boundary_of_the_real_model():
     """The search's contract on a real closed loop: feasible at the result, infeasible just above."""
     from dlcc.simulate import simulate
