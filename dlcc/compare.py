@@ -59,10 +59,9 @@ def compare(problem: Problem, exact: bool = True) -> tuple[dict, StudyResult, St
 
 def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_dir: Path) -> list[Path]:
     """compare.json and overlay figures of path, deviation and torques (initial load and exact DLCC)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from dlcc.plots import save_figure
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [out_dir / "compare.json"]
@@ -78,7 +77,7 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
     ax.set_ylabel("y [m]")
     ax.legend(fontsize=8)
     ax.set_title(f"{closed.problem.name}: end-effector path")
-    files.append(_save(fig, out_dir / "compare_path.png"))
+    files.append(save_figure(fig, out_dir / "compare_path.png"))
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for name, color, s in pairs:
         for key, style in (("initial_load", "-"), ("exact_dlcc", "--")):
@@ -91,7 +90,7 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
     ax.set_ylabel("|tip − desired| [mm]")
     ax.legend(fontsize=7)
     ax.set_title(f"{closed.problem.name}: deviation, closed vs open loop")
-    files.append(_save(fig, out_dir / "compare_deviation.png"))
+    files.append(save_figure(fig, out_dir / "compare_deviation.png"))
     for j in range(closed.problem.arm.n_links):
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         for name, color, s in pairs:
@@ -103,17 +102,8 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
         ax.set_ylabel(f"τ{j + 1} [N·m]")
         ax.legend(fontsize=7)
         ax.set_title(f"{closed.problem.name}: torque of joint {j + 1}")
-        files.append(_save(fig, out_dir / f"compare_torque_joint{j + 1}.png"))
+        files.append(save_figure(fig, out_dir / f"compare_torque_joint{j + 1}.png"))
     return files
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return path
 
 
 def compare_table(result: dict) -> str:

@@ -51,7 +51,8 @@ def plot_study(study: StudyResult, out_dir: Path) -> list[Path]:
     return files
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write (120 dpi) and close a figure; returns ``path``."""
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -72,7 +73,7 @@ def _path(study: StudyResult, out: Path) -> Path:
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(f"{study.problem.name}: end-effector path")
     ax.legend(fontsize=8)
-    return _save(fig, out / "path.png")
+    return save_figure(fig, out / "path.png")
 
 
 def _deviation(study: StudyResult, out: Path) -> Path:
@@ -87,7 +88,7 @@ def _deviation(study: StudyResult, out: Path) -> Path:
     ax.set_ylabel("|tip − desired| [mm]")
     ax.set_title(f"{study.problem.name}: end-effector deviation")
     ax.legend(fontsize=8)
-    return _save(fig, out / "deviation.png")
+    return save_figure(fig, out / "deviation.png")
 
 
 def _torque(study: StudyResult, out: Path, j: int) -> Path:
@@ -103,7 +104,7 @@ def _torque(study: StudyResult, out: Path, j: int) -> Path:
     ax.set_ylabel(f"τ{j + 1} [N·m]")
     ax.set_title(f"{study.problem.name}: torque of joint {j + 1}")
     ax.legend(fontsize=8)
-    return _save(fig, out / f"torque_joint{j + 1}.png")
+    return save_figure(fig, out / f"torque_joint{j + 1}.png")
 
 
 def _flexural(study: StudyResult, out: Path) -> Path:
@@ -122,7 +123,7 @@ def _flexural(study: StudyResult, out: Path) -> Path:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(f"{study.problem.name}: flexural variables")
-    return _save(fig, out / "flexural.png")
+    return save_figure(fig, out / "flexural.png")
 
 
 def _coefficients(study: StudyResult, out: Path) -> Path:
@@ -142,4 +143,4 @@ def _coefficients(study: StudyResult, out: Path) -> Path:
     ax.set_ylabel("load coefficient [-]")
     ax.set_title(f"{study.problem.name}: load coefficients (clipped at {top:.3g})")
     ax.legend(fontsize=8)
-    return _save(fig, out / "coefficients.png")
+    return save_figure(fig, out / "coefficients.png")

@@ -260,10 +260,9 @@ def resimulate(log: LogContents) -> dict[str, dict[str, float]]:
 
 def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str, float]]:
     """Compare the deviation of every run the two logs share; writes deviation_overlay.png."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from dlcc.plots import save_figure
 
     common = sorted(set(a.runs()) & set(b.runs()))
     if not common:
@@ -290,9 +289,7 @@ def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str
         ax.set_ylabel(f"{label}\n|deviation| [mm]")
         ax.legend(fontsize=7)
     axes[-1, 0].set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(out_dir / "deviation_overlay.png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, out_dir / "deviation_overlay.png")
     return stats
 
 

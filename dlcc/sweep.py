@@ -291,10 +291,9 @@ def _execute(base_case: dict, pending: list[dict], exact: bool, workers: int | N
 # ---------------------------------------------------------------------------- figures
 def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
     """DLCC against each varied field, and a heat map of the exact DLCC when two fields vary."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from dlcc.plots import save_figure
 
     def num(v: Any) -> float:
         try:
@@ -324,11 +323,7 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         ax.set_ylabel("payload [kg]")
         ax.set_title(f"DLCC against {name}")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = out_dir / f"dlcc_vs_{name.replace('.', '_').replace('*', 'all')}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        files.append(path)
+        files.append(save_figure(fig, out_dir / f"dlcc_vs_{name.replace('.', '_').replace('*', 'all')}.png"))
     if len(result.fields) == 2:
         a, b = result.fields
         xa = sorted({num(r[a]) for r in rows})
@@ -344,9 +339,5 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         ax.set_ylabel(b)
         fig.colorbar(im, label="exact DLCC [kg]")
         ax.set_title("exact DLCC")
-        fig.tight_layout()
-        path = out_dir / "heatmap.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        files.append(path)
+        files.append(save_figure(fig, out_dir / "heatmap.png"))
     return files
