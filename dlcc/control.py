@@ -26,6 +26,38 @@ from numba import njit
 from fem_model.dynamics import dynamics_kernel
 
 
+@njit(cache=True, inline="always")
+def spd_solve(a, b):
+    """Solve a x = b for a small symmetric positive definite ``a`` by Cholesky, in place.
+
+    ``a`` is overwritten by its factor and ``b`` by x. For the 2–20 unknowns here this is several
+    times cheaper inside the compiled loop than a LAPACK call with its copies; M (and so every
+    diagonal block of it) is positive definite, tested along the paths.
+    """
+    n = a.shape[0]
+    for j in range(n):
+        d = a[j, j]
+        for k in range(j):
+            d -= a[j, k] * a[j, k]
+        d = np.sqrt(d)
+        a[j, j] = d
+        for i in range(j + 1, n):
+            v = a[i, j]
+            for k in range(j):
+                v -= a[i, k] * a[j, k]
+            a[i, j] = v / d
+    for i in range(n):  # forward: L y = b
+        v = b[i]
+        for k in range(i):
+            v -= a[i, k] * b[k]
+        b[i] = v / a[i, i]
+    for i in range(n - 1, -1, -1):  # back: Lᵀ x = y
+        v = b[i]
+        for k in range(i + 1, n):
+            v -= a[k, i] * b[k]
+        b[i] = v / a[i, i]
+
+
 @njit(cache=True)
 def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
     """Torque of eq. 9 and the resulting accelerations q̈ (θ̈ = ν, q̈_f of eq. 12).
@@ -64,7 +96,8 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
         rhs[i] = acc
         for j in range(n_f):
             aff[i, j] = mass[fi, fl_all[j]]
-    qdd_f = np.linalg.solve(aff, rhs)
+    spd_solve(aff, rhs)
+    qdd_f = rhs
     tau = np.empty(n_j)
     for j in range(n_j):
         tj = th_idx[j]
@@ -96,7 +129,8 @@ def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
             a[i, j] = mass[i + 2, j + 2]
     for j in range(th_idx.shape[0]):
         rhs[th_idx[j] - 2] += tau[j]
-    sol = np.linalg.solve(a, rhs)
+    spd_solve(a, rhs)
+    sol = rhs
     qdd[0] = base_acc[0]
     qdd[1] = base_acc[1]
     for i in range(nu_):
