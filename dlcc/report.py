@@ -71,11 +71,8 @@ def result_dict(study: StudyResult) -> dict:
         },
         "timing_s": study.timing_s,
     }
-    loaded = study.runs["initial_load"]
-    if loaded.completed:
-        from dlcc.internal import internal_dynamics
-
-        out["internal_dynamics"] = _clean(internal_dynamics(p, loaded))
+    if study.internal is not None:
+        out["internal_dynamics"] = _clean(study.internal)
     if study.exact is not None:
         e = study.exact
         out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0

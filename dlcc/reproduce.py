@@ -103,11 +103,8 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
                f"{_fmt(o['initial_load_peak_deviation_m'])} m | {_fmt(r['initial_load_peak_deviation_m'], 3)} |",
                f"| peak joint error at m_e | {_fmt(c['initial_load_peak_joint_error_rad'])} rad | "
                f"{_fmt(o['initial_load_peak_joint_error_rad'])} rad | |", ""]
-        from dlcc.internal import internal_dynamics
-
-        loaded = closed.runs["initial_load"]
-        if loaded.completed:
-            idyn = internal_dynamics(problem, loaded)
+        idyn = closed.internal
+        if idyn is not None:
             md += [f"Internal dynamics (closed loop, m_e): {'**growing**' if idyn.growing else 'bounded'}; "
                    f"largest frozen-time Re λ = {idyn.max_real_eigenvalue_per_s:.3g} /s at t = "
                    f"{idyn.time_of_max_s:.3f} s, fastest internal mode {idyn.max_frequency_hz:.0f} Hz, "

@@ -20,6 +20,7 @@ from dlcc.capacity import (
     load_coefficients,
     verify,
 )
+from dlcc.internal import InternalDynamics, internal_dynamics
 from dlcc.problem import Problem
 from dlcc.simulate import SimulationResult, simulate
 
@@ -44,6 +45,8 @@ class StudyResult:
         At the (1 + C) m_e payload.
     exact : ExactCapacity or None
     timing_s : dict of str to float
+    internal : InternalDynamics or None
+        Internal-dynamics check of the initially loaded run (None if it did not complete).
     """
 
     status: str
@@ -54,6 +57,7 @@ class StudyResult:
     verification_additional: Verification
     exact: ExactCapacity | None
     timing_s: dict[str, float]
+    internal: InternalDynamics | None = None
 
 
 def run_study(
@@ -108,6 +112,8 @@ def run_study(
                                run=run_exact, known=known)
         if found.status != "infeasible_without_load":
             runs["exact_dlcc"] = searched.get(found.payload_kg) or known[found.payload_kg]
+    loaded = runs["initial_load"]
+    internal = internal_dynamics(problem, loaded) if loaded.completed else None
     t_end = time.perf_counter()
     status = "ok"
     if coeffs.coefficient < 0.0:
@@ -116,4 +122,4 @@ def run_study(
         status = "infeasible_without_load"
     timing = {"paper_method": t_method - t0, "verification": t_verify - t_method,
               "exact_search": t_end - t_verify, "total": t_end - t0}
-    return StudyResult(status, problem, runs, coeffs, ver, ver_add, found, timing)
+    return StudyResult(status, problem, runs, coeffs, ver, ver_add, found, timing, internal)
