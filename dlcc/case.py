@@ -188,6 +188,15 @@ class SimulationSpec(_Strict):
     divergence_deflection_fraction: Positive = 0.1
 
 
+class MujocoSpec(_Strict):
+    """Resolution of the MuJoCo cross-check (:mod:`mujoco_sim`), chosen by ``benchmarks/bench_mujoco.py``."""
+
+    segments_per_link: Annotated[int, Field(ge=3, le=200)] = 10
+    timestep_s: Positive = 2e-5
+    control_period_s: Positive = 5e-4
+    constraint_timeconst_s: Positive = 2e-4
+
+
 class BaseSpec(_Strict):
     mass_kg: NonNegative = 0.0
 
@@ -203,6 +212,7 @@ class Case(_Strict):
     control: ControlSpec
     dlcc: DlccSpec
     simulation: SimulationSpec = SimulationSpec()
+    mujoco: MujocoSpec = MujocoSpec()
 
     @model_validator(mode="after")
     def _reference_matches_links(self) -> Case:

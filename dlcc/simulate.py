@@ -61,7 +61,13 @@ class SimulationResult:
         Force the base must apply to follow its path (row 1 of eq. 1, in x and y).
     wall_time_s : float
     n_rhs : int
-        Right-hand-side evaluations.
+        Right-hand-side evaluations (MuJoCo: time steps).
+    control : str
+        Torque source (``closed_loop``, an open-loop baseline, or ``mujoco_...``).
+    engine : str
+        ``"analytic"`` (this module) or ``"mujoco"`` (:mod:`mujoco_sim.simulate`).
+    extras : dict
+        Engine-specific diagnostics (MuJoCo: base tracking error, steps, settings).
     """
 
     status: str
@@ -81,6 +87,8 @@ class SimulationResult:
     wall_time_s: float = 0.0
     n_rhs: int = 0
     control: str = "closed_loop"
+    engine: str = "analytic"
+    extras: dict = field(default_factory=dict, repr=False)
 
     @property
     def completed(self) -> bool:

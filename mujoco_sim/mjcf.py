@@ -1,0 +1,188 @@
+"""MJCF of a case: the arm rebuilt with MuJoCo 1D flex rods on a two-slide base.
+
+One source of truth: everything is generated from the validated case (:class:`dlcc.case.Case`).
+
+Rod layout (per link of length L cut into n segments of length h = L / n)
+-------------------------------------------------------------------------
+MuJoCo's discrete elastic rod stores bending energy only at *interior* vertices; a rod whose
+first edge is clamped is therefore rigid over that whole edge. Putting the vertices at the
+joint and at x = h, ..., as a naive layout would, loses the compliance of [0, h/2] where the
+bending moment is largest and makes a cantilever ~1.5/n too stiff (0.855 at n = 10, measured).
+Here the vertices sit at the *segment midpoints* x_k = (k − ½) h, k = 0..n + 1, so the n
+bending vertices k = 1..n each represent the compliance of one segment [(k − 1) h, k h]:
+
+* vertices 0 and 1 (x = ∓h/2) are fixed to the link body: the first edge is clamped to the
+  joint and carries the joint's tangent (the analytic model's clamped root);
+* vertices 2..n − 1 are point-mass bodies with two slide joints in the link frame (planar);
+* vertices n and n + 1 (x = L ∓ h/2) are fixed to the *tip body*, a child of the link body with
+  slide x, slide y and a hinge about z, whose origin is the material point x = L. The last
+  edge's direction is the tip slope to O(h²), and the next link's joint (or the payload) sits
+  on this body, so joint i + 1 follows the tip's position *and slope* as in the analytic model.
+
+A tip force then gives the Euler–Bernoulli tip slope exactly and the deflection to
+1 − 1/(4 n²) (midpoint rule), tested. Mass is lumped: ρA h at each of the vertices 1..n,
+nothing at the two overhanging end vertices 0 and n + 1 (the rod's render extends h/2 past
+each end, a cosmetic consequence). Edges are inextensible through the flex edge equality
+constraint, so, unlike the analytic model, the rod keeps its full geometric nonlinearity.
+
+The bending stiffness is set through a circular section with the case's second moment of
+area: MuJoCo uses I = π r⁴ / 4, so r = (4 I / π)^¼ (about 16 mm for I = 5.5e-8 m⁴).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+from dlcc.case import Case
+
+#: Inertia of the point-mass vertex bodies [kg·m²]: they have no rotational dofs, any small value works.
+_POINT_INERTIA = 1e-10
+
+
+@dataclass(frozen=True)
+class MujocoSettings:
+    """Resolution and integration settings of the MuJoCo model.
+
+    Attributes
+    ----------
+    segments_per_link : int
+        Rod segments n per link.
+    timestep_s : float
+        MuJoCo time step h [s].
+    control_period_s : float
+        Period of the zero-order-hold controller [s]; a multiple of ``timestep_s``.
+    constraint_timeconst_s : float
+        ``solref`` time constant of the inextensibility (edge equality) constraints [s].
+    base_armature_kg : float
+        Armature of the base slides [kg], see :mod:`mujoco_sim.simulate`.
+    """
+
+    segments_per_link: int = 20
+    timestep_s: float = 1e-5
+    control_period_s: float = 5e-4
+    constraint_timeconst_s: float = 2e-4
+    base_armature_kg: float = 1e4
+
+
+def rod_radius_m(area_moment_m4: float) -> float:
+    """Radius of the circular section whose I = π r⁴ / 4 equals ``area_moment_m4`` [m]."""
+    return (4.0 * area_moment_m4 / math.pi) ** 0.25
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x)) if x != 0.0 else "0"
+
+
+def _vec(*xs: float) -> str:
+    return " ".join(_fmt(x) for x in xs)
+
+
+def _inertial(body: ET.Element, points: list[tuple[float, float, float]], rotary_kg_m2: float = 0.0) -> None:
+    """Inertial of point masses ``(mass, x, y)`` in the body frame plus a rotary inertia about z."""
+    mass = sum(m for m, _, _ in points)
+    cx = sum(m * x for m, x, _ in points) / mass
+    cy = sum(m * y for m, _, y in points) / mass
+    izz = rotary_kg_m2 + sum(m * ((x - cx) ** 2 + (y - cy) ** 2) for m, x, y in points)
+    izz = max(izz, 2 * _POINT_INERTIA)
+    # planar motion: only Izz matters; Ixx = Iyy = Izz/2 keeps the triangle inequality
+    ET.SubElement(body, "inertial", pos=_vec(cx, cy, 0.0), mass=_fmt(mass),
+                  diaginertia=_vec(izz / 2, izz / 2, izz))
+
+
+def _joint(body: ET.Element, name: str, kind: str, axis: str) -> None:
+    ET.SubElement(body, "joint", name=name, type=kind, axis=axis, pos="0 0 0")
+
+
+def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoSettings()) -> str:
+    """MJCF text of the case's arm carrying ``payload_kg``.
+
+    Parameters
+    ----------
+    case : Case
+    payload_kg : float
+        Point mass at the last tip [kg], with rotary inertia m k² (k = the case's
+        ``payload_gyration_radius_m``).
+    settings : MujocoSettings
+
+    Returns
+    -------
+    str
+        An MJCF document (MuJoCo ≥ 4.0). Names: bodies ``base``, ``link{i}``, ``link{i}_v{k}``,
+        ``tip{i}``; joints ``base_x``, ``base_y``, ``joint{i}``, ``link{i}_v{k}_x|y``, ``tip{i}_x|y|r``;
+        flexes ``rod{i}``; actuators ``base_x``, ``base_y``, ``motor{i}``; site ``end_effector``.
+    """
+    n = settings.segments_per_link
+    if n < 3:
+        raise ValueError(f"segments_per_link must be at least 3, got {n}")
+    ratio = settings.control_period_s / settings.timestep_s
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(f"control_period_s = {settings.control_period_s} s must be a multiple of timestep_s = "
+                         f"{settings.timestep_s} s")
+    root = ET.Element("mujoco", model=f"{case.name}_flexible_arm")
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    ET.SubElement(root, "option", timestep=_fmt(settings.timestep_s), integrator="discrete", solver="Newton",
+                  gravity="0 0 0", tolerance="1e-10", iterations="50")
+    opt = root.find("option")
+    ET.SubElement(opt, "flag", contact="disable", gravity="disable")
+    world = ET.SubElement(root, "worldbody")
+    deformable = ET.SubElement(root, "deformable")
+    equality = ET.SubElement(root, "equality")
+    actuator = ET.SubElement(root, "actuator")
+
+    base = ET.SubElement(world, "body", name="base", pos="0 0 0")
+    # the base's own mass only changes the base force; MuJoCo needs a positive mass on a moving body
+    _inertial(base, [(max(case.base.mass_kg, 1e-3), 0.0, 0.0)])
+    for axis, name in (("1 0 0", "base_x"), ("0 1 0", "base_y")):
+        ET.SubElement(base, "joint", name=name, type="slide", axis=axis, armature=_fmt(settings.base_armature_kg))
+        ET.SubElement(actuator, "motor", name=name, joint=name)
+
+    parent = base
+    n_links = len(case.links)
+    k_gyr = case.dlcc.payload_gyration_radius_m
+    for i, link in enumerate(case.links, start=1):
+        length = link.length_m
+        h = length / n
+        lump = link.mass_per_length_kg_m * h
+        body = ET.SubElement(parent, "body", name=f"link{i}", pos="0 0 0")  # on the joint: the previous tip
+        _inertial(body, [(link.hub_mass_kg, 0.0, 0.0), (lump, h / 2, 0.0)], link.hub_inertia_kg_m2)
+        _joint(body, f"joint{i}", "hinge", "0 0 1")
+        ET.SubElement(actuator, "motor", name=f"motor{i}", joint=f"joint{i}")
+        flex_bodies = [f"link{i}", f"link{i}"]
+        vertices = [(-h / 2, 0.0), (h / 2, 0.0)]
+        for k in range(2, n):
+            name = f"link{i}_v{k}"
+            vb = ET.SubElement(body, "body", name=name, pos=_vec((k - 0.5) * h, 0, 0))
+            ET.SubElement(vb, "inertial", pos="0 0 0", mass=_fmt(lump), diaginertia=_vec(*[_POINT_INERTIA] * 3))
+            _joint(vb, f"{name}_x", "slide", "1 0 0")
+            _joint(vb, f"{name}_y", "slide", "0 1 0")
+            flex_bodies.append(name)
+            vertices.append((0.0, 0.0))
+        tip = ET.SubElement(body, "body", name=f"tip{i}", pos=_vec(length, 0, 0))
+        points = [(lump, -h / 2, 0.0)]
+        rotary = 0.0
+        if i == n_links and payload_kg > 0.0:
+            points.append((payload_kg, 0.0, 0.0))
+            rotary = payload_kg * k_gyr * k_gyr
+        _inertial(tip, points, rotary)
+        for suffix, kind, axis in (("x", "slide", "1 0 0"), ("y", "slide", "0 1 0"), ("r", "hinge", "0 0 1")):
+            _joint(tip, f"tip{i}_{suffix}", kind, axis)
+        if i == n_links:
+            ET.SubElement(tip, "site", name="end_effector", pos="0 0 0", size="0.01")
+        flex_bodies += [f"tip{i}", f"tip{i}"]
+        vertices += [(-h / 2, 0.0), (h / 2, 0.0)]
+        flex = ET.SubElement(
+            deformable, "flex", name=f"rod{i}", dim="1", radius=_fmt(rod_radius_m(link.area_moment_m4)),
+            body=" ".join(flex_bodies), vertex=" ".join(_vec(x, y, 0.0) for x, y in vertices),
+            element=" ".join(f"{e} {e + 1}" for e in range(n + 1)))
+        ET.SubElement(flex, "contact", contype="0", conaffinity="0")
+        # poisson 0: torsion is never excited in the plane; damping: Rayleigh β of C = β K, as the analytic model
+        ET.SubElement(flex, "elasticity", young=_fmt(link.youngs_modulus_pa), poisson="0",
+                      damping=_fmt(link.damping_stiffness_s))
+        ET.SubElement(equality, "flex", flex=f"rod{i}", solref=_vec(settings.constraint_timeconst_s, 1.0))
+        parent = tip
+    ET.indent(root)
+    header = (f"<!-- Generated by `dlcc mjcf` from case '{case.name}' (payload {payload_kg:g} kg, "
+              f"{n} rod segments per link). Do not edit: edit the case file and regenerate. -->\n")
+    return header + ET.tostring(root, encoding="unicode") + "\n"

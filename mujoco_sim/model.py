@@ -1,0 +1,166 @@
+"""The compiled MuJoCo arm and the map from its state to the analytic model's coordinates.
+
+:func:`build_mujoco_arm` compiles the MJCF of :mod:`mujoco_sim.mjcf` once per payload and
+collects the addresses the step loop needs. :func:`analytic_state` turns a MuJoCo state into
+the analytic generalized coordinates q = [x0, y0, θ1, δ1, θ2, δ2, ...] of
+:mod:`fem_model.arm`, which is what the controller (eqs. 9–10) is evaluated on:
+
+* x0, y0, θi are read from the base slides and the joint hinges;
+* δi, the Hermite nodal displacements and slopes of link i (paper's u3, u4, w3, w4 for one
+  element), are a least-squares fit of the clamped element shape functions to the rod's
+  lateral vertex displacements in the link frame, the lateral displacement of the tip point
+  (x = L) and the tip slope (the direction of the rod's last edge, which the tip body holds);
+  the slope row is weighted by one segment length so that all rows are in metres. Axial
+  vertex displacements (foreshortening, second order) are not part of the linear model and
+  are left out of the fit. Rates use the same fit on the vertex velocities relative to the
+  link frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from dlcc.case import Case
+from fem_model.arm import ArmModel
+from fem_model.beam import deflection_along
+from mujoco_sim.mjcf import MujocoSettings, build_mjcf
+
+
+@dataclass(frozen=True)
+class LinkAddresses:
+    """qpos/qvel addresses of one link's joints in the MuJoCo model (all int arrays)."""
+
+    hinge_qpos: int
+    hinge_dof: int
+    vertex_y_qpos: np.ndarray  # (n − 2,) lateral slide of vertices 2..n − 1
+    vertex_y_dof: np.ndarray
+    tip_qpos: np.ndarray  # (3,) tip body x, y, r
+    tip_dof: np.ndarray
+    fit: np.ndarray = field(repr=False)  # (2 n_e, n + 2) least-squares map data → δ
+    half_segment_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class MujocoArm:
+    """A compiled MuJoCo arm: the model (never stepped itself), its MJCF and the addresses.
+
+    Attributes
+    ----------
+    model : mujoco.MjModel
+    xml : str
+        The MJCF it was compiled from.
+    payload_kg : float
+    settings : MujocoSettings
+    base_qpos, base_dof : ndarray of int, shape (2,)
+    base_actuators, joint_actuators : ndarray of int
+    links : tuple of LinkAddresses
+    end_effector_site : int
+    base_effective_mass_kg : float
+        Armature plus total moving mass on the base slides (for the base drive).
+    """
+
+    model: mujoco.MjModel = field(repr=False)
+    xml: str = field(repr=False)
+    payload_kg: float
+    settings: MujocoSettings
+    base_qpos: np.ndarray
+    base_dof: np.ndarray
+    base_actuators: np.ndarray
+    joint_actuators: np.ndarray
+    links: tuple[LinkAddresses, ...]
+    end_effector_site: int
+    base_effective_mass_kg: float
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Mass of everything on the base, base body excluded [kg]."""
+        m = self.model
+        base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        return float(m.body_subtreemass[base] - m.body_mass[base])
+
+
+def _fit_matrix(arm: ArmModel, i: int, n_segments: int) -> np.ndarray:
+    """Least-squares map from the rod data of link i to its flexural dofs δi, shape (2 n_e, n + 2).
+
+    Data order: lateral displacement at vertices 1..n (x = (k − ½) h), at the tip point x = L,
+    then h × tip slope.
+    """
+    spec = arm.links[i]
+    length, n_e = spec.length_m, spec.n_elements
+    h = length / n_segments
+    x = np.concatenate([(np.arange(1, n_segments + 1) - 0.5) * h, [length]])
+    basis = deflection_along(np.eye(2 * n_e), length, n_e, x).T  # (n + 1, 2 n_e)
+    slope_row = np.zeros((1, 2 * n_e))
+    slope_row[0, -1] = h  # δ[-1] is the tip slope
+    return np.linalg.pinv(np.vstack([basis, slope_row]))
+
+
+def _addr(model: mujoco.MjModel, joint: str) -> tuple[int, int]:
+    j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+    if j < 0:
+        raise KeyError(f"joint {joint!r} missing from the generated MJCF")
+    return int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
+
+
+def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
+                     settings: MujocoSettings = MujocoSettings()) -> MujocoArm:
+    """Compile the MuJoCo arm of ``case`` carrying ``payload_kg``.
+
+    Parameters
+    ----------
+    case : Case
+    arm : ArmModel
+        The analytic model whose coordinates the state is mapped to (its element counts).
+    payload_kg : float
+    settings : MujocoSettings
+    """
+    xml = build_mjcf(case, payload_kg, settings)
+    model = mujoco.MjModel.from_xml_string(xml)
+    n = settings.segments_per_link
+    base = [_addr(model, "base_x"), _addr(model, "base_y")]
+    act = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a): a for a in range(model.nu)}
+    links = []
+    for i in range(arm.n_links):
+        li = i + 1
+        hq, hd = _addr(model, f"joint{li}")
+        vy = [_addr(model, f"link{li}_v{k}_y") for k in range(2, n)]
+        tip = [_addr(model, f"tip{li}_{s}") for s in ("x", "y", "r")]
+        links.append(LinkAddresses(
+            hinge_qpos=hq, hinge_dof=hd,
+            vertex_y_qpos=np.array([a for a, _ in vy], dtype=np.int64),
+            vertex_y_dof=np.array([d for _, d in vy], dtype=np.int64),
+            tip_qpos=np.array([a for a, _ in tip], dtype=np.int64),
+            tip_dof=np.array([d for _, d in tip], dtype=np.int64),
+            fit=_fit_matrix(arm, i, n), half_segment_m=0.5 * case.links[i].length_m / n))
+    base_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
+    return MujocoArm(
+        model=model, xml=xml, payload_kg=float(payload_kg), settings=settings,
+        base_qpos=np.array([a for a, _ in base]), base_dof=np.array([d for _, d in base]),
+        base_actuators=np.array([act["base_x"], act["base_y"]]),
+        joint_actuators=np.array([act[f"motor{i + 1}"] for i in range(arm.n_links)]),
+        links=tuple(links),
+        end_effector_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "end_effector"),
+        base_effective_mass_kg=float(settings.base_armature_kg + model.body_subtreemass[base_body]))
+
+
+def analytic_state(marm: MujocoArm, arm: ArmModel, qpos: np.ndarray, qvel: np.ndarray,
+                   q: np.ndarray, qd: np.ndarray) -> None:
+    """Fill the analytic q, q̇ (shape (n_q,)) from a MuJoCo state (see the module docstring)."""
+    q[0:2] = qpos[marm.base_qpos]
+    qd[0:2] = qvel[marm.base_dof]
+    for i, la in enumerate(marm.links):
+        ti = arm.theta_index[i]
+        q[ti] = qpos[la.hinge_qpos]
+        qd[ti] = qvel[la.hinge_dof]
+        tx, ty, tr = qpos[la.tip_qpos]
+        _, vy, vr = qvel[la.tip_dof]
+        c, s = np.cos(tr), np.sin(tr)
+        hh = la.half_segment_m
+        data = np.concatenate([[0.0], qpos[la.vertex_y_qpos], [ty - hh * s, ty, 2.0 * hh * tr]])
+        rate = np.concatenate([[0.0], qvel[la.vertex_y_dof], [vy - hh * c * vr, vy, 2.0 * hh * vr]])
+        sl = arm.link_flex_slice(i)
+        q[sl] = la.fit @ data
+        qd[sl] = la.fit @ rate

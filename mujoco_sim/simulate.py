@@ -1,0 +1,204 @@
+"""Drive the MuJoCo arm along the case's path with the analytic controller, or replay torques.
+
+Control loop (zero-order hold, period ``control_period_s``, ``timestep_s`` MuJoCo steps inside)
+---------------------------------------------------------------------------------------------
+At every control instant t_c the MuJoCo state is mapped to the analytic coordinates
+(:func:`mujoco_sim.model.analytic_state`) and
+
+* **closed loop**: the joint torques are the feedback-linearization law of eqs. 9–10 evaluated by
+  the same compiled code as the analytic simulation (:func:`dlcc.control.closed_loop_step`), with
+  the analytic model (the controller's model, carrying the controller's payload) at the measured
+  state and the reference θ_d, θ̇_d, θ̈_d, ẍ_b at t_c;
+* **torque replay**: the torques of an analytic run, linearly interpolated at the middle of the
+  hold interval, are applied open loop (this separates model differences from control effects).
+
+Base drive
+----------
+MuJoCo cannot prescribe a joint's motion. The base slides carry a large armature (default
+10⁴ kg, ~4000× the arm) and a force f = M_eff (ẍ_ref + 2 ω (ẋ_ref − ẋ) + ω² (x_ref − x)) with
+ω = 2π·50 rad/s, so the arm's reaction moves the base by ~reaction / (M_eff ω²), micrometres;
+the tracking error is measured and reported. The force the base itself must exert (the
+analytic model's base force) is the applied force minus armature × base acceleration.
+
+A run whose rod tip deflects by more than ``divergence_deflection_fraction`` of its length or
+whose state stops being finite is stopped with status ``"diverged"``, with time and link.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from dlcc.control import closed_loop_step
+from dlcc.integrator import _work_arrays
+from dlcc.problem import Problem, sample_reference
+from dlcc.simulate import SimulationResult
+from mujoco_sim.mjcf import MujocoSettings
+from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm
+
+#: Natural frequency of the base drive's tracking loop [rad/s].
+BASE_DRIVE_OMEGA = 2 * np.pi * 50.0
+
+CONTROLS = ("closed_loop", "torque_replay")
+
+
+def _reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray:
+    """t_ref rows [x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at ``t_s``, shape (k, 6 + 3 N)."""
+    value, rate, acc = sample_reference(problem.base_path, problem.reference, t_s)
+    return np.concatenate([value[:, :2], rate[:, :2], acc[:, :2], value[:, 2:], rate[:, 2:], acc[:, 2:]],
+                          axis=1)
+
+
+def simulate_mujoco(
+    problem: Problem,
+    payload_kg: float,
+    settings: MujocoSettings | None = None,
+    control: str = "closed_loop",
+    torque_source: SimulationResult | None = None,
+    controller_payload_kg: float | None = None,
+    duration_s: float | None = None,
+    marm: MujocoArm | None = None,
+) -> SimulationResult:
+    """Simulate the MuJoCo arm carrying ``payload_kg`` along the case's path.
+
+    Parameters
+    ----------
+    problem : Problem
+        The analytic problem: reference, motors and the controller's model (its element count).
+    payload_kg : float
+    settings : MujocoSettings, optional
+        Default: :func:`mujoco_sim.settings_for` of the case.
+    control : str
+        ``"closed_loop"`` or ``"torque_replay"`` (then ``torque_source`` is required).
+    torque_source : SimulationResult, optional
+        Run whose ``torque_nm`` history is replayed.
+    controller_payload_kg : float, optional
+        Payload the controller's model assumes (default: the true payload).
+    duration_s : float, optional
+        Stop earlier than the path's end (tests, quick checks).
+    marm : MujocoArm, optional
+        A compiled arm to reuse (must carry ``payload_kg``).
+
+    Returns
+    -------
+    SimulationResult
+        On the problem's output grid (its step must be a multiple of the control period), in the
+        analytic coordinates; ``engine`` is ``"mujoco"`` and ``extras`` holds
+        ``base_tracking_error_m`` (peak), ``steps``, ``control_period_s``, ``timestep_s``,
+        ``segments_per_link`` and ``wall_time_per_sim_s``.
+    """
+    from mujoco_sim import settings_for
+
+    start = time.perf_counter()
+    if control not in CONTROLS:
+        raise ValueError(f"control must be one of {CONTROLS}, got {control!r}")
+    if control == "torque_replay" and torque_source is None:
+        raise ValueError("control='torque_replay' needs torque_source, the run whose torques are replayed")
+    settings = settings or settings_for(problem.case)
+    arm = problem.arm_with_payload(payload_kg)
+    if marm is None:
+        marm = build_mujoco_arm(problem.case, arm, payload_kg, settings)
+    m = marm.model
+    d = mujoco.MjData(m)
+    ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
+    ctrl_arm = problem.arm_with_payload(ctrl_kg)
+    ctrl_payload = ctrl_arm.packed[-1]
+    packed = ctrl_arm.packed
+    fl_all = ctrl_arm.flexural_index.astype(np.int64)
+    lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
+
+    period = settings.control_period_s
+    substeps = int(round(period / settings.timestep_s))
+    every = problem.case.simulation.output_step_s / period
+    if abs(every - round(every)) > 1e-9:
+        raise ValueError(f"simulation.output_step_s = {problem.case.simulation.output_step_s} s must be a "
+                         f"multiple of the MuJoCo control period {period} s")
+    every = int(round(every))
+    end = problem.duration_s if duration_s is None else min(duration_s, problem.duration_s)
+    n_ctrl = int(round(end / period))
+    t_ctrl = np.arange(n_ctrl + 1) * period
+    ref = _reference_rows(problem, t_ctrl)
+    if control == "torque_replay":
+        mid = np.minimum(t_ctrl + 0.5 * period, torque_source.t_s[-1])
+        replay = np.stack([np.interp(mid, torque_source.t_s, torque_source.torque_nm[:, j])
+                           for j in range(arm.n_links)], axis=1)
+
+    n_out = n_ctrl // every + 1
+    n = arm.n_q
+    q_out, qd_out = np.zeros((n_out, n)), np.zeros((n_out, n))
+    tau_out, tip_out, force_out = np.zeros((n_out, arm.n_links)), np.zeros((n_out, 2)), np.zeros((n_out, 2))
+    q, qd, qdd, mass, bias, jac, ee = _work_arrays(n)
+    y = np.zeros(2 * (n - 2))
+
+    # initial state: joints on the reference, links straight and at rest, base on its path
+    d.qpos[marm.base_qpos] = ref[0, 0:2]
+    d.qvel[marm.base_dof] = ref[0, 2:4]
+    for i, la in enumerate(marm.links):
+        d.qpos[la.hinge_qpos] = ref[0, 6 + i]
+        d.qvel[la.hinge_dof] = ref[0, 6 + arm.n_links + i]
+    mujoco.mj_forward(m, d)
+
+    limits = problem.case.simulation.divergence_deflection_fraction * np.array([s.length_m for s in arm.links])
+    tip_rows = [arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]
+    armature = settings.base_armature_kg
+    w = BASE_DRIVE_OMEGA
+    status, message, k_out, track_err = "completed", "", 0, 0.0
+    base_acc = np.zeros(2)
+    for j in range(n_ctrl + 1):
+        analytic_state(marm, arm, d.qpos, d.qvel, q, qd)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            status, message = "diverged", f"the MuJoCo simulation diverged at t = {t_ctrl[j]:.4g} s: the state is no longer finite"
+            break
+        defl = np.abs(q[tip_rows]) / limits
+        if defl.max() > 1.0:
+            i = int(np.argmax(defl))
+            status = "diverged"
+            message = (f"the MuJoCo arm diverged at t = {t_ctrl[j]:.4g} s: link {i + 1} tip deflection "
+                       f"{q[tip_rows[i]]:.4g} m exceeds {limits[i]:.4g} m")
+            break
+        r = ref[j]
+        if control == "closed_loop":
+            y[: n - 2] = q[2:]
+            y[n - 2:] = qd[2:]
+            _, tau = closed_loop_step(r, y, lam1, lam2, ctrl_payload, True, *packed, fl_all,
+                                      q.copy(), qd.copy(), qdd, mass, bias, jac, ee)
+        else:
+            tau = replay[j]
+        # base drive (see the module docstring)
+        xb, vb = d.qpos[marm.base_qpos], d.qvel[marm.base_dof]
+        track_err = max(track_err, float(np.hypot(*(xb - r[0:2]))))
+        f_base = marm.base_effective_mass_kg * (r[4:6] + 2 * w * (r[2:4] - vb) + w * w * (r[0:2] - xb))
+        if j % every == 0:
+            k = j // every
+            qa, qda = np.empty(n), np.empty(n)
+            analytic_state(marm, arm, d.qpos, d.qvel, qa, qda)
+            q_out[k], qd_out[k], tau_out[k] = qa, qda, tau
+            tip_out[k] = d.site_xpos[marm.end_effector_site][:2]
+            force_out[k] = f_base - armature * base_acc
+            k_out = k + 1
+        if j == n_ctrl:
+            break
+        d.ctrl[marm.joint_actuators] = tau
+        d.ctrl[marm.base_actuators] = f_base
+        mujoco.mj_step(m, d, substeps)
+        base_acc = d.qacc[marm.base_dof].copy()
+
+    t_out = problem.t_s[:k_out] if duration_s is None else np.arange(k_out) * period * every
+    qd_k = qd_out[:k_out]
+    qdd_k = np.gradient(qd_k, t_out, axis=0) if k_out > 2 else np.zeros_like(qd_k)
+    rate = qd_k[:, arm.theta_index]
+    k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
+    wall = time.perf_counter() - start
+    return SimulationResult(
+        status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
+        t_s=t_out.copy(), q=q_out[:k_out], qd=qd_k, qdd=qdd_k, torque_nm=tau_out[:k_out],
+        upper_bound_nm=k1 - k2 * rate, lower_bound_nm=-k1 - k2 * rate, tip_m=tip_out[:k_out],
+        desired_tip_m=problem.desired_tip_m[:k_out].copy() if duration_s is None
+        else np.stack([np.interp(t_out, problem.t_s, problem.desired_tip_m[:, c]) for c in range(2)], axis=1),
+        base_force_n=force_out[:k_out], wall_time_s=wall, n_rhs=int(j * substeps),
+        control=f"mujoco_{control}", engine="mujoco",
+        extras={"base_tracking_error_m": track_err, "steps": int(j * substeps), "control_period_s": period,
+                "timestep_s": settings.timestep_s, "segments_per_link": settings.segments_per_link,
+                "wall_time_per_sim_s": wall / max(t_ctrl[min(j, n_ctrl)], 1e-12)})
