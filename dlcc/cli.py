@@ -90,6 +90,28 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--resume", action="store_true", help="keep DIR/sweep.csv and compute the missing designs")
     sweep.add_argument("--no-exact", action="store_true", help="paper method only")
     sweep.add_argument("--no-plots", action="store_true", help="do not write figures")
+    val = sub.add_parser(
+        "validate", help="cross-check the analytic model against MuJoCo (flex rods, slider base)",
+        description="Measure the first clamped frequency of every link (Euler-Bernoulli, finite elements, MuJoCo rod); "
+                    "run the analytic DLCC study; at the no-load, initial-load and exact-DLCC payloads run MuJoCo "
+                    "under the same controller (closed loop) and with the analytic torques replayed (open loop); "
+                    "run the DLCC procedure on MuJoCo both ways. Writes DIR/validation.json, overlay figures and "
+                    "the run logs DIR/analytic.mcap and DIR/mujoco.mcap; prints a side-by-side table.")
+    val.add_argument("case", nargs="?", default=DEFAULT_CASE, help="case file or shipped case name")
+    val.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-validate)")
+    val.add_argument("--segments", type=int, default=None, metavar="N", help="MuJoCo rod segments per link")
+    val.add_argument("--timestep", type=float, default=None, metavar="S", help="MuJoCo time step [s]")
+    val.add_argument("--elements", type=int, default=4, metavar="N",
+                     help="analytic elements per link (default 4, converged)")
+    val.add_argument("--no-exact", action="store_true", help="skip the exact capacity searches")
+    val.add_argument("--no-mujoco-dlcc", action="store_true", help="do not run the DLCC procedure on MuJoCo")
+    val.add_argument("--no-plots", action="store_true", help="do not write figures")
+    val.add_argument("--no-log", action="store_true", help="do not write the MCAP run logs")
+    mj = sub.add_parser("mjcf", help="write the MuJoCo model (MJCF) of cases",
+                        description="Write the MJCF of each case, carrying its initial payload, at the case's "
+                                    "MuJoCo resolution (default: all shipped cases into the models folder).")
+    mj.add_argument("cases", nargs="*", default=None, help="case files or shipped names (default: case1-3)")
+    mj.add_argument("--out", type=Path, default=None, help="output folder (default: the shipped models folder)")
     modes = sub.add_parser(
         "modes", help="natural frequencies of the arm with its joints locked",
         description="Natural frequencies (Hz) of the arm linearized at the initial configuration of "
@@ -114,6 +136,10 @@ def main(argv: list[str] | None = None) -> int:
             return _sweep(args)
         if args.command == "compare":
             return _compare(args)
+        if args.command == "validate":
+            return _validate(args)
+        if args.command == "mjcf":
+            return _mjcf(args)
         if args.command == "report":
             from dlcc.reproduce import build_report
 
@@ -127,6 +153,80 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("dlcc: interrupted", file=sys.stderr)
         return 130
+
+
+def _validate(args: argparse.Namespace) -> int:
+    import json
+
+    from dlcc.case import load_case
+    from dlcc.runlog import RunLog
+    from mujoco_sim import settings_for
+    from mujoco_sim.mjcf import build_mjcf
+    from mujoco_sim.validate import plot_validation, run_validation, summary_table
+
+    t0 = time.perf_counter()
+    case, text = load_case(args.case)
+    if args.segments is not None and not 3 <= args.segments <= 200:
+        raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
+    settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep)
+    out = args.out or Path("out") / f"{case.name}-validate"
+    out.mkdir(parents=True, exist_ok=True)
+    logs = {}
+    if not args.no_log:
+        from dlcc.problem import build_problem
+
+        arm = build_problem(case, text, n_elements=args.elements).arm
+        sim = case.simulation
+        logs["analytic"] = RunLog(out / "analytic.mcap", "analytic", case.name, text, arm,
+                                  {"integrator": "Dormand-Prince 5(4)", "rtol": sim.rtol, "atol": sim.atol,
+                                   "n_elements": args.elements})
+        logs["mujoco"] = RunLog(out / "mujoco.mcap", "mujoco", case.name, text, arm,
+                                {"integrator": "MuJoCo discrete (Newton)", **settings.__dict__})
+        logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml",
+                                      build_mjcf(case, case.dlcc.initial_payload_kg, settings).encode())
+
+    def progress(label: str, r) -> None:
+        print(f"  {label:44s} {r.payload_kg:7.3f} kg  {r.status:9s} {r.wall_time_s:6.2f} s", flush=True)
+        if logs and "_search_" not in label:
+            logs[r.engine].add_run(label.removeprefix("mujoco_"), r)
+
+    try:
+        v = run_validation(case, text, n_elements=args.elements, settings=settings, exact=not args.no_exact,
+                           mujoco_dlcc=not args.no_mujoco_dlcc, on_simulation=progress)
+    except BaseException as err:
+        for log in logs.values():
+            log.close("failed", str(err))
+        raise
+    res = v.to_dict()
+    path = out / "validation.json"
+    path.write_text(json.dumps(res, indent=2, default=float))
+    for log in logs.values():
+        log.close("completed", summary=res, wait=False)
+    print(summary_table(res))
+    print(f"wrote {path}")
+    if not args.no_plots:
+        files = plot_validation(v, out)
+        print(f"wrote {len(files)} figures to {out}/")
+    for log in logs.values():
+        log.wait()
+        print(f"wrote the run log {log.path}")
+    print(f"{time.perf_counter() - t0:.1f} s in all")
+    return 0
+
+
+def _mjcf(args: argparse.Namespace) -> int:
+    from dlcc.case import load_case, models_dir
+    from mujoco_sim import settings_for
+    from mujoco_sim.mjcf import build_mjcf
+
+    out = args.out or models_dir()
+    out.mkdir(parents=True, exist_ok=True)
+    for name in args.cases or ["case1", "case2", "case3"]:
+        case, _ = load_case(name)
+        path = out / f"{case.name}.xml"
+        path.write_text(build_mjcf(case, case.dlcc.initial_payload_kg, settings_for(case)))
+        print(f"wrote {path}")
+    return 0
 
 
 def _load(case: str, elements: int | None):

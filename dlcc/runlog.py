@@ -293,6 +293,11 @@ class RunLog:
 
         self._do(job)
 
+    def add_attachment(self, name: str, media_type: str, data: bytes) -> None:
+        """Attach a file (for MuJoCo runs: the generated MJCF)."""
+        now = time.time_ns()
+        self._do(lambda: self._writer.add_attachment(now, 0, name, media_type, data))
+
     def add_coefficients(self, coefficients: LoadCoefficients) -> None:
         self._do(lambda: self._write(f"/{self.source}/dlcc/coefficients", "dlcc.LoadCoefficients",
                                      coefficient_messages(coefficients, self.log_step_s)))

@@ -65,6 +65,7 @@ def run_study(
     exact: bool = True,
     on_simulation: Callable[[str, SimulationResult], None] | None = None,
     control: str = "closed_loop",
+    simulator: Callable[[Problem, float], SimulationResult] | None = None,
 ) -> StudyResult:
     """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
 
@@ -78,13 +79,17 @@ def run_study(
     control : str
         ``"closed_loop"`` (the paper), or an open-loop baseline of :func:`dlcc.simulate.simulate`
         whose torques are computed for each run's own payload.
+    simulator : callable, optional
+        ``simulator(problem, payload_kg) -> SimulationResult`` used instead of the analytic
+        :func:`dlcc.simulate.simulate` (the MuJoCo cross-check runs the same procedure on MuJoCo).
     """
     t0 = time.perf_counter()
     spec = problem.case.dlcc
     runs: dict[str, SimulationResult] = {}
 
     def sim(label: str, payload_kg: float) -> SimulationResult:
-        r = simulate(problem, max(payload_kg, 0.0), control=control)
+        m = max(payload_kg, 0.0)
+        r = simulator(problem, m) if simulator is not None else simulate(problem, m, control=control)
         if on_simulation is not None:
             on_simulation(label, r)
         return r
@@ -113,7 +118,7 @@ def run_study(
         if found.status != "infeasible_without_load":
             runs["exact_dlcc"] = searched.get(found.payload_kg) or known[found.payload_kg]
     loaded = runs["initial_load"]
-    internal = internal_dynamics(problem, loaded) if loaded.completed else None
+    internal = internal_dynamics(problem, loaded) if loaded.completed and loaded.engine == "analytic" else None
     t_end = time.perf_counter()
     status = "ok"
     if coeffs.coefficient < 0.0:

@@ -35,7 +35,8 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
-from dlcc.case import Case
+from dlcc.case import Case, LinkSpecModel
+from fem_model.modes import euler_bernoulli_frequencies_hz
 
 #: Inertia of the point-mass vertex bodies [kg·m²]: they have no rotational dofs, any small value works.
 _POINT_INERTIA = 1e-10
@@ -95,6 +96,81 @@ def _joint(body: ET.Element, name: str, kind: str, axis: str) -> None:
     ET.SubElement(body, "joint", name=name, type=kind, axis=axis, pos="0 0 0")
 
 
+def _check(settings: MujocoSettings) -> None:
+    if settings.segments_per_link < 3:
+        raise ValueError(f"segments_per_link must be at least 3, got {settings.segments_per_link}")
+    ratio = settings.control_period_s / settings.timestep_s
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(f"control_period_s = {settings.control_period_s} s must be a multiple of timestep_s = "
+                         f"{settings.timestep_s} s")
+
+
+def _document(name: str, settings: MujocoSettings) -> tuple[ET.Element, ET.Element, ET.Element, ET.Element,
+                                                            ET.Element]:
+    """Root, worldbody, deformable, equality and actuator elements of an empty model."""
+    root = ET.Element("mujoco", model=name)
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    opt = ET.SubElement(root, "option", timestep=_fmt(settings.timestep_s), integrator="discrete",
+                        solver="Newton", gravity="0 0 0", tolerance="1e-10", iterations="50")
+    ET.SubElement(opt, "flag", contact="disable", gravity="disable")
+    return (root, ET.SubElement(root, "worldbody"), ET.SubElement(root, "deformable"),
+            ET.SubElement(root, "equality"), ET.SubElement(root, "actuator"))
+
+
+def _rod(body: ET.Element, deformable: ET.Element, equality: ET.Element, i: int, link: LinkSpecModel,
+         settings: MujocoSettings, tip_mass_kg: float = 0.0, tip_inertia_kg_m2: float = 0.0) -> ET.Element:
+    """Add link i's rod to the link body ``body`` (already holding its joint, if any); return the tip body.
+
+    The link body gets its hub and the first vertex lump; the tip body (slide x, slide y, hinge z
+    in the link frame) the last lump plus ``tip_mass_kg`` and ``tip_inertia_kg_m2`` at its origin.
+    """
+    n = settings.segments_per_link
+    length = link.length_m
+    h = length / n
+    lump = link.mass_per_length_kg_m * h
+    _inertial(body, [(link.hub_mass_kg, 0.0, 0.0), (lump, h / 2, 0.0)], link.hub_inertia_kg_m2)
+    flex_bodies = [f"link{i}", f"link{i}"]
+    vertices = [(-h / 2, 0.0), (h / 2, 0.0)]
+    for k in range(2, n):
+        name = f"link{i}_v{k}"
+        vb = ET.SubElement(body, "body", name=name, pos=_vec((k - 0.5) * h, 0, 0))
+        ET.SubElement(vb, "inertial", pos="0 0 0", mass=_fmt(lump), diaginertia=_vec(*[_POINT_INERTIA] * 3))
+        _joint(vb, f"{name}_x", "slide", "1 0 0")
+        _joint(vb, f"{name}_y", "slide", "0 1 0")
+        flex_bodies.append(name)
+        vertices.append((0.0, 0.0))
+    tip = ET.SubElement(body, "body", name=f"tip{i}", pos=_vec(length, 0, 0))
+    points = [(lump, -h / 2, 0.0)]
+    if tip_mass_kg > 0.0:
+        points.append((tip_mass_kg, 0.0, 0.0))
+    _inertial(tip, points, tip_inertia_kg_m2)
+    for suffix, kind, axis in (("x", "slide", "1 0 0"), ("y", "slide", "0 1 0"), ("r", "hinge", "0 0 1")):
+        _joint(tip, f"tip{i}_{suffix}", kind, axis)
+    flex_bodies += [f"tip{i}", f"tip{i}"]
+    vertices += [(-h / 2, 0.0), (h / 2, 0.0)]
+    flex = ET.SubElement(
+        deformable, "flex", name=f"rod{i}", dim="1", radius=_fmt(rod_radius_m(link.area_moment_m4)),
+        body=" ".join(flex_bodies), vertex=" ".join(_vec(x, y, 0.0) for x, y in vertices),
+        element=" ".join(f"{e} {e + 1}" for e in range(n + 1)))
+    ET.SubElement(flex, "contact", contype="0", conaffinity="0")
+    # poisson 0: torsion is never excited in the plane; damping: Rayleigh β of C = β K, as in the analytic
+    # model. The analytic model's modal damping ratio has no MuJoCo counterpart; it is mapped to the β that
+    # gives the same ratio on the link's first clamped mode (exact there, stiffer damping above).
+    beta = link.damping_stiffness_s
+    if link.damping_ratio > 0.0:
+        omega1 = 2 * math.pi * float(euler_bernoulli_frequencies_hz(
+            length, link.mass_per_length_kg_m, link.youngs_modulus_pa * link.area_moment_m4, 1)[0])
+        beta += 2.0 * link.damping_ratio / omega1
+    ET.SubElement(flex, "elasticity", young=_fmt(link.youngs_modulus_pa), poisson="0", damping=_fmt(beta))
+    ET.SubElement(equality, "flex", flex=f"rod{i}", solref=_vec(settings.constraint_timeconst_s, 1.0))
+    return tip
+
+
+def _finish(root: ET.Element, header: str) -> str:
+    ET.indent(root)
+    return f"<!-- {header} -->\n" + ET.tostring(root, encoding="unicode") + "\n"
+
+
 def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoSettings()) -> str:
     """MJCF text of the case's arm carrying ``payload_kg``.
 
@@ -113,76 +189,40 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
         ``tip{i}``; joints ``base_x``, ``base_y``, ``joint{i}``, ``link{i}_v{k}_x|y``, ``tip{i}_x|y|r``;
         flexes ``rod{i}``; actuators ``base_x``, ``base_y``, ``motor{i}``; site ``end_effector``.
     """
-    n = settings.segments_per_link
-    if n < 3:
-        raise ValueError(f"segments_per_link must be at least 3, got {n}")
-    ratio = settings.control_period_s / settings.timestep_s
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ValueError(f"control_period_s = {settings.control_period_s} s must be a multiple of timestep_s = "
-                         f"{settings.timestep_s} s")
-    root = ET.Element("mujoco", model=f"{case.name}_flexible_arm")
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep=_fmt(settings.timestep_s), integrator="discrete", solver="Newton",
-                  gravity="0 0 0", tolerance="1e-10", iterations="50")
-    opt = root.find("option")
-    ET.SubElement(opt, "flag", contact="disable", gravity="disable")
-    world = ET.SubElement(root, "worldbody")
-    deformable = ET.SubElement(root, "deformable")
-    equality = ET.SubElement(root, "equality")
-    actuator = ET.SubElement(root, "actuator")
-
+    _check(settings)
+    root, world, deformable, equality, actuator = _document(f"{case.name}_flexible_arm", settings)
     base = ET.SubElement(world, "body", name="base", pos="0 0 0")
     # the base's own mass only changes the base force; MuJoCo needs a positive mass on a moving body
     _inertial(base, [(max(case.base.mass_kg, 1e-3), 0.0, 0.0)])
     for axis, name in (("1 0 0", "base_x"), ("0 1 0", "base_y")):
         ET.SubElement(base, "joint", name=name, type="slide", axis=axis, armature=_fmt(settings.base_armature_kg))
         ET.SubElement(actuator, "motor", name=name, joint=name)
-
     parent = base
     n_links = len(case.links)
     k_gyr = case.dlcc.payload_gyration_radius_m
     for i, link in enumerate(case.links, start=1):
-        length = link.length_m
-        h = length / n
-        lump = link.mass_per_length_kg_m * h
         body = ET.SubElement(parent, "body", name=f"link{i}", pos="0 0 0")  # on the joint: the previous tip
-        _inertial(body, [(link.hub_mass_kg, 0.0, 0.0), (lump, h / 2, 0.0)], link.hub_inertia_kg_m2)
         _joint(body, f"joint{i}", "hinge", "0 0 1")
         ET.SubElement(actuator, "motor", name=f"motor{i}", joint=f"joint{i}")
-        flex_bodies = [f"link{i}", f"link{i}"]
-        vertices = [(-h / 2, 0.0), (h / 2, 0.0)]
-        for k in range(2, n):
-            name = f"link{i}_v{k}"
-            vb = ET.SubElement(body, "body", name=name, pos=_vec((k - 0.5) * h, 0, 0))
-            ET.SubElement(vb, "inertial", pos="0 0 0", mass=_fmt(lump), diaginertia=_vec(*[_POINT_INERTIA] * 3))
-            _joint(vb, f"{name}_x", "slide", "1 0 0")
-            _joint(vb, f"{name}_y", "slide", "0 1 0")
-            flex_bodies.append(name)
-            vertices.append((0.0, 0.0))
-        tip = ET.SubElement(body, "body", name=f"tip{i}", pos=_vec(length, 0, 0))
-        points = [(lump, -h / 2, 0.0)]
-        rotary = 0.0
-        if i == n_links and payload_kg > 0.0:
-            points.append((payload_kg, 0.0, 0.0))
-            rotary = payload_kg * k_gyr * k_gyr
-        _inertial(tip, points, rotary)
-        for suffix, kind, axis in (("x", "slide", "1 0 0"), ("y", "slide", "0 1 0"), ("r", "hinge", "0 0 1")):
-            _joint(tip, f"tip{i}_{suffix}", kind, axis)
-        if i == n_links:
-            ET.SubElement(tip, "site", name="end_effector", pos="0 0 0", size="0.01")
-        flex_bodies += [f"tip{i}", f"tip{i}"]
-        vertices += [(-h / 2, 0.0), (h / 2, 0.0)]
-        flex = ET.SubElement(
-            deformable, "flex", name=f"rod{i}", dim="1", radius=_fmt(rod_radius_m(link.area_moment_m4)),
-            body=" ".join(flex_bodies), vertex=" ".join(_vec(x, y, 0.0) for x, y in vertices),
-            element=" ".join(f"{e} {e + 1}" for e in range(n + 1)))
-        ET.SubElement(flex, "contact", contype="0", conaffinity="0")
-        # poisson 0: torsion is never excited in the plane; damping: Rayleigh β of C = β K, as the analytic model
-        ET.SubElement(flex, "elasticity", young=_fmt(link.youngs_modulus_pa), poisson="0",
-                      damping=_fmt(link.damping_stiffness_s))
-        ET.SubElement(equality, "flex", flex=f"rod{i}", solref=_vec(settings.constraint_timeconst_s, 1.0))
-        parent = tip
-    ET.indent(root)
-    header = (f"<!-- Generated by `dlcc mjcf` from case '{case.name}' (payload {payload_kg:g} kg, "
-              f"{n} rod segments per link). Do not edit: edit the case file and regenerate. -->\n")
-    return header + ET.tostring(root, encoding="unicode") + "\n"
+        last = i == n_links
+        parent = _rod(body, deformable, equality, i, link, settings,
+                      payload_kg if last else 0.0, payload_kg * k_gyr * k_gyr if last else 0.0)
+        if last:
+            ET.SubElement(parent, "site", name="end_effector", pos="0 0 0", size="0.01")
+    return _finish(root, f"Generated by `dlcc mjcf` from case '{case.name}' (payload {payload_kg:g} kg, "
+                         f"{settings.segments_per_link} rod segments per link). Do not edit: edit the case "
+                         "file and regenerate.")
+
+
+def cantilever_mjcf(link: LinkSpecModel, settings: MujocoSettings = MujocoSettings(),
+                    tip_mass_kg: float = 0.0, tip_inertia_kg_m2: float = 0.0) -> str:
+    """MJCF of one link as a cantilever clamped to the world (for frequency and deflection checks).
+
+    A motor ``tip_force`` pushes the tip body along y.
+    """
+    _check(settings)
+    root, world, deformable, equality, actuator = _document("cantilever", settings)
+    body = ET.SubElement(world, "body", name="link1", pos="0 0 0")  # no joint: welded to the world
+    _rod(body, deformable, equality, 1, link, settings, tip_mass_kg, tip_inertia_kg_m2)
+    ET.SubElement(actuator, "motor", name="tip_force", joint="tip1_y")
+    return _finish(root, "Clamped-free rod of one link, generated by mujoco_sim.mjcf.cantilever_mjcf")

@@ -106,7 +106,7 @@ def _addr(model: mujoco.MjModel, joint: str) -> tuple[int, int]:
 
 
 def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
-                     settings: MujocoSettings = MujocoSettings()) -> MujocoArm:
+                     settings: MujocoSettings | None = None) -> MujocoArm:
     """Compile the MuJoCo arm of ``case`` carrying ``payload_kg``.
 
     Parameters
@@ -115,8 +115,9 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
     arm : ArmModel
         The analytic model whose coordinates the state is mapped to (its element counts).
     payload_kg : float
-    settings : MujocoSettings
+    settings : MujocoSettings, optional
     """
+    settings = settings or MujocoSettings()
     xml = build_mjcf(case, payload_kg, settings)
     model = mujoco.MjModel.from_xml_string(xml)
     n = settings.segments_per_link

@@ -149,7 +149,8 @@ def simulate_mujoco(
     for j in range(n_ctrl + 1):
         analytic_state(marm, arm, d.qpos, d.qvel, q, qd)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            status, message = "diverged", f"the MuJoCo simulation diverged at t = {t_ctrl[j]:.4g} s: the state is no longer finite"
+            status = "diverged"
+            message = f"the MuJoCo simulation diverged at t = {t_ctrl[j]:.4g} s: the state is no longer finite"
             break
         defl = np.abs(q[tip_rows]) / limits
         if defl.max() > 1.0:

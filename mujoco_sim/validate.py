@@ -1,0 +1,288 @@
+"""Analytic model vs MuJoCo: the comparison behind ``dlcc validate``.
+
+For one case, :func:`run_validation`
+
+1. measures the first clamped frequency of every link: Euler–Bernoulli, the analytic finite
+   elements, the MuJoCo rod (free vibration);
+2. runs the analytic DLCC study (paper method and exact search) at a converged element count;
+3. at the no-load, initial-load and analytic exact-DLCC payloads runs MuJoCo twice: closed loop
+   (the analytic controller on the measured MuJoCo state) and torque replay (the analytic
+   closed-loop torques applied open loop), and compares each with the analytic run;
+4. runs the same DLCC procedure on MuJoCo, closed loop and with replayed torques.
+
+Metrics (on the common output grid):
+
+* ``deviation_nrmse`` = RMS over time of |e_analytic − e_mujoco| (tip-deviation vectors) divided
+  by the analytic peak |e|;
+* ``torque_nrmse`` per joint = RMS(τ_analytic − τ_mujoco) / max |τ_analytic|;
+* ``peak_deviation_m`` of each model, and their relative difference.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dlcc.case import Case
+from dlcc.problem import Problem, build_problem
+from dlcc.simulate import SimulationResult, simulate
+from dlcc.study import StudyResult, run_study
+from fem_model.errors import DlccError
+from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
+from mujoco_sim import settings_for
+from mujoco_sim.mjcf import MujocoSettings
+from mujoco_sim.rod import cantilever_frequency_hz
+from mujoco_sim.simulate import simulate_mujoco
+
+#: Agreement targets of issue 3.
+TARGETS = {"deviation_nrmse": 0.10, "peak_deviation_rel": 0.05, "exact_dlcc_rel": 0.05, "frequency_rel": 0.01}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Analytic vs one MuJoCo run at one payload."""
+
+    label: str
+    payload_kg: float
+    analytic: SimulationResult = field(repr=False)
+    mujoco: SimulationResult = field(repr=False)
+
+    def metrics(self) -> dict:
+        a, m = self.analytic, self.mujoco
+        k = min(len(a.t_s), len(m.t_s))
+        da, dm = a.deviation_m[:k], m.deviation_m[:k]
+        peak_a = float(np.hypot(*da.T).max())
+        peak_m = float(np.hypot(*dm.T).max())
+        tau_scale = np.maximum(np.abs(a.torque_nm[:k]).max(axis=0), 1e-12)
+        return {
+            "payload_kg": self.payload_kg, "mujoco_status": m.status, "mujoco_message": m.message,
+            "compared_until_s": float(a.t_s[k - 1]),
+            "peak_deviation_m": {"analytic": peak_a, "mujoco": peak_m},
+            "peak_deviation_rel": (peak_m - peak_a) / peak_a,
+            "deviation_nrmse": float(np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak_a),
+            "torque_nrmse": (np.sqrt(np.mean((a.torque_nm[:k] - m.torque_nm[:k]) ** 2, axis=0))
+                             / tau_scale).tolist(),
+            "base_tracking_error_m": m.extras.get("base_tracking_error_m"),
+            "timing_s": {"analytic": a.wall_time_s, "mujoco": m.wall_time_s},
+            "wall_time_per_simulated_s": {"analytic": a.wall_time_s / a.t_s[-1],
+                                          "mujoco": m.extras.get("wall_time_per_sim_s")},
+        }
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """Everything ``dlcc validate`` computes; :meth:`to_dict` is ``validation.json``."""
+
+    case: Case = field(repr=False)
+    problem: Problem = field(repr=False)
+    settings: MujocoSettings
+    frequencies: list[dict]
+    analytic_study: StudyResult = field(repr=False)
+    closed_loop: list[Comparison] = field(repr=False)
+    torque_replay: list[Comparison] = field(repr=False)
+    mujoco_studies: dict[str, StudyResult | str] = field(repr=False)
+    timing_s: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        def dlcc(study: StudyResult | str) -> dict:
+            if isinstance(study, str):  # the procedure could not run: why
+                return {"status": "failed", "message": study, "dlcc_kg": None, "dlcc_additional_kg": None,
+                        "load_coefficient": None, "exact_dlcc_kg": None, "exact_binding": None}
+            c = study.coefficients
+            return {"status": study.status, "dlcc_kg": c.dlcc_as_printed_kg,
+                    "dlcc_additional_kg": c.dlcc_additional_kg, "load_coefficient": c.coefficient,
+                    "exact_dlcc_kg": study.exact.payload_kg if study.exact is not None else None,
+                    "exact_binding": (None if study.exact is None or study.exact.binding is None
+                                      else _binding(study.exact.binding)),
+                    "timing_s": study.timing_s["total"]}
+
+        analytic = dlcc(self.analytic_study)
+        models = {"analytic": analytic, **{f"mujoco_{k}": dlcc(v) for k, v in self.mujoco_studies.items()}}
+        for key, val in models.items():
+            if key != "analytic" and val["exact_dlcc_kg"] is not None and analytic["exact_dlcc_kg"]:
+                val["exact_dlcc_rel"] = (val["exact_dlcc_kg"] - analytic["exact_dlcc_kg"]) / analytic["exact_dlcc_kg"]
+        s = self.settings
+        return {
+            "case": self.case.name,
+            "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
+            "mujoco": {"segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
+                       "control_period_s": s.control_period_s, "integrator": "discrete (Newton)",
+                       "constraint_timeconst_s": s.constraint_timeconst_s, "base_armature_kg": s.base_armature_kg},
+            "targets": TARGETS,
+            "first_clamped_frequency_hz": self.frequencies,
+            "closed_loop": {c.label: c.metrics() for c in self.closed_loop},
+            "torque_replay": {c.label: c.metrics() for c in self.torque_replay},
+            "dlcc": models,
+            "timing_s": self.timing_s,
+        }
+
+
+def _binding(b) -> dict:
+    return {"constraint": b.constraint, "joint": b.joint, "time_s": b.time_s}
+
+
+def link_frequency_table(case: Case, problem: Problem, settings: MujocoSettings) -> list[dict]:
+    """First clamped–free frequency of every link: Euler–Bernoulli, finite elements, MuJoCo rod."""
+    rows = []
+    for i, link in enumerate(case.links):
+        eb = float(euler_bernoulli_frequencies_hz(link.length_m, link.mass_per_length_kg_m,
+                                                  link.youngs_modulus_pa * link.area_moment_m4, 1)[0])
+        fe = float(link_frequencies_hz(problem.arm, i)[0])
+        mj = cantilever_frequency_hz(link, settings)
+        rows.append({"link": i + 1, "euler_bernoulli_hz": eb, "analytic_hz": fe, "mujoco_hz": mj,
+                     "analytic_rel": fe / eb - 1.0, "mujoco_rel": mj / eb - 1.0})
+    return rows
+
+
+def replay_simulator(settings: MujocoSettings) -> Callable[[Problem, float], SimulationResult]:
+    """MuJoCo run carrying m with the analytic closed-loop torques for m replayed open loop."""
+    def run(problem: Problem, payload_kg: float) -> SimulationResult:
+        return simulate_mujoco(problem, payload_kg, settings, control="torque_replay",
+                               torque_source=simulate(problem, payload_kg))
+    return run
+
+
+def closed_loop_simulator(settings: MujocoSettings) -> Callable[[Problem, float], SimulationResult]:
+    """MuJoCo run under the analytic feedback-linearization controller."""
+    def run(problem: Problem, payload_kg: float) -> SimulationResult:
+        return simulate_mujoco(problem, payload_kg, settings)
+    return run
+
+
+def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: MujocoSettings | None = None,
+                   exact: bool = True, mujoco_dlcc: bool = True,
+                   on_simulation: Callable[[str, SimulationResult], None] | None = None) -> ValidationResult:
+    """Compare the analytic model (``n_elements`` per link) with MuJoCo on ``case``.
+
+    Parameters
+    ----------
+    case, case_text : the case
+    n_elements : int
+        Analytic elements per link (the element study shows 4 converged to 0.01 % in the exact DLCC).
+    settings : MujocoSettings, optional
+        Default: the case's ``[mujoco]`` table.
+    exact : bool
+        Run the exact capacity searches (analytic and MuJoCo).
+    mujoco_dlcc : bool
+        Run the DLCC procedure on MuJoCo too.
+    on_simulation : callable, optional
+        ``on_simulation(label, result)`` after every simulation (progress, logs); MuJoCo labels
+        start with ``mujoco_``.
+    """
+    t0 = time.perf_counter()
+    settings = settings or settings_for(case)
+    problem = build_problem(case, case_text, n_elements=n_elements)
+    note = on_simulation or (lambda label, r: None)
+    freqs = link_frequency_table(case, problem, settings)
+    t_freq = time.perf_counter()
+    study = run_study(problem, exact=exact, on_simulation=note)
+    t_analytic = time.perf_counter()
+    payloads = {"no_load": 0.0, "initial_load": case.dlcc.initial_payload_kg}
+    if study.exact is not None and study.exact.payload_kg > 0.0:
+        payloads["exact_dlcc"] = study.exact.payload_kg
+    closed, replay = [], []
+    for label, m in payloads.items():
+        a = study.runs.get(label) or simulate(problem, m)
+        mc = simulate_mujoco(problem, m, settings)
+        note(f"mujoco_closed_loop_{label}", mc)
+        mr = simulate_mujoco(problem, m, settings, control="torque_replay", torque_source=a)
+        note(f"mujoco_torque_replay_{label}", mr)
+        closed.append(Comparison(label, m, a, mc))
+        replay.append(Comparison(label, m, a, mr))
+    t_compare = time.perf_counter()
+    studies: dict[str, StudyResult | str] = {}
+    if mujoco_dlcc:
+        for key, sim in (("torque_replay", replay_simulator(settings)),
+                         ("closed_loop", closed_loop_simulator(settings))):
+            try:
+                studies[key] = run_study(
+                    problem, exact=exact, simulator=sim,
+                    on_simulation=lambda label, r, key=key: note(f"mujoco_{key}_dlcc_{label}", r))
+            except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
+                studies[key] = str(err)
+    t_end = time.perf_counter()
+    timing = {"frequencies": t_freq - t0, "analytic_study": t_analytic - t_freq,
+              "comparison_runs": t_compare - t_analytic, "mujoco_dlcc": t_end - t_compare, "total": t_end - t0}
+    return ValidationResult(case, problem, settings, freqs, study, closed, replay, studies, timing)
+
+
+def summary_table(res: dict) -> str:
+    """Side-by-side text table of ``validation.json``."""
+    lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link, MuJoCo "
+             f"{res['mujoco']['segments_per_link']} segments/link, h = {res['mujoco']['timestep_s']:g} s, "
+             f"control every {res['mujoco']['control_period_s']:g} s", "",
+             "first clamped frequency [Hz]   Euler-Bernoulli   analytic FE        MuJoCo rod"]
+    for f in res["first_clamped_frequency_hz"]:
+        lines.append(f"  link {f['link']}                      {f['euler_bernoulli_hz']:8.3f}   "
+                     f"{f['analytic_hz']:8.3f} ({f['analytic_rel']:+.2%})  "
+                     f"{f['mujoco_hz']:8.3f} ({f['mujoco_rel']:+.2%})")
+    lines += ["", f"{'run':34s} {'peak dev analytic':>17s} {'MuJoCo':>9s} {'rel':>7s} {'dev NRMSE':>9s} "
+              f"{'torque NRMSE':>16s} {'base err':>9s}"]
+    for mode in ("torque_replay", "closed_loop"):
+        for label, c in res[mode].items():
+            pk = c["peak_deviation_m"]
+            tq = " ".join(f"{x:.3f}" for x in c["torque_nrmse"])
+            lines.append(f"{mode + ' ' + label:34s} {pk['analytic'] * 1e3:14.2f} mm {pk['mujoco'] * 1e3:6.2f} mm "
+                         f"{c['peak_deviation_rel']:+7.1%} {c['deviation_nrmse']:9.3f} {tq:>16s} "
+                         f"{c['base_tracking_error_m']:9.1e}" + ("" if c["mujoco_status"] == "completed"
+                                                                 else f"  [{c['mujoco_status']}]"))
+    lines += ["", f"{'DLCC':20s} {'C m_e':>9s} {'(1+C) m_e':>10s} {'exact':>9s}  binding"]
+    for key, d in res["dlcc"].items():
+        if d["status"] == "failed":
+            lines.append(f"{key:20s} failed: {d['message']}")
+            continue
+        ex = "-" if d["exact_dlcc_kg"] is None else f"{d['exact_dlcc_kg']:.3f}"
+        b = d["exact_binding"]
+        bind = "" if b is None else f"{b['constraint']}, joint {b['joint']}, t = {b['time_s']:.3f} s"
+        lines.append(f"{key:20s} {d['dlcc_kg']:9.3f} {d['dlcc_additional_kg']:10.3f} {ex:>9s}  {bind}")
+    return "\n".join(lines)
+
+
+def plot_validation(v: ValidationResult, out: Path) -> list[Path]:
+    """Overlay figures: tip deviation, torques and tip deflections, analytic vs MuJoCo, per payload."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dlcc.plots import save_figure
+
+    files = []
+    arm = v.problem.arm
+    for cl, rp in zip(v.closed_loop, v.torque_replay):
+        a = cl.analytic
+        fig, axes = plt.subplots(2 + arm.n_links, 2, figsize=(11, 3 + 2.2 * arm.n_links), sharex=True)
+        runs = (("analytic", a, "k-"), ("MuJoCo, torque replay", rp.mujoco, "C0--"),
+                ("MuJoCo, closed loop", cl.mujoco, "C3:"))
+        for name, r, style in runs:
+            axes[0, 0].plot(r.t_s, r.deviation_norm_m * 1e3, style, label=name, lw=1)
+            axes[0, 1].plot(r.t_s, r.deviation_m[:, 1] * 1e3, style, lw=1)
+            for j in range(arm.n_links):
+                axes[1, j % 2].plot(r.t_s, r.torque_nm[:, j], style, lw=1) if j < 2 else None
+            for i in range(arm.n_links):
+                row = 2 + i
+                tip = arm.link_flex_slice(i).stop - 2
+                axes[row, 0].plot(r.t_s, r.q[:, tip] * 1e3, style, lw=1)
+                axes[row, 1].plot(r.t_s, r.q[:, tip + 1] * 1e3, style, lw=1)
+        bound = v.case.dlcc.accuracy_bound_m * 1e3
+        axes[0, 0].axhline(bound, color="grey", lw=0.8)
+        axes[0, 0].set_ylabel("|tip deviation| [mm]")
+        axes[0, 1].set_ylabel("tip deviation, y [mm]")
+        axes[1, 0].set_ylabel("τ1 [N·m]")
+        axes[1, 1].set_ylabel("τ2 [N·m]")
+        for i in range(arm.n_links):
+            axes[2 + i, 0].set_ylabel(f"link {i + 1} tip deflection [mm]")
+            axes[2 + i, 1].set_ylabel(f"link {i + 1} tip slope [mrad]")
+        for ax in axes[-1]:
+            ax.set_xlabel("t [s]")
+        top = 3 * max(np.abs(a.deviation_norm_m).max(), 1e-6) * 1e3
+        for ax in axes[0]:
+            ax.set_ylim(-top if ax is axes[0, 1] else 0, top)
+        axes[0, 0].legend(fontsize=8)
+        fig.suptitle(f"{v.case.name}: analytic vs MuJoCo, payload {cl.payload_kg:.3f} kg ({cl.label})")
+        files.append(save_figure(fig, out / f"validation_{cl.label}.png"))
+    return files

@@ -1,0 +1,146 @@
+"""MuJoCo cross-check: the rod against beam theory, the generated model, and agreement with the analytic model."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from dlcc.case import load_case, models_dir
+from dlcc.cli import main
+from dlcc.problem import build_problem
+from dlcc.simulate import simulate
+from fem_model.modes import euler_bernoulli_frequencies_hz
+from mujoco_sim import settings_for
+from mujoco_sim.mjcf import build_mjcf, rod_radius_m
+from mujoco_sim.rod import cantilever_frequency_hz, cantilever_tip_deflection
+from mujoco_sim.simulate import simulate_mujoco
+
+
+@pytest.fixture(scope="module")
+def case1():
+    return load_case("case1")
+
+
+def test_rod_radius_gives_the_area_moment():
+    r = rod_radius_m(5.5e-8)
+    assert np.pi * r**4 / 4 == pytest.approx(5.5e-8, rel=1e-12)
+
+
+@pytest.mark.parametrize("segments", [10, 20])
+def test_rod_static_tip_deflection_and_slope(case1, segments):
+    """Tip force F on a clamped rod: w = F L³ / 3EI, w' = F L² / 2EI (Euler–Bernoulli).
+
+    The midpoint vertex layout makes the slope exact and the deflection 1 − 1/(4 n²) (midpoint
+    rule for the compliance integral); tolerance 1e-5 covers the static-settling residual.
+    """
+    link = case1[0].links[0]
+    ei = link.youngs_modulus_pa * link.area_moment_m4
+    force = 10.0
+    w, slope = cantilever_tip_deflection(link, settings_for(case1[0], segments_per_link=segments), force)
+    assert w / (force * link.length_m**3 / (3 * ei)) == pytest.approx(1 - 1 / (4 * segments**2), abs=1e-5)
+    assert slope / (force * link.length_m**2 / (2 * ei)) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_rod_first_frequency_within_one_percent_of_euler_bernoulli(case1):
+    """Issue target: the default resolution is within 1 % of the clamped–free E-B frequency.
+
+    Measured +0.50 % at 10 segments (lumped mass and midpoint stiffness), so the test also fails
+    if the error more than doubles.
+    """
+    case = case1[0]
+    link = case.links[0]
+    eb = euler_bernoulli_frequencies_hz(link.length_m, link.mass_per_length_kg_m,
+                                        link.youngs_modulus_pa * link.area_moment_m4, 1)[0]
+    f = cantilever_frequency_hz(link, settings_for(case))
+    assert abs(f / eb - 1) < 0.01
+
+
+def test_generated_model_mass_lengths_and_names(case1):
+    case = case1[0]
+    payload = 0.5
+    model = mujoco.MjModel.from_xml_string(build_mjcf(case, payload, settings_for(case)))
+    base = model.body("base").id
+    arm_mass = model.body_subtreemass[base] - model.body_mass[base]
+    expected = sum(lk.mass_per_length_kg_m * lk.length_m + lk.hub_mass_kg for lk in case.links) + payload
+    assert arm_mass == pytest.approx(expected, rel=1e-12)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    # straight arm along x at zero joint angles: joint 2 at L1, end effector at L1 + L2
+    assert data.xpos[model.body("tip1").id][0] == pytest.approx(case.links[0].length_m)
+    assert data.site_xpos[model.site("end_effector").id][0] == pytest.approx(
+        case.links[0].length_m + case.links[1].length_m)
+    assert model.nflex == 2 and model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+
+
+def test_committed_mjcf_files_are_current():
+    """models/<case>.xml must be what `dlcc mjcf` writes now (regenerate with `dlcc mjcf`)."""
+    for name in ("case1", "case2", "case3"):
+        case, _ = load_case(name)
+        committed = (models_dir() / f"{name}.xml").read_text()
+        assert committed == build_mjcf(case, case.dlcc.initial_payload_kg, settings_for(case)), \
+            f"models/{name}.xml is stale: run `dlcc mjcf`"
+
+
+def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
+    """Open-loop replay of the analytic torques on MuJoCo over the first 0.5 s of case 1.
+
+    Targets of issue 3: deviation NRMSE ≤ 0.10 and peak deviation within 5 % (measured over 0.5 s:
+    0.012 and 1.5 %). The base must track its path to well below the tip deviation (measured ~1e-7 m).
+    """
+    case, text = case1
+    problem = build_problem(case, text, n_elements=2)
+    a = simulate(problem, 0.5)
+    r = simulate_mujoco(problem, 0.5, control="torque_replay", torque_source=a, duration_s=0.5)
+    assert r.completed and r.engine == "mujoco"
+    k = len(r.t_s)
+    np.testing.assert_allclose(r.t_s, a.t_s[:k], atol=1e-12)
+    da, dm = a.deviation_m[:k], r.deviation_m
+    peak = np.hypot(*da.T).max()
+    assert np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak < 0.10
+    assert abs(r.peak_deviation_m / peak - 1) < 0.05
+    assert r.extras["base_tracking_error_m"] < 1e-3 * peak
+    # the joint angles of the two engines under the same torques stay within 1 mrad
+    th = problem.arm.theta_index
+    assert np.abs(r.q[:, th] - a.q[:k, th]).max() < 1e-3
+
+
+def test_closed_loop_on_mujoco_reports_its_outcome(case1):
+    """The analytic controller on MuJoCo: a finished result with a status, never NaNs (see docs/mujoco.md)."""
+    case, text = case1
+    problem = build_problem(case, text, n_elements=2)
+    r = simulate_mujoco(problem, 0.5, duration_s=0.05)
+    assert r.status in ("completed", "diverged")
+    assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.torque_nm))
+    if r.status == "diverged":
+        assert "t =" in r.message
+
+
+def test_validate_command_writes_json_figures_and_logs(tmp_path):
+    """`dlcc validate` end to end on case 1 shortened to 0.2 s, paper method only, 1 element."""
+    src = (models_dir() / "case1.toml").read_text().replace("duration_s = 2.0", "duration_s = 0.2")
+    case_file = tmp_path / "short.toml"
+    case_file.write_text(src)
+    out = tmp_path / "val"
+    assert main(["validate", str(case_file), "--out", str(out), "--elements", "1", "--no-exact"]) == 0
+    res = json.loads((out / "validation.json").read_text())
+    for mode in ("closed_loop", "torque_replay"):
+        for label in ("no_load", "initial_load"):
+            m = res[mode][label]
+            assert {"analytic", "mujoco"} <= set(m["peak_deviation_m"])
+            assert len(m["torque_nrmse"]) == 2 and m["base_tracking_error_m"] < 1e-4
+            assert {"analytic", "mujoco"} <= set(m["timing_s"])
+    assert res["torque_replay"]["initial_load"]["deviation_nrmse"] < 0.10
+    f = res["first_clamped_frequency_hz"][0]
+    assert abs(f["mujoco_rel"]) < 0.01 and abs(f["analytic_rel"]) < 0.01
+    assert {"analytic", "mujoco_torque_replay", "mujoco_closed_loop"} <= set(res["dlcc"])
+    assert (out / "validation_initial_load.png").stat().st_size > 10_000
+
+    from dlcc.replay import read_log
+
+    log = read_log(out / "mujoco.mcap")
+    assert log.error is None and log.status == "completed"
+    assert any(t.startswith("/mujoco/torque_replay_initial_load/") for t in log.channels)
+    assert any(a.endswith(".xml") for a in log.attachments)
