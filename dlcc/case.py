@@ -192,9 +192,9 @@ class MujocoSpec(_Strict):
     """Resolution of the MuJoCo cross-check (:mod:`mujoco_sim`), chosen by ``benchmarks/bench_mujoco.py``."""
 
     segments_per_link: Annotated[int, Field(ge=3, le=200)] = 10
-    timestep_s: Positive = 5e-5
+    timestep_s: Positive = 2e-5
     control_period_s: Positive = 5e-4
-    constraint_timeconst_s: Positive = 2e-4
+    constraint_timeconst_s: Positive = 1e-5
 
 
 class BaseSpec(_Strict):

@@ -61,9 +61,9 @@ class MujocoSettings:
     """
 
     segments_per_link: int = 20
-    timestep_s: float = 1e-5
+    timestep_s: float = 2e-5
     control_period_s: float = 5e-4
-    constraint_timeconst_s: float = 2e-4
+    constraint_timeconst_s: float = 1e-5
     base_armature_kg: float = 1e4
 
 
@@ -171,7 +171,8 @@ def _finish(root: ET.Element, header: str) -> str:
     return f"<!-- {header} -->\n" + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoSettings()) -> str:
+def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoSettings(),
+               joint_servo: tuple[float, float] | None = None) -> str:
     """MJCF text of the case's arm carrying ``payload_kg``.
 
     Parameters
@@ -181,6 +182,10 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
         Point mass at the last tip [kg], with rotary inertia m k² (k = the case's
         ``payload_gyration_radius_m``).
     settings : MujocoSettings
+    joint_servo : (kp, kv), optional
+        Make the joint actuators servos τ = ctrl − kp θ − kv θ̇ [N·m/rad, N·m·s/rad] (with
+        ctrl = kp θ_d + kv θ̇_d: a stiff tracking loop that MuJoCo's discrete integrator treats
+        implicitly) instead of plain torque motors.
 
     Returns
     -------
@@ -203,7 +208,12 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
     for i, link in enumerate(case.links, start=1):
         body = ET.SubElement(parent, "body", name=f"link{i}", pos="0 0 0")  # on the joint: the previous tip
         _joint(body, f"joint{i}", "hinge", "0 0 1")
-        ET.SubElement(actuator, "motor", name=f"motor{i}", joint=f"joint{i}")
+        if joint_servo is None:
+            ET.SubElement(actuator, "motor", name=f"motor{i}", joint=f"joint{i}")
+        else:
+            kp, kv = joint_servo
+            ET.SubElement(actuator, "general", name=f"motor{i}", joint=f"joint{i}", gainprm="1",
+                          biastype="affine", biasprm=_vec(0.0, -kp, -kv))
         last = i == n_links
         parent = _rod(body, deformable, equality, i, link, settings,
                       payload_kg if last else 0.0, payload_kg * k_gyr * k_gyr if last else 0.0)

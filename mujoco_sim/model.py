@@ -106,7 +106,8 @@ def _addr(model: mujoco.MjModel, joint: str) -> tuple[int, int]:
 
 
 def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
-                     settings: MujocoSettings | None = None) -> MujocoArm:
+                     settings: MujocoSettings | None = None,
+                     joint_servo: tuple[float, float] | None = None) -> MujocoArm:
     """Compile the MuJoCo arm of ``case`` carrying ``payload_kg``.
 
     Parameters
@@ -116,9 +117,11 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
         The analytic model whose coordinates the state is mapped to (its element counts).
     payload_kg : float
     settings : MujocoSettings, optional
+    joint_servo : (kp, kv), optional
+        Stiff joint servos instead of torque motors (see :func:`mujoco_sim.mjcf.build_mjcf`).
     """
     settings = settings or MujocoSettings()
-    xml = build_mjcf(case, payload_kg, settings)
+    xml = build_mjcf(case, payload_kg, settings, joint_servo)
     model = mujoco.MjModel.from_xml_string(xml)
     n = settings.segments_per_link
     base = [_addr(model, "base_x"), _addr(model, "base_y")]

@@ -10,7 +10,11 @@ At every control instant t_c the MuJoCo state is mapped to the analytic coordina
   the analytic model (the controller's model, carrying the controller's payload) at the measured
   state and the reference θ_d, θ̇_d, θ̈_d, ẍ_b at t_c;
 * **torque replay**: the torques of an analytic run, linearly interpolated at the middle of the
-  hold interval, are applied open loop (this separates model differences from control effects).
+  hold interval, are applied open loop (this separates model differences from control effects);
+* **joint servo**: stiff joint servos (:data:`JOINT_SERVO`, integrated implicitly by MuJoCo) make
+  the joints follow θ_d(t), updated at every MuJoCo step. This is what eq. 9 achieves exactly on
+  its own model (θ̈ = ν with θ(0) = θ_d(0) gives θ ≡ θ_d): the *ideal* closed loop, with the torque
+  it needs measured from the actuators, independent of the analytic model.
 
 Base drive
 ----------
@@ -41,7 +45,11 @@ from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm
 #: Natural frequency of the base drive's tracking loop [rad/s].
 BASE_DRIVE_OMEGA = 2 * np.pi * 50.0
 
-CONTROLS = ("closed_loop", "torque_replay")
+#: Stiffness and damping of the joint servos of ``control="joint_servo"`` [N·m/rad, N·m·s/rad]: a 50 N·m
+#: torque then costs 5e-6 rad of tracking error (~0.01 mm at the tip of case 1).
+JOINT_SERVO = (1e7, 1e4)
+
+CONTROLS = ("closed_loop", "torque_replay", "joint_servo")
 
 
 def _reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray:
@@ -71,7 +79,7 @@ def simulate_mujoco(
     settings : MujocoSettings, optional
         Default: :func:`mujoco_sim.settings_for` of the case.
     control : str
-        ``"closed_loop"`` or ``"torque_replay"`` (then ``torque_source`` is required).
+        ``"closed_loop"``, ``"torque_replay"`` (then ``torque_source`` is required) or ``"joint_servo"``.
     torque_source : SimulationResult, optional
         Run whose ``torque_nm`` history is replayed.
     controller_payload_kg : float, optional
@@ -86,8 +94,8 @@ def simulate_mujoco(
     SimulationResult
         On the problem's output grid (its step must be a multiple of the control period), in the
         analytic coordinates; ``engine`` is ``"mujoco"`` and ``extras`` holds
-        ``base_tracking_error_m`` (peak), ``steps``, ``control_period_s``, ``timestep_s``,
-        ``segments_per_link`` and ``wall_time_per_sim_s``.
+        ``base_tracking_error_m`` (peak), ``joint_tracking_error_rad`` (peak, servo mode), ``steps``,
+        ``control_period_s``, ``timestep_s``, ``segments_per_link`` and ``wall_time_per_sim_s``.
     """
     from mujoco_sim import settings_for
 
@@ -98,8 +106,9 @@ def simulate_mujoco(
         raise ValueError("control='torque_replay' needs torque_source, the run whose torques are replayed")
     settings = settings or settings_for(problem.case)
     arm = problem.arm_with_payload(payload_kg)
+    servo = JOINT_SERVO if control == "joint_servo" else None
     if marm is None:
-        marm = build_mujoco_arm(problem.case, arm, payload_kg, settings)
+        marm = build_mujoco_arm(problem.case, arm, payload_kg, settings, joint_servo=servo)
     m = marm.model
     d = mujoco.MjData(m)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
@@ -120,6 +129,12 @@ def simulate_mujoco(
     n_ctrl = int(round(end / period))
     t_ctrl = np.arange(n_ctrl + 1) * period
     ref = _reference_rows(problem, t_ctrl)
+    if servo is not None:  # θ_d, θ̇_d at the end of every MuJoCo step inside each hold interval
+        t_fine = (np.arange(n_ctrl)[:, None] * substeps + np.arange(1, substeps + 1)[None, :]) * settings.timestep_s
+        fine = _reference_rows(problem, np.minimum(t_fine.ravel(), problem.duration_s))
+        nj = arm.n_links
+        servo_ctrl = (servo[0] * fine[:, 6:6 + nj] + servo[1] * fine[:, 6 + nj:6 + 2 * nj]).reshape(
+            n_ctrl, substeps, nj)
     if control == "torque_replay":
         mid = np.minimum(t_ctrl + 0.5 * period, torque_source.t_s[-1])
         replay = np.stack([np.interp(mid, torque_source.t_s, torque_source.torque_nm[:, j])
@@ -144,7 +159,7 @@ def simulate_mujoco(
     tip_rows = [arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]
     armature = settings.base_armature_kg
     w = BASE_DRIVE_OMEGA
-    status, message, k_out, track_err = "completed", "", 0, 0.0
+    status, message, k_out, track_err, joint_err = "completed", "", 0, 0.0, 0.0
     base_acc = np.zeros(2)
     for j in range(n_ctrl + 1):
         analytic_state(marm, arm, d.qpos, d.qvel, q, qd)
@@ -165,8 +180,13 @@ def simulate_mujoco(
             y[n - 2:] = qd[2:]
             _, tau = closed_loop_step(r, y, lam1, lam2, ctrl_payload, True, *packed, fl_all,
                                       q.copy(), qd.copy(), qdd, mass, bias, jac, ee)
-        else:
+        elif control == "torque_replay":
             tau = replay[j]
+        else:
+            # the discrete integrator applies the servo force at the end of each step, i.e. at this state
+            nj, th = arm.n_links, arm.theta_index
+            tau = servo[0] * (r[6:6 + nj] - q[th]) + servo[1] * (r[6 + nj:6 + 2 * nj] - qd[th])
+            joint_err = max(joint_err, float(np.abs(q[th] - r[6:6 + nj]).max()))
         # base drive (see the module docstring)
         xb, vb = d.qpos[marm.base_qpos], d.qvel[marm.base_dof]
         track_err = max(track_err, float(np.hypot(*(xb - r[0:2]))))
@@ -181,9 +201,14 @@ def simulate_mujoco(
             k_out = k + 1
         if j == n_ctrl:
             break
-        d.ctrl[marm.joint_actuators] = tau
         d.ctrl[marm.base_actuators] = f_base
-        mujoco.mj_step(m, d, substeps)
+        if servo is None:
+            d.ctrl[marm.joint_actuators] = tau
+            mujoco.mj_step(m, d, substeps)
+        else:
+            for s in range(substeps):
+                d.ctrl[marm.joint_actuators] = servo_ctrl[j, s]
+                mujoco.mj_step(m, d)
         base_acc = d.qacc[marm.base_dof].copy()
 
     t_out = problem.t_s[:k_out] if duration_s is None else np.arange(k_out) * period * every
@@ -200,6 +225,7 @@ def simulate_mujoco(
         else np.stack([np.interp(t_out, problem.t_s, problem.desired_tip_m[:, c]) for c in range(2)], axis=1),
         base_force_n=force_out[:k_out], wall_time_s=wall, n_rhs=int(j * substeps),
         control=f"mujoco_{control}", engine="mujoco",
-        extras={"base_tracking_error_m": track_err, "steps": int(j * substeps), "control_period_s": period,
+        extras={"base_tracking_error_m": track_err, "joint_tracking_error_rad": joint_err,
+                "steps": int(j * substeps), "control_period_s": period,
                 "timestep_s": settings.timestep_s, "segments_per_link": settings.segments_per_link,
                 "wall_time_per_sim_s": wall / max(t_ctrl[min(j, n_ctrl)], 1e-12)})

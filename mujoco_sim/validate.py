@@ -5,10 +5,15 @@ For one case, :func:`run_validation`
 1. measures the first clamped frequency of every link: Euler–Bernoulli, the analytic finite
    elements, the MuJoCo rod (free vibration);
 2. runs the analytic DLCC study (paper method and exact search) at a converged element count;
-3. at the no-load, initial-load and analytic exact-DLCC payloads runs MuJoCo twice: closed loop
-   (the analytic controller on the measured MuJoCo state) and torque replay (the analytic
-   closed-loop torques applied open loop), and compares each with the analytic run;
-4. runs the same DLCC procedure on MuJoCo, closed loop and with replayed torques.
+3. at the no-load, initial-load and analytic exact-DLCC payloads runs MuJoCo three ways
+   (:data:`MODES`) and compares each with the analytic closed-loop run:
+
+   * ``joint_servo``: stiff joint servos along θ_d, the *ideal* closed loop, which is what eq. 9
+     achieves exactly on its own model (θ ≡ θ_d); torques measured from MuJoCo;
+   * ``torque_replay``: the analytic closed-loop torques applied open loop;
+   * ``closed_loop``: the paper's controller (eqs. 9–10, analytic model) on the measured MuJoCo state;
+4. runs the DLCC procedure (paper method and exact search) on MuJoCo with ``joint_servo`` and
+   ``closed_loop``. (With ``torque_replay`` the torques would be the analytic ones by construction.)
 
 Metrics (on the common output grid):
 
@@ -82,8 +87,7 @@ class ValidationResult:
     settings: MujocoSettings
     frequencies: list[dict]
     analytic_study: StudyResult = field(repr=False)
-    closed_loop: list[Comparison] = field(repr=False)
-    torque_replay: list[Comparison] = field(repr=False)
+    comparisons: dict[str, list[Comparison]] = field(repr=False)
     mujoco_studies: dict[str, StudyResult | str] = field(repr=False)
     timing_s: dict[str, float] = field(default_factory=dict)
 
@@ -114,8 +118,7 @@ class ValidationResult:
                        "constraint_timeconst_s": s.constraint_timeconst_s, "base_armature_kg": s.base_armature_kg},
             "targets": TARGETS,
             "first_clamped_frequency_hz": self.frequencies,
-            "closed_loop": {c.label: c.metrics() for c in self.closed_loop},
-            "torque_replay": {c.label: c.metrics() for c in self.torque_replay},
+            **{mode: {c.label: c.metrics() for c in comps} for mode, comps in self.comparisons.items()},
             "dlcc": models,
             "timing_s": self.timing_s,
         }
@@ -138,18 +141,16 @@ def link_frequency_table(case: Case, problem: Problem, settings: MujocoSettings)
     return rows
 
 
-def replay_simulator(settings: MujocoSettings) -> Callable[[Problem, float], SimulationResult]:
-    """MuJoCo run carrying m with the analytic closed-loop torques for m replayed open loop."""
-    def run(problem: Problem, payload_kg: float) -> SimulationResult:
-        return simulate_mujoco(problem, payload_kg, settings, control="torque_replay",
-                               torque_source=simulate(problem, payload_kg))
-    return run
+#: MuJoCo runs compared with the analytic closed loop, and those the DLCC procedure also runs on.
+MODES = ("joint_servo", "torque_replay", "closed_loop")
+DLCC_MODES = ("joint_servo", "closed_loop")
 
 
-def closed_loop_simulator(settings: MujocoSettings) -> Callable[[Problem, float], SimulationResult]:
-    """MuJoCo run under the analytic feedback-linearization controller."""
+def mujoco_simulator(settings: MujocoSettings, control: str) -> Callable[[Problem, float], SimulationResult]:
+    """``simulator(problem, payload_kg)`` running MuJoCo with ``control`` (torque replay: of the analytic run)."""
     def run(problem: Problem, payload_kg: float) -> SimulationResult:
-        return simulate_mujoco(problem, payload_kg, settings)
+        source = simulate(problem, payload_kg) if control == "torque_replay" else None
+        return simulate_mujoco(problem, payload_kg, settings, control=control, torque_source=source)
     return run
 
 
@@ -184,20 +185,18 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     payloads = {"no_load": 0.0, "initial_load": case.dlcc.initial_payload_kg}
     if study.exact is not None and study.exact.payload_kg > 0.0:
         payloads["exact_dlcc"] = study.exact.payload_kg
-    closed, replay = [], []
+    comparisons: dict[str, list[Comparison]] = {mode: [] for mode in MODES}
     for label, m in payloads.items():
         a = study.runs.get(label) or simulate(problem, m)
-        mc = simulate_mujoco(problem, m, settings)
-        note(f"mujoco_closed_loop_{label}", mc)
-        mr = simulate_mujoco(problem, m, settings, control="torque_replay", torque_source=a)
-        note(f"mujoco_torque_replay_{label}", mr)
-        closed.append(Comparison(label, m, a, mc))
-        replay.append(Comparison(label, m, a, mr))
+        for mode in MODES:
+            r = simulate_mujoco(problem, m, settings, control=mode, torque_source=a)
+            note(f"mujoco_{mode}_{label}", r)
+            comparisons[mode].append(Comparison(label, m, a, r))
     t_compare = time.perf_counter()
     studies: dict[str, StudyResult | str] = {}
     if mujoco_dlcc:
-        for key, sim in (("torque_replay", replay_simulator(settings)),
-                         ("closed_loop", closed_loop_simulator(settings))):
+        for key in DLCC_MODES:
+            sim = mujoco_simulator(settings, key)
             try:
                 studies[key] = run_study(
                     problem, exact=exact, simulator=sim,
@@ -207,7 +206,7 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     t_end = time.perf_counter()
     timing = {"frequencies": t_freq - t0, "analytic_study": t_analytic - t_freq,
               "comparison_runs": t_compare - t_analytic, "mujoco_dlcc": t_end - t_compare, "total": t_end - t0}
-    return ValidationResult(case, problem, settings, freqs, study, closed, replay, studies, timing)
+    return ValidationResult(case, problem, settings, freqs, study, comparisons, studies, timing)
 
 
 def summary_table(res: dict) -> str:
@@ -222,7 +221,7 @@ def summary_table(res: dict) -> str:
                      f"{f['mujoco_hz']:8.3f} ({f['mujoco_rel']:+.2%})")
     lines += ["", f"{'run':34s} {'peak dev analytic':>17s} {'MuJoCo':>9s} {'rel':>7s} {'dev NRMSE':>9s} "
               f"{'torque NRMSE':>16s} {'base err':>9s}"]
-    for mode in ("torque_replay", "closed_loop"):
+    for mode in MODES:
         for label, c in res[mode].items():
             pk = c["peak_deviation_m"]
             tq = " ".join(f"{x:.3f}" for x in c["torque_nrmse"])
@@ -253,11 +252,13 @@ def plot_validation(v: ValidationResult, out: Path) -> list[Path]:
 
     files = []
     arm = v.problem.arm
-    for cl, rp in zip(v.closed_loop, v.torque_replay):
+    comps = v.comparisons
+    for sv, rp, cl in zip(comps["joint_servo"], comps["torque_replay"], comps["closed_loop"]):
         a = cl.analytic
         fig, axes = plt.subplots(2 + arm.n_links, 2, figsize=(11, 3 + 2.2 * arm.n_links), sharex=True)
-        runs = (("analytic", a, "k-"), ("MuJoCo, torque replay", rp.mujoco, "C0--"),
-                ("MuJoCo, closed loop", cl.mujoco, "C3:"))
+        runs = (("analytic, closed loop", a, "k-"), ("MuJoCo, joint servo (ideal closed loop)", sv.mujoco, "C2-"),
+                ("MuJoCo, analytic torques replayed", rp.mujoco, "C0--"),
+                ("MuJoCo, paper's controller", cl.mujoco, "C3:"))
         for name, r, style in runs:
             axes[0, 0].plot(r.t_s, r.deviation_norm_m * 1e3, style, label=name, lw=1)
             axes[0, 1].plot(r.t_s, r.deviation_m[:, 1] * 1e3, style, lw=1)

@@ -107,6 +107,28 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     assert np.abs(r.q[:, th] - a.q[:k, th]).max() < 1e-3
 
 
+def test_ideal_closed_loop_agrees_with_the_analytic_closed_loop(case1):
+    """Joint servos along θ_d on MuJoCo vs the analytic closed loop (θ ≡ θ_d there), case 1, first 0.5 s.
+
+    Issue-3 targets: deviation NRMSE ≤ 0.10, peak within 5 %. Measured at the defaults (10 segments,
+    h = 2e-5 s) over the whole 2 s: NRMSE 0.018, peak −3.8 %, torque NRMSE 0.025 / 0.040; the torque
+    bound here (0.10) is 2.5× that. Joint tracking error of the servo ≤ 2e-5 rad (measured 1e-5).
+    """
+    case, text = case1
+    problem = build_problem(case, text, n_elements=2)
+    a = simulate(problem, 0.5)
+    r = simulate_mujoco(problem, 0.5, control="joint_servo", duration_s=0.5)
+    assert r.completed
+    k = len(r.t_s)
+    da, dm = a.deviation_m[:k], r.deviation_m
+    peak = np.hypot(*da.T).max()
+    assert np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak < 0.10
+    assert abs(r.peak_deviation_m / peak - 1) < 0.05
+    tau_nrmse = np.sqrt(np.mean((a.torque_nm[:k] - r.torque_nm) ** 2, axis=0)) / np.abs(a.torque_nm[:k]).max(0)
+    assert np.all(tau_nrmse < 0.10)
+    assert r.extras["joint_tracking_error_rad"] < 2e-5
+
+
 def test_closed_loop_on_mujoco_reports_its_outcome(case1):
     """The analytic controller on MuJoCo: a finished result with a status, never NaNs (see docs/mujoco.md)."""
     case, text = case1
@@ -126,21 +148,22 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
     out = tmp_path / "val"
     assert main(["validate", str(case_file), "--out", str(out), "--elements", "1", "--no-exact"]) == 0
     res = json.loads((out / "validation.json").read_text())
-    for mode in ("closed_loop", "torque_replay"):
+    for mode in ("joint_servo", "torque_replay", "closed_loop"):
         for label in ("no_load", "initial_load"):
             m = res[mode][label]
             assert {"analytic", "mujoco"} <= set(m["peak_deviation_m"])
             assert len(m["torque_nrmse"]) == 2 and m["base_tracking_error_m"] < 1e-4
             assert {"analytic", "mujoco"} <= set(m["timing_s"])
     assert res["torque_replay"]["initial_load"]["deviation_nrmse"] < 0.10
+    assert res["joint_servo"]["initial_load"]["deviation_nrmse"] < 0.10
     f = res["first_clamped_frequency_hz"][0]
     assert abs(f["mujoco_rel"]) < 0.01 and abs(f["analytic_rel"]) < 0.01
-    assert {"analytic", "mujoco_torque_replay", "mujoco_closed_loop"} <= set(res["dlcc"])
+    assert {"analytic", "mujoco_joint_servo", "mujoco_closed_loop"} <= set(res["dlcc"])
     assert (out / "validation_initial_load.png").stat().st_size > 10_000
 
     from dlcc.replay import read_log
 
     log = read_log(out / "mujoco.mcap")
     assert log.error is None and log.status == "completed"
-    assert any(t.startswith("/mujoco/torque_replay_initial_load/") for t in log.channels)
+    assert any(t.startswith("/mujoco/joint_servo_initial_load/") for t in log.channels)
     assert any(a.endswith(".xml") for a in log.attachments)
