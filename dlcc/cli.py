@@ -186,9 +186,10 @@ def _validate(args: argparse.Namespace) -> int:
                                       build_mjcf(case, case.dlcc.initial_payload_kg, settings).encode())
 
     def progress(label: str, r) -> None:
-        print(f"  {label:44s} {r.payload_kg:7.3f} kg  {r.status:9s} {r.wall_time_s:6.2f} s", flush=True)
+        print(f"  {r.engine:8s} {label:40s} {r.payload_kg:9.3f} kg  {r.status:9s} {r.wall_time_s:6.2f} s",
+              flush=True)
         if logs and "_search_" not in label:
-            logs[r.engine].add_run(label.removeprefix("mujoco_"), r)
+            logs[r.engine].add_run(label, r)
 
     try:
         v = run_validation(case, text, n_elements=args.elements, settings=settings, exact=not args.no_exact,

@@ -172,8 +172,8 @@ def result_from_log(log: LogContents, label: str, problem: Problem) -> Simulatio
 def coefficients_from_log(log: LogContents) -> LoadCoefficients | None:
     topic = next((t for t in log.channels if t.endswith("/dlcc/coefficients")), None)
     summary = log.summary
-    if topic is None or summary is None:
-        return None
+    if topic is None or summary is None or "load_coefficient" not in summary:
+        return None  # no coefficients, or a summary of another kind (a validation)
     ch = log.channels[topic]
     inf = lambda v: np.inf if v is None else v  # noqa: E731
     acc = np.array([inf(m["accuracy"]) for m in ch.messages], dtype=float)
@@ -209,7 +209,10 @@ def describe(log: LogContents) -> str:
         lines.append(f"{name}: payload {float(m['payload_kg']):.4g} kg, {m['status']}"
                      + (f" ({m['message']})" if m.get("message") else ""))
     if log.summary:
-        from dlcc.report import summary_table
+        if "first_clamped_frequency_hz" in log.summary:  # written by `dlcc validate`
+            from mujoco_sim.validate import summary_table
+        else:
+            from dlcc.report import summary_table
 
         lines.append("recorded summary:")
         lines.append(summary_table(log.summary))

@@ -146,11 +146,19 @@ MODES = ("joint_servo", "torque_replay", "closed_loop")
 DLCC_MODES = ("joint_servo", "closed_loop")
 
 
-def mujoco_simulator(settings: MujocoSettings, control: str) -> Callable[[Problem, float], SimulationResult]:
-    """``simulator(problem, payload_kg)`` running MuJoCo with ``control`` (torque replay: of the analytic run)."""
+def mujoco_simulator(settings: MujocoSettings, control: str, known: dict[float, SimulationResult] | None = None
+                     ) -> Callable[[Problem, float], SimulationResult]:
+    """``simulator(problem, payload_kg)`` running MuJoCo with ``control`` (torque replay: of the analytic run).
+
+    ``known`` runs (by payload) are returned instead of being simulated again.
+    """
+    cache = dict(known or {})
+
     def run(problem: Problem, payload_kg: float) -> SimulationResult:
-        source = simulate(problem, payload_kg) if control == "torque_replay" else None
-        return simulate_mujoco(problem, payload_kg, settings, control=control, torque_source=source)
+        if payload_kg not in cache:
+            source = simulate(problem, payload_kg) if control == "torque_replay" else None
+            cache[payload_kg] = simulate_mujoco(problem, payload_kg, settings, control=control, torque_source=source)
+        return cache[payload_kg]
     return run
 
 
@@ -171,8 +179,11 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     mujoco_dlcc : bool
         Run the DLCC procedure on MuJoCo too.
     on_simulation : callable, optional
-        ``on_simulation(label, result)`` after every simulation (progress, logs); MuJoCo labels
-        start with ``mujoco_``.
+        ``on_simulation(label, result)`` after every simulation (progress, logs). Labels are the run
+        names of the logs: the analytic study's (``no_load``, ..., ``exact_dlcc``); for MuJoCo
+        (``result.engine == "mujoco"``) the joint-servo runs at the compared payloads carry the
+        same names (so ``dlcc replay analytic.mcap mujoco.mcap`` pairs them), the others
+        ``torque_replay_<payload>``, ``closed_loop_<payload>`` and ``<mode>_dlcc_<run>``.
     """
     t0 = time.perf_counter()
     settings = settings or settings_for(case)
@@ -180,7 +191,10 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     note = on_simulation or (lambda label, r: None)
     freqs = link_frequency_table(case, problem, settings)
     t_freq = time.perf_counter()
-    study = run_study(problem, exact=exact, on_simulation=note)
+    study = run_study(problem, exact=exact, on_simulation=lambda label, r: None if "_search_" in label
+                      else note(label, r))
+    if "exact_dlcc" in study.runs:
+        note("exact_dlcc", study.runs["exact_dlcc"])
     t_analytic = time.perf_counter()
     payloads = {"no_load": 0.0, "initial_load": case.dlcc.initial_payload_kg}
     if study.exact is not None and study.exact.payload_kg > 0.0:
@@ -190,17 +204,17 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
         a = study.runs.get(label) or simulate(problem, m)
         for mode in MODES:
             r = simulate_mujoco(problem, m, settings, control=mode, torque_source=a)
-            note(f"mujoco_{mode}_{label}", r)
+            note(label if mode == "joint_servo" else f"{mode}_{label}", r)
             comparisons[mode].append(Comparison(label, m, a, r))
     t_compare = time.perf_counter()
     studies: dict[str, StudyResult | str] = {}
     if mujoco_dlcc:
         for key in DLCC_MODES:
-            sim = mujoco_simulator(settings, key)
+            sim = mujoco_simulator(settings, key, {c.payload_kg: c.mujoco for c in comparisons[key]})
             try:
                 studies[key] = run_study(
                     problem, exact=exact, simulator=sim,
-                    on_simulation=lambda label, r, key=key: note(f"mujoco_{key}_dlcc_{label}", r))
+                    on_simulation=lambda label, r, key=key: note(f"{key}_dlcc_{label}", r))
             except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
                 studies[key] = str(err)
     t_end = time.perf_counter()

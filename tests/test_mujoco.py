@@ -165,5 +165,9 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
 
     log = read_log(out / "mujoco.mcap")
     assert log.error is None and log.status == "completed"
-    assert any(t.startswith("/mujoco/joint_servo_initial_load/") for t in log.channels)
+    assert any(t.startswith("/mujoco/initial_load/") for t in log.channels)
+    assert any(t.startswith("/mujoco/torque_replay_initial_load/") for t in log.channels)
+    # analytic and MuJoCo logs pair their runs by name
+    assert main(["replay", str(out / "analytic.mcap"), str(out / "mujoco.mcap"), "--out", str(out / "ov")]) == 0
+    assert (out / "ov" / "deviation_overlay.png").is_file()
     assert any(a.endswith(".xml") for a in log.attachments)
