@@ -1,29 +1,33 @@
 """MuJoCo cross-check benchmark: wall time per simulated second and resolution convergence.
 
-    python benchmarks/bench_mujoco.py                 # timing, every case, default settings
-    python benchmarks/bench_mujoco.py --convergence   # case 1: segments 10/20/40, time step, elements
+    python benchmarks/bench_mujoco.py                              # every case at the defaults
+    python benchmarks/bench_mujoco.py --convergence [--out DIR]   # case 1: segments, time step, elements
 
-Each line replays the analytic closed-loop torques of the initially loaded run on MuJoCo (the
-comparison that isolates the models from the controller) and prints peak deviation, deviation
-NRMSE against the analytic run and wall time. Timings on this 2-core VM drift by ±20 %.
+Each line runs MuJoCo on the initially loaded case with joint servos along θ_d (the ideal closed loop,
+``--control joint_servo``, default) or with the analytic closed-loop torques replayed
+(``--control torque_replay``), and prints peak deviation, deviation NRMSE against the analytic closed
+loop, torque NRMSE and wall time per simulated second. ``--convergence`` also writes
+``DIR/mujoco_convergence.png`` (default DIR = docs/figures). Timings on the 2-core VM drift by ±20 %.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
 from dlcc.case import load_case
 from dlcc.problem import build_problem
-from dlcc.simulate import simulate
+from dlcc.simulate import SimulationResult, simulate
 from mujoco_sim import settings_for
 from mujoco_sim.rod import cantilever_frequency_hz
 from mujoco_sim.simulate import simulate_mujoco
 
 
-def compare(name: str, elements: int, segments: int | None = None, timestep: float | None = None) -> None:
+def compare(name: str, elements: int, control: str, segments: int | None = None, timestep: float | None = None
+            ) -> tuple[str, SimulationResult, SimulationResult]:
     case, text = load_case(name)
     problem = build_problem(case, text, n_elements=elements)
     m = case.dlcc.initial_payload_kg
@@ -31,33 +35,65 @@ def compare(name: str, elements: int, segments: int | None = None, timestep: flo
     a = simulate(problem, m)
     t_a = time.perf_counter() - t
     s = settings_for(case, segments_per_link=segments, timestep_s=timestep)
-    r = simulate_mujoco(problem, m, s, control="torque_replay", torque_source=a)
+    r = simulate_mujoco(problem, m, s, control=control, torque_source=a)
     k = len(r.t_s)
     da, dm = a.deviation_m[:k], r.deviation_m
     nrmse = np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / a.peak_deviation_m
-    print(f"{name} el={elements} seg={s.segments_per_link:3d} h={s.timestep_s:.0e}: peak analytic "
-          f"{a.peak_deviation_m * 1e3:7.3f} mm MuJoCo {r.peak_deviation_m * 1e3:7.3f} mm "
-          f"({r.peak_deviation_m / a.peak_deviation_m - 1:+.1%}), NRMSE {nrmse:.3f}, base error "
-          f"{r.extras['base_tracking_error_m']:.1e} m | wall per simulated s: analytic "
-          f"{t_a / problem.duration_s:.3f} s, MuJoCo {r.extras['wall_time_per_sim_s']:.2f} s", flush=True)
+    tau = np.sqrt(np.mean((a.torque_nm[:k] - r.torque_nm) ** 2, axis=0)) / np.abs(a.torque_nm[:k]).max(axis=0)
+    label = f"{name} {control} el={elements} seg={s.segments_per_link} h={s.timestep_s:.0e}"
+    print(f"{label}: peak analytic {a.peak_deviation_m * 1e3:7.3f} mm MuJoCo {r.peak_deviation_m * 1e3:7.3f} mm "
+          f"({r.peak_deviation_m / a.peak_deviation_m - 1:+.1%}), NRMSE {nrmse:.3f}, torque NRMSE "
+          f"{' '.join(f'{x:.3f}' for x in tau)}, base error {r.extras['base_tracking_error_m']:.1e} m | wall per "
+          f"simulated s: analytic {t_a / problem.duration_s:.3f} s, MuJoCo {r.extras['wall_time_per_sim_s']:.2f} s",
+          flush=True)
+    return label, a, r
+
+
+def convergence(control: str, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dlcc.plots import save_figure
+
+    case, _ = load_case("case1")
+    for seg in (10, 20, 40):
+        f = cantilever_frequency_hz(case.links[0], settings_for(case, segments_per_link=seg))
+        print(f"rod, {seg} segments: first clamped frequency {f:.3f} Hz")
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    groups = ((0, "segments (h = 5e-5 s)", [(4, 10, 5e-5), (4, 20, 5e-5), (4, 40, 5e-5)]),
+              (1, "time step (10 segments)", [(4, 10, 5e-5), (4, 10, 2e-5), (4, 10, 1e-5)]),
+              (2, "analytic elements (MuJoCo at the defaults)", [(1, None, None), (2, None, None), (4, None, None)]))
+    for row, title, runs in groups:
+        ax = axes[row]
+        for i, (el, seg, h) in enumerate(runs):
+            label, a, r = compare("case1", el, control, seg, h)
+            if i == 0 or row == 2:
+                ax.plot(a.t_s, a.deviation_norm_m * 1e3, "k-" if row < 2 else f"C{i}-", lw=0.8,
+                        label=f"analytic, {el} el." if row == 2 or i == 0 else None)
+            ax.plot(r.t_s, r.deviation_norm_m * 1e3, "--", color=f"C{i}", lw=0.8,
+                    label="MuJoCo " + label.split(" el=")[1])
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("|tip deviation| [mm]")
+        ax.legend(fontsize=7, ncol=2)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"case 1, 0.5 kg: analytic closed loop vs MuJoCo ({control})")
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"wrote {save_figure(fig, out / 'mujoco_convergence.png')}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--convergence", action="store_true")
+    ap.add_argument("--control", default="joint_servo", choices=("joint_servo", "torque_replay"))
+    ap.add_argument("--out", type=Path, default=Path("docs/figures"))
     args = ap.parse_args()
     if args.convergence:
-        case, _ = load_case("case1")
-        for seg in (10, 20, 40):
-            f = cantilever_frequency_hz(case.links[0], settings_for(case, segments_per_link=seg))
-            print(f"rod, {seg} segments: first clamped frequency {f:.3f} Hz")
-        for seg, h in ((10, 1e-4), (10, 5e-5), (10, 2e-5), (20, 5e-5), (40, 5e-5)):
-            compare("case1", 4, seg, h)
-        for el in (1, 2):
-            compare("case1", el)
+        convergence(args.control, args.out)
         return
     for name in ("case1", "case2", "case3"):
-        compare(name, 1)
+        compare(name, 1, args.control)
 
 
 if __name__ == "__main__":

@@ -290,13 +290,22 @@ def plot_validation(v: ValidationResult, out: Path) -> list[Path]:
         axes[1, 0].set_ylabel("τ1 [N·m]")
         axes[1, 1].set_ylabel("τ2 [N·m]")
         for i in range(arm.n_links):
-            axes[2 + i, 0].set_ylabel(f"link {i + 1} tip deflection [mm]")
-            axes[2 + i, 1].set_ylabel(f"link {i + 1} tip slope [mrad]")
+            axes[2 + i, 0].set_ylabel(f"link {i + 1} tip\ndeflection [mm]")
+            axes[2 + i, 1].set_ylabel(f"link {i + 1} tip\nslope [mrad]")
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
         top = 3 * max(np.abs(a.deviation_norm_m).max(), 1e-6) * 1e3
         for ax in axes[0]:
             ax.set_ylim(-top if ax is axes[0, 1] else 0, top)
+        # the other rows are scaled to the analytic run (a diverging MuJoCo run would hide the agreement)
+        scale = [np.abs(a.torque_nm[:, j]).max() for j in range(min(arm.n_links, 2))]
+        for j, sc in enumerate(scale):
+            axes[1, j].set_ylim(-1.5 * sc, 1.5 * sc)
+        for i in range(arm.n_links):
+            tip = arm.link_flex_slice(i).stop - 2
+            for c in range(2):
+                sc = 1.5 * max(np.abs(a.q[:, tip + c]).max(), 1e-9) * 1e3
+                axes[2 + i, c].set_ylim(-sc, sc)
         axes[0, 0].legend(fontsize=8)
         fig.suptitle(f"{v.case.name}: analytic vs MuJoCo, payload {cl.payload_kg:.3f} kg ({cl.label})")
         files.append(save_figure(fig, out / f"validation_{cl.label}.png"))
