@@ -179,9 +179,10 @@ def _validate(args: argparse.Namespace) -> int:
         sim = case.simulation
         logs["analytic"] = RunLog(out / "analytic.mcap", "analytic", case.name, text, arm,
                                   {"integrator": "Dormand-Prince 5(4)", "rtol": sim.rtol, "atol": sim.atol,
-                                   "n_elements": args.elements})
+                                   "n_elements_override": args.elements})
         logs["mujoco"] = RunLog(out / "mujoco.mcap", "mujoco", case.name, text, arm,
-                                {"integrator": "MuJoCo discrete (Newton)", **settings.__dict__})
+                                {"integrator": "MuJoCo discrete (Newton)", "n_elements_override": args.elements,
+                                 **{f"mujoco.{k}": v for k, v in settings.__dict__.items()}})
         logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml",
                                       build_mjcf(case, case.dlcc.initial_payload_kg, settings).encode())
 

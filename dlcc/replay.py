@@ -235,16 +235,17 @@ def replot(log: LogContents, out_dir: Path) -> list[Path]:
 
 
 def resimulate(log: LogContents) -> dict[str, dict[str, float]]:
-    """Re-run every logged analytic run from the embedded case; largest |difference| per signal."""
+    """Re-run every logged run from the embedded case (MuJoCo runs on MuJoCo); largest |difference| per signal."""
     problem = problem_from_log(log)
     out: dict[str, dict[str, float]] = {}
     for label, src in log.runs().items():
-        if src != "analytic":
-            continue
         logged = result_from_log(log, label, problem)
         meta = log.metadata.get(f"run/{label}", {})
         ctrl = float(meta.get("controller_payload_kg", logged.payload_kg))
-        fresh = simulate(problem, logged.payload_kg, controller_payload_kg=ctrl)
+        if src == "mujoco":
+            fresh = _resimulate_mujoco(log, problem, logged.payload_kg, meta)
+        else:
+            fresh = simulate(problem, logged.payload_kg, controller_payload_kg=ctrl)
         # the log may keep every k-th output sample: compare at the logged times
         idx = np.searchsorted(fresh.t_s, logged.t_s - 0.5e-9)
         keep = (idx < len(fresh.t_s)) & (np.abs(fresh.t_s[np.minimum(idx, len(fresh.t_s) - 1)] - logged.t_s) < 1e-9)
@@ -259,6 +260,24 @@ def resimulate(log: LogContents) -> dict[str, dict[str, float]]:
             "samples_compared": int(keep.sum()), "samples_logged": len(logged.t_s),
         }
     return out
+
+
+def _resimulate_mujoco(log: LogContents, problem: Problem, payload_kg: float, meta: dict) -> SimulationResult:
+    """Re-run one MuJoCo run with the settings and torque source recorded in the log."""
+    from dataclasses import fields
+
+    from mujoco_sim.mjcf import MujocoSettings
+    from mujoco_sim.simulate import simulate_mujoco
+
+    recorded = log.metadata.get("settings", {})
+    kw = {}
+    for f in fields(MujocoSettings):
+        value = recorded.get(f"mujoco.{f.name}")
+        if value is not None:
+            kw[f.name] = int(value) if f.type in (int, "int") else float(value)
+    control = meta.get("control", "mujoco_closed_loop").removeprefix("mujoco_")
+    source = simulate(problem, payload_kg) if control == "torque_replay" else None
+    return simulate_mujoco(problem, payload_kg, MujocoSettings(**kw), control=control, torque_source=source)
 
 
 def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str, float]]:

@@ -287,7 +287,8 @@ class RunLog:
             for signal, (schema, msgs) in run_messages(result, arm, self.log_step_s).items():
                 self._write(f"/{self.source}/{label}/{signal}", schema, msgs)
             self._writer.add_metadata(f"run/{label}", {
-                "source": self.source, "payload_kg": repr(result.payload_kg),
+                "source": self.source, "engine": result.engine, "control": result.control,
+                "payload_kg": repr(result.payload_kg),
                 "controller_payload_kg": repr(result.controller_payload_kg), "status": result.status,
                 "message": result.message, "wall_time_s": repr(result.wall_time_s), "n_rhs": str(result.n_rhs)})
 

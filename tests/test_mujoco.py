@@ -167,6 +167,13 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
     assert log.error is None and log.status == "completed"
     assert any(t.startswith("/mujoco/initial_load/") for t in log.channels)
     assert any(t.startswith("/mujoco/torque_replay_initial_load/") for t in log.channels)
+    # MuJoCo runs re-run on MuJoCo from the log alone, identically (deterministic engine, same settings)
+    from dlcc.replay import resimulate
+
+    diffs = resimulate(log)
+    assert {"initial_load", "torque_replay_initial_load", "closed_loop_initial_load"} <= set(diffs)
+    for label, d in diffs.items():
+        assert d["theta_rad"] < 1e-9 and d["tip_m"] < 1e-9, (label, d)
     # analytic and MuJoCo logs pair their runs by name
     assert main(["replay", str(out / "analytic.mcap"), str(out / "mujoco.mcap"), "--out", str(out / "ov")]) == 0
     assert (out / "ov" / "deviation_overlay.png").is_file()
