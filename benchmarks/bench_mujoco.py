@@ -73,7 +73,7 @@ def convergence(control: str, out: Path) -> None:
                 ax.plot(a.t_s, a.deviation_norm_m * 1e3, "k-" if row < 2 else f"C{i}-", lw=0.8,
                         label=f"analytic, {el} el." if row == 2 or i == 0 else None)
             ax.plot(r.t_s, r.deviation_norm_m * 1e3, "--", color=f"C{i}", lw=0.8,
-                    label="MuJoCo " + label.split(" el=")[1])
+                    label="MuJoCo, " + label.split(" ", 2)[2])
         ax.set_title(title, fontsize=9)
         ax.set_ylabel("|tip deviation| [mm]")
         ax.legend(fontsize=7, ncol=2)
