@@ -171,6 +171,7 @@ def _validate(args: argparse.Namespace) -> int:
     settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep)
     out = args.out or Path("out") / f"{case.name}-validate"
     out.mkdir(parents=True, exist_ok=True)
+    mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
     logs = {}
     if not args.no_log:
         from dlcc.problem import build_problem
@@ -183,13 +184,15 @@ def _validate(args: argparse.Namespace) -> int:
         logs["mujoco"] = RunLog(out / "mujoco.mcap", "mujoco", case.name, text, arm,
                                 {"integrator": "MuJoCo discrete (Newton)", "n_elements_override": args.elements,
                                  **{f"mujoco.{k}": v for k, v in settings.__dict__.items()}})
-        logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml",
-                                      build_mjcf(case, case.dlcc.initial_payload_kg, settings).encode())
+        logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml", mjcf_text.encode())
+
+    logged: set[int] = set()
 
     def progress(label: str, r) -> None:
         print(f"  {r.engine:8s} {label:40s} {r.payload_kg:9.3f} kg  {r.status:9s} {r.wall_time_s:6.2f} s",
               flush=True)
-        if logs and "_search_" not in label:
+        if logs and "_search_" not in label and id(r) not in logged:  # a reused run is logged once
+            logged.add(id(r))
             logs[r.engine].add_run(label, r)
 
     try:

@@ -36,6 +36,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 from dlcc.case import Case, LinkSpecModel
+from fem_model.errors import DlccError
 from fem_model.modes import euler_bernoulli_frequencies_hz
 
 #: Inertia of the point-mass vertex bodies [kg·m²]: they have no rotational dofs, any small value works.
@@ -60,7 +61,7 @@ class MujocoSettings:
         Armature of the base slides [kg], see :mod:`mujoco_sim.simulate`.
     """
 
-    segments_per_link: int = 20
+    segments_per_link: int = 10
     timestep_s: float = 2e-5
     control_period_s: float = 5e-4
     constraint_timeconst_s: float = 1e-5
@@ -96,13 +97,17 @@ def _joint(body: ET.Element, name: str, kind: str, axis: str) -> None:
     ET.SubElement(body, "joint", name=name, type=kind, axis=axis, pos="0 0 0")
 
 
-def _check(settings: MujocoSettings) -> None:
+def check_settings(settings: MujocoSettings) -> None:
+    """Raise a :class:`DlccError` naming the value if the settings cannot make a model."""
     if settings.segments_per_link < 3:
-        raise ValueError(f"segments_per_link must be at least 3, got {settings.segments_per_link}")
+        raise DlccError(f"mujoco.segments_per_link must be at least 3, got {settings.segments_per_link}")
+    for name in ("timestep_s", "control_period_s", "constraint_timeconst_s", "base_armature_kg"):
+        if not getattr(settings, name) > 0.0:
+            raise DlccError(f"mujoco.{name} must be positive, got {getattr(settings, name)}")
     ratio = settings.control_period_s / settings.timestep_s
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ValueError(f"control_period_s = {settings.control_period_s} s must be a multiple of timestep_s = "
-                         f"{settings.timestep_s} s")
+    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+        raise DlccError(f"mujoco.control_period_s = {settings.control_period_s} s must be a whole multiple of "
+                        f"mujoco.timestep_s = {settings.timestep_s} s")
 
 
 def _document(name: str, settings: MujocoSettings) -> tuple[ET.Element, ET.Element, ET.Element, ET.Element,
@@ -194,7 +199,7 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
         ``tip{i}``; joints ``base_x``, ``base_y``, ``joint{i}``, ``link{i}_v{k}_x|y``, ``tip{i}_x|y|r``;
         flexes ``rod{i}``; actuators ``base_x``, ``base_y``, ``motor{i}``; site ``end_effector``.
     """
-    _check(settings)
+    check_settings(settings)
     root, world, deformable, equality, actuator = _document(f"{case.name}_flexible_arm", settings)
     base = ET.SubElement(world, "body", name="base", pos="0 0 0")
     # the base's own mass only changes the base force; MuJoCo needs a positive mass on a moving body
@@ -230,7 +235,7 @@ def cantilever_mjcf(link: LinkSpecModel, settings: MujocoSettings = MujocoSettin
 
     A motor ``tip_force`` pushes the tip body along y.
     """
-    _check(settings)
+    check_settings(settings)
     root, world, deformable, equality, actuator = _document("cantilever", settings)
     body = ET.SubElement(world, "body", name="link1", pos="0 0 0")  # no joint: welded to the world
     _rod(body, deformable, equality, 1, link, settings, tip_mass_kg, tip_inertia_kg_m2)

@@ -39,6 +39,7 @@ from dlcc.control import closed_loop_step
 from dlcc.integrator import _work_arrays
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulate import SimulationResult
+from fem_model.errors import DlccError
 from mujoco_sim.mjcf import MujocoSettings
 from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm
 
@@ -101,9 +102,9 @@ def simulate_mujoco(
 
     start = time.perf_counter()
     if control not in CONTROLS:
-        raise ValueError(f"control must be one of {CONTROLS}, got {control!r}")
+        raise DlccError(f"control must be one of {CONTROLS}, got {control!r}")
     if control == "torque_replay" and torque_source is None:
-        raise ValueError("control='torque_replay' needs torque_source, the run whose torques are replayed")
+        raise DlccError("control='torque_replay' needs torque_source, the run whose torques are replayed")
     settings = settings or settings_for(problem.case)
     arm = problem.arm_with_payload(payload_kg)
     servo = JOINT_SERVO if control == "joint_servo" else None
@@ -121,12 +122,16 @@ def simulate_mujoco(
     period = settings.control_period_s
     substeps = int(round(period / settings.timestep_s))
     every = problem.case.simulation.output_step_s / period
-    if abs(every - round(every)) > 1e-9:
-        raise ValueError(f"simulation.output_step_s = {problem.case.simulation.output_step_s} s must be a "
-                         f"multiple of the MuJoCo control period {period} s")
+    if abs(every - round(every)) > 1e-9 or round(every) < 1:
+        raise DlccError(f"simulation.output_step_s = {problem.case.simulation.output_step_s} s must be a "
+                        f"multiple of the MuJoCo control period {period} s")
     every = int(round(every))
     end = problem.duration_s if duration_s is None else min(duration_s, problem.duration_s)
-    n_ctrl = int(round(end / period))
+    replay_note = ""
+    if control == "torque_replay" and torque_source.t_s[-1] < end - 1e-12:
+        end = float(torque_source.t_s[-1])  # never hold a failed run's last torque: stop where it stopped
+        replay_note = f"the replayed run ends at t = {end:.4g} s ({torque_source.status})"
+    n_ctrl = int(np.floor(end / period + 1e-9))
     t_ctrl = np.arange(n_ctrl + 1) * period
     ref = _reference_rows(problem, t_ctrl)
     if servo is not None:  # θ_d, θ̇_d at the end of every MuJoCo step inside each hold interval
@@ -136,9 +141,11 @@ def simulate_mujoco(
         servo_ctrl = (servo[0] * fine[:, 6:6 + nj] + servo[1] * fine[:, 6 + nj:6 + 2 * nj]).reshape(
             n_ctrl, substeps, nj)
     if control == "torque_replay":
-        mid = np.minimum(t_ctrl + 0.5 * period, torque_source.t_s[-1])
-        replay = np.stack([np.interp(mid, torque_source.t_s, torque_source.torque_nm[:, j])
-                           for j in range(arm.n_links)], axis=1)
+        src_t, src_tau = torque_source.t_s, torque_source.torque_nm
+        # applied: the source torque at the middle of each hold interval; reported: at the sample time
+        mid = np.minimum(t_ctrl + 0.5 * period, src_t[-1])
+        replay = np.stack([np.interp(mid, src_t, src_tau[:, j]) for j in range(arm.n_links)], axis=1)
+        replay_at = np.stack([np.interp(t_ctrl, src_t, src_tau[:, j]) for j in range(arm.n_links)], axis=1)
 
     n_out = n_ctrl // every + 1
     n = arm.n_q
@@ -160,13 +167,10 @@ def simulate_mujoco(
     armature = settings.base_armature_kg
     w = BASE_DRIVE_OMEGA
     status, message, k_out, track_err, joint_err = "completed", "", 0, 0.0, 0.0
-    base_acc = np.zeros(2)
+    pending = -1  # output row whose base force waits for the acceleration of the coming interval
+    j = 0
     for j in range(n_ctrl + 1):
         analytic_state(marm, arm, d.qpos, d.qvel, q, qd)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            status = "diverged"
-            message = f"the MuJoCo simulation diverged at t = {t_ctrl[j]:.4g} s: the state is no longer finite"
-            break
         defl = np.abs(q[tip_rows]) / limits
         if defl.max() > 1.0:
             i = int(np.argmax(defl))
@@ -180,26 +184,34 @@ def simulate_mujoco(
             y[n - 2:] = qd[2:]
             _, tau = closed_loop_step(r, y, lam1, lam2, ctrl_payload, True, *packed, fl_all,
                                       q.copy(), qd.copy(), qdd, mass, bias, jac, ee)
+            reported = tau
         elif control == "torque_replay":
-            tau = replay[j]
+            tau, reported = replay[j], replay_at[j]
         else:
             # the discrete integrator applies the servo force at the end of each step, i.e. at this state
             nj, th = arm.n_links, arm.theta_index
             tau = servo[0] * (r[6:6 + nj] - q[th]) + servo[1] * (r[6 + nj:6 + 2 * nj] - qd[th])
+            reported = tau
             joint_err = max(joint_err, float(np.abs(q[th] - r[6:6 + nj]).max()))
+        if not np.all(np.isfinite(tau)):
+            status = "diverged"
+            message = f"the MuJoCo run diverged at t = {t_ctrl[j]:.4g} s: the joint torque is not finite ({tau})"
+            break
         # base drive (see the module docstring)
-        xb, vb = d.qpos[marm.base_qpos], d.qvel[marm.base_dof]
+        xb, vb = d.qpos[marm.base_qpos].copy(), d.qvel[marm.base_dof].copy()
         track_err = max(track_err, float(np.hypot(*(xb - r[0:2]))))
         f_base = marm.base_effective_mass_kg * (r[4:6] + 2 * w * (r[2:4] - vb) + w * w * (r[0:2] - xb))
         if j % every == 0:
             k = j // every
             qa, qda = np.empty(n), np.empty(n)
             analytic_state(marm, arm, d.qpos, d.qvel, qa, qda)
-            q_out[k], qd_out[k], tau_out[k] = qa, qda, tau
+            q_out[k], qd_out[k], tau_out[k] = qa, qda, reported
             tip_out[k] = d.site_xpos[marm.end_effector_site][:2]
-            force_out[k] = f_base - armature * base_acc
+            pending = k
             k_out = k + 1
         if j == n_ctrl:
+            if pending > 0:  # no interval follows the last sample: keep the previous force
+                force_out[pending] = force_out[pending - 1]
             break
         d.ctrl[marm.base_actuators] = f_base
         if servo is None:
@@ -209,23 +221,48 @@ def simulate_mujoco(
             for s in range(substeps):
                 d.ctrl[marm.joint_actuators] = servo_ctrl[j, s]
                 mujoco.mj_step(m, d)
-        base_acc = d.qacc[marm.base_dof].copy()
+        bad = _bad_state_warning(d)
+        if bad:
+            status = "diverged"
+            message = f"the MuJoCo simulation diverged between t = {t_ctrl[j]:.4g} and {t_ctrl[j + 1]:.4g} s: {bad}"
+            break
+        if pending >= 0:  # force the base itself exerts over this interval: applied − armature × mean acceleration
+            force_out[pending] = f_base - armature * (d.qvel[marm.base_dof] - vb) / period
+            pending = -1
 
-    t_out = problem.t_s[:k_out] if duration_s is None else np.arange(k_out) * period * every
+    t_out = np.arange(k_out) * period * every
+    on_grid = len(problem.t_s) >= k_out and np.allclose(problem.t_s[:k_out], t_out, atol=1e-9)
+    desired = (problem.desired_tip_m[:k_out].copy() if on_grid else
+               np.stack([np.interp(t_out, problem.t_s, problem.desired_tip_m[:, c]) for c in range(2)], axis=1))
     qd_k = qd_out[:k_out]
     qdd_k = np.gradient(qd_k, t_out, axis=0) if k_out > 2 else np.zeros_like(qd_k)
     rate = qd_k[:, arm.theta_index]
     k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
     wall = time.perf_counter() - start
+    simulated = float(t_ctrl[min(j, n_ctrl)])
+    if replay_note:
+        message = f"{message}; {replay_note}" if message else replay_note
     return SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
-        t_s=t_out.copy(), q=q_out[:k_out], qd=qd_k, qdd=qdd_k, torque_nm=tau_out[:k_out],
+        t_s=t_out, q=q_out[:k_out], qd=qd_k, qdd=qdd_k, torque_nm=tau_out[:k_out],
         upper_bound_nm=k1 - k2 * rate, lower_bound_nm=-k1 - k2 * rate, tip_m=tip_out[:k_out],
-        desired_tip_m=problem.desired_tip_m[:k_out].copy() if duration_s is None
-        else np.stack([np.interp(t_out, problem.t_s, problem.desired_tip_m[:, c]) for c in range(2)], axis=1),
-        base_force_n=force_out[:k_out], wall_time_s=wall, n_rhs=int(j * substeps),
+        desired_tip_m=desired, base_force_n=force_out[:k_out], wall_time_s=wall, n_rhs=int(j * substeps),
         control=f"mujoco_{control}", engine="mujoco",
         extras={"base_tracking_error_m": track_err, "joint_tracking_error_rad": joint_err,
                 "steps": int(j * substeps), "control_period_s": period,
                 "timestep_s": settings.timestep_s, "segments_per_link": settings.segments_per_link,
-                "wall_time_per_sim_s": wall / max(t_ctrl[min(j, n_ctrl)], 1e-12)})
+                "wall_time_per_sim_s": wall / simulated if simulated > 0 else None})
+
+
+#: MuJoCo warnings that mean the state was reset or a control was dropped: the run is no longer valid.
+_BAD_WARNINGS = {
+    mujoco.mjtWarning.mjWARN_BADQPOS: "non-finite or huge position (MuJoCo reset the state)",
+    mujoco.mjtWarning.mjWARN_BADQVEL: "non-finite or huge velocity (MuJoCo reset the state)",
+    mujoco.mjtWarning.mjWARN_BADQACC: "non-finite or huge acceleration (MuJoCo reset the state)",
+    mujoco.mjtWarning.mjWARN_BADCTRL: "non-finite or huge control (MuJoCo zeroed it)",
+}
+
+
+def _bad_state_warning(d: mujoco.MjData) -> str:
+    """Why the last steps are invalid ('' if they are fine), from MuJoCo's warning counters."""
+    return "; ".join(text for w, text in _BAD_WARNINGS.items() if d.warning[w].number > 0)

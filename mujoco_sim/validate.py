@@ -58,8 +58,9 @@ class Comparison:
 
     def metrics(self) -> dict:
         a, m = self.analytic, self.mujoco
-        k = min(len(a.t_s), len(m.t_s))
-        da, dm = a.deviation_m[:k], m.deviation_m[:k]
+        k = int(np.searchsorted(a.t_s, m.t_s[-1] + 1e-9))  # analytic samples inside the MuJoCo run
+        on = lambda x: _on_times(a.t_s[:k], m.t_s, x)  # noqa: E731  (MuJoCo series at the analytic times)
+        da, dm = a.deviation_m[:k], on(m.deviation_m)
         peak_a = float(np.hypot(*da.T).max())
         peak_m = float(np.hypot(*dm.T).max())
         tau_scale = np.maximum(np.abs(a.torque_nm[:k]).max(axis=0), 1e-12)
@@ -69,7 +70,7 @@ class Comparison:
             "peak_deviation_m": {"analytic": peak_a, "mujoco": peak_m},
             "peak_deviation_rel": (peak_m - peak_a) / peak_a,
             "deviation_nrmse": float(np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak_a),
-            "torque_nrmse": (np.sqrt(np.mean((a.torque_nm[:k] - m.torque_nm[:k]) ** 2, axis=0))
+            "torque_nrmse": (np.sqrt(np.mean((a.torque_nm[:k] - on(m.torque_nm)) ** 2, axis=0))
                              / tau_scale).tolist(),
             "base_tracking_error_m": m.extras.get("base_tracking_error_m"),
             "timing_s": {"analytic": a.wall_time_s, "mujoco": m.wall_time_s},
@@ -122,6 +123,13 @@ class ValidationResult:
             "dlcc": models,
             "timing_s": self.timing_s,
         }
+
+
+def _on_times(t: np.ndarray, t_src: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Columns of ``x`` (sampled at ``t_src``) at times ``t``; no interpolation when the grids coincide."""
+    if len(t) == len(t_src) and np.allclose(t, t_src, atol=1e-9):
+        return x
+    return np.stack([np.interp(t, t_src, x[:, c]) for c in range(x.shape[1])], axis=1)
 
 
 def _binding(b) -> dict:

@@ -14,7 +14,7 @@ from dlcc.problem import build_problem
 from dlcc.simulate import simulate
 from fem_model.modes import euler_bernoulli_frequencies_hz
 from mujoco_sim import settings_for
-from mujoco_sim.mjcf import build_mjcf, rod_radius_m
+from mujoco_sim.mjcf import build_mjcf
 from mujoco_sim.rod import cantilever_frequency_hz, cantilever_tip_deflection
 from mujoco_sim.simulate import simulate_mujoco
 
@@ -22,11 +22,6 @@ from mujoco_sim.simulate import simulate_mujoco
 @pytest.fixture(scope="module")
 def case1():
     return load_case("case1")
-
-
-def test_rod_radius_gives_the_area_moment():
-    r = rod_radius_m(5.5e-8)
-    assert np.pi * r**4 / 4 == pytest.approx(5.5e-8, rel=1e-12)
 
 
 @pytest.mark.parametrize("segments", [10, 20])
@@ -45,10 +40,10 @@ def test_rod_static_tip_deflection_and_slope(case1, segments):
 
 
 def test_rod_first_frequency_within_one_percent_of_euler_bernoulli(case1):
-    """Issue target: the default resolution is within 1 % of the clamped–free E-B frequency.
+    """Issue target: the default resolution (10 segments) is within 1 % of the clamped–free E-B frequency.
 
-    Measured +0.50 % at 10 segments (lumped mass and midpoint stiffness), so the test also fails
-    if the error more than doubles.
+    Measured +0.48 %. The rod's I enters through the radius (4 I / π)^¼; the static test above checks
+    the stiffness that results, this one the lumped mass as well.
     """
     case = case1[0]
     link = case.links[0]
@@ -88,7 +83,9 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     """Open-loop replay of the analytic torques on MuJoCo over the first 0.5 s of case 1.
 
     Targets of issue 3: deviation NRMSE ≤ 0.10 and peak deviation within 5 % (measured over 0.5 s:
-    0.012 and 1.5 %). The base must track its path to well below the tip deviation (measured ~1e-7 m).
+    0.012 and 1.5 %). The base must track its path to well below the tip deviation: measured 1e-7 m,
+    bound 1e-6 m. Base force against the analytic one: RMS difference measured 4 % (x) and 1 % (y) of
+    the analytic RMS, bound 8 %; at t = 0 it must not carry the armature's inertia (it did once: 5 kN).
     """
     case, text = case1
     problem = build_problem(case, text, n_elements=2)
@@ -101,7 +98,10 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     peak = np.hypot(*da.T).max()
     assert np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak < 0.10
     assert abs(r.peak_deviation_m / peak - 1) < 0.05
-    assert r.extras["base_tracking_error_m"] < 1e-3 * peak
+    assert r.extras["base_tracking_error_m"] < 1e-6
+    fa, fm = a.base_force_n[:k], r.base_force_n
+    assert np.all(np.sqrt(np.mean((fa - fm) ** 2, axis=0)) < 0.08 * np.sqrt(np.mean(fa**2, axis=0)))
+    assert np.abs(fm[0] - fa[0]).max() < 1.0
     # the joint angles of the two engines under the same torques stay within 1 mrad
     th = problem.arm.theta_index
     assert np.abs(r.q[:, th] - a.q[:k, th]).max() < 1e-3
@@ -129,15 +129,39 @@ def test_ideal_closed_loop_agrees_with_the_analytic_closed_loop(case1):
     assert r.extras["joint_tracking_error_rad"] < 2e-5
 
 
-def test_closed_loop_on_mujoco_reports_its_outcome(case1):
-    """The analytic controller on MuJoCo: a finished result with a status, never NaNs (see docs/mujoco.md)."""
-    case, text = case1
-    problem = build_problem(case, text, n_elements=2)
-    r = simulate_mujoco(problem, 0.5, duration_s=0.05)
-    assert r.status in ("completed", "diverged")
-    assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.torque_nm))
-    if r.status == "diverged":
-        assert "t =" in r.message
+def test_paper_controller_on_mujoco_diverges_and_says_when(case1):
+    """The paper's controller on the MuJoCo state, case 1 shortened to 0.2 s, no load (docs/mujoco.md).
+
+    The analytic closed loop of the same case completes; on MuJoCo the flexural dynamics blow up
+    (measured: link 2 beyond 10 % of its length at t = 0.047 s). The run must stop there with a
+    status and a message naming time and link, with finite, truncated outputs — never NaNs.
+    """
+    import tomllib
+
+    from dlcc.case import parse_case
+
+    data = tomllib.loads(case1[1])
+    data["path"]["duration_s"] = 0.2
+    problem = build_problem(parse_case(data), n_elements=1)
+    assert simulate(problem, 0.0).completed
+    r = simulate_mujoco(problem, 0.0)
+    assert r.status == "diverged"
+    assert "t = " in r.message and "link" in r.message
+    assert 0.0 < r.t_s[-1] < 0.2 and len(r.t_s) == len(r.torque_nm) == len(r.tip_m)
+    assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.torque_nm)) and np.all(np.isfinite(r.base_force_n))
+
+
+def test_bad_mujoco_settings_are_one_message(tmp_path):
+    """A time step the control period is not a multiple of: exit 2, the field and value named, no traceback."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "dlcc.cli", "validate", "case1", "--timestep", "3e-5",
+                           "--out", str(tmp_path / "v")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert "mujoco.control_period_s" in proc.stderr and "3e-05" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "v" / "mujoco.mcap").exists()
 
 
 def test_validate_command_writes_json_figures_and_logs(tmp_path):
