@@ -33,6 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-exact", action="store_true", help="skip the exact capacity search")
     run.add_argument("--no-plots", action="store_true", help="do not write figures")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log DIR/run.mcap")
+    run.add_argument("--log-step", type=float, default=None, metavar="S",
+                     help="spacing of the logged samples [s] (default 0.002; 0 = every output sample)")
     run.add_argument("--log-search", action="store_true",
                      help="also log every simulation of the exact search (exact_search_N)")
     replay = sub.add_parser(
@@ -255,7 +257,7 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or Path("out") / problem.name
     bar = tqdm(desc=f"{problem.name}: simulations", unit="sim", delay=1.0, leave=False,
                disable=None)
-    log = None if args.no_log else _open_log(problem, out, args.elements)
+    log = None if args.no_log else _open_log(problem, out, args.elements, args.log_step)
 
     def progress(label: str, r) -> None:
         bar.set_postfix_str(f"{label} {r.payload_kg:.3f} kg")
@@ -292,15 +294,19 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if study.status == "ok" else 1
 
 
-def _open_log(problem, out: Path, elements: int | None):
-    from dlcc.runlog import RunLog
+def _open_log(problem, out: Path, elements: int | None, log_step_s: float | None = None):
+    from dlcc.runlog import LOG_STEP_S, RunLog
+
+    if log_step_s is not None and not log_step_s >= 0.0:
+        raise DlccError(f"--log-step must be 0 or a positive time in seconds, got {log_step_s}")
 
     sim = problem.case.simulation
     settings = {"integrator": "Dormand-Prince 5(4), compiled, dense output", "rtol": sim.rtol,
                 "atol": sim.atol, "output_step_s": sim.output_step_s,
                 "divergence_deflection_fraction": sim.divergence_deflection_fraction,
                 "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links]}
-    return RunLog(out / "run.mcap", "analytic", problem.name, problem.case_text, problem.arm, settings)
+    return RunLog(out / "run.mcap", "analytic", problem.name, problem.case_text, problem.arm, settings,
+                  LOG_STEP_S if log_step_s is None else log_step_s)
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -37,9 +37,11 @@ from mcap.writer import CompressionType, Writer
 from dlcc.capacity import LoadCoefficients
 from dlcc.simulate import SimulationResult
 from fem_model.arm import ArmModel
-from fem_model.shapes import link_points
+from fem_model.beam import deflection_along
 
 SCENE_PERIOD_S = 0.02
+#: Default spacing of the logged samples [s] (see :class:`RunLog`).
+LOG_STEP_S = 2e-3
 
 
 def _vec(n: int) -> dict:
@@ -107,18 +109,41 @@ def versions() -> dict[str, str]:
     return out
 
 
-def _xyd(v) -> dict:
-    return {"x": v[0], "y": v[1]}
+def _json_rows(a: np.ndarray) -> list[bytes]:
+    """JSON text of every row of a 2-D float array, without the brackets, in one C call (orjson).
+
+    Non-finite values become ``null`` (orjson's rule), which the schemas allow where they occur.
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.shape[0] == 0:
+        return []
+    if a.shape[1] == 0:
+        return [b""] * a.shape[0]
+    return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].split(b"],[")
 
 
-def _finite_or_none(row) -> list:
-    return [x if np.isfinite(x) else None for x in row]
+def _json_values(a: np.ndarray) -> list[bytes]:
+    """JSON text of every element of a 1-D float array."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",") if len(a) else []
 
 
 def _every(t_s: np.ndarray, log_step_s: float) -> int:
     """Keep every k-th output sample so that samples are ``log_step_s`` apart (k ≥ 1)."""
     dt = t_s[1] - t_s[0] if len(t_s) > 1 else log_step_s
     return max(1, int(round(log_step_s / dt)))
+
+
+# Message templates: each message is one bytes % (row, row, ...), the rows JSON-encoded per column in bulk.
+# This is 5x cheaper than building a dict per message and encoding it (measured: 3 ms instead of 16 ms for
+# 2000 joint-state messages); the schema test checks every message against its JSON Schema.
+_JOINTS = (b'{"theta_rad":[%s],"theta_rate_rad_s":[%s],"torque_nm":[%s],"torque_upper_nm":[%s],'
+           b'"torque_lower_nm":[%s]}')
+_FLEX = b'{"q":[%s],"q_rate":[%s],"tip_deflection_m":[%s],"tip_slope_rad":[%s]}'
+_XY = b'{"x":%s,"y":%s}'
+_EE = (b'{"desired_m":{"x":%s,"y":%s},"actual_m":{"x":%s,"y":%s},"deviation_m":{"x":%s,"y":%s},'
+       b'"deviation_norm_m":%s}')
+_BASE = b'{"position_m":{"x":%s,"y":%s},"velocity_m_s":{"x":%s,"y":%s},"force_n":{"x":%s,"y":%s}}'
 
 
 def run_messages(result: SimulationResult, arm: ArmModel, log_step_s: float = 0.0
@@ -134,27 +159,20 @@ def run_messages(result: SimulationResult, arm: ArmModel, log_step_s: float = 0.
     tip_d = [arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]
     tip_s = [arm.link_flex_slice(i).stop - 1 for i in range(arm.n_links)]
     q, qd = result.q, result.qd
-    cols = {
-        "theta": q[:, th].tolist(), "rate": qd[:, th].tolist(), "tau": result.torque_nm.tolist(),
-        "up": result.upper_bound_nm.tolist(), "lo": result.lower_bound_nm.tolist(),
-        "qf": q[:, flex].tolist(), "qfd": qd[:, flex].tolist(), "tipd": q[:, tip_d].tolist(),
-        "tips": q[:, tip_s].tolist(), "des": result.desired_tip_m.tolist(), "act": result.tip_m.tolist(),
-        "dev": result.deviation_m.tolist(), "devn": result.deviation_norm_m.tolist(),
-        "bp": q[:, :2].tolist(), "bv": qd[:, :2].tolist(), "bf": result.base_force_n.tolist()}
-    enc = orjson.dumps
-    joints, flexural, ee, base = [], [], [], []
-    for i, t in enumerate(t_ns):
-        joints.append((t, enc({"theta_rad": cols["theta"][i], "theta_rate_rad_s": cols["rate"][i],
-                               "torque_nm": cols["tau"][i], "torque_upper_nm": cols["up"][i],
-                               "torque_lower_nm": cols["lo"][i]})))
-        flexural.append((t, enc({"q": cols["qf"][i], "q_rate": cols["qfd"][i],
-                                 "tip_deflection_m": cols["tipd"][i], "tip_slope_rad": cols["tips"][i]})))
-        ee.append((t, enc({"desired_m": _xyd(cols["des"][i]), "actual_m": _xyd(cols["act"][i]),
-                           "deviation_m": _xyd(cols["dev"][i]), "deviation_norm_m": cols["devn"][i]})))
-        base.append((t, enc({"position_m": _xyd(cols["bp"][i]), "velocity_m_s": _xyd(cols["bv"][i]),
-                             "force_n": _xyd(cols["bf"][i])})))
-    return {"joints": ("dlcc.JointState", joints), "flexural": ("dlcc.Flexural", flexural),
-            "end_effector": ("dlcc.EndEffector", ee), "base": ("dlcc.Base", base),
+    rows, vals = _json_rows, _json_values
+
+    def xy(a: np.ndarray) -> tuple[list[bytes], list[bytes]]:
+        return vals(a[:, 0]), vals(a[:, 1])
+
+    joints = [_JOINTS % c for c in zip(rows(q[:, th]), rows(qd[:, th]), rows(result.torque_nm),
+                                       rows(result.upper_bound_nm), rows(result.lower_bound_nm))]
+    flexural = [_FLEX % c for c in zip(rows(q[:, flex]), rows(qd[:, flex]), rows(q[:, tip_d]), rows(q[:, tip_s]))]
+    ee = [_EE % c for c in zip(*xy(result.desired_tip_m), *xy(result.tip_m), *xy(result.deviation_m),
+                               vals(result.deviation_norm_m))]
+    base = [_BASE % c for c in zip(*xy(q[:, :2]), *xy(qd[:, :2]), *xy(result.base_force_n))]
+    return {"joints": ("dlcc.JointState", list(zip(t_ns, joints))),
+            "flexural": ("dlcc.Flexural", list(zip(t_ns, flexural))),
+            "end_effector": ("dlcc.EndEffector", list(zip(t_ns, ee))), "base": ("dlcc.Base", list(zip(t_ns, base))),
             "links": ("foxglove.SceneUpdate", _scene(result, arm, t_ns))}
 
 
@@ -168,36 +186,58 @@ def _thin(result: SimulationResult, every: int) -> SimulationResult:
     return replace(result, **arrays)
 
 
+def _link_points_batch(arm: ArmModel, q: np.ndarray, x_fraction: np.ndarray) -> list[np.ndarray]:
+    """:func:`fem_model.shapes.link_points` for many states at once: q (k, n_q) → per link (k, m, 2)."""
+    origin = q[:, :2].copy()
+    phi = np.zeros(len(q))
+    out = []
+    for i, spec in enumerate(arm.links):
+        phi = phi + q[:, arm.theta_index[i]]
+        delta = q[:, arm.link_flex_slice(i)]
+        x = x_fraction * spec.length_m
+        v = deflection_along(delta, spec.length_m, spec.n_elements, x)  # (k, m)
+        c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+        out.append(origin[:, None, :] + np.stack([c * x - s * v, s * x + c * v], axis=-1))
+        tip_v = delta[:, -2:-1]
+        origin = origin + np.concatenate([c * spec.length_m - s * tip_v, s * spec.length_m + c * tip_v], axis=1)
+        phi = phi + delta[:, -1]
+    return out
+
+
 def _scene(result: SimulationResult, arm: ArmModel, t_ns: list[int]) -> list[tuple[int, bytes]]:
+    """``foxglove.SceneUpdate`` of the deformed links (11 points each) every SCENE_PERIOD_S."""
     dt = result.t_s[1] - result.t_s[0] if len(result.t_s) > 1 else SCENE_PERIOD_S
     every = max(1, int(round(SCENE_PERIOD_S / dt)))
-    x = np.linspace(0.0, 1.0, 11)
-    colors = [{"r": 0.1, "g": 0.4, "b": 0.9, "a": 1.0}, {"r": 0.9, "g": 0.4, "b": 0.1, "a": 1.0}]
+    rows = np.arange(0, len(t_ns), every)
+    if len(rows) == 0:
+        return []
+    links = _link_points_batch(arm, result.q[rows], np.linspace(0.0, 1.0, 11))
+    colors = [b'{"r":0.1,"g":0.4,"b":0.9,"a":1.0}', b'{"r":0.9,"g":0.4,"b":0.1,"a":1.0}']
+    line = (b'{"type":0,"pose":{"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}},'
+            b'"thickness":0.02,"scale_invariant":false,"points":[%s],"color":%s,"colors":[],"indices":[]}')
+    point = b'{"x":%s,"y":%s,"z":0.0}'
+    entity = (b'{"deletions":[],"entities":[{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","id":"arm",'
+              b'"lifetime":{"sec":0,"nsec":0},"frame_locked":false,"metadata":[],"arrows":[],"cubes":[],'
+              b'"spheres":[],"cylinders":[],"lines":[%s],"triangles":[],"texts":[],"models":[]}]}')
+    coords = [(_json_values(p[:, :, 0].ravel()), _json_values(p[:, :, 1].ravel()), p.shape[1]) for p in links]
     out = []
-    for i in range(0, len(t_ns), every):
-        t = t_ns[i]
-        stamp = {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000}
-        lines = [{"type": 0, "pose": {"position": {"x": 0, "y": 0, "z": 0},
-                                      "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                  "thickness": 0.02, "scale_invariant": False,
-                  "points": [{"x": p[0], "y": p[1], "z": 0.0} for p in pts.tolist()],
-                  "color": colors[k % 2], "colors": [], "indices": []}
-                 for k, pts in enumerate(link_points(arm, result.q[i], x))]
-        msg = {"deletions": [], "entities": [{
-            "timestamp": stamp, "frame_id": "world", "id": "arm", "lifetime": {"sec": 0, "nsec": 0},
-            "frame_locked": False, "metadata": [], "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
-            "lines": lines, "triangles": [], "texts": [], "models": []}]}
-        out.append((t, orjson.dumps(msg)))
+    for r, row in enumerate(rows):
+        t = t_ns[row]
+        lines = []
+        for k, (xs, ys, m) in enumerate(coords):
+            pts = b",".join(point % (xs[j], ys[j]) for j in range(r * m, (r + 1) * m))
+            lines.append(line % (pts, colors[k % 2]))
+        out.append((t, entity % (t // 1_000_000_000, t % 1_000_000_000, b",".join(lines))))
     return out
 
 
 def coefficient_messages(c: LoadCoefficients, log_step_s: float = 0.0) -> list[tuple[int, bytes]]:
+    """The load coefficients along the path, one message per logged sample (null = unbounded, +∞)."""
     k = _every(c.t_s, log_step_s)
     t_ns = np.round(c.t_s[::k] * 1e9).astype(np.int64).tolist()
-    acc, tor, comb = c.accuracy[::k].tolist(), c.torque[::k].tolist(), c.combined[::k].tolist()
-    fin = lambda x: x if np.isfinite(x) else None  # noqa: E731
-    return [(t, orjson.dumps({"accuracy": fin(acc[i]), "torque": _finite_or_none(tor[i]),
-                              "combined": fin(comb[i])})) for i, t in enumerate(t_ns)]
+    msgs = [b'{"accuracy":%s,"torque":[%s],"combined":%s}' % m
+            for m in zip(_json_values(c.accuracy[::k]), _json_rows(c.torque[::k]), _json_values(c.combined[::k]))]
+    return list(zip(t_ns, msgs))
 
 
 class RunLog:
@@ -215,12 +255,14 @@ class RunLog:
     settings : dict
         Integrator and model settings recorded as metadata.
     log_step_s : float
-        Spacing of the logged samples [s]; 0 logs every output sample. The default 1 ms keeps
-        the 500 Hz Nyquist band (above case 1's highest clamped mode, 451 Hz) at half the cost.
+        Spacing of the logged samples [s]; 0 logs every output sample (0.5 ms). The default 2 ms
+        (Nyquist 250 Hz) resolves case 1's first three arm modes (9.9, 32, 190 Hz at 0.5 kg) and
+        keeps the log's CPU cost under 10 % of a study (``benchmarks/bench_log.py``); the fourth,
+        ~450–490 Hz, whose amplitude is micrometres, is aliased — log every sample when it matters.
     """
 
     def __init__(self, path: Path, source: str, case_name: str, case_text: str, arm: ArmModel,
-                 settings: dict[str, str], log_step_s: float = 1e-3) -> None:
+                 settings: dict[str, str], log_step_s: float = LOG_STEP_S) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
         self.source = source
