@@ -1,6 +1,7 @@
 """MuJoCo cross-check benchmark: wall time per simulated second and resolution convergence.
 
-    python benchmarks/bench_mujoco.py                              # every case at the defaults
+    python benchmarks/bench_mujoco.py                              # every case, MuJoCo at its defaults,
+                                                                   # analytic model with 1 element per link
     python benchmarks/bench_mujoco.py --convergence [--out DIR]   # case 1: segments, time step, elements
 
 Each line runs MuJoCo on the initially loaded case with joint servos along θ_d (the ideal closed loop,
