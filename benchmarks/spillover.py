@@ -3,8 +3,9 @@
 The plant is the analytic arm with ``--plant`` elements per link, the controller the same arm with
 ``--controller`` elements; the controller's flexural coordinates are a least-squares fit of its
 Hermite shapes to the plant's deflection at 50 points per link plus the tip slope (as on MuJoCo).
-With equal resolutions the joints follow θ_d exactly; with a coarser controller the loop blows up
-within milliseconds (spillover of the unmodelled flexural modes), with or without hub inertia.
+With equal resolutions the joints follow θ_d exactly; with a coarser controller the loop is unstable
+(spillover of the unmodelled flexural modes): 3 rad of joint error in 4 ms without hubs, exponential
+growth (3.5x per 4 ms) with 0.5 kg m^2 hubs.
 
     python benchmarks/spillover.py --plant 4 --controller 2 [--hub-inertia 0.5] [--duration 0.1]
 """
