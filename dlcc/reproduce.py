@@ -133,6 +133,16 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     md += verdicts
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
+           "## What the MuJoCo cross-check adds", "",
+           "The closed-loop DLCC above is the arm with its joints exactly on θ_d: eq. 9 cancels the model's own "
+           "dynamics exactly. An independent engine (`dlcc validate`, [mujoco.md](mujoco.md)) agrees with that "
+           "*ideal* closed loop: MuJoCo flex rods with the joints servoed along θ_d give the exact DLCC of case 1 "
+           "within 0.4 % and of case 2 within 0.1 %, and deviation NRMSE ≤ 0.075 on all cases. But the paper's "
+           "controller itself, run on the MuJoCo state, is unstable on every case, as it is on a finer analytic "
+           "model (`benchmarks/spillover.py`). Its joint feedback reaches the torque through the Schur inertia of "
+           "the joints, which vanishes as the links are refined, so the loop relies on an exact cancellation a "
+           "real arm does not provide. A closed-loop DLCC from this method is therefore that of an ideal "
+           "joint-tracking controller, not a property of the controller the paper designs.", "",
            f"_Wall time of this report: {time.perf_counter() - t0:.0f} s._", ""]
     path = out_dir / "reproduction.md"
     path.write_text("\n".join(md))
