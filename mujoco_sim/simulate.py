@@ -210,8 +210,6 @@ def simulate_mujoco(
             pending = k
             k_out = k + 1
         if j == n_ctrl:
-            if pending > 0:  # no interval follows the last sample: keep the previous force
-                force_out[pending] = force_out[pending - 1]
             break
         d.ctrl[marm.base_actuators] = f_base
         if servo is None:
@@ -230,6 +228,8 @@ def simulate_mujoco(
             force_out[pending] = f_base - armature * (d.qvel[marm.base_dof] - vb) / period
             pending = -1
 
+    if pending > 0:  # no complete interval followed the last sample (end or failure): keep the previous force
+        force_out[pending] = force_out[pending - 1]
     t_out = np.arange(k_out) * period * every
     on_grid = len(problem.t_s) >= k_out and np.allclose(problem.t_s[:k_out], t_out, atol=1e-9)
     desired = (problem.desired_tip_m[:k_out].copy() if on_grid else
