@@ -284,8 +284,8 @@ def plot_validation(v: ValidationResult, out: Path) -> list[Path]:
         for name, r, style in runs:
             axes[0, 0].plot(r.t_s, r.deviation_norm_m * 1e3, style, label=name, lw=1)
             axes[0, 1].plot(r.t_s, r.deviation_m[:, 1] * 1e3, style, lw=1)
-            for j in range(arm.n_links):
-                axes[1, j % 2].plot(r.t_s, r.torque_nm[:, j], style, lw=1) if j < 2 else None
+            for j in range(min(arm.n_links, 2)):  # the first two joints (the paper's arms have two)
+                axes[1, j].plot(r.t_s, r.torque_nm[:, j], style, lw=1)
             for i in range(arm.n_links):
                 row = 2 + i
                 tip = arm.link_flex_slice(i).stop - 2
