@@ -133,6 +133,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     md += verdicts
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
+           *_mismatch_section(cases, duration_override_s),
            "## What the MuJoCo cross-check adds", "",
            "The closed-loop DLCC above is the arm with its joints exactly on θ_d: eq. 9 cancels the model's own "
            "dynamics exactly. An independent engine (`dlcc validate`, [mujoco.md](mujoco.md)) agrees with that "
@@ -147,6 +148,37 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     path = out_dir / "reproduction.md"
     path.write_text("\n".join(md))
     return path
+
+
+def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None) -> list[str]:
+    """The controller-payload-mismatch study of :mod:`dlcc.mismatch`, one table per case."""
+    from dlcc.mismatch import ASSUMED_FRACTIONS, GAINS, mismatch_markdown, mismatch_study
+
+    md = ["## Controller payload mismatch and the gains λ1, λ2", "",
+          "The controller's model (eq. 9) assumes a payload; the arm carries the case's initial payload m_e. "
+          f"Assumed / carried = {', '.join(f'{f:g}' for f in ASSUMED_FRACTIONS)}, gains (λ1, λ2) = "
+          + ", ".join(f"({a:g}, {b:g})" for a, b in GAINS) + " (the paper's first; the others critically damped, "
+          "λ1² = 4 λ2). With a matched model θ̈ = ν exactly and the gains only act on initial errors (joint error "
+          "~1e-11 rad). With a mismatched one the residual of the cancellation drives the joints and only the gains "
+          "pull them back. *Peak joint error* is max |θ − θ_d|; a run that *diverged* left the small-deflection "
+          "range (its peak values are up to that time).", ""]
+    for name in cases:
+        case, text = load_case(name)
+        data = tomllib.loads(text)
+        if duration_override_s is not None:
+            data["path"]["duration_s"] = duration_override_s
+        rows = mismatch_study(data)
+        bound = case.dlcc.accuracy_bound_m
+        mismatched = [r for r in rows if abs(r.assumed_kg - r.carried_kg) > 1e-12]
+        summary = []
+        for lam in GAINS:
+            mine = [r for r in mismatched if (r.lambda1, r.lambda2) == lam]
+            ok = sum(r.status == "completed" and r.peak_deviation_m <= bound for r in mine)
+            summary.append(f"(λ1, λ2) = ({lam[0]:g}, {lam[1]:g}): {ok} of {len(mine)} mismatched runs stay within "
+                           f"the {bound * 1e3:g} mm accuracy bound")
+        md += [f"### {name} (carrying {case.dlcc.initial_payload_kg:g} kg)", "", "; ".join(summary) + ".", "",
+               *mismatch_markdown(rows, bound), ""]
+    return md
 
 
 def _verdict(name: str, closed: dict, ratio: Any) -> str:
