@@ -47,6 +47,7 @@ def plot_study(study: StudyResult, out_dir: Path) -> list[Path]:
     if study.coefficients is not None:
         files.append(_coefficients(study, out_dir))
     files += [_torque(study, out_dir, j) for j in range(study.problem.arm.n_links)]
+    files.append(_joints(study, out_dir))
     plt.close("all")
     return files
 
@@ -105,6 +106,24 @@ def _torque(study: StudyResult, out: Path, j: int) -> Path:
     ax.set_title(f"{study.problem.name}: torque of joint {j + 1}")
     ax.legend(fontsize=8)
     return save_figure(fig, out / f"torque_joint{j + 1}.png")
+
+
+def _joints(study: StudyResult, out: Path) -> Path:
+    """Figs. 24, 25: joint angles, desired (inverse kinematics of the path) and actual."""
+    n = study.problem.arm.n_links
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.6 * n), sharex=True, squeeze=False)
+    ref = study.problem.joint_ref
+    for j in range(n):
+        ax = axes[j, 0]
+        ax.plot(study.problem.t_s, np.degrees(ref[:, 0, j]), "k-", lw=2.5, alpha=0.35, label="desired θ_d")
+        for k, r in _runs(study, ("initial_load", "exact_dlcc")):
+            ax.plot(r.t_s, np.degrees(r.q[:, study.problem.arm.theta_index[j]]), color=_STYLE[k][1],
+                    ls=_STYLE[k][2], lw=1, label=_label(study, k))
+        ax.set_ylabel(f"θ{j + 1} [deg]")
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(f"{study.problem.name}: joint angles")
+    return save_figure(fig, out / "joints.png")
 
 
 def _flexural(study: StudyResult, out: Path) -> Path:

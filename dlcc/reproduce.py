@@ -18,6 +18,27 @@ from dlcc.plots import plot_study
 from dlcc.problem import build_problem
 from dlcc.sweep import run_sweep
 
+#: The paper's figures 4–26 and the files of ``figures/<case>/`` that show the same quantity.
+PAPER_FIGURES = [
+    ("4", "case1", "path.png", "desired and actual end-effector path, initial load"),
+    ("5, 6", "case1", "torque_joint1.png, torque_joint2.png", "joint torques without and with the initial load, "
+     "with U± (our figures add the DLCC runs)"),
+    ("7–10", "case1", "flexural.png", "tip deflection and slope of both links (u3, u4, w3, w4)"),
+    ("11", "case1", "path.png", "path with the maximum load (our `exact DLCC` and `paper DLCC` curves)"),
+    ("12", "case1", "deviation.png", "deviation from the desired path, with the bound"),
+    ("13, 14", "case1", "torque_joint1.png, torque_joint2.png", "joint torques with the maximum load"),
+    ("15", "case2", "path.png", "case-2 path and base path (no drawing of the arm)"),
+    ("16", "case2", "path.png", "path with the initial load"),
+    ("17, 18", "case2", "torque_joint1.png, torque_joint2.png", "joint torques without and with the initial load"),
+    ("19", "case2", "coefficients.png", "DLCC (load coefficients) along the path"),
+    ("20", "case2", "path.png", "path with the maximum load"),
+    ("21", "case2", "torque_joint1.png", "first-joint torque with the maximum load"),
+    ("22", "case3", "path.png", "case-3 path and base path (no drawing of the arm)"),
+    ("23", "case3", "coefficients.png", "DLCC (load coefficients) along the path"),
+    ("24, 25", "case3", "joints.png", "joint angles"),
+    ("26", "case3", "path.png, deviation.png", "desired and actual path; deviation against the 50 mm bound"),
+]
+
 #: What the paper reports (closed loop), sections 5-1 to 5-3.
 PAPER = {
     "case1": "1.37 kg, torque-bound (joint 1 near t = 0.5 s)",
@@ -134,6 +155,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
            *_mismatch_section(cases, duration_override_s),
+           *_figure_index(out_dir, cases),
            "## What the MuJoCo cross-check adds", "",
            "The closed-loop DLCC above is the arm with its joints exactly on θ_d: eq. 9 cancels the model's own "
            "dynamics exactly. An independent engine (`dlcc validate`, [mujoco.md](mujoco.md)) agrees with that "
@@ -148,6 +170,19 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     path = out_dir / "reproduction.md"
     path.write_text("\n".join(md))
     return path
+
+
+def _figure_index(out_dir: Path, cases: tuple[str, ...]) -> list[str]:
+    """Where each of the paper's figures 4–26 has its counterpart among the generated figures."""
+    md = ["## The paper's figures and ours", "",
+          f"Closed-loop figures of each case are in `{out_dir}/figures/<case>/`. The open-loop comparison "
+          "overlays are `compare_*.png` in the same folder.", "",
+          "| paper fig. | case | our figure | shows |", "|---|---|---|---|"]
+    for fig, case, files, what in PAPER_FIGURES:
+        if case in cases:
+            md.append(f"| {fig} | {case} | " + ", ".join(f"`figures/{case}/{f.strip()}`" for f in files.split(","))
+                      + f" | {what} |")
+    return md + [""]
 
 
 def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None) -> list[str]:

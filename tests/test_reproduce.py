@@ -13,6 +13,13 @@ def test_report_on_a_reduced_case(tmp_path):
     assert "`elbow`: ASSUMPTION" in text or "ASSUMPTION" in text
     assert (tmp_path / "figures" / "case1" / "compare_deviation.png").is_file()
     assert "## Controller payload mismatch and the gains λ1, λ2" in text and "mismatched runs stay within" in text
+    # every figure the index names for the included case was written
+    import re
+
+    named = set(re.findall(r"`figures/case1/([a-z_0-9]+\.png)`", text))
+    assert {"path.png", "flexural.png", "deviation.png", "torque_joint1.png"} <= named
+    for f in named:
+        assert (tmp_path / "figures" / "case1" / f).stat().st_size > 10_000, f
 
 
 def test_mismatch_study_matched_model_is_exact_and_mismatch_is_not():
