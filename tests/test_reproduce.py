@@ -13,6 +13,7 @@ def test_report_on_a_reduced_case(tmp_path):
     assert "`elbow`: ASSUMPTION" in text or "ASSUMPTION" in text
     assert (tmp_path / "figures" / "case1" / "compare_deviation.png").is_file()
     assert "## Controller payload mismatch and the gains λ1, λ2" in text and "mismatched runs stay within" in text
+    assert "Which reading would give the paper's 1.37 kg?" in text and "Match: " in text
     # every figure the index names for the included case was written
     import re
 
