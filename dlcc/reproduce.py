@@ -199,7 +199,8 @@ def _assumption_scan(name: str, data: dict, fig_dir: Path, workers: int | None) 
                           workers=workers)
         rows = sorted(sweep.rows, key=lambda rw: values.index(_typed(rw[field], values)))
         for row in rows:
-            md.append(f"| {what} | {row[field]} | {row['status']} | {_fmt(row['exact_dlcc_kg'])} | "
+            status = row["status"] if row["status"] != "failed" else f"failed: {str(row.get('message', ''))[:110]}"
+            md.append(f"| {what} | {row[field]} | {status} | {_fmt(row['exact_dlcc_kg'])} | "
                       f"{row['exact_binding_constraint'] or '–'}"
                       f"{' joint ' + str(row['exact_binding_joint']) if row['exact_binding_joint'] else ''} |")
         pts = [(float(rw[field]), float(rw["exact_dlcc_kg"])) for rw in rows if rw["exact_dlcc_kg"] not in (None, "")]
