@@ -12,7 +12,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from dlcc.case import load_case, resolve_case_path
+from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.compare import compare, write_compare
 from dlcc.plots import plot_study
 from dlcc.problem import build_problem
@@ -95,6 +95,16 @@ def _assumptions(name: str) -> list[str]:
     return out
 
 
+def _load(name: str, duration_override_s: float | None) -> tuple[Case, str, dict]:
+    """A shipped case, its text and its dict, with the duration overridden for quick checks."""
+    case, text = load_case(name)
+    data = tomllib.loads(text)
+    if duration_override_s is not None:
+        data["path"]["duration_s"] = duration_override_s
+        case = parse_case(data)
+    return case, text, data
+
+
 def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "case3"), workers: int | None = None,
                  duration_override_s: float | None = None) -> Path:
     """Run everything and write ``out_dir/reproduction.md``; figures go to ``out_dir/figures/<case>/``."""
@@ -106,13 +116,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
                      f"`{out_dir}/figures/` by the same command (generated output, not kept in git).", ""]
     verdicts = []
     for name in cases:
-        case, text = load_case(name)
-        data = tomllib.loads(text)
-        if duration_override_s is not None:
-            data["path"]["duration_s"] = duration_override_s
-            from dlcc.case import parse_case
-
-            case = parse_case(data)
+        case, text, data = _load(name, duration_override_s)
         problem = build_problem(case, text)
         fig_dir = out_dir / "figures" / name
         result, closed, opened = compare(problem)
@@ -237,10 +241,7 @@ def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None)
           "pull them back. *Peak joint error* is max |θ − θ_d|; a run that *diverged* left the small-deflection "
           "range (its peak values are up to that time).", ""]
     for name in cases:
-        case, text = load_case(name)
-        data = tomllib.loads(text)
-        if duration_override_s is not None:
-            data["path"]["duration_s"] = duration_override_s
+        case, _, data = _load(name, duration_override_s)
         rows = mismatch_study(data)
         bound = case.dlcc.accuracy_bound_m
         mismatched = [r for r in rows if abs(r.assumed_kg - r.carried_kg) > 1e-12]

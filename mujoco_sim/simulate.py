@@ -203,9 +203,7 @@ def simulate_mujoco(
         f_base = marm.base_effective_mass_kg * (r[4:6] + 2 * w * (r[2:4] - vb) + w * w * (r[0:2] - xb))
         if j % every == 0:
             k = j // every
-            qa, qda = np.empty(n), np.empty(n)
-            analytic_state(marm, arm, d.qpos, d.qvel, qa, qda)
-            q_out[k], qd_out[k], tau_out[k] = qa, qda, reported
+            q_out[k], qd_out[k], tau_out[k] = q, qd, reported  # the state mapped above (copied into the rows)
             tip_out[k] = d.site_xpos[marm.end_effector_site][:2]
             pending = k
             k_out = k + 1
