@@ -16,6 +16,7 @@ from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.compare import compare, write_compare
 from dlcc.plots import plot_study
 from dlcc.problem import build_problem
+from dlcc.readings import motor_speed_line, readings_markdown, search_readings
 from dlcc.sweep import run_sweep
 
 #: The paper's figures 4–26 and the files of ``figures/<case>/`` that show the same quantity.
@@ -51,16 +52,6 @@ SENSITIVITY = [
     ("path.elbow", ["up", "down"], "elbow branch of the inverse kinematics"),
     ("links.*.n_elements", [1, 2, 3], "finite elements per link"),
 ]
-
-
-#: One-parameter scans of what the paper leaves garbled or unstated, to see which value would give its number.
-ASSUMPTION_SCANS = {
-    "case1": [("links.*.area_moment_m4", [2e-8, 5.5e-8, 1e-7, 2e-7, 5.5e-7],
-               "second moment of area I of both links (Table 1 is garbled)")],
-    "case2": [("links.1.motor.stall_torque_nm", [5.0, 10.0, 15.0, 20.0, 25.0],
-               "stall torque k1 of joint 2 (Table 2's motor rows are garbled)")],
-    "case3": [("path.duration_s", [2.0, 3.0, 4.0, 6.0, 8.0], "duration of the circle (not given)")],
-}
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
@@ -161,7 +152,9 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
                           f"{row['exact_binding_constraint'] or '–'}"
                           f"{' joint ' + str(row['exact_binding_joint']) if row['exact_binding_joint'] else ''} |")
         md.append("")
-        md += _assumption_scan(name, data, fig_dir, workers)
+        speeds = motor_speed_line(closed)
+        md += [speeds, ""] if speeds else []
+        md += readings_markdown(search_readings(name, data, workers=workers))
         verdicts.append(_verdict(name, c, r["exact_dlcc_kg"]))
     md += ["## Does the paper's conclusion hold here?", "",
            "The paper: closed-loop control raises the DLCC when accuracy binds (case 3, +43 %) and leaves it "
@@ -185,34 +178,6 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     path = out_dir / "reproduction.md"
     path.write_text("\n".join(md))
     return path
-
-
-def _assumption_scan(name: str, data: dict, fig_dir: Path, workers: int | None) -> list[str]:
-    """Scan the assumptions of :data:`ASSUMPTION_SCANS` and say where the exact DLCC meets the paper's value."""
-    from dlcc.report import PAPER_DLCC_KG
-
-    target = PAPER_DLCC_KG.get(name)
-    scans = ASSUMPTION_SCANS.get(name, [])
-    if target is None or not scans:
-        return []
-    md = [f"Which reading would give the paper's {target:g} kg? (exact DLCC, closed loop; defaults are not changed "
-          "by this.)", "", "| assumption | value | status | exact [kg] | binding (exact) |", "|---|---|---|---|---|"]
-    found = []
-    for field, values, what in scans:
-        sweep = run_sweep(data, [(field, values)], fig_dir / f"assumption_{field.split('.')[-1]}.csv",
-                          workers=workers)
-        rows = sorted(sweep.rows, key=lambda rw: values.index(_typed(rw[field], values)))
-        for row in rows:
-            status = row["status"] if row["status"] != "failed" else f"failed: {str(row.get('message', ''))[:110]}"
-            md.append(f"| {what} | {row[field]} | {status} | {_fmt(row['exact_dlcc_kg'])} | "
-                      f"{row['exact_binding_constraint'] or '–'}"
-                      f"{' joint ' + str(row['exact_binding_joint']) if row['exact_binding_joint'] else ''} |")
-        pts = [(float(rw[field]), float(rw["exact_dlcc_kg"])) for rw in rows if rw["exact_dlcc_kg"] not in (None, "")]
-        hits = [x0 + (target - y0) * (x1 - x0) / (y1 - y0) for (x0, y0), (x1, y1) in zip(pts, pts[1:])
-                if (y0 - target) * (y1 - target) <= 0 and y1 != y0]
-        found.append(f"{what}: " + (", ".join(f"≈ {h:.3g}" for h in hits) + " (linear interpolation between the "
-                                    "scanned values)" if hits else f"no scanned value brackets {target:g} kg"))
-    return md + ["", "Match: " + "; ".join(found) + ".", ""]
 
 
 def _figure_index(out_dir: Path, cases: tuple[str, ...]) -> list[str]:

@@ -248,7 +248,7 @@ def run_sweep(
         writer.writerows(done_rows)
         f.flush()
         rows = list(done_rows)
-        for row in _execute(base_case, pending, exact, workers, client):
+        for row in execute_designs(base_case, pending, exact, workers, client):
             writer.writerow({k: _cell(row.get(k)) for k in columns})
             f.flush()
             rows.append(row)
@@ -265,8 +265,9 @@ def _cell(v: Any) -> Any:
     return "" if v is None else v
 
 
-def _execute(base_case: dict, pending: list[dict], exact: bool, workers: int | None, client: Any
-             ) -> Iterable[dict[str, Any]]:
+def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, workers: int | None = None,
+                    client: Any = None) -> Iterable[dict[str, Any]]:
+    """Evaluate each design (a dict of field overrides) and yield its row as it finishes (any order)."""
     if not pending:
         return
     if client is not None:
