@@ -162,7 +162,7 @@ READINGS: dict[str, tuple[Reading, ...]] = {
             Option("x_b = 0.25 t², circle on the base", _circle_in_base_frame),
         )),
         Reading("duration", tuple(Option(f"T = {t:g} s", {"path.duration_s": t} if t != 2.0 else {})
-                                  for t in (2.0, 3.0, 4.0, 6.0))),
+                                  for t in (2.0, 3.0, 4.0, 6.0, 7.0, 8.0))),
         _ELBOW,
     ),
 }
@@ -308,21 +308,43 @@ def readings_markdown(search: ReadingSearch) -> list[str]:
             v, t = d.figures_kg[key], d.binding_times_s[key]
             md.append(f"| {label}{' (paper binding)' if same else ''} | {v:.3g} | {v / search.target_kg - 1:+.1%} | "
                       f"{d.bindings[key]} | {'–' if t is None else f'{t:.3g}'} | {_labels(search, d)} |")
-    md += ["", "<details><summary>All designs</summary>", "",
+    md += ["", *_effect_table(search)]
+    md += ["<details><summary>All designs</summary>", "",
            "| " + " | ".join(r.what for r in search.readings) + " | status | C m_e [kg] | (1 + C) m_e [kg] | "
            "exact [kg] | binding (paper method) | binding (exact) |",
            "|" + "---|" * (len(search.readings) + 6)]
     for d in search.designs:
         status = d.status if d.status != "failed" else "failed: " + d.message[:70]
-        md.append("| " + " | ".join(d.labels) + f" | {status} | " + " | ".join(
-            _num(d.figures_kg[k]) for k, _, _ in FIGURES) + f" | {d.bindings['dlcc_kg']} | "
+        md.append("| " + " | ".join(d.labels) + f" | {status} | {_figures(d)} | {d.bindings['dlcc_kg']} | "
                   f"{d.bindings['exact_dlcc_kg']} |")
     md += ["", "</details>", "", f"_Search wall time: {search.wall_time_s:.0f} s._", ""]
     return md
 
 
+def _effect_table(search: ReadingSearch) -> list[str]:
+    """Each reading changed alone, all others as in the case file (read off the full grid, no extra runs)."""
+    by_labels = {d.labels: d for d in search.designs}
+    base_labels = tuple(r.options[0].label for r in search.readings)
+    base = by_labels[base_labels]
+    md = ["Effect of each reading alone (all others as in the case file):", "",
+          "| reading | option | status | C m_e [kg] | (1 + C) m_e [kg] | exact [kg] | binding (exact) |",
+          "|---|---|---|---|---|---|---|",
+          f"| (the case file) | | {base.status} | " + _figures(base)
+          + f" | {base.bindings['exact_dlcc_kg']} |"]
+    for i, r in enumerate(search.readings):
+        for opt in r.options[1:]:
+            d = by_labels[base_labels[:i] + (opt.label,) + base_labels[i + 1:]]
+            status = d.status if d.status != "failed" else "failed: " + d.message[:70]
+            md.append(f"| {r.what} | {opt.label} | {status} | {_figures(d)} | {d.bindings['exact_dlcc_kg']} |")
+    return md + [""]
+
+
 def _labels(search: ReadingSearch, d: DesignOutcome) -> str:
     return "; ".join(f"{r.what}: {lab}" for r, lab in zip(search.readings, d.labels, strict=True))
+
+
+def _figures(d: DesignOutcome) -> str:
+    return " | ".join(_num(d.figures_kg[k]) for k, _, _ in FIGURES)
 
 
 def _num(v: float | None) -> str:
