@@ -105,6 +105,10 @@ class ReadingSearch:
     def matched(self) -> tuple[DesignOutcome, ...]:
         return tuple(d for d in self.designs if d.matches)
 
+    def describe(self, design: DesignOutcome) -> str:
+        """The readings of ``design`` in words: "elbow branch: down; ..."."""
+        return "; ".join(f"{r.what}: {lab}" for r, lab in zip(self.readings, design.labels, strict=True))
+
     def closest(self, key: str, same_binding: bool = False) -> DesignOutcome | None:
         """The design whose figure ``key`` is nearest the paper's value (optionally with its binding)."""
         pool = [d for d in self.designs if d.status in WITH_CAPACITY and _finite(d.figures_kg.get(key))
@@ -292,7 +296,7 @@ def readings_markdown(search: ReadingSearch) -> list[str]:
         for d in search.matched[:8]:
             figs = ", ".join(f"{lab} = {d.figures_kg[k]:.3g} kg ({d.bindings[k]})"
                              for k, _, lab in FIGURES if k in d.matches)
-            md.append(f"- {_labels(search, d)} → {figs}")
+            md.append(f"- {search.describe(d)} → {figs}")
         md.append("")
     else:
         md += ["**No combination matches.**", ""]
@@ -307,7 +311,7 @@ def readings_markdown(search: ReadingSearch) -> list[str]:
             shown.add(d.labels)
             v, t = d.figures_kg[key], d.binding_times_s[key]
             md.append(f"| {label}{' (paper binding)' if same else ''} | {v:.3g} | {v / search.target_kg - 1:+.1%} | "
-                      f"{d.bindings[key]} | {'–' if t is None else f'{t:.3g}'} | {_labels(search, d)} |")
+                      f"{d.bindings[key]} | {'–' if t is None else f'{t:.3g}'} | {search.describe(d)} |")
     md += ["", *_effect_table(search)]
     md += ["<details><summary>All designs</summary>", "",
            "| " + " | ".join(r.what for r in search.readings) + " | status | C m_e [kg] | (1 + C) m_e [kg] | "
@@ -337,10 +341,6 @@ def _effect_table(search: ReadingSearch) -> list[str]:
             status = d.status if d.status != "failed" else "failed: " + d.message[:70]
             md.append(f"| {r.what} | {opt.label} | {status} | {_figures(d)} | {d.bindings['exact_dlcc_kg']} |")
     return md + [""]
-
-
-def _labels(search: ReadingSearch, d: DesignOutcome) -> str:
-    return "; ".join(f"{r.what}: {lab}" for r, lab in zip(search.readings, d.labels, strict=True))
 
 
 def _figures(d: DesignOutcome) -> str:

@@ -15,6 +15,7 @@ def test_report_on_a_reduced_case(tmp_path):
     assert "## Controller payload mismatch and the gains λ1, λ2" in text and "mismatched runs stay within" in text
     assert "Can any reading reproduce the paper's 1.37 kg (torque joint 1)?" in text and "Closest designs:" in text
     assert "Motor speeds (case file's readings, no load): joint 1:" in text
+    assert "## Can any reading give the published numbers?" in text and "- case1: " in text
     # every figure the index names for the included case was written
     import re
 
