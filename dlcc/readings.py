@@ -109,6 +109,17 @@ class ReadingSearch:
         """The readings of ``design`` in words: "elbow branch: down; ..."."""
         return "; ".join(f"{r.what}: {lab}" for r, lab in zip(self.readings, design.labels, strict=True))
 
+    def case_data(self, design: DesignOutcome, base_case: dict) -> dict:
+        """The case dict of ``design``: ``base_case`` (the dict the search ran on) with its readings applied."""
+        from dlcc.sweep import set_field
+
+        data = copy.deepcopy(base_case)
+        for reading, label in zip(self.readings, design.labels, strict=True):
+            option = next(o for o in reading.options if o.label == label)
+            for path, value in option.resolve(base_case).items():
+                set_field(data, path, copy.deepcopy(value))
+        return data
+
     def closest(self, key: str, same_binding: bool = False) -> DesignOutcome | None:
         """The design whose figure ``key`` is nearest the paper's value (optionally with its binding)."""
         pool = [d for d in self.designs if d.status in WITH_CAPACITY and _finite(d.figures_kg.get(key))

@@ -18,6 +18,7 @@ from dlcc.plots import plot_study
 from dlcc.problem import build_problem
 from dlcc.readings import FIGURES, MATCH_TOLERANCE, ReadingSearch, motor_speed_line, readings_markdown, search_readings
 from dlcc.sweep import run_sweep
+from fem_model.errors import DlccError
 
 #: The paper's figures 4–26 and the files of ``figures/<case>/`` that show the same quantity.
 PAPER_FIGURES = [
@@ -159,16 +160,19 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         speeds = motor_speed_line(closed)
         md += [speeds, ""] if speeds else []
         search = search_readings(name, data, workers=workers)
-        searches.append(search)
+        searches.append((search, data))
         md += readings_markdown(search)
         verdicts.append(_verdict(name, c, r["exact_dlcc_kg"]))
     md += ["## Does the paper's conclusion hold here?", "",
            "The paper: closed-loop control raises the DLCC when accuracy binds (case 3, +43 %) and leaves it "
            "unchanged when torque binds (case 2). In this reproduction (exact DLCC, closed loop over open loop):", ""]
     md += verdicts
+    md += ["", "The same test under the reading nearest the paper (the design of the reading search whose exact DLCC "
+           "is nearest the published value with the published binding constraint, run closed and open loop):", ""]
+    md += [_verdict_under_reading(search, case_data) for search, case_data in searches]
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
-           *_readings_summary(searches),
+           *_readings_summary([search for search, _ in searches]),
            *_mismatch_section(cases, duration_override_s),
            *_figure_index(out_dir, cases),
            "## What the MuJoCo cross-check adds", "",
@@ -185,6 +189,21 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     path = out_dir / "reproduction.md"
     path.write_text("\n".join(md))
     return path
+
+
+def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
+    """The paper's claim tested on the search's nearest design with the paper's binding (exact DLCC)."""
+    d = search.closest("exact_dlcc_kg", same_binding=True)
+    if d is None:
+        return f"- {search.case}: no design of the search has the paper's binding ({search.target_binding})."
+    try:
+        result, _, _ = compare(build_problem(parse_case(search.case_data(d, data), f"({search.case} reading)")))
+    except DlccError as err:
+        return f"- {search.case} ({search.describe(d)}): the comparison failed: {err}"
+    verdict = _verdict(search.case, result["closed_loop"], result["closed_over_open"]["exact_dlcc_kg"])
+    return verdict.replace(f"- {search.case}: ", f"- {search.case} ({search.describe(d)}; exact DLCC "
+                           f"{_fmt(result['closed_loop']['exact_dlcc_kg'])} kg closed, "
+                           f"{_fmt(result['open_loop_result']['exact_dlcc_kg'])} kg open): ", 1)
 
 
 def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
@@ -205,7 +224,7 @@ def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
         label = next(lab for key, _, lab in FIGURES if key == k)
         md.append(f"- {s.case}: no match among {len(s.designs)} designs. Nearest with the paper's binding "
                   f"({s.target_binding}): {label} = {d.figures_kg[k]:.3g} kg "
-                  f"({d.figures_kg[k] / s.target_kg - 1.0:+.0%}) with {s.describe(d)}.")
+                  f"({d.figures_kg[k] / s.target_kg - 1.0:+.1%}) with {s.describe(d)}.")
     return md + [""]
 
 

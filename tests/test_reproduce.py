@@ -16,6 +16,7 @@ def test_report_on_a_reduced_case(tmp_path):
     assert "Can any reading reproduce the paper's 1.37 kg (torque joint 1)?" in text and "Closest designs:" in text
     assert "Motor speeds (case file's readings, no load): joint 1:" in text
     assert "## Can any reading give the published numbers?" in text and "- case1: " in text
+    assert "The same test under the reading nearest the paper" in text and "- case1 (elbow branch: " in text
     # every figure the index names for the included case was written
     import re
 
@@ -73,6 +74,7 @@ def test_reading_search_reproduces_the_case_and_judges_matches():
     assert abs(base.figures_kg["exact_dlcc_kg"] - own.exact.payload_kg) < 1e-12
     assert "exact_dlcc_kg" in base.matches and hit.status == "matched"
     assert hit.designs[1].figures_kg["exact_dlcc_kg"] != base.figures_kg["exact_dlcc_kg"]
+    assert hit.case_data(hit.designs[1], data)["path"]["elbow"] == "down" and data["path"]["elbow"] == "up"
     far = search_readings("case1", data, readings=(elbow,), workers=1,
                           target=(1.2 * own.exact.payload_kg, binding.constraint, binding.joint))
     assert "exact_dlcc_kg" not in far.designs[0].matches
