@@ -64,12 +64,15 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser(
         "report", help="regenerate the reproduction report of the paper's three case studies",
         description="Run cases 1-3 closed and open loop with sensitivity sweeps (damping ratio, elbow branch, "
-                    "element count) and write DIR/reproduction.md with figures in DIR/figures/.")
+                    "element count), search every combination of the paper's open readings for its published DLCC, "
+                    "and write DIR/reproduction.md with figures in DIR/figures/.")
     rep.add_argument("--out", type=Path, default=Path("docs"), help="output folder (default: docs)")
     rep.add_argument("--cases", nargs="+", default=["case1", "case2", "case3"], help="cases to include")
     rep.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes for the sweeps")
     rep.add_argument("--duration", type=float, default=None, metavar="S",
                      help="override every case's duration (for quick checks only)")
+    rep.add_argument("--no-reading-search", action="store_true",
+                     help="skip the search over the paper's open readings (most of the report's ~12 min)")
     sweep = sub.add_parser(
         "sweep", help="DLCC over a grid of case-file variations (local processes or a Dask cluster)",
         description="Evaluate the DLCC (paper method and exact) for every combination of the --vary values, "
@@ -145,7 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "report":
             from dlcc.reproduce import build_report
 
-            path = build_report(args.out, tuple(args.cases), args.workers, args.duration)
+            path = build_report(args.out, tuple(args.cases), args.workers, args.duration,
+                                reading_search=not args.no_reading_search)
             print(f"wrote {path}")
             return 0
         return _modes(args)

@@ -16,7 +16,15 @@ from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.compare import compare, write_compare
 from dlcc.plots import plot_study
 from dlcc.problem import build_problem
-from dlcc.readings import FIGURES, MATCH_TOLERANCE, ReadingSearch, motor_speed_line, readings_markdown, search_readings
+from dlcc.readings import (
+    FIGURES,
+    MATCH_TOLERANCE,
+    DesignOutcome,
+    ReadingSearch,
+    motor_speed_line,
+    readings_markdown,
+    search_readings,
+)
 from dlcc.sweep import run_sweep
 from fem_model.errors import DlccError
 
@@ -98,8 +106,11 @@ def _load(name: str, duration_override_s: float | None) -> tuple[Case, str, dict
 
 
 def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "case3"), workers: int | None = None,
-                 duration_override_s: float | None = None) -> Path:
-    """Run everything and write ``out_dir/reproduction.md``; figures go to ``out_dir/figures/<case>/``."""
+                 duration_override_s: float | None = None, reading_search: bool = True) -> Path:
+    """Run everything and write ``out_dir/reproduction.md``; figures go to ``out_dir/figures/<case>/``.
+
+    ``reading_search=False`` leaves out the search over the paper's open readings (:mod:`dlcc.readings`).
+    """
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
     md: list[str] = ["# Reproduction of Korayem & Firouzy: closed-loop DLCC of mobile-base flexible-link arms", "",
@@ -107,9 +118,11 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
                      + ", ".join(f"`models/{c}.toml`" for c in cases) + ". Figures are written to "
                      f"`{out_dir}/figures/` by the same command (generated output, not kept in git).", ""]
     md += ["The open loop of the comparison is rigid-link inverse dynamics of the desired motion with the run's "
-           "payload, applied without feedback: the finite-element model's own torques replayed on the same model "
-           "reproduce the closed loop exactly, so the only open-loop baseline that can differ from it is one whose "
-           "model ignores the flexibility, as the inverse-dynamics approach of the paper's reference [9] does.", ""]
+           "payload, applied without feedback. The paper's reference [9] computed its open-loop DLCC with "
+           "finite-element inverse dynamics, whose details the paper does not give; the same finite-element model's "
+           "torques replayed on that model (`control=\"fe_feedforward\"`) reproduce the closed loop exactly "
+           "(tested), so they cannot show a closed/open difference. The rigid feed-forward is the open loop whose "
+           "model ignores the flexibility: what feedback adds over it is what the comparison below measures.", ""]
     verdicts, searches = [], []
     for name in cases:
         case, text, data = _load(name, duration_override_s)
@@ -159,20 +172,23 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         md.append("")
         speeds = motor_speed_line(closed)
         md += [speeds, ""] if speeds else []
-        search = search_readings(name, data, workers=workers)
-        searches.append((search, data))
-        md += readings_markdown(search)
+        if reading_search:
+            search = search_readings(name, data, workers=workers)
+            searches.append((search, data))
+            md += readings_markdown(search)
         verdicts.append(_verdict(name, c, r["exact_dlcc_kg"]))
     md += ["## Does the paper's conclusion hold here?", "",
            "The paper: closed-loop control raises the DLCC when accuracy binds (case 3, +43 %) and leaves it "
            "unchanged when torque binds (case 2). In this reproduction (exact DLCC, closed loop over open loop):", ""]
     md += verdicts
-    md += ["", "The same test under the reading nearest the paper (the design of the reading search whose exact DLCC "
-           "is nearest the published value with the published binding constraint, run closed and open loop):", ""]
-    md += [_verdict_under_reading(search, case_data) for search, case_data in searches]
+    if searches:
+        md += ["", "The same test under the reading nearest the paper, run closed and open loop: a design of the "
+               "reading search that matches the published value (one matched by its exact DLCC first), else the one "
+               "whose exact DLCC is nearest it with the published binding constraint:", ""]
+        md += [_verdict_under_reading(search, case_data) for search, case_data in searches]
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
-           *_readings_summary([search for search, _ in searches]),
+           *(_readings_summary([search for search, _ in searches]) if searches else []),
            *_mismatch_section(cases, duration_override_s),
            *_figure_index(out_dir, cases),
            "## What the MuJoCo cross-check adds", "",
@@ -191,40 +207,64 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     return path
 
 
+#: The paper's closed-over-open DLCC ratio (sections 5-2 and 5-3; case 1 has no open-loop value).
+PAPER_CLOSED_OVER_OPEN = {"case2": 1.0, "case3": 1.43}
+
+
+def _reading_for_verdict(search: ReadingSearch) -> DesignOutcome | None:
+    """A matched design whose exact DLCC matches, else any matched one, else the nearest exact with the binding."""
+    by_exact = [d for d in search.matched if "exact_dlcc_kg" in d.matches]
+    return (by_exact or list(search.matched) or [None])[0] or search.closest("exact_dlcc_kg", same_binding=True)
+
+
 def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
-    """The paper's claim tested on the search's nearest design with the paper's binding (exact DLCC)."""
-    d = search.closest("exact_dlcc_kg", same_binding=True)
+    """The paper's claim tested, closed vs open loop (exact DLCC), on the design of the search nearest the paper."""
+    d = _reading_for_verdict(search)
     if d is None:
-        return f"- {search.case}: no design of the search has the paper's binding ({search.target_binding})."
+        return f"- {search.case}: no design of the search has the paper's binding ({search.target.binding})."
+    where = (f"{search.describe(d)}; {'a match' if d.matches else 'no match'}, exact DLCC "
+             f"{_fmt(d.figures_kg['exact_dlcc_kg'])} kg against the paper's {search.target.dlcc_kg:g} kg")
     try:
         result, _, _ = compare(build_problem(parse_case(search.case_data(d, data), f"({search.case} reading)")))
     except DlccError as err:
-        return f"- {search.case} ({search.describe(d)}): the comparison failed: {err}"
+        return f"- {search.case} ({where}): the comparison failed: {err}"
+    paper = PAPER_CLOSED_OVER_OPEN.get(search.case)
     verdict = _verdict(search.case, result["closed_loop"], result["closed_over_open"]["exact_dlcc_kg"])
-    return verdict.replace(f"- {search.case}: ", f"- {search.case} ({search.describe(d)}; exact DLCC "
-                           f"{_fmt(result['closed_loop']['exact_dlcc_kg'])} kg closed, "
-                           f"{_fmt(result['open_loop_result']['exact_dlcc_kg'])} kg open): ", 1)
+    verdict = verdict.replace(f"- {search.case}: ", f"- {search.case} ({where}; closed "
+                              f"{_fmt(result['closed_loop']['exact_dlcc_kg'])} kg, open "
+                              f"{_fmt(result['open_loop_result']['exact_dlcc_kg'])} kg): ", 1)
+    return verdict + ("" if paper is None else f" The paper's closed/open: {paper:g}.")
 
 
 def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
     """One line per case: does any combination of readings give the published DLCC, and how close is the nearest."""
     md = ["## Can any reading give the published numbers?", "",
           "From the reading searches above (every combination of the paper's open readings, each a full DLCC study; "
-          f"a match is within ±{MATCH_TOLERANCE:.0%} with the paper's binding constraint):", ""]
+          f"a match is within ±{MATCH_TOLERANCE:.0%} with the paper's binding constraint). The paper computed its "
+          "values with eq. 19 (the paper method), so a match by the exact figure alone is a weaker one.", ""]
     for s in searches:
+        tg = s.target
         if s.matched:
-            md.append(f"- {s.case}: matched by {len(s.matched)} of {len(s.designs)} designs.")
+            kinds = sorted({lab for d in s.matched for k, _, lab in FIGURES if k in d.matches})
+            at_instant = sum(1 for d in s.matched if any(d.instant_agrees(k, tg) for k in d.matches))
+            d = s.matched[0]
+            k = d.matches[0]
+            md.append(f"- {s.case}: **matched** by {len(s.matched)} of {len(s.designs)} designs, by "
+                      f"{', '.join(kinds)}; {at_instant} of them also bind at the paper's instant"
+                      f"{'' if tg.instant else ' (the paper gives none)'}. For example {s.describe(d)}: "
+                      f"{next(lab for key, _, lab in FIGURES if key == k)} = {d.figures_kg[k]:.3g} kg "
+                      f"({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}, {d.bindings[k]}).")
             continue
-        near = [(abs(d.figures_kg[k] / s.target_kg - 1.0), k, d) for k, _, _ in FIGURES
+        near = [(abs(d.figures_kg[k] / tg.dlcc_kg - 1.0), k, d) for k, _, _ in FIGURES
                 if (d := s.closest(k, same_binding=True)) is not None]
         if not near:
-            md.append(f"- {s.case}: no match; no design has the paper's binding ({s.target_binding}) with a capacity.")
+            md.append(f"- {s.case}: no match; no design has the paper's binding ({tg.binding}) with a capacity.")
             continue
         _, k, d = min(near, key=lambda x: x[0])
         label = next(lab for key, _, lab in FIGURES if key == k)
         md.append(f"- {s.case}: no match among {len(s.designs)} designs. Nearest with the paper's binding "
-                  f"({s.target_binding}): {label} = {d.figures_kg[k]:.3g} kg "
-                  f"({d.figures_kg[k] / s.target_kg - 1.0:+.1%}) with {s.describe(d)}.")
+                  f"({tg.binding}): {label} = {d.figures_kg[k]:.3g} kg "
+                  f"({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}) with {s.describe(d)}.")
     return md + [""]
 
 

@@ -248,7 +248,7 @@ def run_sweep(
         writer.writerows(done_rows)
         f.flush()
         rows = list(done_rows)
-        for row in execute_designs(base_case, pending, exact, workers, client):
+        for _, row in execute_designs(base_case, pending, exact, workers, client):
             writer.writerow({k: _cell(row.get(k)) for k in columns})
             f.flush()
             rows.append(row)
@@ -267,26 +267,26 @@ def _cell(v: Any) -> Any:
 
 def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, workers: int | None = None,
                     client: Any = None) -> Iterable[dict[str, Any]]:
-    """Evaluate each design (a dict of field overrides) and yield its row as it finishes (any order)."""
+    """Evaluate each design (a dict of field overrides); yield ``(index into pending, row)`` as each finishes."""
     if not pending:
         return
     if client is not None:
         from distributed import as_completed as dask_completed
 
-        futures = [client.submit(evaluate_design, base_case, d, exact, pure=False) for d in pending]
-        for fut in dask_completed(futures):
-            yield fut.result()
+        futures = {client.submit(evaluate_design, base_case, d, exact, pure=False): i for i, d in enumerate(pending)}
+        for fut in dask_completed(list(futures)):
+            yield futures[fut], fut.result()
         return
     n = workers or mp.cpu_count()
     if n <= 1:
-        for d in pending:
-            yield evaluate_design(base_case, d, exact)
+        for i, d in enumerate(pending):
+            yield i, evaluate_design(base_case, d, exact)
         return
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(max_workers=min(n, len(pending)), mp_context=ctx) as pool:
-        futures = [pool.submit(evaluate_design, base_case, d, exact) for d in pending]
+        futures = {pool.submit(evaluate_design, base_case, d, exact): i for i, d in enumerate(pending)}
         for fut in as_completed(futures):
-            yield fut.result()
+            yield futures[fut], fut.result()
 
 
 # ---------------------------------------------------------------------------- figures

@@ -6,6 +6,8 @@ from dlcc.reproduce import build_report
 
 
 def test_report_on_a_reduced_case(tmp_path):
+    import re
+
     path = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3)
     text = path.read_text()
     assert "| exact DLCC (simulation, ±1e-3 kg) |" in text and "modal damping ratio" in text
@@ -13,13 +15,13 @@ def test_report_on_a_reduced_case(tmp_path):
     assert "`elbow`: ASSUMPTION" in text or "ASSUMPTION" in text
     assert (tmp_path / "figures" / "case1" / "compare_deviation.png").is_file()
     assert "## Controller payload mismatch and the gains λ1, λ2" in text and "mismatched runs stay within" in text
-    assert "Can any reading reproduce the paper's 1.37 kg (torque joint 1)?" in text and "Closest designs:" in text
+    assert "Can any reading reproduce the paper's 1.37 kg (torque joint 1; the paper: " in text
+    assert "Closest designs:" in text
     assert "Motor speeds (case file's readings, no load): joint 1:" in text
     assert "## Can any reading give the published numbers?" in text and "- case1: " in text
-    assert "The same test under the reading nearest the paper" in text and "- case1 (elbow branch: " in text
+    assert "The same test under the reading nearest the paper" in text
+    assert re.search(r"- case1 \(elbow branch: .*closed/open = [0-9.]+: the claim (holds|does not hold)", text)
     # every figure the index names for the included case was written
-    import re
-
     named = set(re.findall(r"`figures/case1/([a-z_0-9]+\.png)`", text))
     assert {"path.png", "flexural.png", "deviation.png", "torque_joint1.png"} <= named
     for f in named:
@@ -46,39 +48,86 @@ def test_mismatch_study_matched_model_is_exact_and_mismatch_is_not():
 
 
 def test_reading_search_reproduces_the_case_and_judges_matches():
-    """The combination of first options is the case file itself, so its exact DLCC equals the study's;
-    a target equal to that value (same binding) is a match, one 20 % away or with another binding is not;
-    readings derived from the case (Table 2's motor rows swapped) give the table's other row."""
+    """Every design of the search is the study of its own case (run in parallel and mapped back); the
+    initial load, a paper-method-only reading, changes C m_e but keeps the exact figure; the match rule
+    takes the value within 10 % and the binding constraint and joint."""
     import tomllib
 
     from dlcc.case import parse_case, resolve_case_path
     from dlcc.problem import build_problem
-    from dlcc.readings import READINGS, search_readings
+    from dlcc.readings import READINGS, PaperTarget, search_readings
     from dlcc.study import run_study
-
-    table2 = tomllib.loads(resolve_case_path("case2").read_text())
-    swapped = READINGS["case2"][0].options[1].resolve(table2)
-    assert swapped["links.1.motor.stall_torque_nm"] == 10.0
-    assert swapped["links.1.motor.speed_coefficient_nm_s_rad"] == 25.0
 
     data = tomllib.loads(resolve_case_path("case1").read_text())
     data["path"]["duration_s"] = 0.3
-    own = run_study(build_problem(parse_case(data)), exact=True)
-    assert own.status == "ok"
     elbow = READINGS["case1"][0]
-    binding = own.exact.binding
-    target = (own.exact.payload_kg, binding.constraint, binding.joint)
-    hit = search_readings("case1", data, readings=(elbow,), target=target, workers=1)
-    assert [d.labels for d in hit.designs] == [("up",), ("down",)]
-    base = hit.designs[0]
-    assert abs(base.figures_kg["exact_dlcc_kg"] - own.exact.payload_kg) < 1e-12
-    assert "exact_dlcc_kg" in base.matches and hit.status == "matched"
-    assert hit.designs[1].figures_kg["exact_dlcc_kg"] != base.figures_kg["exact_dlcc_kg"]
-    assert hit.case_data(hit.designs[1], data)["path"]["elbow"] == "down" and data["path"]["elbow"] == "up"
-    far = search_readings("case1", data, readings=(elbow,), workers=1,
-                          target=(1.2 * own.exact.payload_kg, binding.constraint, binding.joint))
-    assert "exact_dlcc_kg" not in far.designs[0].matches
-    other = "accuracy" if binding.constraint == "torque" else "torque"
-    wrong = search_readings("case1", data, readings=(elbow,), workers=1,
-                            target=(own.exact.payload_kg, other, None))
-    assert "exact_dlcc_kg" not in wrong.designs[0].matches
+    load = next(r for r in READINGS["case2"] if r.paper_method_only)
+    load = type(load)(load.what, load.options[:2], paper_method_only=True)  # 0.5 kg (the case's), 0.25 kg
+    own = run_study(build_problem(parse_case(data)), exact=True)
+    b = own.exact.binding
+    assert own.status == "ok" and b.constraint == "torque"
+    target = PaperTarget(own.exact.payload_kg, b.constraint, b.joint, None, "")
+    hit = search_readings("case1", data, readings=(elbow, load), target=target, workers=2)
+    assert hit.first_is_case_file
+    assert [d.labels for d in hit.designs] == [("up", "0.5 kg"), ("up", "0.25 kg"), ("down", "0.5 kg"),
+                                               ("down", "0.25 kg")]
+    for d in hit.designs:
+        case = hit.case_data(d, data)
+        assert case["path"]["elbow"] == d.labels[0]
+        assert case["dlcc"]["initial_payload_kg"] == float(d.labels[1].split()[0])
+        study = run_study(build_problem(parse_case(case)), exact=d.labels[1] == "0.5 kg")
+        assert abs(d.figures_kg["dlcc_kg"] - study.coefficients.dlcc_as_printed_kg) < 1e-12, d.labels
+        if study.exact is not None:
+            assert abs(d.figures_kg["exact_dlcc_kg"] - study.exact.payload_kg) < 1e-12, d.labels
+    up, up_light = hit.designs[0], hit.designs[1]
+    assert up_light.figures_kg["exact_dlcc_kg"] == up.figures_kg["exact_dlcc_kg"]
+    assert up_light.figures_kg["dlcc_kg"] != up.figures_kg["dlcc_kg"]
+    assert "exact_dlcc_kg" in up.matches and hit.status == "matched"
+
+    def matches(kg: float, joint: int | None, constraint: str = b.constraint) -> bool:
+        t = PaperTarget(kg, constraint, joint, None, "")
+        return "exact_dlcc_kg" in search_readings("case1", data, readings=(elbow,), target=t, workers=1
+                                                  ).designs[0].matches
+
+    m = own.exact.payload_kg
+    assert matches(m / 1.09, b.joint) and not matches(m / 1.11, b.joint)
+    assert matches(m, None) and not matches(m, 3 - b.joint)
+    assert not matches(m, None, "accuracy")
+
+
+def test_readings_of_tables_2_and_3():
+    """Table 2's motor rows by unit, its masses per metre, and case 3's circle carried by the base."""
+    import tomllib
+
+    import numpy as np
+
+    from dlcc.case import parse_case, resolve_case_path
+    from dlcc.problem import build_problem
+    from dlcc.readings import READINGS
+
+    table2 = tomllib.loads(resolve_case_path("case2").read_text())
+    rows, masses = READINGS["case2"][0], READINGS["case2"][1]
+    by_unit = rows.options[1].resolve(table2)
+    assert (by_unit["links.0.motor.stall_torque_nm"], by_unit["links.0.motor.speed_coefficient_nm_s_rad"]) == (15, 18)
+    assert (by_unit["links.1.motor.stall_torque_nm"], by_unit["links.1.motor.speed_coefficient_nm_s_rad"]) == (10, 25)
+    per_metre = masses.options[1].resolve(table2)
+    assert per_metre == {"links.0.mass_per_length_kg_m": 0.7, "links.1.mass_per_length_kg_m": 0.5}
+
+    table3 = tomllib.loads(resolve_case_path("case3").read_text())
+    motions = {o.label: o for o in READINGS["case3"][3].options}
+    fixed = build_problem(parse_case(_applied(table3, motions["x_b = 0.25 t², circle fixed, T = 2 s"])))
+    carried = build_problem(parse_case(_applied(table3, motions["x_b = 0.25 t², circle on the base, T = 2 s"])))
+    base_x = 0.25 * fixed.t_s ** 2
+    assert np.allclose(carried.desired_tip_m[:, 0], fixed.desired_tip_m[:, 0] + base_x, atol=1e-12)
+    assert np.allclose(carried.desired_tip_m[:, 1], fixed.desired_tip_m[:, 1], atol=1e-12)
+
+
+def _applied(data: dict, option) -> dict:
+    import copy
+
+    from dlcc.sweep import set_field
+
+    out = copy.deepcopy(data)
+    for path, value in option.resolve(data).items():
+        set_field(out, path, value)
+    return out
