@@ -176,7 +176,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             search = search_readings(name, data, workers=workers)
             searches.append((search, data))
             md += readings_markdown(search)
-        verdicts.append(_verdict(name, c, r["exact_dlcc_kg"]))
+        verdicts.append(_verdict(name, c, o))
     md += ["## Does the paper's conclusion hold here?", "",
            "The paper: closed-loop control raises the DLCC when accuracy binds (case 3, +43 %) and leaves it "
            "unchanged when torque binds (case 2). In this reproduction (exact DLCC, closed loop over open loop):", ""]
@@ -229,7 +229,7 @@ def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
     except DlccError as err:
         return f"- {search.case} ({where}): the comparison failed: {err}"
     paper = PAPER_CLOSED_OVER_OPEN.get(search.case)
-    verdict = _verdict(search.case, result["closed_loop"], result["closed_over_open"]["exact_dlcc_kg"])
+    verdict = _verdict(search.case, result["closed_loop"], result["open_loop_result"])
     verdict = verdict.replace(f"- {search.case}: ", f"- {search.case} ({where}; closed "
                               f"{_fmt(result['closed_loop']['exact_dlcc_kg'])} kg, open "
                               f"{_fmt(result['open_loop_result']['exact_dlcc_kg'])} kg): ", 1)
@@ -309,20 +309,21 @@ def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None)
     return md
 
 
-def _verdict(name: str, closed: dict, ratio: Any) -> str:
-    """The paper's claim tested on one case, from the computed numbers only."""
-    b = closed["exact_binding"]
-    if not closed["exact_dlcc_kg"] or ratio is None or not b:
-        return f"- {name}: not testable: the exact closed-loop DLCC is {_fmt(closed['exact_dlcc_kg'])} kg " \
+def _verdict(name: str, closed: dict, opened: dict) -> str:
+    """The paper's claim tested on one case, from the computed numbers only (exact DLCC, closed over open)."""
+    b, kg_closed, kg_open = closed["exact_binding"], closed["exact_dlcc_kg"], opened["exact_dlcc_kg"]
+    if not kg_closed or not b or not isinstance(kg_open, (int, float)):
+        return f"- {name}: not testable: the exact closed-loop DLCC is {_fmt(kg_closed)} kg " \
                f"(status {closed['status']})."
-    ratio = float(ratio)
+    ratio = float(kg_closed) / float(kg_open) if kg_open > 0.0 else float("inf")
     if b["constraint"] == "torque":
         holds = abs(ratio - 1.0) <= 0.05
         claim = "torque binds, so closed and open loop should agree"
     else:
         holds = ratio > 1.05
         claim = "accuracy binds, so closed loop should carry more"
-    return f"- {name}: {claim}; closed/open = {ratio:.3f}: the claim {'holds' if holds else 'does not hold'}."
+    shown = f"{ratio:.3f}" if kg_open > 0.0 else "∞ (the open loop is infeasible even without load)"
+    return f"- {name}: {claim}; closed/open = {shown}: the claim {'holds' if holds else 'does not hold'}."
 
 
 def _typed(v: Any, values: list) -> Any:
