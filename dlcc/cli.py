@@ -72,7 +72,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--duration", type=float, default=None, metavar="S",
                      help="override every case's duration (for quick checks only)")
     rep.add_argument("--no-reading-search", action="store_true",
-                     help="skip the search over the paper's open readings (most of the report's ~12 min)")
+                     help="skip the search over the paper's open readings (most of the report's ~10 min)")
     sweep = sub.add_parser(
         "sweep", help="DLCC over a grid of case-file variations (local processes or a Dask cluster)",
         description="Evaluate the DLCC (paper method and exact) for every combination of the --vary values, "

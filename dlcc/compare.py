@@ -29,6 +29,7 @@ def _summary(study: StudyResult) -> dict:
         "control": loaded.control, "status": r["status"], "load_coefficient": r["load_coefficient"],
         "dlcc_kg": r["dlcc_kg"], "dlcc_additional_kg": r["dlcc_additional_kg"], "binding": r["binding"],
         "exact_dlcc_kg": r["exact_dlcc_kg"], "exact_binding": r["exact"]["binding"] if r["exact"] else None,
+        "exact_status": r["exact"]["status"] if r["exact"] else None,
         "initial_load_peak_deviation_m": loaded.peak_deviation_m if loaded.completed else None,
         "initial_load_peak_torque_usage": loaded.torque_usage.max(axis=0).tolist() if loaded.completed else None,
         "initial_load_peak_joint_error_rad": float(np.abs(

@@ -14,9 +14,12 @@ constraint that binds (torque, and the joint where the paper is unambiguous, or 
 figure is the paper's. Whether the binding instant also agrees is reported beside it. The defaults of
 the case files are never changed by this search.
 
-The initial load m_e only enters the paper method (eqs. 12, 17, 19), not the exact capacity, so a
-reading marked ``paper_method_only`` is run without the exact search, and only on designs that have a
-capacity; its exact figures are those of the same design at the case file's m_e.
+The initial load m_e only enters the paper method (eqs. 12, 17, 19), not the definition of the exact
+capacity, so a reading marked ``paper_method_only`` is run without the exact search on designs that
+have a capacity at its first option (their exact figure is that design's: the search's seeds do include
+the initial-load run, so where feasibility is not monotone in the payload another m_e could find another
+boundary); it is run with the exact search where the first option failed, and not at all where the arm
+is infeasible without load (which no m_e changes).
 """
 
 from __future__ import annotations
@@ -134,6 +137,8 @@ class DesignOutcome:
     binding_times_s: dict[str, float | None]  # FIGURES key -> time of the binding instant
     duration_s: float
     matches: tuple[str, ...]  # FIGURES keys that match the paper
+    own_exact: bool = True  # False: a paper-method-only variant whose exact figure is that of its first option
+    run: str = "exact"  # "exact" (paper method and exact search), "paper method", "not run"
 
     def instant_agrees(self, key: str, target: PaperTarget) -> bool | None:
         """Whether the binding instant of figure ``key`` is where the paper says (None: the paper does not say)."""
@@ -173,6 +178,7 @@ class ReadingSearch:
     def closest(self, key: str, same_binding: bool = False) -> DesignOutcome | None:
         """The design whose figure ``key`` is nearest the paper's value (optionally with its binding)."""
         pool = [d for d in self.designs if d.status in WITH_CAPACITY and _positive(d.figures_kg.get(key))
+                and (d.own_exact or key != "exact_dlcc_kg")
                 and (not same_binding or _same_binding(d.bindings[key], self.target))]
         return min(pool, key=lambda d: abs(d.figures_kg[key] / self.target.dlcc_kg - 1.0), default=None)
 
@@ -307,15 +313,27 @@ def search_readings(name: str, case_data: dict, readings: tuple[Reading, ...] | 
     rows: dict[int, dict] = {}
     for k, row in execute_designs({}, [_whole(cases[i]) for i in stage1], exact=True, workers=workers):
         rows[stage1[k]] = row
-    # Stage 2: the other initial loads, paper method only, on the designs that have a capacity.
-    stage2 = [i for i in range(len(combos)) if primary_of[i] != i and rows[primary_of[i]]["status"] in WITH_CAPACITY]
-    for k, row in execute_designs({}, [_whole(cases[i]) for i in stage2], exact=False, workers=workers):
-        primary = rows[primary_of[stage2[k]]]
+    # Stage 2: the other initial loads. Paper method only where the primary has a capacity; with the exact
+    # search where it failed (its initial-load run may have diverged); not run where the arm is infeasible
+    # without load, which no initial load changes.
+    others = [i for i in range(len(combos)) if primary_of[i] != i]
+    paper_only = [i for i in others if rows[primary_of[i]]["status"] in WITH_CAPACITY]
+    rerun = [i for i in others if rows[primary_of[i]]["status"] == "failed"]
+    for k, row in execute_designs({}, [_whole(cases[i]) for i in paper_only], exact=False, workers=workers):
+        primary = rows[primary_of[paper_only[k]]]
         row.update({f: primary[f] for f in _EXACT_FIELDS})
-        rows[stage2[k]] = row
-    for i in range(len(combos)):  # no capacity at the case file's m_e: none at any m_e
-        rows.setdefault(i, rows[primary_of[i]])
-    designs = tuple(_outcome(rows[i], combo, cases[i], target, tolerance) for i, combo in enumerate(combos))
+        rows[paper_only[k]] = row
+    for k, row in execute_designs({}, [_whole(cases[i]) for i in rerun], exact=True, workers=workers):
+        rows[rerun[k]] = row
+    run = {i: "exact" for i in stage1 + rerun} | {i: "paper method" for i in paper_only}
+    for i in others:
+        if i not in rows:  # infeasible without load at the first initial load: at every initial load
+            primary = rows[primary_of[i]]
+            rows[i] = {"status": primary["status"], "message": "as at the first initial load (no capacity "
+                       "without load)", **{f: primary[f] for f in _EXACT_FIELDS}}
+            run[i] = "not run"
+    designs = tuple(_outcome(rows[i], combo, cases[i], target, tolerance, primary_of[i] == i or i in rerun, run[i])
+                    for i, combo in enumerate(combos))
     status = "matched" if any(d.matches for d in designs) else "not_matched"
     return ReadingSearch(name, target, readings, designs, first_is_case_file, status, time.perf_counter() - t0)
 
@@ -359,7 +377,9 @@ def _same_binding(found: str, target: PaperTarget) -> bool:
 
 
 def _outcome(row: dict, combo: tuple[Option, ...], data: dict, target: PaperTarget,
-             tolerance: float) -> DesignOutcome:
+             tolerance: float, own_exact: bool, run: str) -> DesignOutcome:
+    """One design's figures and matches; a non-primary design's exact figure is its primary's and is not
+    counted as its own match (it would count the same arm once per initial load)."""
     figures, bindings, times, matches = {}, {}, {}, []
     for key, prefix, _ in FIGURES:
         value = row.get(key)
@@ -370,11 +390,11 @@ def _outcome(row: dict, combo: tuple[Option, ...], data: dict, target: PaperTarg
         bindings[key] = (c + (f" joint {j}" if j else "")) if c else "–"
         t = row.get(prefix + "binding_time_s")
         times[key] = float(t) if isinstance(t, (int, float)) else None
-        if (row["status"] in WITH_CAPACITY and _positive(figures[key])
+        if (row["status"] in WITH_CAPACITY and _positive(figures[key]) and (own_exact or key != "exact_dlcc_kg")
                 and abs(figures[key] / target.dlcc_kg - 1.0) <= tolerance and _same_binding(bindings[key], target)):
             matches.append(key)
     return DesignOutcome(tuple(o.label for o in combo), str(row["status"]), str(row.get("message") or ""),
-                         figures, bindings, times, float(data["path"]["duration_s"]), tuple(matches))
+                         figures, bindings, times, float(data["path"]["duration_s"]), tuple(matches), own_exact, run)
 # ----------------------------------------------------------------------------- the report section
 def motor_speed_line(study: Any) -> str:
     """Peak joint rates of the no-load run against the motors' no-load speeds ω_nl = k1 / k2 (eq. 14).
@@ -403,9 +423,16 @@ def readings_markdown(search: ReadingSearch) -> list[str]:
     capable = [d for d in search.designs if d.status in WITH_CAPACITY]
     first = "first option = the case file's" if search.first_is_case_file else \
         "note: the first options together differ from the case file as run here"
+    runs = {k: sum(1 for d in search.designs if d.run == k) for k in ("exact", "paper method", "not run")}
+    how = f"{runs['exact']} with the paper method and the exact search"
+    if runs["paper method"]:
+        how += (f", {runs['paper method']} with the paper method only (another initial load on an arm that has a "
+                "capacity; its exact figure is the arm's at the first initial load)")
+    if runs["not run"]:
+        how += f", {runs['not run']} not run (infeasible without load, which no initial load changes)"
     md = [f"**Can any reading reproduce the paper's {tg.dlcc_kg:g} kg ({tg.binding}; the paper: {tg.said})?** "
-          f"Every combination of these readings was run, {n} designs ({first}; a match is within "
-          f"±{MATCH_TOLERANCE:.0%} of the paper's value with the paper's binding constraint):", ""]
+          f"All {n} combinations of these readings ({first}): {how}. A match is within ±{MATCH_TOLERANCE:.0%} of "
+          "the paper's value with the paper's binding constraint.", ""]
     md += [f"- {r.what}{' (paper method only)' if r.paper_method_only else ''}: "
            + " / ".join(o.label for o in r.options) for r in search.readings] + [""]
     counts: dict[str, int] = {}

@@ -211,49 +211,73 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
 PAPER_CLOSED_OVER_OPEN = {"case2": 1.0, "case3": 1.43}
 
 
-def _reading_for_verdict(search: ReadingSearch) -> DesignOutcome | None:
-    """A matched design whose exact DLCC matches, else any matched one, else the nearest exact with the binding."""
-    by_exact = [d for d in search.matched if "exact_dlcc_kg" in d.matches]
-    return (by_exact or list(search.matched) or [None])[0] or search.closest("exact_dlcc_kg", same_binding=True)
+#: Where each DLCC figure of the reading search sits in a compare() summary: (value key, binding key).
+_SUMMARY_KEYS = {"dlcc_kg": ("dlcc_kg", "binding"), "dlcc_additional_kg": ("dlcc_additional_kg", "binding"),
+                 "exact_dlcc_kg": ("exact_dlcc_kg", "exact_binding")}
+_PAPER_METHOD = ("dlcc_kg", "dlcc_additional_kg")
+
+
+def _reading_for_verdict(search: ReadingSearch) -> tuple[DesignOutcome, str] | None:
+    """The design and DLCC figure to test the claim on: a design matched by a paper-method figure (the paper's
+    closed/open comparison is between eq.-19 values), else one matched by its exact figure, else the design
+    whose exact figure is nearest the paper's value with the paper's binding."""
+    for keys in (_PAPER_METHOD, ("exact_dlcc_kg",)):
+        for d in search.matched:
+            k = next((k for k in keys if k in d.matches), None)
+            if k is not None:
+                return d, k
+    d = search.closest("exact_dlcc_kg", same_binding=True)
+    return None if d is None else (d, "exact_dlcc_kg")
 
 
 def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
-    """The paper's claim tested, closed vs open loop (exact DLCC), on the design of the search nearest the paper."""
-    d = _reading_for_verdict(search)
-    if d is None:
+    """The paper's claim tested, closed vs open loop, on the design of the search nearest the paper."""
+    pick = _reading_for_verdict(search)
+    if pick is None:
         return f"- {search.case}: no design of the search has the paper's binding ({search.target.binding})."
-    where = (f"{search.describe(d)}; {'a match' if d.matches else 'no match'}, exact DLCC "
-             f"{_fmt(d.figures_kg['exact_dlcc_kg'])} kg against the paper's {search.target.dlcc_kg:g} kg")
+    d, key = pick
+    label = next(lab for k, _, lab in FIGURES if k == key)
+    where = (f"{search.describe(d)}; {'matched' if d.matches else 'no match'}, {label} "
+             f"{_fmt(d.figures_kg[key])} kg against the paper's {search.target.dlcc_kg:g} kg")
     try:
         result, _, _ = compare(build_problem(parse_case(search.case_data(d, data), f"({search.case} reading)")))
     except DlccError as err:
         return f"- {search.case} ({where}): the comparison failed: {err}"
+    value = _SUMMARY_KEYS[key][0]
+    verdict = _verdict(search.case, result["closed_loop"], result["open_loop_result"], key)
+    verdict = verdict.replace(f"- {search.case}: ", f"- {search.case} ({where}; {label}: closed "
+                              f"{_fmt(result['closed_loop'][value])} kg, open "
+                              f"{_fmt(result['open_loop_result'][value])} kg): ", 1)
     paper = PAPER_CLOSED_OVER_OPEN.get(search.case)
-    verdict = _verdict(search.case, result["closed_loop"], result["open_loop_result"])
-    verdict = verdict.replace(f"- {search.case}: ", f"- {search.case} ({where}; closed "
-                              f"{_fmt(result['closed_loop']['exact_dlcc_kg'])} kg, open "
-                              f"{_fmt(result['open_loop_result']['exact_dlcc_kg'])} kg): ", 1)
     return verdict + ("" if paper is None else f" The paper's closed/open: {paper:g}.")
 
 
 def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
     """One line per case: does any combination of readings give the published DLCC, and how close is the nearest."""
     md = ["## Can any reading give the published numbers?", "",
-          "From the reading searches above (every combination of the paper's open readings, each a full DLCC study; "
-          f"a match is within ±{MATCH_TOLERANCE:.0%} with the paper's binding constraint). The paper computed its "
-          "values with eq. 19 (the paper method), so a match by the exact figure alone is a weaker one.", ""]
+          "From the reading searches above (every combination of the paper's open readings; each search says which "
+          f"designs ran the exact search; a match is within ±{MATCH_TOLERANCE:.0%} with the paper's binding "
+          "constraint). The paper computed its values with eq. 19 (the paper method), so a match by the exact figure "
+          "alone is a weaker one.", ""]
     for s in searches:
         tg = s.target
         if s.matched:
-            kinds = sorted({lab for d in s.matched for k, _, lab in FIGURES if k in d.matches})
-            at_instant = sum(1 for d in s.matched if any(d.instant_agrees(k, tg) for k in d.matches))
-            d = s.matched[0]
-            k = d.matches[0]
-            md.append(f"- {s.case}: **matched** by {len(s.matched)} of {len(s.designs)} designs, by "
-                      f"{', '.join(kinds)}; {at_instant} of them also bind at the paper's instant"
-                      f"{'' if tg.instant else ' (the paper gives none)'}. For example {s.describe(d)}: "
-                      f"{next(lab for key, _, lab in FIGURES if key == k)} = {d.figures_kg[k]:.3g} kg "
-                      f"({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}, {d.bindings[k]}).")
+            by_paper = [d for d in s.matched if any(k in d.matches for k in _PAPER_METHOD)]
+            line = (f"- {s.case}: **matched** by {len(s.matched)} of {len(s.designs)} designs: {len(by_paper)} by a "
+                    f"paper-method figure (eq. 19, as the paper computed), {len(s.matched) - len(by_paper)} by the "
+                    "exact figure only")
+            if tg.instant:
+                at = sum(1 for d in s.matched if any(d.instant_agrees(k, tg) for k in d.matches))
+                line += f"; {at} of them bind at the paper's instant"
+            for i, r in enumerate(s.readings):
+                if r.paper_method_only and by_paper:
+                    values = ", ".join(sorted({d.labels[i] for d in by_paper}))
+                    line += f"; {r.what} of the paper-method matches: {values}"
+            d = (by_paper or list(s.matched))[0]
+            k = next(k for k in (*_PAPER_METHOD, "exact_dlcc_kg") if k in d.matches)
+            md.append(line + f". For example {s.describe(d)}: {next(lab for key, _, lab in FIGURES if key == k)} = "
+                      f"{d.figures_kg[k]:.3g} kg ({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}, {d.bindings[k]}); its "
+                      f"exact DLCC is {_fmt(d.figures_kg['exact_dlcc_kg'])} kg.")
             continue
         near = [(abs(d.figures_kg[k] / tg.dlcc_kg - 1.0), k, d) for k, _, _ in FIGURES
                 if (d := s.closest(k, same_binding=True)) is not None]
@@ -309,21 +333,29 @@ def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None)
     return md
 
 
-def _verdict(name: str, closed: dict, opened: dict) -> str:
-    """The paper's claim tested on one case, from the computed numbers only (exact DLCC, closed over open)."""
-    b, kg_closed, kg_open = closed["exact_binding"], closed["exact_dlcc_kg"], opened["exact_dlcc_kg"]
-    if not kg_closed or not b or not isinstance(kg_open, (int, float)):
-        return f"- {name}: not testable: the exact closed-loop DLCC is {_fmt(kg_closed)} kg " \
-               f"(status {closed['status']})."
-    ratio = float(kg_closed) / float(kg_open) if kg_open > 0.0 else float("inf")
+def _verdict(name: str, closed: dict, opened: dict, key: str = "exact_dlcc_kg") -> str:
+    """The paper's claim tested on one case from the computed numbers only: DLCC figure ``key`` (a reading-search
+    figure key, default the exact DLCC) closed over open loop."""
+    value, binding = _SUMMARY_KEYS[key]
+    label = "exact DLCC" if key == "exact_dlcc_kg" else next(lab for k, _, lab in FIGURES if k == key)
+    b, kg_closed, kg_open = closed[binding], closed[value], opened[value]
+    if key == "exact_dlcc_kg" and (closed.get("exact_status") == "not_bracketed"
+                                   or opened.get("exact_status") == "not_bracketed"):
+        return f"- {name}: not testable: an exact search was not bracketed (feasible up to the search limit)."
+    if not isinstance(kg_closed, (int, float)) or kg_closed <= 0.0 or not b:
+        return f"- {name}: not testable: the closed-loop {label} is {_fmt(kg_closed)} kg (status {closed['status']})."
+    if not isinstance(kg_open, (int, float)):
+        return f"- {name}: not testable: the open-loop {label} is {_fmt(kg_open)} (status {opened['status']})."
     if b["constraint"] == "torque":
-        holds = abs(ratio - 1.0) <= 0.05
         claim = "torque binds, so closed and open loop should agree"
     else:
-        holds = ratio > 1.05
         claim = "accuracy binds, so closed loop should carry more"
-    shown = f"{ratio:.3f}" if kg_open > 0.0 else "∞ (the open loop is infeasible even without load)"
-    return f"- {name}: {claim}; closed/open = {shown}: the claim {'holds' if holds else 'does not hold'}."
+    if kg_open <= 0.0:
+        holds = "holds only qualitatively" if b["constraint"] == "accuracy" else "does not hold"
+        return f"- {name}: {claim}; the open loop has no capacity ({label} {_fmt(kg_open)} kg): the claim {holds}."
+    ratio = float(kg_closed) / float(kg_open)
+    holds = abs(ratio - 1.0) <= 0.05 if b["constraint"] == "torque" else ratio > 1.05
+    return f"- {name}: {claim}; closed/open = {ratio:.3f}: the claim {'holds' if holds else 'does not hold'}."
 
 
 def _typed(v: Any, values: list) -> Any:

@@ -17,7 +17,7 @@ import itertools
 import math
 import multiprocessing as mp
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -266,7 +266,7 @@ def _cell(v: Any) -> Any:
 
 
 def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, workers: int | None = None,
-                    client: Any = None) -> Iterable[dict[str, Any]]:
+                    client: Any = None) -> Iterator[tuple[int, dict[str, Any]]]:
     """Evaluate each design (a dict of field overrides); yield ``(index into pending, row)`` as each finishes."""
     if not pending:
         return

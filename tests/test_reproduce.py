@@ -79,10 +79,19 @@ def test_reading_search_reproduces_the_case_and_judges_matches():
         assert abs(d.figures_kg["dlcc_kg"] - study.coefficients.dlcc_as_printed_kg) < 1e-12, d.labels
         if study.exact is not None:
             assert abs(d.figures_kg["exact_dlcc_kg"] - study.exact.payload_kg) < 1e-12, d.labels
-    up, up_light = hit.designs[0], hit.designs[1]
+    up, up_light, down, down_light = hit.designs
+    assert [d.run for d in hit.designs] == ["exact", "paper method", "exact", "paper method"]
     assert up_light.figures_kg["exact_dlcc_kg"] == up.figures_kg["exact_dlcc_kg"]
+    assert down_light.figures_kg["exact_dlcc_kg"] == down.figures_kg["exact_dlcc_kg"]
+    assert down.figures_kg["exact_dlcc_kg"] != up.figures_kg["exact_dlcc_kg"]
     assert up_light.figures_kg["dlcc_kg"] != up.figures_kg["dlcc_kg"]
     assert "exact_dlcc_kg" in up.matches and hit.status == "matched"
+    assert "exact_dlcc_kg" not in up_light.matches  # the same arm's exact figure is counted once
+    # the binding instant against a window of the duration around it, and away from it
+    t = up.binding_times_s["exact_dlcc_kg"] / up.duration_s
+    assert up.instant_agrees("exact_dlcc_kg", PaperTarget(m_kg := own.exact.payload_kg, "torque", None,
+                                                         (t - 0.01, t + 0.01), ""))
+    assert not up.instant_agrees("exact_dlcc_kg", PaperTarget(m_kg, "torque", None, (t + 0.02, t + 0.05), ""))
 
     def matches(kg: float, joint: int | None, constraint: str = b.constraint) -> bool:
         t = PaperTarget(kg, constraint, joint, None, "")
@@ -131,3 +140,58 @@ def _applied(data: dict, option) -> dict:
     for path, value in option.resolve(data).items():
         set_field(out, path, value)
     return out
+
+
+def test_reading_search_edge_cases():
+    """Overlapping readings are refused; a first option that is not the case file is said; an arm infeasible
+    without load is not re-run at other initial loads; an unbracketed exact search is no capacity."""
+    import tomllib
+
+    import pytest
+
+    from dlcc.case import resolve_case_path
+    from dlcc.readings import Option, Reading, search_readings
+
+    data = tomllib.loads(resolve_case_path("case1").read_text())
+    data["path"]["duration_s"] = 0.3
+    same = Reading("elbow", (Option("up", {"path.elbow": "up"}), Option("also up", {})))
+    with pytest.raises(ValueError, match="give the same case"):
+        search_readings("case1", data, readings=(same,), workers=1)
+    reversed_elbow = Reading("elbow", (Option("down", {"path.elbow": "down"}), Option("up", {"path.elbow": "up"})))
+    assert not search_readings("case1", data, readings=(reversed_elbow,), workers=1).first_is_case_file
+
+    load = Reading("initial load", (Option("0.5 kg", {"dlcc.initial_payload_kg": 0.5}),
+                                    Option("0.1 kg", {"dlcc.initial_payload_kg": 0.1})), paper_method_only=True)
+    weak = tomllib.loads(resolve_case_path("case1").read_text())
+    weak["path"]["duration_s"] = 0.3
+    for link in weak["links"]:
+        link["motor"]["stall_torque_nm"] = 1.0  # far below the torque the motion needs without load
+    out = search_readings("case1", weak, readings=(load,), workers=1)
+    assert [d.status for d in out.designs] == ["infeasible_without_load"] * 2
+    assert [d.run for d in out.designs] == ["exact", "not run"]
+    assert out.designs[1].figures_kg["dlcc_kg"] is None and out.designs[1].figures_kg["exact_dlcc_kg"] == 0.0
+
+    capped = dict(data, dlcc=dict(data["dlcc"], search_max_kg=0.05))  # the search stops below the capacity
+    one = search_readings("case1", capped, readings=(load,), workers=1).designs[0]
+    assert one.status == "ok" and one.figures_kg["exact_dlcc_kg"] is None
+
+
+def test_claim_verdict_thresholds():
+    from dlcc.reproduce import _verdict
+
+    def study(kg, constraint="torque", status="found"):
+        return {"exact_dlcc_kg": kg, "exact_binding": {"constraint": constraint, "joint": 1, "time_s": 0.1},
+                "exact_status": status, "status": "ok"}
+
+    assert _verdict("c", study(1.03), study(1.0)).endswith("closed/open = 1.030: the claim holds.")
+    assert _verdict("c", study(1.2), study(1.0)).endswith("the claim does not hold.")
+    assert _verdict("c", study(1.2, "accuracy"), study(1.0, "accuracy")).endswith("the claim holds.")
+    assert _verdict("c", study(1.04, "accuracy"), study(1.0, "accuracy")).endswith("the claim does not hold.")
+    assert "holds only qualitatively" in _verdict("c", study(1.2, "accuracy"), study(0.0))
+    assert "not testable" in _verdict("c", study(0.0), study(1.0))
+    assert "not testable" in _verdict("c", study(2.0, status="not_bracketed"), study(1.0))
+
+
+def test_report_without_the_reading_search(tmp_path):
+    text = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, reading_search=False).read_text()
+    assert "Can any reading" not in text and "## Does the paper's conclusion hold here?" in text
