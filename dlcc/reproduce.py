@@ -182,9 +182,10 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
            "unchanged when torque binds (case 2). In this reproduction (exact DLCC, closed loop over open loop):", ""]
     md += verdicts
     if searches:
-        md += ["", "The same test under the reading nearest the paper, run closed and open loop: a design of the "
-               "reading search that matches the published value (one matched by its exact DLCC first), else the one "
-               "whose exact DLCC is nearest it with the published binding constraint:", ""]
+        md += ["", "The same test under the reading nearest the paper, run closed and open loop on the figure that "
+               "matched: a design of the reading search matched by a paper-method figure (the paper compares eq.-19 "
+               "values), else one matched by its exact DLCC, else the design whose exact DLCC is nearest the "
+               "published value with the published binding constraint:", ""]
         md += [_verdict_under_reading(search, case_data) for search, case_data in searches]
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
@@ -275,9 +276,9 @@ def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
                     line += f"; {r.what} of the paper-method matches: {values}"
             d = (by_paper or list(s.matched))[0]
             k = next(k for k in (*_PAPER_METHOD, "exact_dlcc_kg") if k in d.matches)
+            exact = "" if k == "exact_dlcc_kg" else f"; its exact DLCC is {_fmt(d.figures_kg['exact_dlcc_kg'])} kg"
             md.append(line + f". For example {s.describe(d)}: {next(lab for key, _, lab in FIGURES if key == k)} = "
-                      f"{d.figures_kg[k]:.3g} kg ({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}, {d.bindings[k]}); its "
-                      f"exact DLCC is {_fmt(d.figures_kg['exact_dlcc_kg'])} kg.")
+                      f"{d.figures_kg[k]:.3g} kg ({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}, {d.bindings[k]}){exact}.")
             continue
         near = [(abs(d.figures_kg[k] / tg.dlcc_kg - 1.0), k, d) for k, _, _ in FIGURES
                 if (d := s.closest(k, same_binding=True)) is not None]
