@@ -93,6 +93,7 @@ FIGURES = (
     ("dlcc_additional_kg", "", "(1 + C) m_e"),
     ("exact_dlcc_kg", "exact_", "exact"),
 )
+FIGURE_LABELS = {key: label for key, _, label in FIGURES}
 _EXACT_FIELDS = ("exact_dlcc_kg", "exact_status", "exact_binding_constraint", "exact_binding_joint",
                  "exact_binding_time_s")
 

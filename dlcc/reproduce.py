@@ -17,6 +17,7 @@ from dlcc.compare import compare, write_compare
 from dlcc.plots import plot_study
 from dlcc.problem import build_problem
 from dlcc.readings import (
+    FIGURE_LABELS,
     FIGURES,
     MATCH_TOLERANCE,
     DesignOutcome,
@@ -237,7 +238,7 @@ def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
     if pick is None:
         return f"- {search.case}: no design of the search has the paper's binding ({search.target.binding})."
     d, key = pick
-    label = next(lab for k, _, lab in FIGURES if k == key)
+    label = FIGURE_LABELS[key]
     where = (f"{search.describe(d)}; {'matched' if d.matches else 'no match'}, {label} "
              f"{_fmt(d.figures_kg[key])} kg against the paper's {search.target.dlcc_kg:g} kg")
     try:
@@ -277,7 +278,7 @@ def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
             d = (by_paper or list(s.matched))[0]
             k = next(k for k in (*_PAPER_METHOD, "exact_dlcc_kg") if k in d.matches)
             exact = "" if k == "exact_dlcc_kg" else f"; its exact DLCC is {_fmt(d.figures_kg['exact_dlcc_kg'])} kg"
-            md.append(line + f". For example {s.describe(d)}: {next(lab for key, _, lab in FIGURES if key == k)} = "
+            md.append(line + f". For example {s.describe(d)}: {FIGURE_LABELS[k]} = "
                       f"{d.figures_kg[k]:.3g} kg ({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}, {d.bindings[k]}){exact}.")
             continue
         near = [(abs(d.figures_kg[k] / tg.dlcc_kg - 1.0), k, d) for k, _, _ in FIGURES
@@ -286,7 +287,7 @@ def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
             md.append(f"- {s.case}: no match; no design has the paper's binding ({tg.binding}) with a capacity.")
             continue
         _, k, d = min(near, key=lambda x: x[0])
-        label = next(lab for key, _, lab in FIGURES if key == k)
+        label = FIGURE_LABELS[k]
         md.append(f"- {s.case}: no match among {len(s.designs)} designs. Nearest with the paper's binding "
                   f"({tg.binding}): {label} = {d.figures_kg[k]:.3g} kg "
                   f"({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}) with {s.describe(d)}.")
@@ -338,7 +339,7 @@ def _verdict(name: str, closed: dict, opened: dict, key: str = "exact_dlcc_kg") 
     """The paper's claim tested on one case from the computed numbers only: DLCC figure ``key`` (a reading-search
     figure key, default the exact DLCC) closed over open loop."""
     value, binding = _SUMMARY_KEYS[key]
-    label = "exact DLCC" if key == "exact_dlcc_kg" else next(lab for k, _, lab in FIGURES if k == key)
+    label = "exact DLCC" if key == "exact_dlcc_kg" else FIGURE_LABELS[key]
     b, kg_closed, kg_open = closed[binding], closed[value], opened[value]
     if key == "exact_dlcc_kg" and (closed.get("exact_status") == "not_bracketed"
                                    or opened.get("exact_status") == "not_bracketed"):
