@@ -16,6 +16,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
+from dlcc.controllers import BY_NAME as CONTROLLERS
+from dlcc.controllers import ControlSpec, default_spec
 from fem_model import paths as P
 from fem_model.errors import CaseFileError
 
@@ -157,13 +159,6 @@ class PathSpec(_Strict):
         return self
 
 
-class ControlSpec(_Strict):
-    """Gains of eq. 10; eq. 11 is stable for λ1 > 0 and λ2 > 0."""
-
-    lambda1: Positive  # [1/s]
-    lambda2: Positive  # [1/s²]
-
-
 class DlccSpec(_Strict):
     initial_payload_kg: Positive
     accuracy_bound_m: Positive
@@ -209,7 +204,7 @@ class Case(_Strict):
     links: list[LinkSpecModel] = Field(min_length=1, max_length=12)
     base: BaseSpec = BaseSpec()
     path: PathSpec
-    control: ControlSpec
+    control: ControlSpec = Field(default_factory=lambda: default_spec("feedback_linearization"))
     dlcc: DlccSpec
     simulation: SimulationSpec = SimulationSpec()
     mujoco: MujocoSpec = MujocoSpec()
@@ -253,7 +248,7 @@ def _loc(loc: tuple) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("number", "polynomial", "sinusoid", "sum", "components", "segment", "arc"):
+        elif part in ("number", "polynomial", "sinusoid", "sum", "components", "segment", "arc", *CONTROLLERS):
             continue  # union tags add nothing for a reader
         else:
             out += ("." if out else "") + str(part)

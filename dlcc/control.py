@@ -23,10 +23,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from dlcc.controllers.law import FEEDBACK_LINEARIZATION, JOINT_PD
 from fem_model.dynamics import dynamics_kernel
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def spd_solve(a, b):
     """Solve a x = b for a small symmetric positive definite ``a`` by Cholesky, in place.
 
@@ -58,7 +59,7 @@ def spd_solve(a, b):
         b[i] = v / a[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
     """Torque of eq. 9 and the resulting accelerations q̈ (θ̈ = ν, q̈_f of eq. 12).
 
@@ -116,7 +117,7 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
     return tau
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
     """Forward dynamics of the unprescribed coordinates under joint torques ``tau`` (eq. 5)."""
     n = mass.shape[0]
@@ -137,9 +138,133 @@ def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
         qdd[i + 2] = sol[i]
 
 
-@njit(cache=True, inline="always")  # inlined into system_step: no extra call in the RK stages
-def closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip,
-                     slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias, jac, ee):
+@njit(cache=True, error_model="numpy")
+def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_d, theta_dd, scal, a, b, mff, kff, cff,
+                           tip, slope, nf, th_idx, fl_idx, n):
+    """τ = M_θθ θ̈ + M_θb ẍ_b + h_θ of the rigid arm (δ = δ̇ = 0) at (θ, θ̇), carrying ``law.payload``.
+
+    The finite-element model with the links undeformed is exactly a rigid arm with the same
+    distributed mass, hubs and payload, whatever its element count.
+
+    Parameters
+    ----------
+    base_q, base_qd, base_acc : ndarray, shape (2,)
+        Base position [m], rate [m/s] and acceleration [m/s²].
+    theta, theta_d, theta_dd : ndarray, shape (N,)
+        Joint angles [rad], rates [rad/s] and the joint accelerations to produce [rad/s²].
+    n : int
+        Number of generalized coordinates of the arm arrays.
+    """
+    n_j = th_idx.shape[0]
+    q = np.zeros(n)
+    qd = np.zeros(n)
+    q[0], q[1], qd[0], qd[1] = base_q[0], base_q[1], base_qd[0], base_qd[1]
+    for j in range(n_j):
+        q[th_idx[j]] = theta[j]
+        qd[th_idx[j]] = theta_d[j]
+    mass = np.empty((n, n))
+    bias = np.empty(n)
+    jac = np.empty((2, n))
+    ee = np.empty(4)
+    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, law.payload,
+                    mass, bias, jac, ee)
+    tau = np.empty(n_j)
+    for j in range(n_j):
+        tj = th_idx[j]
+        acc = bias[tj] + mass[tj, 0] * base_acc[0] + mass[tj, 1] * base_acc[1]
+        for k in range(n_j):
+            acc += mass[tj, th_idx[k]] * theta_dd[k]
+        tau[j] = acc
+    return tau
+
+
+@njit(cache=True, error_model="numpy")
+def measured_state_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx):
+    """Torque of a law that needs no flexible model: joint PD + rigid feed-forward, or the composite law.
+
+    Reads only what the sensors give: joint angles and rates, the base state and, for the composite
+    law, each link's tip-deflection rate (see :mod:`dlcc.controllers.joint_pd`,
+    :mod:`dlcc.controllers.composite`).
+
+    Parameters
+    ----------
+    law : ControlLaw
+    t_ref : ndarray, shape (6 + 3 N,)
+        Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d.
+    q, qd : ndarray, shape (n,)
+        Measured generalized coordinates and rates.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Joint torques [N·m].
+    """
+    n_j = th_idx.shape[0]
+    n = q.shape[0]
+    th_ref = t_ref[6:6 + n_j]
+    thd_ref = t_ref[6 + n_j:6 + 2 * n_j]
+    thdd_ref = t_ref[6 + 2 * n_j:6 + 3 * n_j]
+    theta = np.empty(n_j)
+    theta_d = np.empty(n_j)
+    for j in range(n_j):
+        theta[j] = q[th_idx[j]]
+        theta_d[j] = qd[th_idx[j]]
+    if law.kind == JOINT_PD:  # feed-forward on the reference, joint PD
+        tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, scal, a,
+                                     b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
+        for j in range(n_j):
+            tau[j] -= law.kp[j] * (theta[j] - th_ref[j]) + law.kd[j] * (theta_d[j] - thd_ref[j])
+        return tau
+    # composite: rigid dynamics compensated at the measured joints, joint PD, damping of the tip-deflection rates
+    tau = rigid_inverse_dynamics(law, q[0:2], qd[0:2], t_ref[4:6], theta, theta_d, thdd_ref, scal, a, b, mff, kff,
+                                 cff, tip, slope, nf, th_idx, fl_idx, n)
+    for j in range(n_j):
+        tau[j] += law.kf[j] * qd[law.tip_index[j]] - law.kp[j] * (theta[j] - th_ref[j]) \
+            - law.kd[j] * (theta_d[j] - thd_ref[j])
+    return tau
+
+
+@njit(cache=True, error_model="numpy")
+def control_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all):
+    """Joint torque of ``law`` at the measured state (q, q̇): what runs on MuJoCo, or on hardware.
+
+    The arrays are the controller's model (:attr:`fem_model.arm.ArmModel.packed` without the
+    payload, which is ``law.payload``); feedback linearization uses all of it, the other laws only
+    its rigid part.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    if law.kind != FEEDBACK_LINEARIZATION:
+        return measured_state_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx)
+    n = q.shape[0]
+    n_j = th_idx.shape[0]
+    mass = np.empty((n, n))
+    bias = np.empty(n)
+    jac = np.empty((2, n))
+    ee = np.empty(4)
+    qdd = np.empty(n)
+    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, law.payload,
+                    mass, bias, jac, ee)
+    return feedback_linearization(mass, bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j), th_idx, fl_all,
+                                  qdd)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _nu(law, t_ref, q, qd, th_idx, n_j):
+    """New input ν of eq. 10 (kd = λ1, kp = λ2)."""
+    nu = np.empty(n_j)
+    for j in range(n_j):
+        ti = th_idx[j]
+        nu[j] = t_ref[6 + 2 * n_j + j] - law.kd[j] * (qd[ti] - t_ref[6 + n_j + j]) \
+            - law.kp[j] * (q[ti] - t_ref[6 + j])
+    return nu
+
+
+@njit(cache=True, error_model="numpy", inline="always")  # inlined into system_step: no extra call in the RK stages
+def closed_loop_step(t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
+                     q, qd, qdd, mass, bias, jac, ee):
     """State derivative of the closed loop at one instant; also leaves τ, q, q̇, q̈ and the tip.
 
     Parameters
@@ -148,12 +273,8 @@ def closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mf
         Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d.
     y : ndarray, shape (2 (n − 2),)
         State [q', q̇'] of the unprescribed coordinates.
-    lam1, lam2 : float
-        Gains of eq. 10.
-    ctrl_payload : ndarray, shape (2,)
-        Payload mass and inertia the controller assumes.
-    matched : bool
-        True when ``ctrl_payload`` equals the plant's payload.
+    law : ControlLaw
+        The controller (:mod:`dlcc.controllers`); the plant is the arm arrays with ``payload``.
     q, qd, qdd, mass, bias, jac, ee : work arrays (outputs)
 
     Returns
@@ -172,23 +293,12 @@ def closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mf
         q[i + 2] = y[i]
         qd[i + 2] = y[m_u + i]
     base_acc = t_ref[4:6]
-    nu = np.empty(n_j)
-    for j in range(n_j):
-        ti = th_idx[j]
-        nu[j] = t_ref[6 + 2 * n_j + j] - lam1 * (qd[ti] - t_ref[6 + n_j + j]) \
-            - lam2 * (q[ti] - t_ref[6 + j])
     dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
                     mass, bias, jac, ee)
-    if matched:
-        tau = feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd)
+    if law.kind == FEEDBACK_LINEARIZATION and law.matched:
+        tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j), th_idx, fl_all, qdd)
     else:
-        mass_c = np.empty_like(mass)
-        bias_c = np.empty_like(bias)
-        jac_c = np.empty_like(jac)
-        ee_c = np.empty_like(ee)
-        dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx,
-                        ctrl_payload, mass_c, bias_c, jac_c, ee_c)
-        tau = feedback_linearization(mass_c, bias_c, base_acc, nu, th_idx, fl_all, qdd)
+        tau = control_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all)
         plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd)
     dy = np.empty(2 * m_u)
     for i in range(m_u):
@@ -201,45 +311,29 @@ def closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mf
 MODES = {"closed_loop": 0, "rigid_feedforward": 1, "fe_feedforward": 2}
 
 
-@njit(cache=True)
-def rigid_feedforward(t_ref, ctrl_payload, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx,
-                      mass, bias, jac, ee, q, qd):
+@njit(cache=True, error_model="numpy")
+def rigid_feedforward(t_ref, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n):
     """Open-loop torque of rigid-link inverse dynamics of the desired motion (the paper's ref. [9] approach).
 
-    The finite-element model with δ = δ̇ = δ̈ = 0 is exactly a rigid arm with the same distributed mass,
-    so τ = M_θθ θ̈_d + M_θb ẍ_b + h_θ evaluated on the reference, carrying ``ctrl_payload``.
+    τ = M_θθ θ̈_d + M_θb ẍ_b + h_θ evaluated on the reference, carrying ``law.payload``
+    (:func:`rigid_inverse_dynamics`).
     """
-    n = q.shape[0]
     n_j = th_idx.shape[0]
-    for i in range(n):
-        q[i] = 0.0
-        qd[i] = 0.0
-    q[0], q[1], qd[0], qd[1] = t_ref[0], t_ref[1], t_ref[2], t_ref[3]
-    for j in range(n_j):
-        q[th_idx[j]] = t_ref[6 + j]
-        qd[th_idx[j]] = t_ref[6 + n_j + j]
-    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, ctrl_payload,
-                    mass, bias, jac, ee)
-    tau = np.empty(n_j)
-    for j in range(n_j):
-        tj = th_idx[j]
-        acc = bias[tj] + mass[tj, 0] * t_ref[4] + mass[tj, 1] * t_ref[5]
-        for k in range(n_j):
-            acc += mass[tj, th_idx[k]] * t_ref[6 + 2 * n_j + k]
-        tau[j] = acc
-    return tau
+    return rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], t_ref[6:6 + n_j],
+                                  t_ref[6 + n_j:6 + 2 * n_j], t_ref[6 + 2 * n_j:6 + 3 * n_j], scal, a, b, mff, kff,
+                                  cff, tip, slope, nf, th_idx, fl_idx, n)
 
 
-@njit(cache=True)
-def system_step(mode, t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip, slope,
-                nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias, jac, ee):
+@njit(cache=True, error_model="numpy")
+def system_step(mode, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
+                q, qd, qdd, mass, bias, jac, ee):
     """State derivative of the arm under one of the torque sources of :data:`MODES`.
 
-    * 0, closed loop: :func:`closed_loop_step` (eqs. 9–10).
+    * 0, closed loop: :func:`closed_loop_step` under ``law``.
     * 1, rigid feed-forward: τ(t) from :func:`rigid_feedforward`, no feedback.
     * 2, finite-element feed-forward: the state is [y_nominal, y_plant]; a nominal arm carrying
-      ``ctrl_payload`` runs the closed loop (its torque is the FE inverse dynamics of the desired
-      joint motion) and that torque drives the plant open loop, with no interpolation.
+      ``law.payload`` runs the closed loop under ``law`` (feedback linearization: its torque is the
+      FE inverse dynamics of the desired joint motion) and that torque drives the plant open loop.
 
     Returns
     -------
@@ -248,19 +342,17 @@ def system_step(mode, t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, m
         Torque applied to the plant; the work arrays hold the plant's q, q̇, q̈, tip.
     """
     if mode == 0:
-        return closed_loop_step(t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip,
-                                slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias, jac, ee)
+        return closed_loop_step(t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
+                                fl_all, q, qd, qdd, mass, bias, jac, ee)
     n = q.shape[0]
     m_u = n - 2
     off = 0
     if mode == 1:
-        tau = rigid_feedforward(t_ref, ctrl_payload, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx,
-                                mass, bias, jac, ee, q, qd)
+        tau = rigid_feedforward(t_ref, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
         dy = np.empty(2 * m_u)
     else:
-        dy_nom, tau = closed_loop_step(t_ref, y[: 2 * m_u], lam1, lam2, ctrl_payload, True, scal, a, b, mff,
-                                       kff, cff, tip, slope, nf, th_idx, fl_idx, ctrl_payload, fl_all, q, qd,
-                                       qdd, mass, bias, jac, ee)
+        dy_nom, tau = closed_loop_step(t_ref, y[: 2 * m_u], law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx,
+                                       fl_idx, law.payload, fl_all, q, qd, qdd, mass, bias, jac, ee)
         dy = np.empty(4 * m_u)
         dy[: 2 * m_u] = dy_nom
         off = 2 * m_u

@@ -50,7 +50,7 @@ _P = np.array([
 STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hermite5(t, t_nodes, f0, f1, f2, out):
     """Quintic Hermite interpolation of samples (f, ḟ, f̈) at ``t``.
 
@@ -103,14 +103,14 @@ def hermite5(t, t_nodes, f0, f1, f2, out):
         out[2, j] = (a0 * e0 + a1 * e1 + a2 * e2 + c0 * e3 + c1 * e4 + c2 * e5) / (h * h)
 
 
-@njit(cache=True)
-def _work_arrays(n):
+@njit(cache=True, error_model="numpy")
+def work_arrays(n):
     """Scratch arrays of :func:`dlcc.control.closed_loop_step` for n generalized coordinates."""
     return (np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)),
             np.empty(4))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
     """Fill t_ref = [base x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at time t."""
     hermite5(t, t_nodes, f0, f1, f2, interp)
@@ -123,9 +123,9 @@ def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
             t_ref[6 + r * n_j + j] = interp[r, 2 + j]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_steps,
-              lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff, tip, slope, nf,
+              law, scal, a, b, mff, kff, cff, tip, slope, nf,
               th_idx, fl_idx, payload, fl_all, tip_state_idx, tip_limit_m, y_out):
     """Integrate the closed loop from ``t_start`` to ``t_end`` with DOPRI5.
 
@@ -163,14 +163,14 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
     n = 2 + th_idx.shape[0] + fl_all.shape[0]
     ny = y0.shape[0]
     n_j = th_idx.shape[0]
-    q, qd, qdd, mass, bias, jac, ee = _work_arrays(n)
+    q, qd, qdd, mass, bias, jac, ee = work_arrays(n)
     interp = np.empty((3, 2 + n_j))
     t_ref = np.empty(6 + 3 * n_j)
     k_st = np.empty((7, ny))
     y = y0.copy()
     t = t_start
     _reference(t, t_nodes, f0, f1, f2, interp, t_ref)
-    f, _ = system_step(mode, t_ref, y, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff, cff,
+    f, _ = system_step(mode, t_ref, y, law, scal, a, b, mff, kff, cff,
                             tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias,
                             jac, ee)
     n_rhs = 1
@@ -197,7 +197,7 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
                     acc += _A[s, r] * k_st[r, c]
                 y_tmp[c] = y[c] + h * acc
             _reference(t + _C[s] * h, t_nodes, f0, f1, f2, interp, t_ref)
-            k_st[s], _ = system_step(mode, t_ref, y_tmp, lam1, lam2, ctrl_payload, matched, scal, a, b,
+            k_st[s], _ = system_step(mode, t_ref, y_tmp, law, scal, a, b,
                                           mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
                                           fl_all, q, qd, qdd, mass, bias, jac, ee)
         for c in range(ny):
@@ -207,7 +207,7 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         _reference(t_new, t_nodes, f0, f1, f2, interp, t_ref)
-        f_new, _ = system_step(mode, t_ref, y_new, lam1, lam2, ctrl_payload, matched, scal, a, b, mff,
+        f_new, _ = system_step(mode, t_ref, y_new, law, scal, a, b, mff,
                                     kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd,
                                     qdd, mass, bias, jac, ee)
         k_st[6] = f_new
@@ -249,15 +249,15 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
-@njit(cache=True, nogil=True)
-def closed_loop_outputs(mode, states, t_ref_rows, lam1, lam2, ctrl_payload, matched, scal, a, b, mff, kff,
+@njit(cache=True, error_model="numpy", nogil=True)
+def closed_loop_outputs(mode, states, t_ref_rows, law, scal, a, b, mff, kff,
                         cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, base_mass,
                         q_out, qd_out, qdd_out, tau_out, tip_out, force_out):
     """τ, q, q̇, q̈, tip position and base force at each output sample."""
-    q, qd, qdd, mass, bias, jac, ee = _work_arrays(q_out.shape[1])
+    q, qd, qdd, mass, bias, jac, ee = work_arrays(q_out.shape[1])
     n = q_out.shape[1]
     for i in range(states.shape[0]):
-        _, tau = system_step(mode, t_ref_rows[i], states[i], lam1, lam2, ctrl_payload, matched, scal, a,
+        _, tau = system_step(mode, t_ref_rows[i], states[i], law, scal, a,
                                   b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
                                   q, qd, qdd, mass, bias, jac, ee)
         q_out[i] = q

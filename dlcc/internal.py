@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from dlcc.control import MODES, system_step
-from dlcc.integrator import _work_arrays
+from dlcc.integrator import work_arrays
 from dlcc.problem import Problem
-from dlcc.simulate import SimulationResult
+from dlcc.simulate import SimulationResult, run_law
 
 
 @dataclass(frozen=True)
@@ -52,16 +52,14 @@ class InternalDynamics:
 def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 40) -> InternalDynamics:
     """Linearize the closed loop of ``run`` in its flexural states at ``n_samples`` instants."""
     plant = problem.arm_with_payload(run.payload_kg)
-    ctrl = problem.arm_with_payload(run.controller_payload_kg).packed[-1]
-    matched = bool(np.array_equal(ctrl, plant.packed[-1]))
     n = plant.n_q
     m_u = n - 2
     fl = plant.flexural_index
     nf = len(fl)
     fl_state = np.concatenate([fl - 2, m_u + fl - 2])  # positions of (q_f, q̇_f) in y
-    work = _work_arrays(n)
-    lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
+    work = work_arrays(n)
     mode = MODES["closed_loop"] if run.control == "closed_loop" else MODES["rigid_feedforward"]
+    law = run_law(problem, plant, run.controller_payload_kg, mode)
     worst, t_worst, fmax = -np.inf, 0.0, 0.0
     for i in np.linspace(0, len(run.t_s) - 1, n_samples).astype(int):
         ref = np.concatenate([problem.base_ref[i], problem.joint_ref[i].ravel()])
@@ -72,8 +70,8 @@ def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 
             yp, ym = y.copy(), y.copy()
             yp[col] += h
             ym[col] -= h
-            dp = system_step(mode, ref, yp, lam1, lam2, ctrl, matched, *plant.packed, fl.astype(np.int64), *work)[0]
-            dm = system_step(mode, ref, ym, lam1, lam2, ctrl, matched, *plant.packed, fl.astype(np.int64), *work)[0]
+            dp = system_step(mode, ref, yp, law, *plant.packed, fl.astype(np.int64), *work)[0]
+            dm = system_step(mode, ref, ym, law, *plant.packed, fl.astype(np.int64), *work)[0]
             jac[:, k] = (dp[fl_state] - dm[fl_state]) / (2 * h)
         eig = np.linalg.eigvals(jac)
         if eig.real.max() > worst:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dlcc.control import MODES
+from dlcc.controllers import ControlLaw, control_law, feedback_linearization
 from dlcc.integrator import (
     STATUS_DIVERGED,
     STATUS_DONE,
@@ -158,11 +159,9 @@ def simulate(
     mode = MODES[control]
     plant = arm if arm is not None else problem.arm_with_payload(payload_kg)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
-    ctrl_payload = problem.arm_with_payload(ctrl_kg).packed[-1]
-    matched = bool(np.array_equal(ctrl_payload, plant.packed[-1]))
+    law = run_law(problem, plant, ctrl_kg, mode)
     fl_all = plant.flexural_index.astype(np.int64)
     n = plant.n_q
-    lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
     sim = problem.case.simulation
     n_u = 2 * (n - 2)
     copies = 2 if mode == 2 else 1  # mode 2 carries the nominal arm's state before the plant's
@@ -181,7 +180,7 @@ def simulate(
         sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= seg.t_end_s))[0]
         code, n_out, t_reached, y, evals = integrate(
             mode, y, seg.t_start_s, seg.t_end_s, t_grid[sel], seg.t_nodes_s, seg.value, seg.rate, seg.accel,
-            sim.rtol, sim.atol, MAX_STEPS, lam1, lam2, ctrl_payload, matched, *plant.packed, fl_all,
+            sim.rtol, sim.atol, MAX_STEPS, law, *plant.packed, fl_all,
             tip_idx, limits, states[sel[0]:sel[-1] + 1] if len(sel) else states[:0])
         n_rhs += evals
         filled += n_out
@@ -190,7 +189,7 @@ def simulate(
             message = _failure_message(code, y, t_reached, limits, tip_idx)
             break
     k = filled
-    outputs = _outputs(problem, plant, ctrl_payload, matched, states[:k], mode)
+    outputs = _outputs(problem, plant, law, states[:k], mode)
     return SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
         **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=control)
@@ -209,17 +208,28 @@ def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip
     return f"the simulation stopped at t = {t:.4g} s: more than {MAX_STEPS} steps"
 
 
-def _outputs(problem: Problem, plant: ArmModel, ctrl_payload: np.ndarray, matched: bool,
-             states: np.ndarray, mode: int = 0) -> dict:
+def run_law(problem: Problem, plant: ArmModel, controller_payload_kg: float, mode: int = 0) -> ControlLaw:
+    """The controller of a run: the case's, or for the FE feed-forward (mode 2) the paper's law on the nominal arm.
+
+    The nominal arm of mode 2 carries the controller's payload and is its own model, so its
+    feedback linearization is the exact FE inverse dynamics of the desired joint motion.
+    """
+    law = control_law(problem, plant, controller_payload_kg)
+    if mode == MODES["fe_feedforward"]:
+        fl = feedback_linearization.Spec()
+        law = feedback_linearization.make_law(problem, fl, plant, law.payload)._replace(matched=True)
+    return law
+
+
+def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndarray, mode: int = 0) -> dict:
     """Recompute τ, q̈, tip and base force at the output samples from the states."""
     k = len(states)
     n = plant.n_q
     n_j = plant.n_links
-    lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
     t_ref = np.concatenate([problem.base_ref[:k], problem.joint_ref[:k].reshape(k, 3 * n_j)], axis=1)
     q, qd, qdd = np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
     tau, tip, force = np.empty((k, n_j)), np.empty((k, 2)), np.empty((k, 2))
-    closed_loop_outputs(mode, states, t_ref, lam1, lam2, ctrl_payload, matched, *plant.packed,
+    closed_loop_outputs(mode, states, t_ref, law, *plant.packed,
                         plant.flexural_index.astype(np.int64), plant.base_mass_kg, q, qd, qdd, tau, tip,
                         force)
     joint_rate = qd[:, plant.theta_index]

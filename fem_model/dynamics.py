@@ -29,7 +29,7 @@ from numba import njit
 from fem_model.arm import ArmModel
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
                     mass, bias, ee_jac, ee_out):
     """Fill M, the bias b = h + C q̇ + K q, the end-effector Jacobian and position.

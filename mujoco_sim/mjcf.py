@@ -35,6 +35,8 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+import numpy as np
+
 from dlcc.case import Case, LinkSpecModel
 from fem_model.errors import DlccError
 from fem_model.modes import euler_bernoulli_frequencies_hz
@@ -177,7 +179,7 @@ def _finish(root: ET.Element, header: str) -> str:
 
 
 def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoSettings(),
-               joint_servo: tuple[float, float] | None = None) -> str:
+               joint_servo: tuple | None = None) -> str:
     """MJCF text of the case's arm carrying ``payload_kg``.
 
     Parameters
@@ -188,8 +190,9 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
         ``payload_gyration_radius_m``).
     settings : MujocoSettings
     joint_servo : (kp, kv), optional
-        Make the joint actuators servos τ = ctrl − kp θ − kv θ̇ [N·m/rad, N·m·s/rad] (with
-        ctrl = kp θ_d + kv θ̇_d: a stiff tracking loop that MuJoCo's discrete integrator treats
+        Make the joint actuators servos τ = ctrl − kp θ − kv θ̇ [N·m/rad, N·m·s/rad], one value for
+        every joint or one per joint (with ctrl = kp θ_d + kv θ̇_d: a stiff tracking loop, or a
+        controller's joint PD run by the drive, which MuJoCo's discrete integrator treats
         implicitly) instead of plain torque motors.
 
     Returns
@@ -216,7 +219,7 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
         if joint_servo is None:
             ET.SubElement(actuator, "motor", name=f"motor{i}", joint=f"joint{i}")
         else:
-            kp, kv = joint_servo
+            kp, kv = (float(np.broadcast_to(g, (n_links,))[i - 1]) for g in joint_servo)
             ET.SubElement(actuator, "general", name=f"motor{i}", joint=f"joint{i}", gainprm="1",
                           biastype="affine", biasprm=_vec(0.0, -kp, -kv))
         last = i == n_links

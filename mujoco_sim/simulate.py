@@ -5,10 +5,11 @@ Control loop (zero-order hold, period ``control_period_s``, ``timestep_s`` MuJoC
 At every control instant t_c the MuJoCo state is mapped to the analytic coordinates
 (:func:`mujoco_sim.model.analytic_state`) and
 
-* **closed loop**: the joint torques are the feedback-linearization law of eqs. 9–10 evaluated by
-  the same compiled code as the analytic simulation (:func:`dlcc.control.closed_loop_step`), with
-  the analytic model (the controller's model, carrying the controller's payload) at the measured
-  state and the reference θ_d, θ̇_d, θ̈_d, ẍ_b at t_c;
+* **closed loop**: the joint torques are the case's controller (:mod:`dlcc.controllers`: the paper's
+  feedback linearization of eqs. 9–10 by default) evaluated by the same compiled code as the
+  analytic simulation (:func:`dlcc.control.control_torque`), with the analytic model (the
+  controller's model, carrying the controller's payload) at the measured state and the reference
+  θ_d, θ̇_d, θ̈_d, ẍ_b at t_c;
 * **torque replay**: the torques of an analytic run, linearly interpolated at the middle of the
   hold interval, are applied open loop (this separates model differences from control effects);
 * **joint servo**: stiff joint servos (:data:`JOINT_SERVO`, integrated implicitly by MuJoCo) make
@@ -35,8 +36,8 @@ import time
 import mujoco
 import numpy as np
 
-from dlcc.control import closed_loop_step
-from dlcc.integrator import _work_arrays
+from dlcc.control import control_torque
+from dlcc.controllers import control_law, drive_gains
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulate import SimulationResult
 from fem_model.errors import DlccError
@@ -107,17 +108,16 @@ def simulate_mujoco(
         raise DlccError("control='torque_replay' needs torque_source, the run whose torques are replayed")
     settings = settings or settings_for(problem.case)
     arm = problem.arm_with_payload(payload_kg)
+    ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
+    law = control_law(problem, arm, ctrl_kg)
+    drive = drive_gains(law) if control == "closed_loop" else None
     servo = JOINT_SERVO if control == "joint_servo" else None
     if marm is None:
-        marm = build_mujoco_arm(problem.case, arm, payload_kg, settings, joint_servo=servo)
+        marm = build_mujoco_arm(problem.case, arm, payload_kg, settings, joint_servo=servo or drive)
     m = marm.model
     d = mujoco.MjData(m)
-    ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
-    ctrl_arm = problem.arm_with_payload(ctrl_kg)
-    ctrl_payload = ctrl_arm.packed[-1]
-    packed = ctrl_arm.packed
-    fl_all = ctrl_arm.flexural_index.astype(np.int64)
-    lam1, lam2 = problem.case.control.lambda1, problem.case.control.lambda2
+    model_arrays = arm.packed[:-1]  # the controller's model; its payload is law.payload
+    fl_all = arm.flexural_index.astype(np.int64)
 
     period = settings.control_period_s
     substeps = int(round(period / settings.timestep_s))
@@ -134,6 +134,11 @@ def simulate_mujoco(
     n_ctrl = int(np.floor(end / period + 1e-9))
     t_ctrl = np.arange(n_ctrl + 1) * period
     ref = _reference_rows(problem, t_ctrl)
+    if drive is not None:  # the drive's set-point change from t_c to the middle of each hold interval
+        nj = arm.n_links
+        mid_ref = _reference_rows(problem, np.minimum(t_ctrl + 0.5 * period, problem.duration_s))
+        drive_shift = (drive[0] * (mid_ref[:, 6:6 + nj] - ref[:, 6:6 + nj])
+                       + drive[1] * (mid_ref[:, 6 + nj:6 + 2 * nj] - ref[:, 6 + nj:6 + 2 * nj]))
     if servo is not None:  # θ_d, θ̇_d at the end of every MuJoCo step inside each hold interval
         t_fine = (np.arange(n_ctrl)[:, None] * substeps + np.arange(1, substeps + 1)[None, :]) * settings.timestep_s
         fine = _reference_rows(problem, np.minimum(t_fine.ravel(), problem.duration_s))
@@ -151,8 +156,7 @@ def simulate_mujoco(
     n = arm.n_q
     q_out, qd_out = np.zeros((n_out, n)), np.zeros((n_out, n))
     tau_out, tip_out, force_out = np.zeros((n_out, arm.n_links)), np.zeros((n_out, 2)), np.zeros((n_out, 2))
-    q, qd, qdd, mass, bias, jac, ee = _work_arrays(n)
-    y = np.zeros(2 * (n - 2))
+    q, qd = np.zeros(n), np.zeros(n)
 
     # initial state: joints on the reference, links straight and at rest, base on its path
     d.qpos[marm.base_qpos] = ref[0, 0:2]
@@ -180,11 +184,11 @@ def simulate_mujoco(
             break
         r = ref[j]
         if control == "closed_loop":
-            y[: n - 2] = q[2:]
-            y[n - 2:] = qd[2:]
-            _, tau = closed_loop_step(r, y, lam1, lam2, ctrl_payload, True, *packed, fl_all,
-                                      q.copy(), qd.copy(), qdd, mass, bias, jac, ee)
+            tau = control_torque(law, r, q, qd, *model_arrays, fl_all)
             reported = tau
+            if drive is not None:  # the drive subtracts K_p θ + K_d θ̇ at every step (see drive_gains)
+                th = arm.theta_index
+                command = tau + drive[0] * q[th] + drive[1] * qd[th] + drive_shift[j]
         elif control == "torque_replay":
             tau, reported = replay[j], replay_at[j]
         else:
@@ -211,7 +215,7 @@ def simulate_mujoco(
             break
         d.ctrl[marm.base_actuators] = f_base
         if servo is None:
-            d.ctrl[marm.joint_actuators] = tau
+            d.ctrl[marm.joint_actuators] = tau if drive is None else command
             mujoco.mj_step(m, d, substeps)
         else:
             for s in range(substeps):

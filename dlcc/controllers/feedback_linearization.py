@@ -1,0 +1,48 @@
+"""The paper's controller: partial feedback linearization of the joint angles (eqs. 7–10).
+
+τ = G_θ⁻¹ (−F_θ + ν), ν = θ̈_d − λ1 (θ̇ − θ̇_d) − λ2 (θ − θ_d), evaluated on the controller's own
+finite-element model at the measured state (all flexural coordinates included) — see
+:mod:`dlcc.control`. On its own model it makes θ ≡ θ_d exactly. It needs the full flexural state
+and an exact model: with a model coarser than the plant, or on MuJoCo, it is unstable
+(``docs/mujoco.md``, ``benchmarks/spillover.py``). It stays the default so that every shipped
+case reproduces the paper.
+
+Parameters (``[control]``, ``type = "feedback_linearization"``): ``lambda1`` [1/s] and ``lambda2``
+[1/s²] of eq. 10, default the paper's 1.1 and 0.1 (section 3-1).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from pydantic import Field
+
+from dlcc.controllers.base import ControllerSpec, tip_index
+from dlcc.controllers.law import FEEDBACK_LINEARIZATION, ControlLaw
+from fem_model.arm import ArmModel
+
+if TYPE_CHECKING:
+    from dlcc.problem import Problem
+
+NAME = "feedback_linearization"
+
+
+class Spec(ControllerSpec):
+    """Gains of eq. 10; eq. 11 is stable for λ1 > 0 and λ2 > 0."""
+
+    type: Literal["feedback_linearization"] = NAME
+    lambda1: float = Field(1.1, gt=0.0)  # [1/s]
+    lambda2: float = Field(0.1, gt=0.0)  # [1/s²]
+
+
+def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: np.ndarray) -> ControlLaw:
+    """ν gains per joint: kd = λ1, kp = λ2 (acceleration level)."""
+    n = plant.n_links
+    return ControlLaw(FEEDBACK_LINEARIZATION, np.full(n, spec.lambda2), np.full(n, spec.lambda1), np.zeros(n),
+                      tip_index(plant), controller_payload, bool(np.array_equal(controller_payload,
+                                                                                plant.packed[-1])))
+
+
+def gains(problem: Problem, spec: Spec) -> dict:
+    return {"lambda1_per_s": spec.lambda1, "lambda2_per_s2": spec.lambda2}

@@ -1,0 +1,63 @@
+"""Collocated joint PD with feed-forward of the rigid arm's inverse dynamics ("PD+").
+
+τ = τ_ff(t) − K_p (θ − θ_d) − K_d (θ̇ − θ̇_d),  τ_ff = M_θθ(θ_d) θ̈_d + M_θb ẍ_b + h_θ(θ_d, θ̇_d)|_{δ=0}
+
+The feed-forward is the rigid-link inverse dynamics of the desired motion with the payload the
+controller is told (the finite-element model at δ = 0 is exactly the rigid arm, so no flexible
+model is needed); the feedback uses only what every joint has, its encoder angle and rate.
+Sensor and actuator are collocated, so the feedback is passive from τ to θ̇: with the base at
+rest, dE/dt = θ̇ᵀτ for the flexible arm whatever its discretisation, and a PD loop can only
+remove energy (Paden & Panja, Int. J. Control 47, 1988; De Luca & Siciliano, IEEE TRA 9(4),
+1993, for flexible links). It cannot go unstable through unmodelled link modes, which is what
+makes it the controller that survives a plant other than its own model. What it does not do is
+cancel the flexible dynamics: the links ring at their own (pinned-to-clamped) frequencies, excited
+by the motion, and the joints lag θ_d by what the rigid feed-forward misses.
+
+Gains (``[control]``, ``type = "joint_pd"``): per joint K_p = J ω², K_d = 2 ζ J ω, with J the rigid
+inertia the joint sees at the path's start with the case's initial payload
+(:func:`dlcc.controllers.base.joint_inertia_kg_m2`) — gains tuned once for the nominal load, as on
+hardware — ω = 2π ``bandwidth_hz`` and ζ = ``damping_ratio`` (default 1, no overshoot). The default
+bandwidth is :data:`dlcc.controllers.base.BANDWIDTH_FRACTION` of the first locked-joint arm mode:
+a joint loop that much slower than the structure does not couple into its first mode (two-time-scale
+separation), and a faster one buys little, since the feed-forward carries the motion.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from pydantic import Field
+
+from dlcc.controllers.base import ControllerSpec, default_bandwidth_hz, joint_inertia_kg_m2, omega, tip_index
+from dlcc.controllers.law import JOINT_PD, ControlLaw
+from fem_model.arm import ArmModel
+
+if TYPE_CHECKING:
+    from dlcc.problem import Problem
+
+NAME = "joint_pd"
+
+
+class Spec(ControllerSpec):
+    """Joint-loop bandwidth and damping ratio; the gains follow (module docstring)."""
+
+    type: Literal["joint_pd"] = NAME
+    bandwidth_hz: float | None = Field(None, gt=0.0)  # default: derived from the arm
+    damping_ratio: float = Field(1.0, gt=0.0)
+
+
+def gains(problem: Problem, spec: Spec) -> dict:
+    """K_p [N·m/rad] and K_d [N·m·s/rad] per joint, with the bandwidth they come from."""
+    f_hz = spec.bandwidth_hz if spec.bandwidth_hz is not None else default_bandwidth_hz(problem)
+    j = joint_inertia_kg_m2(problem, problem.case.dlcc.initial_payload_kg)
+    w = omega(f_hz)
+    return {"bandwidth_hz": f_hz, "damping_ratio": spec.damping_ratio,
+            "stiffness_nm_rad": (j * w * w).tolist(), "damping_nm_s_rad": (2.0 * spec.damping_ratio * j * w).tolist()}
+
+
+def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: np.ndarray) -> ControlLaw:
+    g = gains(problem, spec)
+    n = plant.n_links
+    return ControlLaw(JOINT_PD, np.array(g["stiffness_nm_rad"]), np.array(g["damping_nm_s_rad"]), np.zeros(n),
+                      tip_index(plant), controller_payload, False)
