@@ -327,3 +327,29 @@ def planar_path(spec: Any, default_duration_s: float) -> P.PlanarPath:
     if isinstance(spec, PlanarSumSpec):
         return P.PlanarSum(tuple(planar_path(t, default_duration_s) for t in spec.terms))
     raise TypeError(f"not a planar path spec: {spec!r}")
+
+
+def with_controller(case: Case, case_text: str, controller: str) -> tuple[Case, str]:
+    """The case with controller ``controller`` at its default gains in place of its ``[control]`` table.
+
+    Returns the new case and a TOML text that reproduces it (for logs and ``replay --resimulate``):
+    the original file's data with the new table, re-serialized, under a comment that says so.
+    The original text is returned unchanged when the case already uses that controller at its defaults.
+
+    Raises
+    ------
+    CaseFileError
+        If ``controller`` is not a known controller.
+    """
+    import tomli_w
+
+    if controller not in CONTROLLERS:
+        raise CaseFileError(f"unknown controller {controller!r}: choose one of {', '.join(CONTROLLERS)}")
+    spec = default_spec(controller)
+    if case.control == spec:
+        return case, case_text
+    data = tomllib.loads(case_text) if case_text else case.model_dump(exclude_none=True)
+    data["control"] = spec.model_dump(exclude_none=True)
+    text = (f"# Case {case.name!r} with its [control] table replaced by controller {controller!r} at its "
+            "default gains (--controller).\n" + tomli_w.dumps(data))
+    return parse_case(data, f"{case.name!r} with controller {controller!r}"), text

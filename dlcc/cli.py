@@ -31,6 +31,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--elements", type=int, default=None, metavar="N",
                      help="finite elements per link (overrides the case file)")
     run.add_argument("--no-exact", action="store_true", help="skip the exact capacity search")
+    _controller_option(run)
     run.add_argument("--no-plots", action="store_true", help="do not write figures")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log DIR/run.mcap")
     run.add_argument("--log-step", type=float, default=None, metavar="S",
@@ -61,6 +62,7 @@ def _parser() -> argparse.ArgumentParser:
     comp.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-compare)")
     comp.add_argument("--elements", type=int, default=None, metavar="N", help="elements per link")
     comp.add_argument("--no-exact", action="store_true", help="paper method only")
+    _controller_option(comp)
     rep = sub.add_parser(
         "report", help="regenerate the reproduction report of the paper's three case studies",
         description="Run cases 1-3 closed and open loop with sensitivity sweeps (damping ratio, elbow branch, "
@@ -94,6 +96,7 @@ def _parser() -> argparse.ArgumentParser:
                        help="run on an existing Dask cluster, e.g. tcp://host:8786")
     sweep.add_argument("--resume", action="store_true", help="keep DIR/sweep.csv and compute the missing designs")
     sweep.add_argument("--no-exact", action="store_true", help="paper method only")
+    _controller_option(sweep)
     sweep.add_argument("--no-plots", action="store_true", help="do not write figures")
     val = sub.add_parser(
         "validate", help="cross-check the analytic model against MuJoCo (flex rods, slider base)",
@@ -109,6 +112,7 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--elements", type=int, default=4, metavar="N",
                      help="analytic elements per link (default 4, converged)")
     val.add_argument("--no-exact", action="store_true", help="skip the exact capacity searches")
+    _controller_option(val)
     val.add_argument("--no-mujoco-dlcc", action="store_true", help="do not run the DLCC procedure on MuJoCo")
     val.add_argument("--no-plots", action="store_true", help="do not write figures")
     val.add_argument("--no-log", action="store_true", help="do not write the MCAP run logs")
@@ -125,7 +129,22 @@ def _parser() -> argparse.ArgumentParser:
     modes.add_argument("case", nargs="?", default=DEFAULT_CASE, help="case file or shipped case name")
     modes.add_argument("--elements", type=int, default=None, metavar="N", help="elements per link")
     modes.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ctl = sub.add_parser(
+        "controllers", help="list the controllers, their parameters and the gains they derive for a case",
+        description="List every controller a case's [control] table can select with type = NAME (or --controller "
+                    "NAME on run, compare, validate and sweep), its parameters with their defaults, and the gains "
+                    "it derives for CASE.")
+    ctl.add_argument("case", nargs="?", default=DEFAULT_CASE, help="case whose derived gains are shown")
+    ctl.add_argument("--json", action="store_true", help="print JSON (a list of objects with name and parameters)")
     return p
+
+
+def _controller_option(parser: argparse.ArgumentParser) -> None:
+    from dlcc.controllers import BY_NAME
+
+    parser.add_argument("--controller", choices=list(BY_NAME), default=None, metavar="NAME",
+                        help="run under this controller with its default gains instead of the case's [control] "
+                             f"table ({', '.join(BY_NAME)}; see `dlcc controllers`)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -145,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
             return _validate(args)
         if args.command == "mjcf":
             return _mjcf(args)
+        if args.command == "controllers":
+            return _controllers(args)
         if args.command == "report":
             from dlcc.reproduce import build_report
 
@@ -164,14 +185,13 @@ def main(argv: list[str] | None = None) -> int:
 def _validate(args: argparse.Namespace) -> int:
     import json
 
-    from dlcc.case import load_case
     from dlcc.runlog import RunLog
     from mujoco_sim import settings_for
     from mujoco_sim.mjcf import build_mjcf
     from mujoco_sim.validate import plot_validation, run_validation, summary_table
 
     t0 = time.perf_counter()
-    case, text = load_case(args.case)
+    case, text = _load_case(args.case, args.controller)
     if args.segments is not None and not 3 <= args.segments <= 200:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
     settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep)
@@ -240,14 +260,44 @@ def _mjcf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load(case: str, elements: int | None):
-    from dlcc.case import load_case
+def _load_case(case: str, controller: str | None = None):
+    """The case and its text, with ``--controller`` applied."""
+    from dlcc.case import load_case, with_controller
+
+    c, text = load_case(case)
+    return with_controller(c, text, controller) if controller else (c, text)
+
+
+def _load(case: str, elements: int | None, controller: str | None = None):
     from dlcc.problem import build_problem
 
     if elements is not None and not 1 <= elements <= 64:
         raise DlccError(f"--elements must be between 1 and 64, got {elements}")
-    c, text = load_case(case)
+    c, text = _load_case(case, controller)
     return build_problem(c, text, n_elements=elements)
+
+
+def _controllers(args: argparse.Namespace) -> int:
+    from dlcc.controllers import describe
+
+    problem = _load(args.case, None)
+    rows = describe(problem)
+    if args.json:
+        print(json.dumps(rows, indent=2, default=float))
+        return 0
+    for r in rows:
+        print(f"{r['name']}{' (default)' if r['default'] else ''}: {r['summary']}")
+        for k, v in r["parameters"].items():
+            print(f"    {k} = {v['default']!r}")
+        gains = ", ".join(f"{k} = {_fmt_gain(v)}" for k, v in r["gains"].items())
+        print(f"    gains for {problem.name}: {gains}")
+    return 0
+
+
+def _fmt_gain(v) -> str:
+    if isinstance(v, list):
+        return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -257,7 +307,7 @@ def _run(args: argparse.Namespace) -> int:
     from dlcc.study import run_study
 
     t0 = time.perf_counter()
-    problem = _load(args.case, args.elements)
+    problem = _load(args.case, args.elements, args.controller)
     out = args.out or Path("out") / problem.name
     bar = tqdm(desc=f"{problem.name}: simulations", unit="sim", delay=1.0, leave=False,
                disable=None)
@@ -358,7 +408,7 @@ def _export(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     from dlcc.compare import compare, compare_table, write_compare
 
-    problem = _load(args.case, args.elements)
+    problem = _load(args.case, args.elements, args.controller)
     out = args.out or Path("out") / f"{problem.name}-compare"
     result, closed, opened = compare(problem, exact=not args.no_exact)
     files = write_compare(result, closed, opened, out)
@@ -373,11 +423,14 @@ def _sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from dlcc.case import parse_case, resolve_case_path
+    from dlcc.controllers import default_spec
     from dlcc.sweep import designs, parse_vary, plot_sweep, read_table, run_sweep
 
     path = resolve_case_path(args.case)
     base = tomllib.loads(path.read_text())
     name = parse_case(base, repr(str(path))).name
+    if args.controller:
+        base["control"] = default_spec(args.controller).model_dump(exclude_none=True)
     fields = [parse_vary(v) for v in args.vary]
     out = args.out or Path("out") / f"{name}-sweep"
     table = out / "sweep.csv"

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dlcc.controllers.law import FEEDBACK_LINEARIZATION, JOINT_PD
+from dlcc.controllers.law import COMPOSITE, FEEDBACK_LINEARIZATION
 from fem_model.dynamics import dynamics_kernel
 
 
@@ -209,18 +209,14 @@ def measured_state_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slo
     for j in range(n_j):
         theta[j] = q[th_idx[j]]
         theta_d[j] = qd[th_idx[j]]
-    if law.kind == JOINT_PD:  # feed-forward on the reference, joint PD
-        tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, scal, a,
-                                     b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
-        for j in range(n_j):
-            tau[j] -= law.kp[j] * (theta[j] - th_ref[j]) + law.kd[j] * (theta_d[j] - thd_ref[j])
-        return tau
-    # composite: rigid dynamics compensated at the measured joints, joint PD, damping of the tip-deflection rates
-    tau = rigid_inverse_dynamics(law, q[0:2], qd[0:2], t_ref[4:6], theta, theta_d, thdd_ref, scal, a, b, mff, kff,
-                                 cff, tip, slope, nf, th_idx, fl_idx, n)
+    # both laws: rigid inverse dynamics of the desired motion, joint PD; the composite law adds the
+    # damping of the tip-deflection rates (its fast subsystem)
+    tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, scal, a, b,
+                                 mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
     for j in range(n_j):
-        tau[j] += law.kf[j] * qd[law.tip_index[j]] - law.kp[j] * (theta[j] - th_ref[j]) \
-            - law.kd[j] * (theta_d[j] - thd_ref[j])
+        tau[j] -= law.kp[j] * (theta[j] - th_ref[j]) + law.kd[j] * (theta_d[j] - thd_ref[j])
+        if law.kind == COMPOSITE:
+            tau[j] += law.kf[j] * qd[law.tip_index[j]]
     return tau
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dlcc.controllers import module_of
 from dlcc.study import StudyResult
 
 #: Values the paper reports for its three case studies (closed loop).
@@ -40,6 +41,7 @@ def result_dict(study: StudyResult) -> dict:
     out = {
         "case": p.name,
         "status": study.status,
+        "controller": controller_dict(p),
         "n_elements": [s.n_elements for s in p.arm.links],
         "initial_payload_kg": c.initial_payload_kg,
         "accuracy_bound_m": p.case.dlcc.accuracy_bound_m,
@@ -102,11 +104,18 @@ def _binding_text(b: dict | None) -> str:
     return f"{b['constraint']} ({where}) at t = {b['time_s']:.3f} s"
 
 
+def controller_dict(problem) -> dict:
+    """The controller of a problem's closed loop: its name and the gains it uses."""
+    spec = problem.case.control
+    return {"name": spec.type, "gains": module_of(spec.type).gains(problem, spec)}
+
+
 def summary_table(res: dict) -> str:
     """A human-readable summary of ``result_dict``."""
     rows = [
         ("case", res["case"]),
         ("status", res["status"]),
+        ("controller", res["controller"]["name"]),
         ("elements per link", ", ".join(map(str, res["n_elements"]))),
         ("initial payload m_e", f"{res['initial_payload_kg']:.3f} kg"),
         ("load coefficient C", f"{_num(res['load_coefficient'])}"),

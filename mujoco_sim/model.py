@@ -168,3 +168,12 @@ def analytic_state(marm: MujocoArm, arm: ArmModel, qpos: np.ndarray, qvel: np.nd
         sl = arm.link_flex_slice(i)
         q[sl] = la.fit @ data
         qd[sl] = la.fit @ rate
+
+
+def tip_deflection_rates(marm: MujocoArm, qvel: np.ndarray) -> np.ndarray:
+    """Rate of each link's tip deflection from its clamped tangent [m/s], as a tip sensor reads it, shape (N,).
+
+    The tip body's lateral slide in the link frame, not the least-squares fit of :func:`analytic_state`
+    (which mixes the whole rod's shape into the controller model's tip coordinate).
+    """
+    return np.array([qvel[la.tip_dof[1]] for la in marm.links])

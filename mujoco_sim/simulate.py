@@ -42,7 +42,7 @@ from dlcc.problem import Problem, sample_reference
 from dlcc.simulate import SimulationResult
 from fem_model.errors import DlccError
 from mujoco_sim.mjcf import MujocoSettings
-from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm
+from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm, tip_deflection_rates
 
 #: Natural frequency of the base drive's tracking loop [rad/s].
 BASE_DRIVE_OMEGA = 2 * np.pi * 50.0
@@ -184,6 +184,8 @@ def simulate_mujoco(
             break
         r = ref[j]
         if control == "closed_loop":
+            if drive is not None:  # laws that read a tip sensor get the tip body's own rate
+                qd[law.tip_index] = tip_deflection_rates(marm, d.qvel)
             tau = control_torque(law, r, q, qd, *model_arrays, fl_all)
             reported = tau
             if drive is not None:  # the drive subtracts K_p θ + K_d θ̇ at every step (see drive_gains)

@@ -11,7 +11,8 @@ For one case, :func:`run_validation`
    * ``joint_servo``: stiff joint servos along θ_d, the *ideal* closed loop, which is what eq. 9
      achieves exactly on its own model (θ ≡ θ_d); torques measured from MuJoCo;
    * ``torque_replay``: the analytic closed-loop torques applied open loop;
-   * ``closed_loop``: the paper's controller (eqs. 9–10, analytic model) on the measured MuJoCo state;
+   * ``closed_loop``: the case's controller (:mod:`dlcc.controllers`; by default the paper's, eqs. 9–10,
+     with the analytic model) on the measured MuJoCo state;
 4. runs the DLCC procedure (paper method and exact search) on MuJoCo with ``joint_servo`` and
    ``closed_loop``. (With ``torque_replay`` the torques would be the analytic ones by construction.)
 
@@ -34,6 +35,7 @@ import numpy as np
 
 from dlcc.case import Case
 from dlcc.problem import Problem, build_problem
+from dlcc.report import controller_dict
 from dlcc.simulate import SimulationResult, simulate
 from dlcc.study import StudyResult, run_study
 from fem_model.errors import DlccError
@@ -113,6 +115,7 @@ class ValidationResult:
         s = self.settings
         return {
             "case": self.case.name,
+            "controller": controller_dict(self.problem),
             "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
             "mujoco": {"segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
                        "control_period_s": s.control_period_s, "integrator": "discrete (Newton)",
@@ -280,7 +283,7 @@ def plot_validation(v: ValidationResult, out: Path) -> list[Path]:
         fig, axes = plt.subplots(2 + arm.n_links, 2, figsize=(11, 3 + 2.2 * arm.n_links), sharex=True)
         runs = (("analytic, closed loop", a, "k-"), ("MuJoCo, joint servo (ideal closed loop)", sv.mujoco, "C2-"),
                 ("MuJoCo, analytic torques replayed", rp.mujoco, "C0--"),
-                ("MuJoCo, paper's controller", cl.mujoco, "C3:"))
+                (f"MuJoCo, {v.case.control.type}", cl.mujoco, "C3:"))
         for name, r, style in runs:
             axes[0, 0].plot(r.t_s, r.deviation_norm_m * 1e3, style, label=name, lw=1)
             axes[0, 1].plot(r.t_s, r.deviation_m[:, 1] * 1e3, style, lw=1)

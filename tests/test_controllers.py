@@ -1,0 +1,148 @@
+"""Controllers other than the paper's: interface, robustness on a finer plant and a wrong payload, MuJoCo.
+
+Tolerances and why:
+* a finer plant (4 elements per link) under a controller designed on the 1-element problem: the
+  rigid-model controllers need no flexible model, so the first arm modes (which set the deviation)
+  converge to < 1 % between 1 and 4 elements (``dlcc modes``) and the peak deviation may move by
+  that much plus the third mode's 17 % stiffness error at 1 element weighted by its small share:
+  5 % is allowed;
+* MuJoCo against the analytic closed loop under the same controller: the targets of issue 12
+  (deviation NRMSE ≤ 0.10, peak within 5 %), as for the ideal closed loop in ``test_mujoco.py``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from dlcc.case import parse_case
+from dlcc.cli import main
+from dlcc.controllers import BY_NAME, describe
+from dlcc.problem import build_problem
+from dlcc.simulate import simulate
+from fem_model.errors import CaseFileError
+from tests.conftest import case_dict
+
+NEW = ("joint_pd", "composite")
+
+
+def _problem(controller: str, name: str = "case1", duration_s: float = 0.5, n_elements: int | None = None,
+             **control):
+    data = copy.deepcopy(case_dict(name))
+    data["path"]["duration_s"] = duration_s
+    data["control"] = {"type": controller, **control}
+    return build_problem(parse_case(data), n_elements=n_elements)
+
+
+def _joint_error(problem, run, theta_index=None) -> float:
+    k = len(run.t_s)
+    th = problem.arm.theta_index if theta_index is None else theta_index
+    return float(np.abs(run.q[:, th] - problem.joint_ref[:k, 0]).max())
+
+
+def test_control_table_selects_the_controller_and_defaults_to_the_paper():
+    data = case_dict("case1")
+    assert parse_case(data).control.type == "feedback_linearization"
+    del data["control"]
+    spec = parse_case(data).control
+    assert (spec.type, spec.lambda1, spec.lambda2) == ("feedback_linearization", 1.1, 0.1)
+    data["control"] = {"type": "joint_pd", "bandwidth_hz": -1.0}
+    with pytest.raises(CaseFileError, match=r"control\.bandwidth_hz"):
+        parse_case(data)
+    data["control"] = {"type": "pid"}
+    with pytest.raises(CaseFileError, match="control.type must be one of"):
+        parse_case(data)
+
+
+def test_default_gains_follow_the_arm():
+    """Joint PD gains K_p = J ω², K_d = 2 ζ J ω with ω a quarter of the first locked-joint mode."""
+    from dlcc.controllers.base import first_arm_mode_hz, joint_inertia_kg_m2
+
+    p = _problem("joint_pd")
+    g = BY_NAME["joint_pd"].gains(p, p.case.control)
+    f1 = first_arm_mode_hz(p, p.case.dlcc.initial_payload_kg)
+    assert 9.0 < f1 < 11.0  # case 1's first arm mode, 9.9 Hz (README)
+    assert g["bandwidth_hz"] == pytest.approx(0.25 * f1)
+    j = joint_inertia_kg_m2(p, 0.5)
+    w = 2 * np.pi * g["bandwidth_hz"]
+    np.testing.assert_allclose(g["stiffness_nm_rad"], j * w * w)
+    np.testing.assert_allclose(g["damping_nm_s_rad"], 2 * j * w)
+    # the rigid inertia about joint 2 of a 0.96 kg, 1.2 m rod with 0.5 kg at its tip
+    assert j[1] == pytest.approx(0.96 * 1.2**2 / 3 + 0.5 * 1.2**2, rel=1e-12)
+
+
+@pytest.mark.parametrize("controller", NEW)
+def test_controller_is_bounded_on_a_finer_plant(controller):
+    """4-element plant, controller from the 1-element problem: bounded, joints near θ_d, deviation converged."""
+    coarse = _problem(controller, n_elements=1)
+    fine = build_problem(coarse.case, n_elements=4)
+    ref = simulate(coarse, 0.5)
+    run = simulate(coarse, 0.5, arm=fine.arm_with_payload(0.5))
+    assert ref.completed and run.completed, run.message
+    assert _joint_error(coarse, run, fine.arm.theta_index) < 5e-3  # rad: the joint loop holds θ_d (bandwidth 2.5 Hz)
+    assert run.peak_deviation_m < coarse.case.dlcc.accuracy_bound_m
+    assert run.peak_deviation_m == pytest.approx(ref.peak_deviation_m, rel=0.05)
+
+
+@pytest.mark.parametrize("controller", NEW)
+@pytest.mark.parametrize("factor", [0.8, 1.2])
+def test_controller_is_bounded_with_a_wrong_payload(controller, factor):
+    """±20 % payload error in the feed-forward, at the case's initial load: bounded, joints within 2°.
+
+    The feedback is soft by design (2.5 Hz), so the feed-forward carries the motion and a wrong
+    payload shows in the tip deviation; bounded here means at most twice the deviation with the
+    right payload (measured effects are in docs/controllers.md).
+    """
+    p = _problem(controller, n_elements=1)
+    right = simulate(p, 0.5)
+    wrong = simulate(p, 0.5, controller_payload_kg=factor * 0.5)
+    assert wrong.completed, wrong.message
+    assert _joint_error(p, wrong) < np.radians(2.0)
+    assert wrong.peak_deviation_m < 2.0 * right.peak_deviation_m
+
+
+def test_the_paper_controller_is_still_exact_on_its_own_model():
+    p = _problem("feedback_linearization", n_elements=1)
+    run = simulate(p, 0.5)
+    assert run.completed and _joint_error(p, run) < 1e-9
+
+
+@pytest.mark.parametrize("controller", NEW)
+def test_controller_on_mujoco_agrees_with_the_analytic_closed_loop(controller):
+    """The same law on MuJoCo's measured state (control every 0.5 ms, joint PD in the drive), 0.5 s of case 1."""
+    from mujoco_sim.simulate import simulate_mujoco
+    from mujoco_sim.validate import Comparison
+
+    p = _problem(controller, n_elements=1)
+    a = simulate(p, 0.5)
+    r = simulate_mujoco(p, 0.5)
+    assert r.completed, r.message
+    m = Comparison("initial_load", 0.5, a, r).metrics()
+    assert m["deviation_nrmse"] < 0.10
+    assert abs(m["peak_deviation_rel"]) < 0.05
+    assert max(m["torque_nrmse"]) < 0.10
+
+
+def test_controllers_command_lists_every_controller(capsys):
+    assert main(["controllers", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in rows] == list(BY_NAME)
+    assert all("parameters" in r and "gains" in r for r in rows)
+    assert rows == json.loads(json.dumps(describe(_problem("joint_pd", duration_s=2.0)), default=float))
+
+
+def test_run_with_controller_option_records_it(tmp_path, capsys):
+    out = tmp_path / "pd"
+    code = main(["run", "case1", "--controller", "joint_pd", "--no-exact", "--no-plots", "--no-log",
+                 "--out", str(out)])
+    assert code == 0
+    res = json.loads((out / "result.json").read_text())
+    assert res["controller"]["name"] == "joint_pd"
+    assert res["controller"]["gains"]["stiffness_nm_rad"][0] > 0
+    assert res["dlcc_kg"] > 0
+    with pytest.raises(SystemExit) as err:
+        main(["run", "--controller", "nope"])
+    assert err.value.code == 2
