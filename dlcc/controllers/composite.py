@@ -37,7 +37,7 @@ from pydantic import Field
 from scipy.linalg import eigh
 
 from dlcc.controllers import joint_pd
-from dlcc.controllers.base import ControllerSpec, rigid_configuration, tip_index
+from dlcc.controllers.base import rigid_configuration, tip_index
 from dlcc.controllers.law import COMPOSITE, ControlLaw
 from fem_model.arm import ArmModel
 from fem_model.dynamics import mass_matrix
@@ -48,12 +48,10 @@ if TYPE_CHECKING:
 NAME = "composite"
 
 
-class Spec(ControllerSpec):
-    """Slow joint-loop bandwidth and damping, and the damping ratio asked of each link's first mode."""
+class Spec(joint_pd.Spec):
+    """The joint PD's bandwidth and damping, and the damping ratio asked of each link's first mode."""
 
     type: Literal["composite"] = NAME
-    bandwidth_hz: float | None = Field(None, gt=0.0)  # default: derived from the arm
-    damping_ratio: float = Field(1.0, gt=0.0)
     flexural_damping_ratio: float = Field(0.2, ge=0.0, lt=1.0)
 
 
@@ -76,8 +74,7 @@ def flexural_rate_gain(problem: Problem, damping_ratio: float) -> np.ndarray:
 
 def gains(problem: Problem, spec: Spec) -> dict:
     """Joint PD gains (as :func:`dlcc.controllers.joint_pd.gains`) and k_f per joint [N·s]."""
-    pd = joint_pd.gains(problem, joint_pd.Spec(bandwidth_hz=spec.bandwidth_hz, damping_ratio=spec.damping_ratio))
-    return {**pd, "flexural_damping_ratio": spec.flexural_damping_ratio,
+    return {**joint_pd.gains(problem, spec), "flexural_damping_ratio": spec.flexural_damping_ratio,
             "flexural_rate_gain_n_s": flexural_rate_gain(problem, spec.flexural_damping_ratio).tolist()}
 
 
