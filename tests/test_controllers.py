@@ -136,13 +136,17 @@ def test_controllers_command_lists_every_controller(capsys):
 
 def test_run_with_controller_option_records_it(tmp_path, capsys):
     out = tmp_path / "pd"
-    code = main(["run", "case1", "--controller", "joint_pd", "--no-exact", "--no-plots", "--no-log",
-                 "--out", str(out)])
+    code = main(["run", "case1", "--controller", "joint_pd", "--no-exact", "--no-plots", "--out", str(out)])
     assert code == 0
     res = json.loads((out / "result.json").read_text())
     assert res["controller"]["name"] == "joint_pd"
     assert res["controller"]["gains"]["stiffness_nm_rad"][0] > 0
     assert res["dlcc_kg"] > 0
+    # the log embeds the case with the replaced [control] table: resimulation reproduces every run
+    from dlcc.replay import read_log, resimulate
+
+    diffs = resimulate(read_log(out / "run.mcap"))
+    assert diffs and all(d["theta_rad"] == 0.0 and d["torque_nm"] == 0.0 for d in diffs.values())
     with pytest.raises(SystemExit) as err:
         main(["run", "--controller", "nope"])
     assert err.value.code == 2
