@@ -333,7 +333,8 @@ def with_controller(case: Case, case_text: str, controller: str) -> tuple[Case, 
     """The case with controller ``controller`` at its default gains in place of its ``[control]`` table.
 
     Returns the new case and a TOML text that reproduces it (for logs and ``replay --resimulate``):
-    the original file's data with the new table, re-serialized, under a comment that says so.
+    the original file's data (or the case's, if the text is not this case) with the new table,
+    re-serialized, under a comment that says so.
     The original text is returned unchanged when the case already uses that controller at its defaults.
 
     Raises
@@ -348,7 +349,9 @@ def with_controller(case: Case, case_text: str, controller: str) -> tuple[Case, 
     spec = default_spec(controller)
     if case.control == spec:
         return case, case_text
-    data = tomllib.loads(case_text) if case_text else case.model_dump(exclude_none=True)
+    data = tomllib.loads(case_text) if case_text else None
+    if data is None or parse_case(data) != case:  # the text is not this case (e.g. a changed duration)
+        data = case.model_dump(mode="json", exclude_none=True)
     data["control"] = spec.model_dump(exclude_none=True)
     text = (f"# Case {case.name!r} with its [control] table replaced by controller {controller!r} at its "
             "default gains (--controller).\n" + tomli_w.dumps(data))

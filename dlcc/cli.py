@@ -75,6 +75,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="override every case's duration (for quick checks only)")
     rep.add_argument("--no-reading-search", action="store_true",
                      help="skip the search over the paper's open readings (most of the report's ~10 min)")
+    rep.add_argument("--no-controllers", action="store_true",
+                     help="skip the section on the other controllers (analytic and MuJoCo)")
     sweep = sub.add_parser(
         "sweep", help="DLCC over a grid of case-file variations (local processes or a Dask cluster)",
         description="Evaluate the DLCC (paper method and exact) for every combination of the --vary values, "
@@ -170,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             from dlcc.reproduce import build_report
 
             path = build_report(args.out, tuple(args.cases), args.workers, args.duration,
-                                reading_search=not args.no_reading_search)
+                                reading_search=not args.no_reading_search, controllers=not args.no_controllers)
             print(f"wrote {path}")
             return 0
         return _modes(args)

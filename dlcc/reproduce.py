@@ -107,10 +107,13 @@ def _load(name: str, duration_override_s: float | None) -> tuple[Case, str, dict
 
 
 def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "case3"), workers: int | None = None,
-                 duration_override_s: float | None = None, reading_search: bool = True) -> Path:
+                 duration_override_s: float | None = None, reading_search: bool = True,
+                 controllers: bool = True) -> Path:
     """Run everything and write ``out_dir/reproduction.md``; figures go to ``out_dir/figures/<case>/``.
 
-    ``reading_search=False`` leaves out the search over the paper's open readings (:mod:`dlcc.readings`).
+    ``reading_search=False`` leaves out the search over the paper's open readings (:mod:`dlcc.readings`);
+    ``controllers=False`` the section on the other controllers, analytic and on MuJoCo
+    (:mod:`mujoco_sim.controller_study`).
     """
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -124,7 +127,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
            "torques replayed on that model (`control=\"fe_feedforward\"`) reproduce the closed loop exactly "
            "(tested), so they cannot show a closed/open difference. The rigid feed-forward is the open loop whose "
            "model ignores the flexibility: what feedback adds over it is what the comparison below measures.", ""]
-    verdicts, searches = [], []
+    verdicts, searches, open_exact, controller_rows = [], [], {}, []
     for name in cases:
         case, text, data = _load(name, duration_override_s)
         problem = build_problem(case, text)
@@ -178,6 +181,11 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             searches.append((search, data))
             md += readings_markdown(search)
         verdicts.append(_verdict(name, c, o))
+        open_exact[name] = o["exact_dlcc_kg"]
+        if controllers:
+            from mujoco_sim.controller_study import controller_study
+
+            controller_rows += controller_study(case, text)
     md += ["## Does the paper's conclusion hold here?", "",
            "The paper: closed-loop control raises the DLCC when accuracy binds (case 3, +43 %) and leaves it "
            "unchanged when torque binds (case 2). In this reproduction (exact DLCC, closed loop over open loop):", ""]
@@ -192,6 +200,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
            *(_readings_summary([search for search, _ in searches]) if searches else []),
            *_mismatch_section(cases, duration_override_s),
+           *(_controllers_section(controller_rows, open_exact) if controllers else []),
            *_figure_index(out_dir, cases),
            "## What the MuJoCo cross-check adds", "",
            "The closed-loop DLCC above is the arm with its joints exactly on θ_d: eq. 9 cancels the model's own "
@@ -304,6 +313,29 @@ def _figure_index(out_dir: Path, cases: tuple[str, ...]) -> list[str]:
         if case in cases:
             md.append(f"| {fig} | {case} | " + ", ".join(f"`figures/{case}/{f.strip()}`" for f in files.split(","))
                       + f" | {what} |")
+    return md + [""]
+
+
+def _controllers_section(rows: list, open_exact: dict) -> list[str]:
+    """The DLCC under controllers that work on a plant other than their own model (docs/controllers.md)."""
+    from mujoco_sim.controller_study import controller_markdown
+
+    md = ["## Controllers that work on a real plant", "",
+          "The paper's law cancels the joint dynamics through the full finite-element model; `joint_pd` (rigid "
+          "feed-forward + collocated joint PD) and `composite` (the same + damping of the link tip-deflection rates) "
+          "need no flexible model (`dlcc controllers`, [controllers.md](controllers.md)). Each case below is run "
+          "under each controller at its default gains, analytic and on MuJoCo.", ""]
+    md += controller_markdown(rows, open_loop_exact_kg=open_exact)
+    for case in dict.fromkeys(r.case for r in rows):
+        mine = {r.controller: r for r in rows if r.case == case}
+        paper, pd = mine.get("feedback_linearization"), mine.get("joint_pd")
+        if paper and pd and paper.analytic_dlcc.exact_dlcc_kg and pd.analytic_dlcc.exact_dlcc_kg:
+            opened = open_exact.get(case)
+            claim = "" if not opened else (
+                f"; against the open loop's {opened:.3f} kg the closed loop under `joint_pd` carries "
+                f"{pd.analytic_dlcc.exact_dlcc_kg / opened:.2f}× as much")
+            md.append(f"- {case}: exact DLCC {pd.analytic_dlcc.exact_dlcc_kg:.3f} kg under `joint_pd` against "
+                      f"{paper.analytic_dlcc.exact_dlcc_kg:.3f} kg under the paper's law{claim}.")
     return md + [""]
 
 

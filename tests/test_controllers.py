@@ -150,3 +150,25 @@ def test_run_with_controller_option_records_it(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
         main(["run", "--controller", "nope"])
     assert err.value.code == 2
+
+
+def test_controller_study_tables():
+    """The report's section on a shortened case 1: every controller, the paper's law failing on MuJoCo."""
+    from dlcc.case import load_case
+    from mujoco_sim.controller_study import controller_markdown, controller_study
+
+    case, text = load_case("case1")
+    short = case.model_copy(update={"path": case.path.model_copy(update={"duration_s": 0.3})})
+    rows = controller_study(short, text, plant_elements=2, mujoco_dlcc=False, exact=False)
+    by = {r.controller: r for r in rows}
+    assert list(by) == list(BY_NAME)
+    assert by["feedback_linearization"].mujoco["mujoco_status"] == "diverged"
+    assert by["feedback_linearization"].finer_plant is None
+    for name in NEW:
+        r = by[name]
+        assert r.finer_plant.status == "completed" and r.mujoco["mujoco_status"] == "completed"
+        assert r.mujoco["deviation_nrmse"] < 0.10 and abs(r.mujoco["peak_deviation_rel"]) < 0.05
+        assert r.analytic_dlcc.dlcc_kg > 0
+    md = "\n".join(controller_markdown(rows, 2, {"case1": 1.0}))
+    assert md.count("| case1 |") == 2 * len(BY_NAME)  # a robustness row and a DLCC row per controller
+    assert "closed / open" in md and "| diverged: " in md

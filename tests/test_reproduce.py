@@ -8,7 +8,7 @@ from dlcc.reproduce import build_report
 def test_report_on_a_reduced_case(tmp_path):
     import re
 
-    path = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3)
+    path = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, controllers=False)
     text = path.read_text()
     assert "| exact DLCC (simulation, ±1e-3 kg) |" in text and "modal damping ratio" in text
     assert "- case1: torque binds" in text or "- case1: accuracy binds" in text or "not testable" in text
@@ -193,5 +193,6 @@ def test_claim_verdict_thresholds():
 
 
 def test_report_without_the_reading_search(tmp_path):
-    text = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, reading_search=False).read_text()
+    text = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, reading_search=False,
+                        controllers=False).read_text()
     assert "Can any reading" not in text and "## Does the paper's conclusion hold here?" in text

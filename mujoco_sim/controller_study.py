@@ -1,0 +1,178 @@
+"""Every controller on one case: robustness on the analytic model, agreement with MuJoCo, the DLCC on both.
+
+For one case and each registered controller (:mod:`dlcc.controllers`) at its default gains,
+:func:`controller_study` measures, at the case's initial load,
+
+* the run on the controller's own 1-element model (the case's mesh);
+* the analytic arm with ``plant_elements`` per link as the plant and the controller from the case's
+  problem (feedback linearization needs a model as fine as the plant: not run, see
+  ``benchmarks/spillover.py``);
+* the controller's payload off by −20 % and +20 %;
+* the same law on MuJoCo's measured state, compared with the analytic closed loop;
+
+and the DLCC (paper method and exact search) of the analytic model and of MuJoCo under the law.
+:func:`controller_markdown` turns the rows into the report's tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dlcc.case import Case, with_controller
+from dlcc.controllers import BY_NAME
+from dlcc.problem import Problem, build_problem
+from dlcc.simulate import SimulationResult, simulate
+from dlcc.study import StudyResult, run_study
+from fem_model.errors import DlccError
+from mujoco_sim.simulate import simulate_mujoco
+from mujoco_sim.validate import Comparison, mujoco_simulator
+
+#: Relative errors of the controller's payload in the robustness runs.
+PAYLOAD_ERRORS = (-0.2, 0.2)
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """Peak tip deviation [m] and peak joint error [rad] of one run, or why it stopped."""
+
+    status: str
+    message: str
+    peak_deviation_m: float
+    peak_joint_error_rad: float
+    stopped_at_s: float
+
+    @classmethod
+    def of(cls, problem: Problem, run: SimulationResult, theta_index: np.ndarray | None = None) -> RunSummary:
+        th = problem.arm.theta_index if theta_index is None else theta_index
+        k = len(run.t_s)
+        err = float(np.abs(run.q[:, th] - problem.joint_ref[:k, 0]).max())
+        return cls(run.status, run.message, run.peak_deviation_m, err, float(run.t_s[-1]))
+
+    def cell(self) -> str:
+        if self.status != "completed":
+            return f"**{self.status}** at t = {self.stopped_at_s:.3g} s"
+        return f"{self.peak_deviation_m * 1e3:.2f} mm / {self.peak_joint_error_rad * 1e3:.2f} mrad"
+
+
+@dataclass(frozen=True)
+class DlccSummary:
+    """The DLCC of one engine under one controller (None figures: the procedure could not run)."""
+
+    status: str
+    dlcc_kg: float | None = None
+    dlcc_additional_kg: float | None = None
+    exact_dlcc_kg: float | None = None
+    binding: str = ""
+    message: str = ""
+
+    @classmethod
+    def of(cls, study: StudyResult | str) -> DlccSummary:
+        if isinstance(study, str):
+            return cls("failed", message=study)
+        c, ex = study.coefficients, study.exact
+        b = None if ex is None else ex.binding
+        bind = "" if b is None else (f"{b.constraint}" + (f" joint {b.joint}" if b.joint else "")
+                                     + f", t = {b.time_s:.3g} s")
+        return cls(study.status, c.dlcc_as_printed_kg, c.dlcc_additional_kg, None if ex is None else ex.payload_kg,
+                   bind)
+
+    def cell(self) -> str:
+        if self.status == "failed":
+            return f"failed: {self.message}"
+        ex = "–" if self.exact_dlcc_kg is None else f"{self.exact_dlcc_kg:.3f}"
+        return f"{self.dlcc_kg:.3f} / {self.dlcc_additional_kg:.3f} / {ex} ({self.binding or self.status})"
+
+
+@dataclass(frozen=True)
+class ControllerRow:
+    """One controller on one case (see the module docstring)."""
+
+    case: str
+    controller: str
+    gains: dict = field(repr=False)
+    own_model: RunSummary
+    finer_plant: RunSummary | None
+    payload_error: dict[float, RunSummary]
+    mujoco: dict | None
+    analytic_dlcc: DlccSummary
+    mujoco_dlcc: DlccSummary | None
+
+    @property
+    def exact_rel(self) -> float | None:
+        """MuJoCo exact DLCC relative to the analytic one."""
+        a = self.analytic_dlcc.exact_dlcc_kg
+        m = None if self.mujoco_dlcc is None else self.mujoco_dlcc.exact_dlcc_kg
+        return None if not a or m is None else (m - a) / a
+
+
+def controller_study(case: Case, case_text: str, plant_elements: int = 4, mujoco: bool = True,
+                     mujoco_dlcc: bool = True, exact: bool = True,
+                     progress: Callable[[str], None] | None = None) -> list[ControllerRow]:
+    """Run every controller on ``case`` (module docstring); ``progress(message)`` after each step."""
+    note = progress or (lambda message: None)
+    rows = []
+    for name, module in BY_NAME.items():
+        c, text = with_controller(case, case_text, name)
+        problem = build_problem(c, text)
+        m = c.dlcc.initial_payload_kg
+        own = simulate(problem, m)
+        finer = None
+        if name != "feedback_linearization":
+            fine = build_problem(c, text, n_elements=plant_elements)
+            finer = RunSummary.of(problem, simulate(problem, m, arm=fine.arm_with_payload(m)), fine.arm.theta_index)
+        wrong = {e: RunSummary.of(problem, simulate(problem, m, controller_payload_kg=(1 + e) * m))
+                 for e in PAYLOAD_ERRORS}
+        note(f"{case.name} {name}: analytic runs")
+        mj, known = None, {}
+        if mujoco:
+            r = simulate_mujoco(problem, m)
+            known[m] = r
+            mj = Comparison("initial_load", m, own, r).metrics()
+            note(f"{case.name} {name}: MuJoCo run {r.status}")
+        study = run_study(problem, exact=exact)
+        mj_dlcc = None
+        if mujoco and mujoco_dlcc:
+            try:
+                mj_study: StudyResult | str = run_study(problem, exact=exact,
+                                                        simulator=mujoco_simulator(None, "closed_loop", known))
+            except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
+                mj_study = str(err)
+            mj_dlcc = DlccSummary.of(mj_study)
+            note(f"{case.name} {name}: MuJoCo DLCC {mj_dlcc.status}")
+        rows.append(ControllerRow(case.name, name, module.gains(problem, c.control), RunSummary.of(problem, own),
+                                  finer, wrong, mj, DlccSummary.of(study), mj_dlcc))
+    return rows
+
+
+def controller_markdown(rows: list[ControllerRow], plant_elements: int = 4,
+                        open_loop_exact_kg: dict[str, float | None] | None = None) -> list[str]:
+    """The report's tables: robustness and MuJoCo agreement, then the DLCC on both engines."""
+    md = [f"Peak tip deviation / peak joint error at the case's initial load. *Plant {plant_elements} el.*: the "
+          f"analytic arm with {plant_elements} elements per link as the plant, the controller from the case's "
+          "1-element problem. *Payload ±20 %*: the controller's payload off. *MuJoCo*: the same law on MuJoCo's "
+          "measured state (joint PD in the drive, the rest every 0.5 ms), peak-deviation difference and deviation "
+          "NRMSE against the analytic closed loop (targets 5 % and 0.10).", "",
+          f"| case | controller | own model | plant {plant_elements} el. | payload −20 % | payload +20 % | MuJoCo |",
+          "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        finer = "not run: needs a model as fine as the plant" if r.finer_plant is None else r.finer_plant.cell()
+        mj = "–" if r.mujoco is None else (f"{r.mujoco['mujoco_status']}: {r.mujoco['peak_deviation_rel']:+.1%} / "
+                                          f"{r.mujoco['deviation_nrmse']:.3f}")
+        md.append(f"| {r.case} | {r.controller} | {r.own_model.cell()} | {finer} | "
+                  f"{r.payload_error[PAYLOAD_ERRORS[0]].cell()} | {r.payload_error[PAYLOAD_ERRORS[1]].cell()} | {mj} |")
+    md += ["", "DLCC per controller, C m_e / (1 + C) m_e / exact [kg] (binding of the exact search), analytic and "
+           "MuJoCo; *closed / open* is the analytic exact DLCC over that of the open loop (rigid feed-forward, the "
+           "same for every controller):", "",
+           "| case | controller | analytic | MuJoCo | exact MuJoCo / analytic − 1 | closed / open |",
+           "|---|---|---|---|---|---|"]
+    for r in rows:
+        rel = "–" if r.exact_rel is None else f"{r.exact_rel:+.2%}"
+        opened = (open_loop_exact_kg or {}).get(r.case)
+        ex = r.analytic_dlcc.exact_dlcc_kg
+        ratio = f"{ex / opened:.3f}" if ex and opened else "–"
+        mj = "–" if r.mujoco_dlcc is None else r.mujoco_dlcc.cell()
+        md.append(f"| {r.case} | {r.controller} | {r.analytic_dlcc.cell()} | {mj} | {rel} | {ratio} |")
+    return md + [""]
