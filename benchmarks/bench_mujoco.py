@@ -3,6 +3,7 @@
     python benchmarks/bench_mujoco.py                              # every case, MuJoCo at its defaults,
                                                                    # analytic model with 1 element per link
     python benchmarks/bench_mujoco.py --convergence [--out DIR]   # case 1: segments, time step, elements
+    python benchmarks/bench_mujoco.py --table [--cases ...]       # link model x segments x time step, every case
 
 Each line runs MuJoCo on the initially loaded case with joint servos along θ_d (the ideal closed loop,
 ``--control joint_servo``, default) or with the analytic closed-loop torques replayed
@@ -27,15 +28,15 @@ from mujoco_sim.rod import cantilever_frequency_hz
 from mujoco_sim.simulate import simulate_mujoco
 
 
-def compare(name: str, elements: int, control: str, segments: int | None = None, timestep: float | None = None
-            ) -> tuple[str, SimulationResult, SimulationResult]:
+def compare(name: str, elements: int, control: str, segments: int | None = None, timestep: float | None = None,
+            link_model: str | None = None) -> tuple[str, SimulationResult, SimulationResult]:
     case, text = load_case(name)
     problem = build_problem(case, text, n_elements=elements)
     m = case.dlcc.initial_payload_kg
     t = time.perf_counter()
     a = simulate(problem, m)
     t_a = time.perf_counter() - t
-    s = settings_for(case, segments_per_link=segments, timestep_s=timestep)
+    s = settings_for(case, segments_per_link=segments, timestep_s=timestep, link_model=link_model)
     r = simulate_mujoco(problem, m, s, control=control, torque_source=a)
     k = len(r.t_s)
     da, dm = a.deviation_m[:k], r.deviation_m
@@ -84,12 +85,44 @@ def convergence(control: str, out: Path) -> None:
     print(f"wrote {save_figure(fig, out / 'mujoco_convergence.png')}")
 
 
+#: (link model, segments per link, time step [s]) of the accuracy/cost table; None = the case's value.
+TABLE_SETTINGS = [("flex", None, 2e-5), ("hinge_chain", 10, 2e-5), ("hinge_chain", 20, 2e-5),
+                  ("hinge_chain", 10, 1e-5), ("hinge_chain", 10, 5e-5), ("hinge_chain", 10, 1e-4)]
+
+
+def table(cases: list[str], elements: int = 4) -> None:
+    """Markdown table: every setting of :data:`TABLE_SETTINGS` on every case, no load and initial load, against the
+    analytic closed loop at ``elements`` per link (the ideal closed loop, joint servos along θ_d)."""
+    from mujoco_sim.validate import Comparison
+
+    print("| case | payload | link model | segments | h [s] | peak deviation | deviation NRMSE | torque NRMSE | "
+          "wall / simulated s |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name in cases:
+        case, text = load_case(name)
+        problem = build_problem(case, text, n_elements=elements)
+        for m in (0.0, case.dlcc.initial_payload_kg):
+            a = simulate(problem, m)
+            for link_model, segments, h in TABLE_SETTINGS:
+                s = settings_for(case, segments_per_link=segments, timestep_s=h, link_model=link_model)
+                r = simulate_mujoco(problem, m, s, control="joint_servo")
+                met = Comparison("x", m, a, r).metrics()
+                print(f"| {name} | {m:g} kg | {link_model} | {s.segments_per_link} | {h:g} | "
+                      f"{met['peak_deviation_rel']:+.1%} | {met['deviation_nrmse']:.3f} | "
+                      f"{max(met['torque_nrmse']):.3f} | {r.extras['wall_time_per_sim_s']:.2f} s |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--control", default="joint_servo", choices=("joint_servo", "torque_replay"))
     ap.add_argument("--out", type=Path, default=Path("docs/figures"))
+    ap.add_argument("--table", action="store_true", help="accuracy/cost table of the MuJoCo link models")
+    ap.add_argument("--cases", nargs="+", default=["case1", "case2", "case3"])
     args = ap.parse_args()
+    if args.table:
+        table(args.cases)
+        return
     if args.convergence:
         convergence(args.control, args.out)
         return

@@ -186,6 +186,7 @@ class SimulationSpec(_Strict):
 class MujocoSpec(_Strict):
     """Resolution of the MuJoCo cross-check (:mod:`mujoco_sim`), chosen by ``benchmarks/bench_mujoco.py``."""
 
+    link_model: Literal["flex", "hinge_chain"] = "flex"
     segments_per_link: Annotated[int, Field(ge=3, le=200)] = 10
     timestep_s: Positive = 2e-5
     control_period_s: Positive = 5e-4

@@ -14,7 +14,7 @@ from mujoco_sim.mjcf import MujocoSettings
 
 
 def settings_for(case: Case, segments_per_link: int | None = None, timestep_s: float | None = None,
-                 control_period_s: float | None = None) -> MujocoSettings:
+                 control_period_s: float | None = None, link_model: str | None = None) -> MujocoSettings:
     """MuJoCo settings of a case (its ``[mujoco]`` table), optionally overridden.
 
     Raises
@@ -30,6 +30,7 @@ def settings_for(case: Case, segments_per_link: int | None = None, timestep_s: f
         timestep_s=spec.timestep_s if timestep_s is None else timestep_s,
         control_period_s=spec.control_period_s if control_period_s is None else control_period_s,
         constraint_timeconst_s=spec.constraint_timeconst_s,
+        link_model=spec.link_model if link_model is None else link_model,
     )
     check_settings(settings)
     if abs(case.simulation.output_step_s / settings.control_period_s

@@ -51,6 +51,9 @@ class MujocoSettings:
 
     Attributes
     ----------
+    link_model : str
+        ``"flex"`` (1D flex rod, the layout above) or ``"hinge_chain"`` (rigid segments joined by
+        hinge springs, :func:`_chain`).
     segments_per_link : int
         Rod segments n per link.
     timestep_s : float
@@ -68,6 +71,11 @@ class MujocoSettings:
     control_period_s: float = 5e-4
     constraint_timeconst_s: float = 1e-5
     base_armature_kg: float = 1e4
+    link_model: str = "flex"
+
+
+#: MuJoCo link models (``[mujoco] link_model``).
+LINK_MODELS = ("flex", "hinge_chain")
 
 
 def rod_radius_m(area_moment_m4: float) -> float:
@@ -83,12 +91,16 @@ def _vec(*xs: float) -> str:
     return " ".join(_fmt(x) for x in xs)
 
 
-def _inertial(body: ET.Element, points: list[tuple[float, float, float]], rotary_kg_m2: float = 0.0) -> None:
-    """Inertial of point masses ``(mass, x, y)`` in the body frame plus a rotary inertia about z."""
+def _inertial(body: ET.Element, points: list[tuple[float, float, float]], rotary_kg_m2: float = 0.0,
+              rods: list[tuple[float, float, float]] = ()) -> None:
+    """Inertial of point masses ``(mass, x, y)`` and uniform rods ``(mass, centre x, length)`` along x in the body
+    frame, plus a rotary inertia about z."""
+    points = [*points, *((m, x, 0.0) for m, x, _ in rods)]
     mass = sum(m for m, _, _ in points)
     cx = sum(m * x for m, x, _ in points) / mass
     cy = sum(m * y for m, _, y in points) / mass
-    izz = rotary_kg_m2 + sum(m * ((x - cx) ** 2 + (y - cy) ** 2) for m, x, y in points)
+    izz = rotary_kg_m2 + sum(m * ((x - cx) ** 2 + (y - cy) ** 2) for m, x, y in points) \
+        + sum(m * length**2 / 12.0 for m, _, length in rods)
     izz = max(izz, 2 * _POINT_INERTIA)
     # planar motion: only Izz matters; Ixx = Iyy = Izz/2 keeps the triangle inequality
     ET.SubElement(body, "inertial", pos=_vec(cx, cy, 0.0), mass=_fmt(mass),
@@ -101,6 +113,8 @@ def _joint(body: ET.Element, name: str, kind: str, axis: str) -> None:
 
 def check_settings(settings: MujocoSettings) -> None:
     """Raise a :class:`DlccError` naming the value if the settings cannot make a model."""
+    if settings.link_model not in LINK_MODELS:
+        raise DlccError(f"mujoco.link_model must be one of {', '.join(LINK_MODELS)}, got {settings.link_model!r}")
     if settings.segments_per_link < 3:
         raise DlccError(f"mujoco.segments_per_link must be at least 3, got {settings.segments_per_link}")
     for name in ("timestep_s", "control_period_s", "constraint_timeconst_s", "base_armature_kg"):
@@ -160,14 +174,8 @@ def _rod(body: ET.Element, deformable: ET.Element, equality: ET.Element, i: int,
         body=" ".join(flex_bodies), vertex=" ".join(_vec(x, y, 0.0) for x, y in vertices),
         element=" ".join(f"{e} {e + 1}" for e in range(n + 1)))
     ET.SubElement(flex, "contact", contype="0", conaffinity="0")
-    # poisson 0: torsion is never excited in the plane; damping: Rayleigh β of C = β K, as in the analytic
-    # model. The analytic model's modal damping ratio has no MuJoCo counterpart; it is mapped to the β that
-    # gives the same ratio on the link's first clamped mode (exact there, stiffer damping above).
-    beta = link.damping_stiffness_s
-    if link.damping_ratio > 0.0:
-        omega1 = 2 * math.pi * float(euler_bernoulli_frequencies_hz(
-            length, link.mass_per_length_kg_m, link.youngs_modulus_pa * link.area_moment_m4, 1)[0])
-        beta += 2.0 * link.damping_ratio / omega1
+    # poisson 0: torsion is never excited in the plane; damping: Rayleigh β of C = β K, as in the analytic model
+    beta = _rayleigh_beta(link)
     ET.SubElement(flex, "elasticity", young=_fmt(link.youngs_modulus_pa), poisson="0", damping=_fmt(beta))
     ET.SubElement(equality, "flex", flex=f"rod{i}", solref=_vec(settings.constraint_timeconst_s, 1.0))
     return tip
@@ -176,6 +184,62 @@ def _rod(body: ET.Element, deformable: ET.Element, equality: ET.Element, i: int,
 def _finish(root: ET.Element, header: str) -> str:
     ET.indent(root)
     return f"<!-- {header} -->\n" + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _link(body: ET.Element, deformable: ET.Element, equality: ET.Element, i: int, link: LinkSpecModel,
+          settings: MujocoSettings, tip_mass_kg: float = 0.0, tip_inertia_kg_m2: float = 0.0) -> ET.Element:
+    """Link i in the settings' link model (flex rod or hinge chain); returns its tip body."""
+    if settings.link_model == "hinge_chain":
+        return _chain(body, i, link, settings, tip_mass_kg, tip_inertia_kg_m2)
+    return _rod(body, deformable, equality, i, link, settings, tip_mass_kg, tip_inertia_kg_m2)
+
+
+def _chain(body: ET.Element, i: int, link: LinkSpecModel, settings: MujocoSettings, tip_mass_kg: float = 0.0,
+           tip_inertia_kg_m2: float = 0.0) -> ET.Element:
+    """Add link i as a chain of rigid segments joined by hinge springs to ``body``; return the tip body.
+
+    The discrete elastic rod that MuJoCo's removed cable plugin computed, laid out like the flex rod
+    above: n hinges ``link{i}_h{k}`` at the segment midpoints x_k = (k − ½) h, each with stiffness
+    EI / h (the compliance of one segment) and damping β EI / h (the rod's Rayleigh β); the link body
+    itself is the rigid piece [0, h/2] (clamped to the joint), then n − 1 bodies of length h and a
+    last half-length body [L − h/2, L]. Each piece carries its own mass ρ A ℓ and inertia ρ A ℓ³ / 12.
+    A tip force gives the Euler–Bernoulli tip slope exactly and the deflection to 1 − 1/(4 n²) (the
+    midpoint rule again, tested). The tip body ``tip{i}`` is welded to the last piece at x = L and
+    carries ``tip_mass_kg`` and the next joint. Unlike the flex rod, no constraint is needed: the
+    chain is inextensible by construction.
+    """
+    n = settings.segments_per_link
+    h = link.length_m / n
+    rho = link.mass_per_length_kg_m
+    ei = link.youngs_modulus_pa * link.area_moment_m4
+    beta = _rayleigh_beta(link)
+    _inertial(body, [(link.hub_mass_kg, 0.0, 0.0)], link.hub_inertia_kg_m2, rods=[(rho * h / 2, h / 4, h / 2)])
+    parent, offset = body, h / 2
+    for k in range(1, n + 1):
+        length = h if k < n else h / 2
+        seg = ET.SubElement(parent, "body", name=f"link{i}_s{k}", pos=_vec(offset, 0, 0))
+        _inertial(seg, [], rods=[(rho * length, length / 2, length)])
+        ET.SubElement(seg, "joint", name=f"link{i}_h{k}", type="hinge", axis="0 0 1", pos="0 0 0",
+                      stiffness=_fmt(ei / h), damping=_fmt(beta * ei / h))
+        parent, offset = seg, h
+    tip = ET.SubElement(parent, "body", name=f"tip{i}", pos=_vec(h / 2, 0, 0))
+    if tip_mass_kg > 0.0 or tip_inertia_kg_m2 > 0.0:
+        _inertial(tip, [(max(tip_mass_kg, 1e-9), 0.0, 0.0)], tip_inertia_kg_m2)
+    return tip
+
+
+def _rayleigh_beta(link: LinkSpecModel) -> float:
+    """Rayleigh β [s] of C = β K: the case's own, plus the β that gives its modal damping ratio on mode 1.
+
+    The analytic model's modal damping ratio has no MuJoCo counterpart; it is mapped to the β that gives
+    the same ratio on the link's first clamped mode (exact there, stiffer damping above).
+    """
+    beta = link.damping_stiffness_s
+    if link.damping_ratio > 0.0:
+        omega1 = 2 * math.pi * float(euler_bernoulli_frequencies_hz(
+            link.length_m, link.mass_per_length_kg_m, link.youngs_modulus_pa * link.area_moment_m4, 1)[0])
+        beta += 2.0 * link.damping_ratio / omega1
+    return beta
 
 
 def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoSettings(),
@@ -223,8 +287,8 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
             ET.SubElement(actuator, "general", name=f"motor{i}", joint=f"joint{i}", gainprm="1",
                           biastype="affine", biasprm=_vec(0.0, -kp, -kv))
         last = i == n_links
-        parent = _rod(body, deformable, equality, i, link, settings,
-                      payload_kg if last else 0.0, payload_kg * k_gyr * k_gyr if last else 0.0)
+        parent = _link(body, deformable, equality, i, link, settings,
+                       payload_kg if last else 0.0, payload_kg * k_gyr * k_gyr if last else 0.0)
         if last:
             ET.SubElement(parent, "site", name="end_effector", pos="0 0 0", size="0.01")
     return _finish(root, f"Generated by `dlcc mjcf` from case '{case.name}' (payload {payload_kg:g} kg, "
@@ -241,6 +305,8 @@ def cantilever_mjcf(link: LinkSpecModel, settings: MujocoSettings = MujocoSettin
     check_settings(settings)
     root, world, deformable, equality, actuator = _document("cantilever", settings)
     body = ET.SubElement(world, "body", name="link1", pos="0 0 0")  # no joint: welded to the world
-    _rod(body, deformable, equality, 1, link, settings, tip_mass_kg, tip_inertia_kg_m2)
-    ET.SubElement(actuator, "motor", name="tip_force", joint="tip1_y")
+    tip = _link(body, deformable, equality, 1, link, settings, tip_mass_kg, tip_inertia_kg_m2)
+    ET.SubElement(tip, "site", name="tip", pos="0 0 0", size="0.01")
+    # a force along the tip's own y axis (a follower load: the same as a dead load to O(slope²))
+    ET.SubElement(actuator, "general", name="tip_force", site="tip", gear="0 1 0 0 0 0")
     return _finish(root, "Clamped-free rod of one link, generated by mujoco_sim.mjcf.cantilever_mjcf")

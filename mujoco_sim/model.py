@@ -31,7 +31,11 @@ from mujoco_sim.mjcf import MujocoSettings, build_mjcf
 
 @dataclass(frozen=True)
 class LinkAddresses:
-    """qpos/qvel addresses of one link's joints in the MuJoCo model (all int arrays)."""
+    """qpos/qvel addresses of one link's joints in the MuJoCo model (all int arrays).
+
+    A flex rod has vertex and tip-body slides (``chain_qpos`` empty); a hinge chain has its n
+    hinges ``chain_qpos`` (the others empty).
+    """
 
     hinge_qpos: int
     hinge_dof: int
@@ -41,6 +45,28 @@ class LinkAddresses:
     tip_dof: np.ndarray
     fit: np.ndarray = field(repr=False)  # (2 n_e, n + 2) least-squares map data → δ
     half_segment_m: float = 0.0
+    chain_qpos: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (n,) hinge springs
+    chain_dof: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def shape_data(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rod data of the fit and its rate: lateral displacement at x = (k − ½) h, k = 1..n, at the tip,
+        and h × tip slope, in the link frame [m], shape (n + 2,) each."""
+        hh = self.half_segment_m
+        if self.chain_qpos.size:  # exact planar kinematics of the chain
+            psi = np.cumsum(qpos[self.chain_qpos])
+            psi_d = np.cumsum(qvel[self.chain_dof])
+            step, step_d = 2 * hh * np.sin(psi), 2 * hh * np.cos(psi) * psi_d
+            y = np.concatenate([[0.0], np.cumsum(step[:-1])])
+            y_d = np.concatenate([[0.0], np.cumsum(step_d[:-1])])
+            tip, tip_d = y[-1] + 0.5 * step[-1], y_d[-1] + 0.5 * step_d[-1]
+            return (np.concatenate([y, [tip, 2 * hh * psi[-1]]]),
+                    np.concatenate([y_d, [tip_d, 2 * hh * psi_d[-1]]]))
+        tx, ty, tr = qpos[self.tip_qpos]
+        _, vy, vr = qvel[self.tip_dof]
+        c, s = np.cos(tr), np.sin(tr)
+        data = np.concatenate([[0.0], qpos[self.vertex_y_qpos], [ty - hh * s, ty, 2.0 * hh * tr]])
+        rate = np.concatenate([[0.0], qvel[self.vertex_y_dof], [vy - hh * c * vr, vy, 2.0 * hh * vr]])
+        return data, rate
 
 
 @dataclass(frozen=True)
@@ -130,15 +156,18 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
     for i in range(arm.n_links):
         li = i + 1
         hq, hd = _addr(model, f"joint{li}")
-        vy = [_addr(model, f"link{li}_v{k}_y") for k in range(2, n)]
-        tip = [_addr(model, f"tip{li}_{s}") for s in ("x", "y", "r")]
+        chain = settings.link_model == "hinge_chain"
+        vy = [] if chain else [_addr(model, f"link{li}_v{k}_y") for k in range(2, n)]
+        tip = [] if chain else [_addr(model, f"tip{li}_{s}") for s in ("x", "y", "r")]
+        hinges = [_addr(model, f"link{li}_h{k}") for k in range(1, n + 1)] if chain else []
+
+        def ints(pairs, which):
+            return np.array([p[which] for p in pairs], dtype=np.int64)
+
         links.append(LinkAddresses(
-            hinge_qpos=hq, hinge_dof=hd,
-            vertex_y_qpos=np.array([a for a, _ in vy], dtype=np.int64),
-            vertex_y_dof=np.array([d for _, d in vy], dtype=np.int64),
-            tip_qpos=np.array([a for a, _ in tip], dtype=np.int64),
-            tip_dof=np.array([d for _, d in tip], dtype=np.int64),
-            fit=_fit_matrix(arm, i, n), half_segment_m=0.5 * case.links[i].length_m / n))
+            hinge_qpos=hq, hinge_dof=hd, vertex_y_qpos=ints(vy, 0), vertex_y_dof=ints(vy, 1),
+            tip_qpos=ints(tip, 0), tip_dof=ints(tip, 1), fit=_fit_matrix(arm, i, n),
+            half_segment_m=0.5 * case.links[i].length_m / n, chain_qpos=ints(hinges, 0), chain_dof=ints(hinges, 1)))
     base_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
     return MujocoArm(
         model=model, xml=xml, payload_kg=float(payload_kg), settings=settings,
@@ -159,21 +188,16 @@ def analytic_state(marm: MujocoArm, arm: ArmModel, qpos: np.ndarray, qvel: np.nd
         ti = arm.theta_index[i]
         q[ti] = qpos[la.hinge_qpos]
         qd[ti] = qvel[la.hinge_dof]
-        tx, ty, tr = qpos[la.tip_qpos]
-        _, vy, vr = qvel[la.tip_dof]
-        c, s = np.cos(tr), np.sin(tr)
-        hh = la.half_segment_m
-        data = np.concatenate([[0.0], qpos[la.vertex_y_qpos], [ty - hh * s, ty, 2.0 * hh * tr]])
-        rate = np.concatenate([[0.0], qvel[la.vertex_y_dof], [vy - hh * c * vr, vy, 2.0 * hh * vr]])
+        data, rate = la.shape_data(qpos, qvel)
         sl = arm.link_flex_slice(i)
         q[sl] = la.fit @ data
         qd[sl] = la.fit @ rate
 
 
-def tip_deflection_rates(marm: MujocoArm, qvel: np.ndarray) -> np.ndarray:
+def tip_deflection_rates(marm: MujocoArm, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     """Rate of each link's tip deflection from its clamped tangent [m/s], as a tip sensor reads it, shape (N,).
 
-    The tip body's lateral slide in the link frame, not the least-squares fit of :func:`analytic_state`
+    The tip's own lateral velocity in the link frame, not the least-squares fit of :func:`analytic_state`
     (which mixes the whole rod's shape into the controller model's tip coordinate).
     """
-    return np.array([qvel[la.tip_dof[1]] for la in marm.links])
+    return np.array([la.shape_data(qpos, qvel)[1][-2] for la in marm.links])

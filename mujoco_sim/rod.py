@@ -15,9 +15,10 @@ from dlcc.case import LinkSpecModel
 from mujoco_sim.mjcf import MujocoSettings, cantilever_mjcf
 
 
-def _tip_y(model: mujoco.MjModel) -> tuple[int, int]:
-    j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "tip1_y")
-    return int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
+def _tip(data: mujoco.MjData, site: int) -> tuple[float, float]:
+    """Lateral tip position [m] and tip slope [rad] of the cantilever (clamped along x at the origin)."""
+    xmat = data.site_xmat[site]
+    return float(data.site_xpos[site][1]), float(np.arctan2(xmat[3], xmat[0]))
 
 
 def cantilever_frequency_hz(link: LinkSpecModel, settings: MujocoSettings, periods: int = 20) -> float:
@@ -30,8 +31,8 @@ def cantilever_frequency_hz(link: LinkSpecModel, settings: MujocoSettings, perio
     link = link.model_copy(update={"damping_stiffness_s": 0.0, "damping_ratio": 0.0})
     model = mujoco.MjModel.from_xml_string(cantilever_mjcf(link, settings))
     data = mujoco.MjData(model)
-    qa, da = _tip_y(model)
-    data.qvel[da] = 1e-3
+    site = model.site("tip").id
+    data.qvel[:] = _tip_velocity_mode(model, data, site, 1e-3)
     # period estimate from beam theory only sizes the run; the measurement is the zero crossings
     length, rho_a = link.length_m, link.mass_per_length_kg_m
     guess_hz = 1.8751**2 * np.sqrt(link.youngs_modulus_pa * link.area_moment_m4 / (rho_a * length**4)) / (2 * np.pi)
@@ -40,7 +41,8 @@ def cantilever_frequency_hz(link: LinkSpecModel, settings: MujocoSettings, perio
     y = np.empty(n_steps)
     for k in range(n_steps):
         mujoco.mj_step(model, data)
-        y[k] = data.qpos[qa]
+        mujoco.mj_kinematics(model, data)
+        y[k] = _tip(data, site)[0]
     up = np.nonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))[0]
     if len(up) < 3:
         raise RuntimeError(f"the rod did not oscillate: {len(up)} zero crossings in {n_steps} steps")
@@ -60,10 +62,17 @@ def cantilever_tip_deflection(link: LinkSpecModel, settings: MujocoSettings, for
     model.dof_damping[:] = 5.0
     data = mujoco.MjData(model)
     data.ctrl[0] = force_n
-    qa, da = _tip_y(model)
-    jr = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "tip1_r")
-    for _ in range(200):
+    for _ in range(2000):
         mujoco.mj_step(model, data, 100)
-        if abs(data.qvel[da]) < 1e-12:
+        if np.abs(data.qvel).max() < 1e-12:
             break
-    return float(data.qpos[qa]), float(data.qpos[model.jnt_qposadr[jr]])
+    mujoco.mj_kinematics(model, data)
+    return _tip(data, model.site("tip").id)
+
+
+def _tip_velocity_mode(model: mujoco.MjModel, data: mujoco.MjData, site: int, speed_m_s: float) -> np.ndarray:
+    """Joint velocities giving the tip a lateral speed ``speed_m_s`` (minimum norm: an impulse at the tip)."""
+    mujoco.mj_forward(model, data)
+    jac = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jac, None, site)
+    return np.linalg.pinv(jac[1:2]) @ np.array([speed_m_s])

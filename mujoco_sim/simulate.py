@@ -185,7 +185,7 @@ def simulate_mujoco(
         r = ref[j]
         if control == "closed_loop":
             if drive is not None:  # laws that read a tip sensor get the tip body's own rate
-                qd[law.tip_index] = tip_deflection_rates(marm, d.qvel)
+                qd[law.tip_index] = tip_deflection_rates(marm, d.qpos, d.qvel)
             tau = control_torque(law, r, q, qd, *model_arrays, fl_all)
             reported = tau
             if drive is not None:  # the drive subtracts K_p θ + K_d θ̇ at every step (see drive_gains)

@@ -110,15 +110,17 @@ def test_the_paper_controller_is_still_exact_on_its_own_model():
     assert run.completed and _joint_error(p, run) < 1e-9
 
 
+@pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
 @pytest.mark.parametrize("controller", NEW)
-def test_controller_on_mujoco_agrees_with_the_analytic_closed_loop(controller):
+def test_controller_on_mujoco_agrees_with_the_analytic_closed_loop(controller, link_model):
     """The same law on MuJoCo's measured state (control every 0.5 ms, joint PD in the drive), 0.5 s of case 1."""
+    from mujoco_sim import settings_for
     from mujoco_sim.simulate import simulate_mujoco
     from mujoco_sim.validate import Comparison
 
     p = _problem(controller, n_elements=1)
     a = simulate(p, 0.5)
-    r = simulate_mujoco(p, 0.5)
+    r = simulate_mujoco(p, 0.5, settings_for(p.case, link_model=link_model))
     assert r.completed, r.message
     m = Comparison("initial_load", 0.5, a, r).metrics()
     assert m["deviation_nrmse"] < 0.10

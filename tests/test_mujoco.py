@@ -24,39 +24,45 @@ def case1():
     return load_case("case1")
 
 
+@pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
 @pytest.mark.parametrize("segments", [10, 20])
-def test_rod_static_tip_deflection_and_slope(case1, segments):
+def test_rod_static_tip_deflection_and_slope(case1, segments, link_model):
     """Tip force F on a clamped rod: w = F L³ / 3EI, w' = F L² / 2EI (Euler–Bernoulli).
 
-    The midpoint vertex layout makes the slope exact and the deflection 1 − 1/(4 n²) (midpoint
-    rule for the compliance integral); tolerance 1e-5 covers the static-settling residual.
+    The midpoint vertex (flex) or hinge (chain) layout makes the slope exact and the deflection
+    1 − 1/(4 n²) (midpoint rule for the compliance integral); tolerance 1e-5 covers the
+    static-settling residual and the follower load's O(slope²).
     """
     link = case1[0].links[0]
     ei = link.youngs_modulus_pa * link.area_moment_m4
     force = 10.0
-    w, slope = cantilever_tip_deflection(link, settings_for(case1[0], segments_per_link=segments), force)
+    settings = settings_for(case1[0], segments_per_link=segments, link_model=link_model)
+    w, slope = cantilever_tip_deflection(link, settings, force)
     assert w / (force * link.length_m**3 / (3 * ei)) == pytest.approx(1 - 1 / (4 * segments**2), abs=1e-5)
     assert slope / (force * link.length_m**2 / (2 * ei)) == pytest.approx(1.0, abs=1e-5)
 
 
-def test_rod_first_frequency_within_one_percent_of_euler_bernoulli(case1):
+@pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
+def test_rod_first_frequency_within_one_percent_of_euler_bernoulli(case1, link_model):
     """Issue target: the default resolution (10 segments) is within 1 % of the clamped–free E-B frequency.
 
-    Measured +0.48 %. The rod's I enters through the radius (4 I / π)^¼; the static test above checks
-    the stiffness that results, this one the lumped mass as well.
+    Measured +0.48 % (flex), +0.23 % (hinge chain). The rod's I enters through the radius (4 I / π)^¼
+    or the hinge stiffness EI / h; the static test above checks the stiffness that results, this one
+    the mass distribution as well.
     """
     case = case1[0]
     link = case.links[0]
     eb = euler_bernoulli_frequencies_hz(link.length_m, link.mass_per_length_kg_m,
                                         link.youngs_modulus_pa * link.area_moment_m4, 1)[0]
-    f = cantilever_frequency_hz(link, settings_for(case))
+    f = cantilever_frequency_hz(link, settings_for(case, link_model=link_model))
     assert abs(f / eb - 1) < 0.01
 
 
-def test_generated_model_mass_lengths_and_names(case1):
+@pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
+def test_generated_model_mass_lengths_and_names(case1, link_model):
     case = case1[0]
     payload = 0.5
-    model = mujoco.MjModel.from_xml_string(build_mjcf(case, payload, settings_for(case)))
+    model = mujoco.MjModel.from_xml_string(build_mjcf(case, payload, settings_for(case, link_model=link_model)))
     base = model.body("base").id
     arm_mass = model.body_subtreemass[base] - model.body_mass[base]
     expected = sum(lk.mass_per_length_kg_m * lk.length_m + lk.hub_mass_kg for lk in case.links) + payload
@@ -67,7 +73,11 @@ def test_generated_model_mass_lengths_and_names(case1):
     assert data.xpos[model.body("tip1").id][0] == pytest.approx(case.links[0].length_m)
     assert data.site_xpos[model.site("end_effector").id][0] == pytest.approx(
         case.links[0].length_m + case.links[1].length_m)
-    assert model.nflex == 2 and model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+    assert model.nflex == (2 if link_model == "flex" else 0)
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+    if link_model == "hinge_chain":  # EI / h springs, one per segment
+        ei, h = case.links[0].youngs_modulus_pa * case.links[0].area_moment_m4, case.links[0].length_m / 10
+        assert model.jnt_stiffness[model.joint("link1_h1").id] == pytest.approx(ei / h, rel=1e-12)
 
 
 def test_committed_mjcf_files_are_current():
@@ -107,17 +117,21 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     assert np.abs(r.q[:, th] - a.q[:k, th]).max() < 1e-3
 
 
-def test_ideal_closed_loop_agrees_with_the_analytic_closed_loop(case1):
+@pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
+def test_ideal_closed_loop_agrees_with_the_analytic_closed_loop(case1, link_model):
     """Joint servos along θ_d on MuJoCo vs the analytic closed loop (θ ≡ θ_d there), case 1, first 0.5 s.
 
-    Issue-3 targets: deviation NRMSE ≤ 0.10, peak within 5 %. Measured at the defaults (10 segments,
-    h = 2e-5 s) over the whole 2 s: NRMSE 0.018, peak −3.8 %, torque NRMSE 0.025 / 0.040; the torque
-    bound here (0.10) is 2.5× that. Joint tracking error of the servo ≤ 2e-5 rad (measured 1e-5).
+    Issue-3 targets: deviation NRMSE ≤ 0.10, peak within 5 %. Measured for the flex rods at the defaults
+    (10 segments, h = 2e-5 s) over the whole 2 s: NRMSE 0.018, peak −3.8 %, torque NRMSE 0.025 / 0.040; the
+    torque bound here (0.10) is 2.5× that. Joint tracking error of the servo ≤ 2e-5 rad (measured 1e-5).
+    The hinge chain at the same resolution must meet the same targets (it maps to the analytic
+    coordinates by its exact planar kinematics).
     """
     case, text = case1
     problem = build_problem(case, text, n_elements=2)
     a = simulate(problem, 0.5)
-    r = simulate_mujoco(problem, 0.5, control="joint_servo", duration_s=0.5)
+    r = simulate_mujoco(problem, 0.5, settings_for(case, link_model=link_model), control="joint_servo",
+                        duration_s=0.5)
     assert r.completed
     k = len(r.t_s)
     da, dm = a.deviation_m[:k], r.deviation_m
