@@ -25,7 +25,7 @@ from dlcc.integrator import work_arrays
 from dlcc.problem import build_problem
 from fem_model.beam import deflection_along
 from fem_model.dynamics import dynamics_kernel
-from mujoco_sim.simulate import _reference_rows
+from mujoco_sim.simulate import reference_rows
 
 
 def main() -> None:
@@ -65,7 +65,7 @@ def main() -> None:
         return out
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        ref = _reference_rows(pp, np.array([t]))[0]
+        ref = reference_rows(pp, np.array([t]))[0]
         q, qd = np.zeros(n_p), np.zeros(n_p)
         q[:2], qd[:2], q[2:], qd[2:] = ref[:2], ref[2:4], y[: n_p - 2], y[n_p - 2:]
         yc = np.concatenate([to_controller(q)[2:], to_controller(qd)[2:]])

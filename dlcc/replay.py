@@ -274,7 +274,8 @@ def _resimulate_mujoco(log: LogContents, problem: Problem, payload_kg: float, me
     for f in fields(MujocoSettings):
         value = recorded.get(f"mujoco.{f.name}")
         if value is not None:
-            kw[f.name] = int(value) if f.type in (int, "int") else float(value)
+            kw[f.name] = (int(value) if f.type in (int, "int") else str(value) if f.type in (str, "str")
+                          else float(value))
     control = meta.get("control", "mujoco_closed_loop").removeprefix("mujoco_")
     source = simulate(problem, payload_kg) if control == "torque_replay" else None
     return simulate_mujoco(problem, payload_kg, MujocoSettings(**kw), control=control, torque_source=source)

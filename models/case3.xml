@@ -127,8 +127,8 @@
     <flex flex="rod2" solref="1e-05 1.0" />
   </equality>
   <actuator>
-    <motor name="base_x" joint="base_x" />
-    <motor name="base_y" joint="base_y" />
+    <general name="base_x" joint="base_x" gainprm="1" biastype="affine" biasprm="0 -987167801.286971 -6284505.409439173" />
+    <general name="base_y" joint="base_y" gainprm="1" biastype="affine" biasprm="0 -987167801.286971 -6284505.409439173" />
     <motor name="motor1" joint="joint1" />
     <motor name="motor2" joint="joint2" />
   </actuator>

@@ -74,6 +74,9 @@ class MujocoSettings:
     link_model: str = "flex"
 
 
+#: Natural frequency of the base drive's tracking loop [rad/s] (see :func:`base_drive_mass_kg`).
+BASE_DRIVE_OMEGA = 2 * np.pi * 50.0
+
 #: MuJoCo link models (``[mujoco] link_model``).
 LINK_MODELS = ("flex", "hinge_chain")
 
@@ -242,6 +245,19 @@ def _rayleigh_beta(link: LinkSpecModel) -> float:
     return beta
 
 
+def base_drive_mass_kg(case: Case, payload_kg: float, settings: MujocoSettings) -> float:
+    """Mass M the base drive is tuned for: the slides' armature plus everything on the base [kg].
+
+    MuJoCo cannot prescribe a joint's motion. Each base slide is driven by an actuator
+    f = ctrl − M ω² x − 2 M ω ẋ with ctrl = M (ẍ_ref + 2 ω ẋ_ref + ω² x_ref), a critically damped
+    tracking loop of natural frequency ω = :data:`BASE_DRIVE_OMEGA` that MuJoCo evaluates at every
+    step; with the large armature the arm's reaction moves the base by micrometres (measured and
+    reported by :mod:`mujoco_sim.simulate`).
+    """
+    arm = sum(lk.mass_per_length_kg_m * lk.length_m + lk.hub_mass_kg for lk in case.links)
+    return settings.base_armature_kg + max(case.base.mass_kg, 1e-3) + arm + payload_kg
+
+
 def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoSettings(),
                joint_servo: tuple | None = None) -> str:
     """MJCF text of the case's arm carrying ``payload_kg``.
@@ -271,9 +287,12 @@ def build_mjcf(case: Case, payload_kg: float, settings: MujocoSettings = MujocoS
     base = ET.SubElement(world, "body", name="base", pos="0 0 0")
     # the base's own mass only changes the base force; MuJoCo needs a positive mass on a moving body
     _inertial(base, [(max(case.base.mass_kg, 1e-3), 0.0, 0.0)])
+    mass = base_drive_mass_kg(case, payload_kg, settings)
+    w = BASE_DRIVE_OMEGA
     for axis, name in (("1 0 0", "base_x"), ("0 1 0", "base_y")):
         ET.SubElement(base, "joint", name=name, type="slide", axis=axis, armature=_fmt(settings.base_armature_kg))
-        ET.SubElement(actuator, "motor", name=name, joint=name)
+        ET.SubElement(actuator, "general", name=name, joint=name, gainprm="1", biastype="affine",
+                      biasprm=_vec(0.0, -mass * w * w, -2.0 * mass * w))
     parent = base
     n_links = len(case.links)
     k_gyr = case.dlcc.payload_gyration_radius_m

@@ -26,7 +26,7 @@ import numpy as np
 from dlcc.case import Case
 from fem_model.arm import ArmModel
 from fem_model.beam import deflection_along
-from mujoco_sim.mjcf import MujocoSettings, build_mjcf
+from mujoco_sim.mjcf import MujocoSettings, base_drive_mass_kg, build_mjcf
 
 
 @dataclass(frozen=True)
@@ -84,8 +84,9 @@ class MujocoArm:
     base_actuators, joint_actuators : ndarray of int
     links : tuple of LinkAddresses
     end_effector_site : int
-    base_effective_mass_kg : float
-        Armature plus total moving mass on the base slides (for the base drive).
+    base_drive_mass_kg : float
+        Armature plus total moving mass on the base slides, the mass the base drive's actuators are
+        tuned for (:func:`mujoco_sim.mjcf.base_drive_mass_kg`).
     """
 
     model: mujoco.MjModel = field(repr=False)
@@ -98,7 +99,7 @@ class MujocoArm:
     joint_actuators: np.ndarray
     links: tuple[LinkAddresses, ...]
     end_effector_site: int
-    base_effective_mass_kg: float
+    base_drive_mass_kg: float
 
     @property
     def total_mass_kg(self) -> float:
@@ -168,7 +169,6 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
             hinge_qpos=hq, hinge_dof=hd, vertex_y_qpos=ints(vy, 0), vertex_y_dof=ints(vy, 1),
             tip_qpos=ints(tip, 0), tip_dof=ints(tip, 1), fit=_fit_matrix(arm, i, n),
             half_segment_m=0.5 * case.links[i].length_m / n, chain_qpos=ints(hinges, 0), chain_dof=ints(hinges, 1)))
-    base_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
     return MujocoArm(
         model=model, xml=xml, payload_kg=float(payload_kg), settings=settings,
         base_qpos=np.array([a for a, _ in base]), base_dof=np.array([d for _, d in base]),
@@ -176,7 +176,7 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
         joint_actuators=np.array([act[f"motor{i + 1}"] for i in range(arm.n_links)]),
         links=tuple(links),
         end_effector_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "end_effector"),
-        base_effective_mass_kg=float(settings.base_armature_kg + model.body_subtreemass[base_body]))
+        base_drive_mass_kg=base_drive_mass_kg(case, payload_kg, settings))
 
 
 def analytic_state(marm: MujocoArm, arm: ArmModel, qpos: np.ndarray, qvel: np.ndarray,

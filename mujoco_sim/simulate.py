@@ -10,6 +10,7 @@ At every control instant t_c the MuJoCo state is mapped to the analytic coordina
   analytic simulation (:func:`dlcc.control.control_torque`), with the analytic model (the
   controller's model, carrying the controller's payload) at the measured state and the reference
   θ_d, θ̇_d, θ̈_d, ẍ_b at t_c;
+  the law's joint PD, if it has one, runs in the drive (:func:`dlcc.controllers.drive_gains`);
 * **torque replay**: the torques of an analytic run, linearly interpolated at the middle of the
   hold interval, are applied open loop (this separates model differences from control effects);
 * **joint servo**: stiff joint servos (:data:`JOINT_SERVO`, integrated implicitly by MuJoCo) make
@@ -17,13 +18,21 @@ At every control instant t_c the MuJoCo state is mapped to the analytic coordina
   its own model (θ̈ = ν with θ(0) = θ_d(0) gives θ ≡ θ_d): the *ideal* closed loop, with the torque
   it needs measured from the actuators, independent of the analytic model.
 
+The two open-loop modes need no Python in the step loop: their whole control sequence is known
+in advance and runs in one :func:`mujoco.rollout.rollout` call (:func:`simulate_mujoco_batch`
+runs several payloads at once, one thread per core). The closed loop steps from Python once per
+control period.
+
 Base drive
 ----------
 MuJoCo cannot prescribe a joint's motion. The base slides carry a large armature (default
-10⁴ kg, ~4000× the arm) and a force f = M_eff (ẍ_ref + 2 ω (ẋ_ref − ẋ) + ω² (x_ref − x)) with
-ω = 2π·50 rad/s, so the arm's reaction moves the base by ~reaction / (M_eff ω²), micrometres;
-the tracking error is measured and reported. The force the base itself must exert (the
-analytic model's base force) is the applied force minus armature × base acceleration.
+10⁴ kg, ~4000× the arm) and actuators f = ctrl − M ω² x − 2 M ω ẋ with
+ctrl = M (ẍ_ref + 2 ω ẋ_ref + ω² x_ref), ω = 2π·50 rad/s (:func:`mujoco_sim.mjcf.base_drive_mass_kg`),
+so the arm's reaction moves the base by ~reaction / (M ω²), micrometres; the tracking error is
+measured and reported. The set-point is updated at every step in the open-loop modes and held at
+its value in the middle of each control period in the closed loop. The force the base itself must
+exert (the analytic model's base force) is the mean applied force over the period minus armature ×
+base acceleration.
 
 A run whose rod tip deflects by more than ``divergence_deflection_fraction`` of its length or
 whose state stops being finite is stopped with status ``"diverged"``, with time and link.
@@ -32,6 +41,7 @@ whose state stops being finite is stopped with status ``"diverged"``, with time 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -41,11 +51,8 @@ from dlcc.controllers import control_law, drive_gains
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulate import SimulationResult
 from fem_model.errors import DlccError
-from mujoco_sim.mjcf import MujocoSettings
+from mujoco_sim.mjcf import BASE_DRIVE_OMEGA, MujocoSettings
 from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm, tip_deflection_rates
-
-#: Natural frequency of the base drive's tracking loop [rad/s].
-BASE_DRIVE_OMEGA = 2 * np.pi * 50.0
 
 #: Stiffness and damping of the joint servos of ``control="joint_servo"`` [N·m/rad, N·m·s/rad]: a 50 N·m
 #: torque then costs 5e-6 rad of tracking error (~0.01 mm at the tip of case 1).
@@ -54,11 +61,56 @@ JOINT_SERVO = (1e7, 1e4)
 CONTROLS = ("closed_loop", "torque_replay", "joint_servo")
 
 
-def _reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray:
+def reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray:
     """t_ref rows [x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at ``t_s``, shape (k, 6 + 3 N)."""
     value, rate, acc = sample_reference(problem.base_path, problem.reference, t_s)
     return np.concatenate([value[:, :2], rate[:, :2], acc[:, :2], value[:, 2:], rate[:, 2:], acc[:, 2:]],
                           axis=1)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """One MuJoCo run, prepared: the model, the law or the open-loop torques, the reference at the control instants."""
+
+    problem: Problem
+    arm: object
+    marm: MujocoArm
+    settings: MujocoSettings
+    control: str
+    law: object
+    drive: tuple | None
+    payload_kg: float
+    controller_payload_kg: float
+    substeps: int
+    every: int
+    t_ctrl: np.ndarray  # (n_ctrl + 1,) control instants
+    ref: np.ndarray  # (n_ctrl + 1, 6 + 3 N) reference at the control instants
+    mid_ref: np.ndarray  # (n_ctrl + 1, 6 + 3 N) reference in the middle of each period
+    replay: np.ndarray | None  # (n_ctrl + 1, N) torque applied over each period (torque replay)
+    replay_at: np.ndarray | None  # (n_ctrl + 1, N) torque reported at each instant (torque replay)
+    note: str
+
+    @property
+    def n_ctrl(self) -> int:
+        return len(self.t_ctrl) - 1
+
+    @property
+    def period(self) -> float:
+        return self.settings.control_period_s
+
+
+@dataclass
+class _Trace:
+    """What an executor recorded at the control instants 0..reached (inclusive)."""
+
+    q: np.ndarray  # (n_ctrl + 1, n_q) analytic coordinates
+    qd: np.ndarray
+    tau: np.ndarray  # (n_ctrl + 1, N) torque reported at each instant
+    tip: np.ndarray  # (n_ctrl + 1, 2) end-effector position (at the output instants)
+    base_force: np.ndarray  # (n_ctrl + 1, 2) force the base exerts over the period that starts there
+    reached: int = 0
+    status: str = "completed"
+    message: str = ""
 
 
 def simulate_mujoco(
@@ -97,11 +149,42 @@ def simulate_mujoco(
         On the problem's output grid (its step must be a multiple of the control period), in the
         analytic coordinates; ``engine`` is ``"mujoco"`` and ``extras`` holds
         ``base_tracking_error_m`` (peak), ``joint_tracking_error_rad`` (peak, servo mode), ``steps``,
-        ``control_period_s``, ``timestep_s``, ``segments_per_link`` and ``wall_time_per_sim_s``.
+        ``control_period_s``, ``timestep_s``, ``segments_per_link``, ``link_model`` and ``wall_time_per_sim_s``.
     """
+    start = time.perf_counter()
+    plan = _plan(problem, payload_kg, settings, control, torque_source, controller_payload_kg, duration_s, marm)
+    if control == "closed_loop":
+        trace = _step_loop(plan)
+    else:
+        trace = _traces_of_rollouts([plan])[0]
+    return _result(plan, trace, time.perf_counter() - start)
+
+
+def simulate_mujoco_batch(problem: Problem, payloads_kg: list[float], settings: MujocoSettings | None = None,
+                          control: str = "joint_servo", torque_sources: list[SimulationResult] | None = None,
+                          threads: int | None = None) -> list[SimulationResult]:
+    """Open-loop MuJoCo runs (``joint_servo`` or ``torque_replay``) at several payloads in one rollout, in parallel.
+
+    One model per payload (all of the same size) and one thread per core (``threads``, default
+    ``os.cpu_count()``); results as :func:`simulate_mujoco` gives them, in the order of ``payloads_kg``.
+    """
+    import os
+
+    if control not in ("joint_servo", "torque_replay"):
+        raise DlccError(f"a batch runs open-loop controls (joint_servo, torque_replay), not {control!r}")
+    start = time.perf_counter()
+    sources = torque_sources or [None] * len(payloads_kg)
+    plans = [_plan(problem, m, settings, control, src, None, None, None) for m, src in zip(payloads_kg, sources)]
+    traces = _traces_of_rollouts(plans, threads or os.cpu_count() or 1)
+    wall = (time.perf_counter() - start) / max(len(plans), 1)
+    return [_result(p, t, wall) for p, t in zip(plans, traces)]
+
+
+def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, control: str,
+          torque_source: SimulationResult | None, controller_payload_kg: float | None, duration_s: float | None,
+          marm: MujocoArm | None) -> _Plan:
     from mujoco_sim import settings_for
 
-    start = time.perf_counter()
     if control not in CONTROLS:
         raise DlccError(f"control must be one of {CONTROLS}, got {control!r}")
     if control == "torque_replay" and torque_source is None:
@@ -114,148 +197,254 @@ def simulate_mujoco(
     servo = JOINT_SERVO if control == "joint_servo" else None
     if marm is None:
         marm = build_mujoco_arm(problem.case, arm, payload_kg, settings, joint_servo=servo or drive)
-    m = marm.model
-    d = mujoco.MjData(m)
-    model_arrays = arm.packed[:-1]  # the controller's model; its payload is law.payload
-    fl_all = arm.flexural_index.astype(np.int64)
-
     period = settings.control_period_s
     substeps = int(round(period / settings.timestep_s))
     every = problem.case.simulation.output_step_s / period
     if abs(every - round(every)) > 1e-9 or round(every) < 1:
         raise DlccError(f"simulation.output_step_s = {problem.case.simulation.output_step_s} s must be a "
                         f"multiple of the MuJoCo control period {period} s")
-    every = int(round(every))
     end = problem.duration_s if duration_s is None else min(duration_s, problem.duration_s)
-    replay_note = ""
+    note = ""
     if control == "torque_replay" and torque_source.t_s[-1] < end - 1e-12:
         end = float(torque_source.t_s[-1])  # never hold a failed run's last torque: stop where it stopped
-        replay_note = f"the replayed run ends at t = {end:.4g} s ({torque_source.status})"
+        note = f"the replayed run ends at t = {end:.4g} s ({torque_source.status})"
     n_ctrl = int(np.floor(end / period + 1e-9))
     t_ctrl = np.arange(n_ctrl + 1) * period
-    ref = _reference_rows(problem, t_ctrl)
-    if drive is not None:  # the drive's set-point change from t_c to the middle of each hold interval
-        nj = arm.n_links
-        mid_ref = _reference_rows(problem, np.minimum(t_ctrl + 0.5 * period, problem.duration_s))
-        drive_shift = (drive[0] * (mid_ref[:, 6:6 + nj] - ref[:, 6:6 + nj])
-                       + drive[1] * (mid_ref[:, 6 + nj:6 + 2 * nj] - ref[:, 6 + nj:6 + 2 * nj]))
-    if servo is not None:  # θ_d, θ̇_d at the end of every MuJoCo step inside each hold interval
-        t_fine = (np.arange(n_ctrl)[:, None] * substeps + np.arange(1, substeps + 1)[None, :]) * settings.timestep_s
-        fine = _reference_rows(problem, np.minimum(t_fine.ravel(), problem.duration_s))
-        nj = arm.n_links
-        servo_ctrl = (servo[0] * fine[:, 6:6 + nj] + servo[1] * fine[:, 6 + nj:6 + 2 * nj]).reshape(
-            n_ctrl, substeps, nj)
+    replay = replay_at = None
     if control == "torque_replay":
         src_t, src_tau = torque_source.t_s, torque_source.torque_nm
         # applied: the source torque at the middle of each hold interval; reported: at the sample time
         mid = np.minimum(t_ctrl + 0.5 * period, src_t[-1])
         replay = np.stack([np.interp(mid, src_t, src_tau[:, j]) for j in range(arm.n_links)], axis=1)
         replay_at = np.stack([np.interp(t_ctrl, src_t, src_tau[:, j]) for j in range(arm.n_links)], axis=1)
+    return _Plan(problem, arm, marm, settings, control, law, drive, float(payload_kg), ctrl_kg, substeps,
+                 int(round(every)), t_ctrl, reference_rows(problem, t_ctrl),
+                 reference_rows(problem, np.minimum(t_ctrl + 0.5 * period, problem.duration_s)), replay, replay_at,
+                 note)
 
-    n_out = n_ctrl // every + 1
-    n = arm.n_q
-    q_out, qd_out = np.zeros((n_out, n)), np.zeros((n_out, n))
-    tau_out, tip_out, force_out = np.zeros((n_out, arm.n_links)), np.zeros((n_out, 2)), np.zeros((n_out, 2))
-    q, qd = np.zeros(n), np.zeros(n)
 
-    # initial state: joints on the reference, links straight and at rest, base on its path
+def _initial_state(plan: _Plan, d: mujoco.MjData) -> None:
+    """Joints on the reference, links straight and at rest, base on its path."""
+    marm, ref, nj = plan.marm, plan.ref, plan.arm.n_links
     d.qpos[marm.base_qpos] = ref[0, 0:2]
     d.qvel[marm.base_dof] = ref[0, 2:4]
     for i, la in enumerate(marm.links):
         d.qpos[la.hinge_qpos] = ref[0, 6 + i]
-        d.qvel[la.hinge_dof] = ref[0, 6 + arm.n_links + i]
-    mujoco.mj_forward(m, d)
+        d.qvel[la.hinge_dof] = ref[0, 6 + nj + i]
+    mujoco.mj_forward(plan.marm.model, d)
 
-    limits = problem.case.simulation.divergence_deflection_fraction * np.array([s.length_m for s in arm.links])
-    tip_rows = [arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]
-    armature = settings.base_armature_kg
+
+def _base_command(plan: _Plan, rows: np.ndarray) -> np.ndarray:
+    """Base actuator ctrl M (ẍ_ref + 2 ω ẋ_ref + ω² x_ref) for reference rows, shape (k, 2)."""
     w = BASE_DRIVE_OMEGA
-    status, message, k_out, track_err, joint_err = "completed", "", 0, 0.0, 0.0
-    pending = -1  # output row whose base force waits for the acceleration of the coming interval
-    j = 0
-    for j in range(n_ctrl + 1):
-        analytic_state(marm, arm, d.qpos, d.qvel, q, qd)
-        defl = np.abs(q[tip_rows]) / limits
-        if defl.max() > 1.0:
-            i = int(np.argmax(defl))
-            status = "diverged"
-            message = (f"the MuJoCo arm diverged at t = {t_ctrl[j]:.4g} s: link {i + 1} tip deflection "
-                       f"{q[tip_rows[i]]:.4g} m exceeds {limits[i]:.4g} m")
+    return plan.marm.base_drive_mass_kg * (rows[:, 4:6] + 2 * w * rows[:, 2:4] + w * w * rows[:, 0:2])
+
+
+def _applied_base_force(plan: _Plan, command: np.ndarray, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Force of the base actuators for ctrl ``command`` at base positions ``x`` and rates ``v``, shape (k, 2)."""
+    w = BASE_DRIVE_OMEGA
+    mass = plan.marm.base_drive_mass_kg
+    return command - mass * w * w * x - 2.0 * mass * w * v
+
+
+def _new_trace(plan: _Plan) -> _Trace:
+    k, n, nj = plan.n_ctrl + 1, plan.arm.n_q, plan.arm.n_links
+    return _Trace(np.zeros((k, n)), np.zeros((k, n)), np.zeros((k, nj)), np.zeros((k, 2)), np.zeros((k, 2)))
+
+
+def _deflection_failure(plan: _Plan, q: np.ndarray, j: int) -> str:
+    """'' or the message of a link tip beyond the divergence threshold at control instant j."""
+    arm = plan.arm
+    limits = plan.problem.case.simulation.divergence_deflection_fraction * np.array([s.length_m for s in arm.links])
+    tips = np.array([q[arm.link_flex_slice(i).stop - 2] for i in range(arm.n_links)])
+    ratio = np.abs(tips) / limits
+    if not np.all(np.isfinite(ratio)) or ratio.max() > 1.0:
+        i = int(np.argmax(np.nan_to_num(ratio, nan=np.inf)))
+        return (f"the MuJoCo arm diverged at t = {plan.t_ctrl[j]:.4g} s: link {i + 1} tip deflection "
+                f"{tips[i]:.4g} m exceeds {limits[i]:.4g} m")
+    return ""
+
+
+def _step_loop(plan: _Plan) -> _Trace:
+    """The closed loop: map the state, evaluate the law, hold it for one control period (module docstring)."""
+    m, marm, arm, law, drive = plan.marm.model, plan.marm, plan.arm, plan.law, plan.drive
+    d = mujoco.MjData(m)
+    _initial_state(plan, d)
+    tr = _new_trace(plan)
+    model_arrays = arm.packed[:-1]  # the controller's model; its payload is law.payload
+    fl_all = arm.flexural_index.astype(np.int64)
+    th, nj = arm.theta_index, arm.n_links
+    base_cmd = _base_command(plan, plan.mid_ref)
+    if drive is not None:  # the drive's set-point change from t_c to the middle of each hold interval
+        mid, ref = plan.mid_ref, plan.ref
+        drive_shift = (drive[0] * (mid[:, 6:6 + nj] - ref[:, 6:6 + nj])
+                       + drive[1] * (mid[:, 6 + nj:6 + 2 * nj] - ref[:, 6 + nj:6 + 2 * nj]))
+    q, qd = tr.q, tr.qd
+    for j in range(plan.n_ctrl + 1):
+        tr.reached = j
+        analytic_state(marm, arm, d.qpos, d.qvel, q[j], qd[j])
+        failure = _deflection_failure(plan, q[j], j)
+        if failure:
+            tr.status, tr.message = "diverged", failure
             break
-        r = ref[j]
-        if control == "closed_loop":
-            if drive is not None:  # laws that read a tip sensor get the tip body's own rate
-                qd[law.tip_index] = tip_deflection_rates(marm, d.qpos, d.qvel)
-            tau = control_torque(law, r, q, qd, *model_arrays, fl_all)
-            reported = tau
-            if drive is not None:  # the drive subtracts K_p θ + K_d θ̇ at every step (see drive_gains)
-                th = arm.theta_index
-                command = tau + drive[0] * q[th] + drive[1] * qd[th] + drive_shift[j]
-        elif control == "torque_replay":
-            tau, reported = replay[j], replay_at[j]
-        else:
-            # the discrete integrator applies the servo force at the end of each step, i.e. at this state
-            nj, th = arm.n_links, arm.theta_index
-            tau = servo[0] * (r[6:6 + nj] - q[th]) + servo[1] * (r[6 + nj:6 + 2 * nj] - qd[th])
-            reported = tau
-            joint_err = max(joint_err, float(np.abs(q[th] - r[6:6 + nj]).max()))
+        sensed = qd[j].copy()
+        if drive is not None:  # laws that read a tip sensor get the tip's own rate
+            sensed[law.tip_index] = tip_deflection_rates(marm, d.qpos, d.qvel)
+        tau = control_torque(law, plan.ref[j], q[j], sensed, *model_arrays, fl_all)
+        tr.tau[j] = tau
         if not np.all(np.isfinite(tau)):
-            status = "diverged"
-            message = f"the MuJoCo run diverged at t = {t_ctrl[j]:.4g} s: the joint torque is not finite ({tau})"
+            tr.status = "diverged"
+            tr.message = (f"the MuJoCo run diverged at t = {plan.t_ctrl[j]:.4g} s: the joint torque is not finite "
+                          f"({tau})")
             break
-        # base drive (see the module docstring)
-        xb, vb = d.qpos[marm.base_qpos].copy(), d.qvel[marm.base_dof].copy()
-        track_err = max(track_err, float(np.hypot(*(xb - r[0:2]))))
-        f_base = marm.base_effective_mass_kg * (r[4:6] + 2 * w * (r[2:4] - vb) + w * w * (r[0:2] - xb))
-        if j % every == 0:
-            k = j // every
-            q_out[k], qd_out[k], tau_out[k] = q, qd, reported  # the state mapped above (copied into the rows)
-            tip_out[k] = d.site_xpos[marm.end_effector_site][:2]
-            pending = k
-            k_out = k + 1
-        if j == n_ctrl:
+        if j % plan.every == 0:
+            mujoco.mj_kinematics(m, d)
+            tr.tip[j] = d.site_xpos[marm.end_effector_site][:2]
+        if j == plan.n_ctrl:
             break
-        d.ctrl[marm.base_actuators] = f_base
-        if servo is None:
-            d.ctrl[marm.joint_actuators] = tau if drive is None else command
-            mujoco.mj_step(m, d, substeps)
-        else:
-            for s in range(substeps):
-                d.ctrl[marm.joint_actuators] = servo_ctrl[j, s]
-                mujoco.mj_step(m, d)
+        x0, v0 = d.qpos[marm.base_qpos].copy(), d.qvel[marm.base_dof].copy()
+        d.ctrl[marm.base_actuators] = base_cmd[j]
+        # the drive subtracts K_p θ + K_d θ̇ at every step (see dlcc.controllers.drive_gains)
+        d.ctrl[marm.joint_actuators] = tau if drive is None else (
+            tau + drive[0] * q[j, th] + drive[1] * qd[j, th] + drive_shift[j])
+        mujoco.mj_step(m, d, plan.substeps)
         bad = _bad_state_warning(d)
         if bad:
-            status = "diverged"
-            message = f"the MuJoCo simulation diverged between t = {t_ctrl[j]:.4g} and {t_ctrl[j + 1]:.4g} s: {bad}"
+            tr.status = "diverged"
+            tr.message = (f"the MuJoCo simulation diverged between t = {plan.t_ctrl[j]:.4g} and "
+                          f"{plan.t_ctrl[j + 1]:.4g} s: {bad}")
             break
-        if pending >= 0:  # force the base itself exerts over this interval: applied − armature × mean acceleration
-            force_out[pending] = f_base - armature * (d.qvel[marm.base_dof] - vb) / period
-            pending = -1
+        x1, v1 = d.qpos[marm.base_qpos], d.qvel[marm.base_dof]
+        applied = _applied_base_force(plan, base_cmd[j], 0.5 * (x0 + x1), 0.5 * (v0 + v1))
+        tr.base_force[j] = applied - plan.settings.base_armature_kg * (v1 - v0) / plan.period
+    return tr
 
-    if pending > 0:  # no complete interval followed the last sample (end or failure): keep the previous force
-        force_out[pending] = force_out[pending - 1]
-    t_out = np.arange(k_out) * period * every
+
+def _open_loop_controls(plan: _Plan) -> np.ndarray:
+    """Actuator controls of every step of an open-loop run, shape (n_ctrl · substeps, nu)."""
+    marm, nj = plan.marm, plan.arm.n_links
+    n_steps = plan.n_ctrl * plan.substeps
+    t_end = (np.arange(n_steps) + 1) * plan.settings.timestep_s  # the discrete integrator applies forces there
+    fine = reference_rows(plan.problem, np.minimum(t_end, plan.problem.duration_s))
+    ctrl = np.zeros((n_steps, marm.model.nu))
+    ctrl[:, marm.base_actuators] = _base_command(plan, fine)
+    if plan.control == "joint_servo":
+        kp, kv = JOINT_SERVO
+        ctrl[:, marm.joint_actuators] = kp * fine[:, 6:6 + nj] + kv * fine[:, 6 + nj:6 + 2 * nj]
+    else:
+        ctrl[:, marm.joint_actuators] = np.repeat(plan.replay[:-1], plan.substeps, axis=0)
+    return ctrl
+
+
+def _traces_of_rollouts(plans: list[_Plan], threads: int = 1) -> list[_Trace]:
+    """Run the open-loop plans in one :func:`mujoco.rollout.rollout` call and map their states."""
+    from mujoco import rollout
+
+    models = [p.marm.model for p in plans]
+    datas = [mujoco.MjData(models[0]) for _ in range(max(1, min(threads, len(plans))))]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    n_steps = max(p.n_ctrl * p.substeps for p in plans)
+    initial, controls = [], []
+    for p in plans:
+        d = mujoco.MjData(p.marm.model)
+        _initial_state(p, d)
+        state = np.empty(mujoco.mj_stateSize(p.marm.model, spec))
+        mujoco.mj_getState(p.marm.model, d, state, spec)
+        initial.append(state)
+        c = _open_loop_controls(p)
+        controls.append(np.vstack([c, np.repeat(c[-1:], n_steps - len(c), axis=0)]) if len(c) < n_steps else c)
+    states, _ = rollout.rollout(models if len(models) > 1 else models[0], datas if len(datas) > 1 else datas[0],
+                                np.array(initial), np.array(controls))
+    return [_trace_of_states(p, initial[i], states[i], controls[i], datas[0]) for i, p in enumerate(plans)]
+
+
+def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray, controls: np.ndarray,
+                     scratch: mujoco.MjData) -> _Trace:
+    """Map a rollout's states at the control instants to the analytic coordinates, as :func:`_step_loop` records."""
+    m, marm, arm = plan.marm.model, plan.marm, plan.arm
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    d = mujoco.MjData(m)
+    n_steps = plan.n_ctrl * plan.substeps
+    all_states = np.vstack([initial[None, :], states[:n_steps]])
+    qpos_at = 1 + np.arange(m.nq)  # mjSTATE_FULLPHYSICS: time, qpos, qvel, act, ...
+    qvel_at = 1 + m.nq + np.arange(m.nv)
+    if not np.all(np.isfinite(all_states[:, 1:1 + m.nq + m.nv])):
+        first = int(np.argmax(~np.all(np.isfinite(all_states[:, 1:1 + m.nq + m.nv]), axis=1)))
+        all_states = all_states[:first]
+    base_x = all_states[:, qpos_at[marm.base_qpos]]
+    base_v = all_states[:, qvel_at[marm.base_dof]]
+    tr = _new_trace(plan)
+    nj, th = arm.n_links, arm.theta_index
+    for j in range(plan.n_ctrl + 1):
+        tr.reached = j
+        row = j * plan.substeps
+        if row >= len(all_states):
+            tr.status = "diverged"
+            tr.message = f"the MuJoCo state stopped being finite before t = {plan.t_ctrl[j]:.4g} s"
+            tr.reached = j - 1
+            break
+        mujoco.mj_setState(m, d, all_states[row], spec)
+        analytic_state(marm, arm, d.qpos, d.qvel, tr.q[j], tr.qd[j])
+        failure = _deflection_failure(plan, tr.q[j], j)
+        if failure:
+            tr.status, tr.message = "diverged", failure
+            break
+        if plan.control == "joint_servo":
+            # the discrete integrator applies the servo force at the end of each step, i.e. at this state
+            r, (kp, kv) = plan.ref[j], JOINT_SERVO
+            tr.tau[j] = kp * (r[6:6 + nj] - tr.q[j, th]) + kv * (r[6 + nj:6 + 2 * nj] - tr.qd[j, th])
+        else:
+            tr.tau[j] = plan.replay_at[j]
+        if j % plan.every == 0:
+            mujoco.mj_kinematics(m, d)
+            tr.tip[j] = d.site_xpos[marm.end_effector_site][:2]
+        if j < plan.n_ctrl and row + plan.substeps < len(all_states):
+            steps = slice(row + 1, row + plan.substeps + 1)  # the states at the end of each step of the period
+            applied = _applied_base_force(plan, controls[row:row + plan.substeps, marm.base_actuators],
+                                          base_x[steps], base_v[steps]).mean(axis=0)
+            tr.base_force[j] = applied - plan.settings.base_armature_kg * (
+                base_v[row + plan.substeps] - base_v[row]) / plan.period
+    if _bad_state_warning(scratch):
+        tr.status = "diverged"
+        tr.message = (tr.message + "; " if tr.message else "") + _bad_state_warning(scratch)
+    return tr
+
+
+def _result(plan: _Plan, tr: _Trace, wall: float) -> SimulationResult:
+    """The run on the output grid (every ``plan.every``-th control instant up to the last one reached)."""
+    problem, arm, every = plan.problem, plan.arm, plan.every
+    last = tr.reached
+    rows = np.arange(0, last + 1, every)
+    k_out = len(rows)
+    force = tr.base_force[rows].copy()
+    if last - rows[-1] < 1 and k_out > 1:  # no complete interval followed the last sample: keep the previous force
+        force[-1] = force[-2]
+    t_out = np.arange(k_out) * plan.period * every
     on_grid = len(problem.t_s) >= k_out and np.allclose(problem.t_s[:k_out], t_out, atol=1e-9)
     desired = (problem.desired_tip_m[:k_out].copy() if on_grid else
                np.stack([np.interp(t_out, problem.t_s, problem.desired_tip_m[:, c]) for c in range(2)], axis=1))
-    qd_k = qd_out[:k_out]
+    qd_k = tr.qd[rows]
     qdd_k = np.gradient(qd_k, t_out, axis=0) if k_out > 2 else np.zeros_like(qd_k)
     rate = qd_k[:, arm.theta_index]
     k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
-    wall = time.perf_counter() - start
-    simulated = float(t_ctrl[min(j, n_ctrl)])
-    if replay_note:
-        message = f"{message}; {replay_note}" if message else replay_note
+    ref = plan.ref[: last + 1]
+    base_err = float(np.hypot(*(tr.q[: last + 1, 0:2] - ref[:, 0:2]).T).max())
+    nj = arm.n_links
+    joint_err = (float(np.abs(tr.q[: last + 1][:, arm.theta_index] - ref[:, 6:6 + nj]).max())
+                 if plan.control == "joint_servo" else 0.0)
+    simulated = float(plan.t_ctrl[last])
+    steps = int(last * plan.substeps)
+    message = f"{tr.message}; {plan.note}" if tr.message and plan.note else (tr.message or plan.note)
+    s = plan.settings
     return SimulationResult(
-        status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
-        t_s=t_out, q=q_out[:k_out], qd=qd_k, qdd=qdd_k, torque_nm=tau_out[:k_out],
-        upper_bound_nm=k1 - k2 * rate, lower_bound_nm=-k1 - k2 * rate, tip_m=tip_out[:k_out],
-        desired_tip_m=desired, base_force_n=force_out[:k_out], wall_time_s=wall, n_rhs=int(j * substeps),
-        control=f"mujoco_{control}", engine="mujoco",
-        extras={"base_tracking_error_m": track_err, "joint_tracking_error_rad": joint_err,
-                "steps": int(j * substeps), "control_period_s": period,
-                "timestep_s": settings.timestep_s, "segments_per_link": settings.segments_per_link,
-                "wall_time_per_sim_s": wall / simulated if simulated > 0 else None})
+        status=tr.status, message=message, payload_kg=plan.payload_kg,
+        controller_payload_kg=plan.controller_payload_kg, t_s=t_out, q=tr.q[rows], qd=qd_k, qdd=qdd_k,
+        torque_nm=tr.tau[rows], upper_bound_nm=k1 - k2 * rate, lower_bound_nm=-k1 - k2 * rate, tip_m=tr.tip[rows],
+        desired_tip_m=desired, base_force_n=force, wall_time_s=wall, n_rhs=steps, control=f"mujoco_{plan.control}",
+        engine="mujoco",
+        extras={"base_tracking_error_m": base_err, "joint_tracking_error_rad": joint_err, "steps": steps,
+                "control_period_s": plan.period, "timestep_s": s.timestep_s, "segments_per_link": s.segments_per_link,
+                "link_model": s.link_model, "wall_time_per_sim_s": wall / simulated if simulated > 0 else None})
 
 
 #: MuJoCo warnings that mean the state was reset or a control was dropped: the run is no longer valid.
