@@ -123,6 +123,18 @@ def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
             t_ref[6 + r * n_j + j] = interp[r, 2 + j]
 
 
+@njit(cache=True, error_model="numpy")
+def reference_at(times, t_nodes, f0, f1, f2, rows):
+    """Fill ``rows[i]`` with the reference [x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at ``times[i]`` (one segment's samples).
+
+    The quintic Hermite interpolation of the integrator (:func:`hermite5`), for callers that need the
+    reference at many more instants than the output grid (the MuJoCo step loop).
+    """
+    interp = np.empty((3, f0.shape[1]))
+    for i in range(times.shape[0]):
+        _reference(times[i], t_nodes, f0, f1, f2, interp, rows[i])
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_steps,
               law, scal, a, b, mff, kff, cff, tip, slope, nf,

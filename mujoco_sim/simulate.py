@@ -48,6 +48,7 @@ import numpy as np
 
 from dlcc.control import control_torque
 from dlcc.controllers import control_law, drive_gains
+from dlcc.integrator import reference_at
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulate import SimulationResult
 from fem_model.errors import DlccError
@@ -66,6 +67,26 @@ def reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray:
     value, rate, acc = sample_reference(problem.base_path, problem.reference, t_s)
     return np.concatenate([value[:, :2], rate[:, :2], acc[:, :2], value[:, 2:], rate[:, 2:], acc[:, 2:]],
                           axis=1)
+
+
+def interpolated_reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray:
+    """:func:`reference_rows` at many instants, interpolated from the problem's reference segments, shape (k, 6 + 3 N).
+
+    The quintic Hermite interpolation of the analytic integrator (error ~1e-10 at the 0.5 ms sample
+    spacing, tested there): evaluating the inverse kinematics at every MuJoCo step would cost more
+    than the steps. An instant on a breakpoint belongs to the segment that ends there.
+    """
+    rows = np.empty((len(t_s), 6 + 3 * problem.arm.n_links))
+    done = np.zeros(len(t_s), dtype=bool)
+    for k, seg in enumerate(problem.segments):
+        sel = ~done & (t_s <= seg.t_end_s) & ((t_s >= seg.t_start_s) if k == 0 else (t_s > seg.t_start_s))
+        idx = np.nonzero(sel)[0]
+        if len(idx):
+            out = np.empty((len(idx), rows.shape[1]))
+            reference_at(t_s[idx], seg.t_nodes_s, seg.value, seg.rate, seg.accel, out)
+            rows[idx] = out
+            done[idx] = True
+    return rows
 
 
 @dataclass(frozen=True)
@@ -325,7 +346,7 @@ def _open_loop_controls(plan: _Plan) -> np.ndarray:
     marm, nj = plan.marm, plan.arm.n_links
     n_steps = plan.n_ctrl * plan.substeps
     t_end = (np.arange(n_steps) + 1) * plan.settings.timestep_s  # the discrete integrator applies forces there
-    fine = reference_rows(plan.problem, np.minimum(t_end, plan.problem.duration_s))
+    fine = interpolated_reference_rows(plan.problem, np.minimum(t_end, plan.problem.duration_s))
     ctrl = np.zeros((n_steps, marm.model.nu))
     ctrl[:, marm.base_actuators] = _base_command(plan, fine)
     if plan.control == "joint_servo":
