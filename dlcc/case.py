@@ -184,11 +184,16 @@ class SimulationSpec(_Strict):
 
 
 class MujocoSpec(_Strict):
-    """Resolution of the MuJoCo cross-check (:mod:`mujoco_sim`), chosen by ``benchmarks/bench_mujoco.py``."""
+    """Resolution of the MuJoCo cross-check (:mod:`mujoco_sim`), chosen by ``benchmarks/bench_mujoco.py --table``.
 
-    link_model: Literal["flex", "hinge_chain"] = "flex"
+    The hinge chain at 10 segments and h = 1e-5 s keeps every joint-servo comparison of the three cases
+    within 5 % in peak deviation and 0.050 in deviation NRMSE (the flex rod at h = 2e-5 s, the earlier
+    default, misses 5 % on three of them through the integrator's damping) at 1/7 of the flex rod's
+    cost (docs/mujoco.md, "Link models")."""
+
+    link_model: Literal["flex", "hinge_chain"] = "hinge_chain"
     segments_per_link: Annotated[int, Field(ge=3, le=200)] = 10
-    timestep_s: Positive = 2e-5
+    timestep_s: Positive = 1e-5
     control_period_s: Positive = 5e-4
     constraint_timeconst_s: Positive = 1e-5
 
