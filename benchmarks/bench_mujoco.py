@@ -86,8 +86,8 @@ def convergence(control: str, out: Path) -> None:
 
 
 #: (link model, segments per link, time step [s]) of the accuracy/cost table; None = the case's value.
-TABLE_SETTINGS = [("flex", None, 2e-5), ("hinge_chain", 10, 2e-5), ("hinge_chain", 20, 2e-5),
-                  ("hinge_chain", 10, 1e-5), ("hinge_chain", 10, 5e-5), ("hinge_chain", 10, 1e-4)]
+TABLE_SETTINGS = [("flex", None, 2e-5), ("hinge_chain", 10, 5e-5), ("hinge_chain", 10, 2e-5),
+                  ("hinge_chain", 20, 2e-5), ("hinge_chain", 10, 1e-5), ("hinge_chain", 20, 1e-5)]
 
 
 def table(cases: list[str], elements: int = 4) -> None:
