@@ -256,6 +256,7 @@ def exact_capacity(
     progress: Callable[[float, float], None] | None = None,
     run: Callable[[float], SimulationResult] | None = None,
     known: dict[float, SimulationResult] | None = None,
+    run_batch: Callable[[list[float]], list[SimulationResult]] | None = None,
 ) -> ExactCapacity:
     """Largest payload whose closed-loop run satisfies both constraints at every instant.
 
@@ -274,6 +275,11 @@ def exact_capacity(
         ``run(payload_kg) -> SimulationResult``; default :func:`dlcc.simulate.simulate`.
     known : dict of payload_kg to SimulationResult, optional
         Runs already made (no-load, initial load, verification): they seed the bracket.
+    run_batch : callable, optional
+        ``run_batch(payloads_kg) -> list of SimulationResult`` for the scan of lighter payloads,
+        which are independent of each other (default: ``run`` one after the other). All of them
+        are then run, where the sequential scan would stop at the first infeasible one; the
+        result is the same.
     """
     tol = tolerance_kg or problem.case.dlcc.search_tolerance_kg
     scan = problem.case.dlcc.search_scan_points
@@ -335,9 +341,16 @@ def exact_capacity(
                 hi = mid
         # Feasibility need not be monotone in the payload (the ringing's phase moves with it):
         # check lighter payloads too, and restart below the first infeasible one found.
-        trial = [m for m in np.linspace(0.0, lo, scan + 2)[1:-1]
+        trial = [float(m) for m in np.linspace(0.0, lo, scan + 2)[1:-1]
                  if min(abs(m - e) for e, _ in evals) > tol]
-        if all(margin(float(m)) >= 0.0 for m in trial):
+        if run_batch is not None and len(trial) > 1:
+            for m, result in zip(trial, run_batch(trial), strict=True):
+                v = verify(result, bound)
+                evals.append((m, v.margin))
+                last[m] = v
+                if progress is not None:
+                    progress(m, v.margin)
+        if all(margin(m) >= 0.0 for m in trial):
             break
     lo, hi = first_boundary()
     non_monotone = any(g >= 0.0 and m > hi for m, g in evals)

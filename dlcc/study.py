@@ -66,6 +66,8 @@ def run_study(
     on_simulation: Callable[[str, SimulationResult], None] | None = None,
     control: str = "closed_loop",
     simulator: Callable[[Problem, float], SimulationResult] | None = None,
+    simulate_many: Callable[[Problem, list[float]], list[SimulationResult]] | None = None,
+    workers: int | None = None,
 ) -> StudyResult:
     """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
 
@@ -82,25 +84,48 @@ def run_study(
     simulator : callable, optional
         ``simulator(problem, payload_kg) -> SimulationResult`` used instead of the analytic
         :func:`dlcc.simulate.simulate` (the MuJoCo cross-check runs the same procedure on MuJoCo).
+    simulate_many : callable, optional
+        ``simulate_many(problem, payloads_kg) -> list of SimulationResult`` for independent runs at
+        once (the no-load and loaded runs, the two verifications, the exact search's scan of lighter
+        payloads); default: ``simulator`` (or the analytic model) in ``workers`` threads.
+    workers : int, optional
+        Threads of the default ``simulate_many`` (default: the CPU count). The compiled integrator
+        releases the GIL, so the analytic runs of a batch use every core.
     """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
     t0 = time.perf_counter()
     spec = problem.case.dlcc
     runs: dict[str, SimulationResult] = {}
 
-    def sim(label: str, payload_kg: float) -> SimulationResult:
-        m = max(payload_kg, 0.0)
-        r = simulator(problem, m) if simulator is not None else simulate(problem, m, control=control)
-        if on_simulation is not None:
-            on_simulation(label, r)
-        return r
+    def one(m: float) -> SimulationResult:
+        return simulator(problem, m) if simulator is not None else simulate(problem, m, control=control)
 
-    runs["no_load"] = sim("no_load", 0.0)
-    runs["initial_load"] = sim("initial_load", spec.initial_payload_kg)
+    n_threads = workers or os.cpu_count() or 1
+
+    def many(payloads: list[float]) -> list[SimulationResult]:
+        if simulate_many is not None:
+            return simulate_many(problem, payloads)
+        if n_threads == 1 or len(payloads) == 1:
+            return [one(m) for m in payloads]
+        with ThreadPoolExecutor(min(n_threads, len(payloads))) as pool:
+            return list(pool.map(one, payloads))
+
+    def sim_all(labelled: list[tuple[str, float]]) -> list[SimulationResult]:
+        """Run independent payloads at once; report them in order, from this thread."""
+        out = many([max(m, 0.0) for _, m in labelled])
+        for (label, _), r in zip(labelled, out, strict=True):
+            if on_simulation is not None:
+                on_simulation(label, r)
+        return out
+
+    runs["no_load"], runs["initial_load"] = sim_all([("no_load", 0.0), ("initial_load", spec.initial_payload_kg)])
     coeffs = load_coefficients(runs["no_load"], runs["initial_load"], spec.accuracy_bound_m,
                                spec.initial_payload_kg)
     t_method = time.perf_counter()
-    runs["paper_dlcc"] = sim("paper_dlcc", coeffs.dlcc_as_printed_kg)
-    runs["paper_dlcc_additional"] = sim("paper_dlcc_additional", coeffs.dlcc_additional_kg)
+    runs["paper_dlcc"], runs["paper_dlcc_additional"] = sim_all(
+        [("paper_dlcc", coeffs.dlcc_as_printed_kg), ("paper_dlcc_additional", coeffs.dlcc_additional_kg)])
     ver = verify(runs["paper_dlcc"], spec.accuracy_bound_m)
     ver_add = verify(runs["paper_dlcc_additional"], spec.accuracy_bound_m)
     t_verify = time.perf_counter()
@@ -108,13 +133,15 @@ def run_study(
     if exact:
         searched: dict[float, SimulationResult] = {}
 
-        def run_exact(m: float) -> SimulationResult:
-            searched[m] = sim(f"exact_search_{len(searched) + 1}", m)
-            return searched[m]
+        def run_exact_batch(payloads: list[float]) -> list[SimulationResult]:
+            labelled = [(f"exact_search_{len(searched) + 1 + i}", m) for i, m in enumerate(payloads)]
+            out = sim_all(labelled)
+            searched.update(zip(payloads, out, strict=True))
+            return out
 
         known = {r.payload_kg: r for r in runs.values()}
         found = exact_capacity(problem, max(coeffs.dlcc_additional_kg, spec.initial_payload_kg),
-                               run=run_exact, known=known)
+                               run=lambda m: run_exact_batch([m])[0], known=known, run_batch=run_exact_batch)
         if found.status != "infeasible_without_load":
             runs["exact_dlcc"] = searched.get(found.payload_kg) or known[found.payload_kg]
     loaded = runs["initial_load"]

@@ -141,7 +141,8 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
         data = copy.deepcopy(base_case)
         for path, value in overrides.items():
             set_field(data, path, value)
-        study = run_study(build_problem(parse_case(data, "(sweep design)")), exact=exact)
+        # one thread: the sweep runs its designs in parallel processes
+        study = run_study(build_problem(parse_case(data, "(sweep design)")), exact=exact, workers=1)
     except DlccError as err:
         row.update(status="failed", message=str(err).replace("\n", " "))
     else:

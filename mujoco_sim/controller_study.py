@@ -136,8 +136,8 @@ def controller_study(case: Case, case_text: str, plant_elements: int = 4, mujoco
         mj_dlcc = None
         if mujoco and mujoco_dlcc:
             try:
-                mj_study: StudyResult | str = run_study(problem, exact=exact,
-                                                        simulator=mujoco_simulator(None, "closed_loop", known))
+                sim = mujoco_simulator(None, "closed_loop", known)
+                mj_study: StudyResult | str = run_study(problem, exact=exact, simulator=sim, simulate_many=sim.many)
             except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
                 mj_study = str(err)
             mj_dlcc = DlccSummary.of(mj_study)

@@ -43,7 +43,7 @@ from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import MujocoSettings
 from mujoco_sim.rod import cantilever_frequency_hz
-from mujoco_sim.simulate import simulate_mujoco
+from mujoco_sim.simulate import simulate_mujoco, simulate_mujoco_batch
 
 #: Agreement targets of issue 3.
 TARGETS = {"deviation_nrmse": 0.10, "peak_deviation_rel": 0.05, "exact_dlcc_rel": 0.05, "frequency_rel": 0.01}
@@ -161,15 +161,27 @@ def mujoco_simulator(settings: MujocoSettings, control: str, known: dict[float, 
                      ) -> Callable[[Problem, float], SimulationResult]:
     """``simulator(problem, payload_kg)`` running MuJoCo with ``control`` (torque replay: of the analytic run).
 
-    ``known`` runs (by payload) are returned instead of being simulated again.
+    ``known`` runs (by payload) are returned instead of being simulated again. Its ``many`` attribute
+    is the matching ``simulate_many`` of :func:`dlcc.study.run_study`: open-loop controls run as one
+    parallel rollout (:func:`mujoco_sim.simulate.simulate_mujoco_batch`), the closed loop one run after
+    the other (its Python step loop holds the GIL).
     """
     cache = dict(known or {})
 
+    def many(problem: Problem, payloads_kg: list[float]) -> list[SimulationResult]:
+        todo = list(dict.fromkeys(m for m in payloads_kg if m not in cache))
+        if todo and control == "closed_loop":
+            for m in todo:
+                cache[m] = simulate_mujoco(problem, m, settings, control=control)
+        elif todo:
+            sources = [simulate(problem, m) for m in todo] if control == "torque_replay" else None
+            cache.update(zip(todo, simulate_mujoco_batch(problem, todo, settings, control, sources), strict=True))
+        return [cache[m] for m in payloads_kg]
+
     def run(problem: Problem, payload_kg: float) -> SimulationResult:
-        if payload_kg not in cache:
-            source = simulate(problem, payload_kg) if control == "torque_replay" else None
-            cache[payload_kg] = simulate_mujoco(problem, payload_kg, settings, control=control, torque_source=source)
-        return cache[payload_kg]
+        return many(problem, [payload_kg])[0]
+
+    run.many = many
     return run
 
 
@@ -211,12 +223,17 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     if study.exact is not None and study.exact.payload_kg > 0.0:
         payloads["exact_dlcc"] = study.exact.payload_kg
     comparisons: dict[str, list[Comparison]] = {mode: [] for mode in MODES}
-    for label, m in payloads.items():
-        a = study.runs.get(label) or simulate(problem, m)
-        for mode in MODES:
-            r = simulate_mujoco(problem, m, settings, control=mode, torque_source=a)
+    analytic = {label: study.runs.get(label) or simulate(problem, m) for label, m in payloads.items()}
+    masses = list(payloads.values())
+    for mode in MODES:  # the open-loop modes as one parallel rollout over the payloads
+        if mode == "closed_loop":
+            runs = [simulate_mujoco(problem, m, settings, control=mode) for m in masses]
+        else:
+            runs = simulate_mujoco_batch(problem, masses, settings, mode,
+                                         list(analytic.values()) if mode == "torque_replay" else None)
+        for (label, m), r in zip(payloads.items(), runs, strict=True):
             note(label if mode == "joint_servo" else f"{mode}_{label}", r)
-            comparisons[mode].append(Comparison(label, m, a, r))
+            comparisons[mode].append(Comparison(label, m, analytic[label], r))
     t_compare = time.perf_counter()
     studies: dict[str, StudyResult | str] = {}
     if mujoco_dlcc:
@@ -224,7 +241,7 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
             sim = mujoco_simulator(settings, key, {c.payload_kg: c.mujoco for c in comparisons[key]})
             try:
                 studies[key] = run_study(
-                    problem, exact=exact, simulator=sim,
+                    problem, exact=exact, simulator=sim, simulate_many=sim.many,
                     on_simulation=lambda label, r, key=key: note(f"{key}_dlcc_{label}", r))
             except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
                 studies[key] = str(err)
