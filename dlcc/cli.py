@@ -290,7 +290,7 @@ def _controllers(args: argparse.Namespace) -> int:
     for r in rows:
         print(f"{r['name']}{' (default)' if r['default'] else ''}: {r['summary']}")
         for k, v in r["parameters"].items():
-            print(f"    {k} = {v['default']!r}")
+            print(f"    {k} = {v['default']!r}: {v['description']}")
         gains = ", ".join(f"{k} = {_fmt_gain(v)}" for k, v in r["gains"].items())
         print(f"    gains for {problem.name}: {gains}")
     return 0

@@ -74,8 +74,8 @@ def describe(problem: Problem | None = None) -> list[dict]:
     """Every controller: name, summary, parameters (with defaults) and, given a problem, its gains."""
     out = []
     for m in MODULES:
-        params = {k: {"default": f.default, "description": str(f.annotation)} for k, f in m.Spec.model_fields.items()
-                  if k != "type"}
+        params = {k: {"default": f.default, "description": f.description or ""}
+                  for k, f in m.Spec.model_fields.items() if k != "type"}
         row = {"name": m.NAME, "summary": (m.__doc__ or "").strip().splitlines()[0], "parameters": params,
                "default": m.NAME == DEFAULT}
         if problem is not None:

@@ -1,19 +1,19 @@
-"""Two-time-scale composite control: slow joint PD with rigid-dynamics compensation, fast damping of the links.
+"""Two-time-scale composite control: the joint PD+ law as the slow part, fast damping of the link vibration.
 
 τ = τ_s + τ_f
-τ_s = M_θθ(θ) θ̈_d + M_θb ẍ_b + h_θ(θ, θ̇)|_{δ=0} − K_p (θ − θ_d) − K_d (θ̇ − θ̇_d)
+τ_s = M_θθ(θ_d) θ̈_d + M_θb ẍ_b + h_θ(θ_d, θ̇_d)|_{δ=0} − K_p (θ − θ_d) − K_d (θ̇ − θ̇_d)   (:mod:`joint_pd`)
 τ_f,j = k_f,j δ̇_j   (δ_j: deflection of link j's tip from its clamped tangent, from a tip camera or a
                      strain-gauge reconstruction)
 
-This is the composite control of the singular-perturbation model of a flexible arm (Siciliano &
-Book, Int. J. Robotics Research 7(4), 1988): the slow subsystem is the rigid arm, whose nonlinear
-dynamics are compensated *at the measured joint state* with the rigid model (no flexible
-coordinates, so nothing that a coarser model or another plant gets wrong) and whose errors a
-decentralized joint PD removes; the fast subsystem, the link vibration, is damped by feedback of
-the flexural rates. Unlike eq. 9 it does not force θ ≡ θ_d exactly, which is what excites the
-unmodelled modes; unlike :mod:`dlcc.controllers.joint_pd` it damps the links instead of leaving
-them to ring. The PD is joint-local (collocated) so that a servo drive can run it at its own rate
-(on MuJoCo it is the actuator's bias, see :mod:`mujoco_sim.simulate`).
+This is the structure of the composite control of the singular-perturbation model of a flexible
+arm (Siciliano & Book, Int. J. Robotics Research 7(4), 1988): a slow control of the rigid arm (here
+the rigid inverse dynamics of the desired motion with a decentralized, collocated joint PD, so no
+flexible model, nothing that a coarser model or another plant gets wrong) plus a fast control that
+damps the flexural rates. Unlike eq. 9 it does not force θ ≡ θ_d exactly, which is what excites the
+unmodelled modes; unlike :mod:`dlcc.controllers.joint_pd` it damps the links instead of leaving them
+to the joint loop. The PD is joint-local so that a servo drive can run it at its own rate (on
+MuJoCo it is the actuator's bias, see :mod:`mujoco_sim.simulate`). The tip-rate feedback is *not*
+collocated with the torque: on MuJoCo it is fragile on cases 2 and 3 (``docs/controllers.md``).
 
 Fast gain. With the joint loop slow, a torque change Δτ_j first accelerates joint j by Δτ_j / J_j,
 and the hub acceleration drives link j's first clamped mode (tip-normalised shape φ, modal mass
@@ -22,7 +22,7 @@ damping c = s k_f / J_j, and the damping ratio ``flexural_damping_ratio`` ζ_f a
 k_f = 2 ζ_f m_1 ω_1 J_j / s (ω_1 the mode's frequency, all at the path's start with the case's initial
 payload). Positive feedback of the *relative* tip rate is the damping sign: the tip lags the hub.
 The sensor is not collocated with the torque, so ζ_f is kept moderate (default 0.2); the tests check
-boundedness on a finer plant and on MuJoCo.
+boundedness on a finer plant and on MuJoCo (case 1).
 
 Slow gains (``[control]``, ``type = "composite"``): K_p = J ω², K_d = 2 ζ J ω per joint as in
 :mod:`dlcc.controllers.joint_pd` (same ``bandwidth_hz``, default from the arm, and ``damping_ratio``).
@@ -52,7 +52,8 @@ class Spec(joint_pd.Spec):
     """The joint PD's bandwidth and damping, and the damping ratio asked of each link's first mode."""
 
     type: Literal["composite"] = NAME
-    flexural_damping_ratio: float = Field(0.2, ge=0.0, lt=1.0)
+    flexural_damping_ratio: float = Field(
+        0.2, ge=0.0, lt=1.0, description="damping ratio asked of each link's first clamped mode [-]")
 
 
 def flexural_rate_gain(problem: Problem, damping_ratio: float) -> np.ndarray:

@@ -32,8 +32,8 @@ class Spec(ControllerSpec):
     """Gains of eq. 10; eq. 11 is stable for λ1 > 0 and λ2 > 0."""
 
     type: Literal["feedback_linearization"] = NAME
-    lambda1: float = Field(1.1, gt=0.0)  # [1/s]
-    lambda2: float = Field(0.1, gt=0.0)  # [1/s²]
+    lambda1: float = Field(1.1, gt=0.0, description="gain on the joint-rate error of eq. 10 [1/s]")
+    lambda2: float = Field(0.1, gt=0.0, description="gain on the joint-angle error of eq. 10 [1/s²]")
 
 
 def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: np.ndarray) -> ControlLaw:

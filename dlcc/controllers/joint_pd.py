@@ -43,8 +43,9 @@ class Spec(ControllerSpec):
     """Joint-loop bandwidth and damping ratio; the gains follow (module docstring)."""
 
     type: Literal["joint_pd"] = NAME
-    bandwidth_hz: float | None = Field(None, gt=0.0)  # default: derived from the arm
-    damping_ratio: float = Field(1.0, gt=0.0)
+    bandwidth_hz: float | None = Field(
+        None, gt=0.0, description="joint-loop bandwidth [Hz]; default a quarter of the first locked-joint arm mode")
+    damping_ratio: float = Field(1.0, gt=0.0, description="damping ratio of the joint loop [-]")
 
 
 def gains(problem: Problem, spec: Spec) -> dict:
