@@ -60,6 +60,11 @@ class StudyResult:
     internal: InternalDynamics | None = None
 
 
+#: Relative half-width of the bracket tried first around ``exact_near_kg`` (MuJoCo's exact DLCC is within
+#: 0.5 % of the analytic one on the shipped cases, docs/mujoco.md).
+NEAR_SPREAD = 0.01
+
+
 def run_study(
     problem: Problem,
     exact: bool = True,
@@ -68,6 +73,7 @@ def run_study(
     simulator: Callable[[Problem, float], SimulationResult] | None = None,
     simulate_many: Callable[[Problem, list[float]], list[SimulationResult]] | None = None,
     workers: int | None = None,
+    exact_near_kg: float | None = None,
 ) -> StudyResult:
     """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
 
@@ -91,6 +97,10 @@ def run_study(
     workers : int, optional
         Threads of the default ``simulate_many`` (default: the CPU count). The compiled integrator
         releases the GIL, so the analytic runs of a batch use every core.
+    exact_near_kg : float, optional
+        Where the exact DLCC is expected (MuJoCo: the analytic one). The payloads
+        (1 ∓ :data:`NEAR_SPREAD`) × it are run first, at once, and seed the search's bracket; the
+        search is the same, it only starts there (a boundary outside them is still found).
     """
     import os
     from concurrent.futures import ThreadPoolExecutor
@@ -140,6 +150,9 @@ def run_study(
             return out
 
         known = {r.payload_kg: r for r in runs.values()}
+        if exact_near_kg is not None and exact_near_kg > 0.0:
+            near = [exact_near_kg * (1.0 - NEAR_SPREAD), exact_near_kg * (1.0 + NEAR_SPREAD)]
+            known.update(zip(near, run_exact_batch(near), strict=True))
         found = exact_capacity(problem, max(coeffs.dlcc_additional_kg, spec.initial_payload_kg),
                                run=lambda m: run_exact_batch([m])[0], known=known, run_batch=run_exact_batch)
         if found.status != "infeasible_without_load":

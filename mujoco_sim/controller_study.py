@@ -137,7 +137,9 @@ def controller_study(case: Case, case_text: str, plant_elements: int = 4, mujoco
         if mujoco and mujoco_dlcc:
             try:
                 sim = mujoco_simulator(None, "closed_loop", known)
-                mj_study: StudyResult | str = run_study(problem, exact=exact, simulator=sim, simulate_many=sim.many)
+                mj_study: StudyResult | str = run_study(
+                    problem, exact=exact, simulator=sim, simulate_many=sim.many,
+                    exact_near_kg=study.exact.payload_kg if study.exact is not None else None)
             except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
                 mj_study = str(err)
             mj_dlcc = DlccSummary.of(mj_study)

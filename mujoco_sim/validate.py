@@ -242,6 +242,7 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
             try:
                 studies[key] = run_study(
                     problem, exact=exact, simulator=sim, simulate_many=sim.many,
+                    exact_near_kg=study.exact.payload_kg if study.exact is not None else None,
                     on_simulation=lambda label, r, key=key: note(f"{key}_dlcc_{label}", r))
             except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
                 studies[key] = str(err)

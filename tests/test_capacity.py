@@ -103,3 +103,16 @@ def test_exact_capacity_brackets_the_feasibility_boundary_of_the_real_model():
     bound = p.case.dlcc.accuracy_bound_m
     assert verify(simulate(p, found.payload_kg), bound).feasible
     assert not verify(simulate(p, found.upper_kg), bound).feasible
+
+
+@pytest.mark.parametrize("factor", [1.0, 3.0, 0.2])
+def test_exact_search_started_near_a_guess_finds_the_same_capacity(factor):
+    """Seeding the bracket (MuJoCo's search starts at the analytic DLCC) moves where the search starts, not its result."""
+    from dlcc.study import run_study
+
+    p = reduced_problem("case1", duration_s=0.3)
+    plain = run_study(p)
+    seeded = run_study(p, exact_near_kg=factor * plain.exact.payload_kg, workers=1)
+    tol = p.case.dlcc.search_tolerance_kg
+    assert plain.exact.status == seeded.exact.status == "found"
+    assert abs(seeded.exact.payload_kg - plain.exact.payload_kg) <= tol
