@@ -93,6 +93,7 @@ def test_exact_search_stops_at_the_first_boundary_when_feasibility_is_not_monoto
     assert found.non_monotone
 
 
+@pytest.mark.slow
 def test_exact_capacity_brackets_the_feasibility_boundary_of_the_real_model():
     """The search's contract on a real closed loop: feasible at the result, infeasible just above."""
     from dlcc.simulate import simulate
@@ -107,7 +108,7 @@ def test_exact_capacity_brackets_the_feasibility_boundary_of_the_real_model():
 
 @pytest.mark.parametrize("factor", [1.0, 3.0, 0.2])
 def test_exact_search_started_near_a_guess_finds_the_same_capacity(factor):
-    """Seeding the bracket (MuJoCo's search starts at the analytic DLCC) moves where the search starts, not its result."""
+    """Seeding the bracket (MuJoCo's search starts at the analytic DLCC) moves where it starts, not its result."""
     from dlcc.study import run_study
 
     p = reduced_problem("case1", duration_s=0.3)

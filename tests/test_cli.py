@@ -7,6 +7,8 @@ import subprocess
 import sys
 import tomllib
 
+import pytest
+
 from dlcc.case import resolve_case_path
 
 
@@ -25,6 +27,7 @@ def _dlcc(*args, cwd=None):
                           text=True, cwd=cwd, timeout=600)
 
 
+@pytest.mark.slow
 def test_run_writes_result_json_and_figures(tmp_path):
     case = _write_short_case(tmp_path)
     out = tmp_path / "out"

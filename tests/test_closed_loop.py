@@ -6,6 +6,7 @@ import copy
 import dataclasses
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from dlcc.control import closed_loop_step
@@ -141,6 +142,7 @@ def test_rigid_feedforward_torque_is_rigid_inverse_dynamics():
                                    rtol=1e-10, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_open_loop_torques_reproduce_the_desired_motion_on_a_rigid_arm():
     """Rigid-link feed-forward on stiffer and stiffer links: joint and tip errors fall like 1/EI."""
     from dlcc.case import parse_case

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from dlcc.compare import compare, compare_table, write_compare
 from tests.conftest import reduced_problem
 
 
+@pytest.mark.slow
 def test_compare_writes_both_studies_and_their_ratio(tmp_path):
     p = reduced_problem("case2", duration_s=3.25)
     result, closed, opened = compare(p, exact=True)

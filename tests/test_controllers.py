@@ -74,6 +74,7 @@ def test_default_gains_follow_the_arm():
     assert j[1] == pytest.approx(0.96 * 1.2**2 / 3 + 0.5 * 1.2**2, rel=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", NEW)
 def test_controller_is_bounded_on_a_finer_plant(controller):
     """4-element plant, controller from the 1-element problem: bounded, joints near θ_d, deviation converged."""
@@ -110,6 +111,7 @@ def test_the_paper_controller_is_still_exact_on_its_own_model():
     assert run.completed and _joint_error(p, run) < 1e-9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
 @pytest.mark.parametrize("controller", NEW)
 def test_controller_on_mujoco_agrees_with_the_analytic_closed_loop(controller, link_model):
@@ -136,6 +138,7 @@ def test_controllers_command_lists_every_controller(capsys):
     assert rows == json.loads(json.dumps(describe(_problem("joint_pd", duration_s=2.0)), default=float))
 
 
+@pytest.mark.slow
 def test_run_with_controller_option_records_it(tmp_path, capsys):
     out = tmp_path / "pd"
     code = main(["run", "case1", "--controller", "joint_pd", "--no-exact", "--no-plots", "--out", str(out)])
@@ -154,6 +157,7 @@ def test_run_with_controller_option_records_it(tmp_path, capsys):
     assert err.value.code == 2
 
 
+@pytest.mark.slow
 def test_controller_study_tables():
     """The report's section on a shortened case 1: every controller, the paper's law failing on MuJoCo."""
     from dlcc.case import load_case

@@ -103,6 +103,7 @@ def test_mass_matrix_symmetric_positive_definite_along_a_path(case1_problem):
         assert np.linalg.eigvalsh(m).min() > 0.0
 
 
+@pytest.mark.slow
 def test_energy_is_conserved_with_zero_torque_fixed_base_and_no_damping(arm):
     """Free vibration integrated by scipy (independent of the package's integrator)."""
     n = arm.n_q

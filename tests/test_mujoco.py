@@ -117,6 +117,7 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     assert np.abs(r.q[:, th] - a.q[:k, th]).max() < 1e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
 def test_ideal_closed_loop_agrees_with_the_analytic_closed_loop(case1, link_model):
     """Joint servos along θ_d on MuJoCo vs the analytic closed loop (θ ≡ θ_d there), case 1, first 0.5 s.
@@ -178,6 +179,7 @@ def test_bad_mujoco_settings_are_one_message(tmp_path):
     assert not (tmp_path / "v" / "mujoco.mcap").exists()
 
 
+@pytest.mark.slow
 def test_validate_command_writes_json_figures_and_logs(tmp_path):
     """`dlcc validate` end to end on case 1 shortened to 0.2 s, paper method only, 1 element."""
     src = (models_dir() / "case1.toml").read_text().replace("duration_s = 2.0", "duration_s = 0.2")

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import pytest
+
 from dlcc.reproduce import build_report
 
 
+@pytest.mark.slow
 def test_report_on_a_reduced_case(tmp_path):
     import re
 
@@ -47,6 +50,7 @@ def test_mismatch_study_matched_model_is_exact_and_mismatch_is_not():
     assert rows[(40.0, 0.9)].peak_joint_error_rad < rows[(1.1, 0.9)].peak_joint_error_rad
 
 
+@pytest.mark.slow
 def test_reading_search_reproduces_the_case_and_judges_matches():
     """Every design of the search is the study of its own case (run in parallel and mapped back); the
     initial load, a paper-method-only reading, changes C m_e but keeps the exact figure; the match rule
@@ -192,6 +196,7 @@ def test_claim_verdict_thresholds():
     assert "not testable" in _verdict("c", study(2.0, status="not_bracketed"), study(1.0))
 
 
+@pytest.mark.slow
 def test_report_without_the_reading_search(tmp_path):
     text = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, reading_search=False,
                         controllers=False).read_text()

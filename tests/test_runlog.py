@@ -127,6 +127,7 @@ def _dlcc(*args):
                           timeout=600)
 
 
+@pytest.mark.slow
 def test_cli_failed_run_still_leaves_a_finished_log(tmp_path):
     from dlcc.case import resolve_case_path
 

@@ -47,6 +47,7 @@ def test_specs_and_field_paths():
     assert len(designs(FIELDS)) == 4 and len(designs(FIELDS, samples=3, seed=1)) == 3
 
 
+@pytest.mark.slow
 def test_serial_processes_and_dask_give_the_same_rows(base, tmp_path):
     serial = run_sweep(base, FIELDS, tmp_path / "s.csv", workers=1)
     procs = run_sweep(base, FIELDS, tmp_path / "p.csv", workers=2)
