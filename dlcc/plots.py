@@ -18,6 +18,12 @@ _STYLE = {"no_load": ("no load", "tab:gray", "-"),
           "exact_dlcc": ("exact DLCC", "tab:red", "-")}
 
 
+def _title(study: StudyResult) -> str:
+    """The case's name, and its controller when it is not the paper's."""
+    ctrl = study.problem.case.control.type
+    return study.problem.name + ("" if ctrl == "feedback_linearization" else f" under {ctrl}")
+
+
 def _label(study: StudyResult, key: str) -> str:
     return f"{_STYLE[key][0]}, {study.runs[key].payload_kg:.3f} kg"
 
@@ -72,7 +78,7 @@ def _path(study: StudyResult, out: Path) -> Path:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"{study.problem.name}: end-effector path")
+    ax.set_title(f"{_title(study)}: end-effector path")
     ax.legend(fontsize=8)
     return save_figure(fig, out / "path.png")
 
@@ -87,7 +93,7 @@ def _deviation(study: StudyResult, out: Path) -> Path:
                label="bound R_p")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|tip − desired| [mm]")
-    ax.set_title(f"{study.problem.name}: end-effector deviation")
+    ax.set_title(f"{_title(study)}: end-effector deviation")
     ax.legend(fontsize=8)
     return save_figure(fig, out / "deviation.png")
 
@@ -103,7 +109,7 @@ def _torque(study: StudyResult, out: Path, j: int) -> Path:
     ax.plot(ref.t_s, ref.lower_bound_nm[:, j], "k--", lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"τ{j + 1} [N·m]")
-    ax.set_title(f"{study.problem.name}: torque of joint {j + 1}")
+    ax.set_title(f"{_title(study)}: torque of joint {j + 1}")
     ax.legend(fontsize=8)
     return save_figure(fig, out / f"torque_joint{j + 1}.png")
 
@@ -122,7 +128,7 @@ def _joints(study: StudyResult, out: Path) -> Path:
         ax.set_ylabel(f"θ{j + 1} [deg]")
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("t [s]")
-    fig.suptitle(f"{study.problem.name}: joint angles")
+    fig.suptitle(f"{_title(study)}: joint angles")
     return save_figure(fig, out / "joints.png")
 
 
@@ -141,7 +147,7 @@ def _flexural(study: StudyResult, out: Path) -> Path:
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"{study.problem.name}: flexural variables")
+    fig.suptitle(f"{_title(study)}: flexural variables")
     return save_figure(fig, out / "flexural.png")
 
 
@@ -160,6 +166,6 @@ def _coefficients(study: StudyResult, out: Path) -> Path:
     ax.set_ylim(min(0.0, c.coefficient * 1.2), top)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("load coefficient [-]")
-    ax.set_title(f"{study.problem.name}: load coefficients (clipped at {top:.3g})")
+    ax.set_title(f"{_title(study)}: load coefficients (clipped at {top:.3g})")
     ax.legend(fontsize=8)
     return save_figure(fig, out / "coefficients.png")
