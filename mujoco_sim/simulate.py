@@ -47,10 +47,11 @@ import mujoco
 import numpy as np
 
 from dlcc.control import control_torque
-from dlcc.controllers import control_law, drive_gains
+from dlcc.controllers import ControlLaw, control_law, drive_gains
 from dlcc.integrator import reference_at
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulate import SimulationResult
+from fem_model.arm import ArmModel
 from fem_model.errors import DlccError
 from mujoco_sim.mjcf import BASE_DRIVE_OMEGA, MujocoSettings
 from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm, tip_deflection_rates
@@ -94,11 +95,11 @@ class _Plan:
     """One MuJoCo run, prepared: the model, the law or the open-loop torques, the reference at the control instants."""
 
     problem: Problem
-    arm: object
+    arm: ArmModel
     marm: MujocoArm
     settings: MujocoSettings
     control: str
-    law: object
+    law: ControlLaw
     drive: tuple | None
     payload_kg: float
     controller_payload_kg: float
