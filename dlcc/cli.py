@@ -215,10 +215,16 @@ def _validate(args: argparse.Namespace) -> int:
         logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml", mjcf_text.encode())
 
     logged: set[int] = set()
+    from tqdm import tqdm
+
+    # the number of runs depends on the searches: the bar counts them, each run is a line on stderr
+    bar = tqdm(desc=f"{case.name} validate", unit="run", disable=None, file=sys.stderr, leave=False)
 
     def progress(label: str, r) -> None:
-        print(f"  {r.engine:8s} {label:40s} {r.payload_kg:9.3f} kg  {r.status:9s} {r.wall_time_s:6.2f} s",
-              flush=True)
+        bar.update()
+        bar.set_postfix_str(f"{r.engine} {label}")
+        tqdm.write(f"  {r.engine:8s} {label:40s} {r.payload_kg:9.3f} kg  {r.status:9s} {r.wall_time_s:6.2f} s",
+                   file=sys.stderr)
         if logs and "_search_" not in label and id(r) not in logged:  # a reused run is logged once
             logged.add(id(r))
             logs[r.engine].add_run(label, r)
@@ -230,6 +236,8 @@ def _validate(args: argparse.Namespace) -> int:
         for log in logs.values():
             log.close("failed", str(err))
         raise
+    finally:
+        bar.close()
     res = v.to_dict()
     path = out / "validation.json"
     path.write_text(json.dumps(res, indent=2, default=float))
