@@ -139,7 +139,7 @@ def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
 
 
 @njit(cache=True, error_model="numpy")
-def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_d, theta_dd, scal, a, b, mff, kff, cff,
+def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, theta_acc, scal, a, b, mff, kff, cff,
                            tip, slope, nf, th_idx, fl_idx, n):
     """τ = M_θθ θ̈ + M_θb ẍ_b + h_θ of the rigid arm (δ = δ̇ = 0) at (θ, θ̇), carrying ``law.payload``.
 
@@ -150,7 +150,7 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_d, theta
     ----------
     base_q, base_qd, base_acc : ndarray, shape (2,)
         Base position [m], rate [m/s] and acceleration [m/s²].
-    theta, theta_d, theta_dd : ndarray, shape (N,)
+    theta, theta_rate, theta_acc : ndarray, shape (N,)
         Joint angles [rad], rates [rad/s] and the joint accelerations to produce [rad/s²].
     n : int
         Number of generalized coordinates of the arm arrays.
@@ -161,7 +161,7 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_d, theta
     q[0], q[1], qd[0], qd[1] = base_q[0], base_q[1], base_qd[0], base_qd[1]
     for j in range(n_j):
         q[th_idx[j]] = theta[j]
-        qd[th_idx[j]] = theta_d[j]
+        qd[th_idx[j]] = theta_rate[j]
     mass = np.empty((n, n))
     bias = np.empty(n)
     jac = np.empty((2, n))
@@ -173,7 +173,7 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_d, theta
         tj = th_idx[j]
         acc = bias[tj] + mass[tj, 0] * base_acc[0] + mass[tj, 1] * base_acc[1]
         for k in range(n_j):
-            acc += mass[tj, th_idx[k]] * theta_dd[k]
+            acc += mass[tj, th_idx[k]] * theta_acc[k]
         tau[j] = acc
     return tau
 
@@ -205,16 +205,16 @@ def measured_state_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slo
     thd_ref = t_ref[6 + n_j:6 + 2 * n_j]
     thdd_ref = t_ref[6 + 2 * n_j:6 + 3 * n_j]
     theta = np.empty(n_j)
-    theta_d = np.empty(n_j)
+    theta_rate = np.empty(n_j)
     for j in range(n_j):
         theta[j] = q[th_idx[j]]
-        theta_d[j] = qd[th_idx[j]]
+        theta_rate[j] = qd[th_idx[j]]
     # both laws: rigid inverse dynamics of the desired motion, joint PD; the composite law adds the
     # damping of the tip-deflection rates (its fast subsystem)
     tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, scal, a, b,
                                  mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
     for j in range(n_j):
-        tau[j] -= law.kp[j] * (theta[j] - th_ref[j]) + law.kd[j] * (theta_d[j] - thd_ref[j])
+        tau[j] -= law.kp[j] * (theta[j] - th_ref[j]) + law.kd[j] * (theta_rate[j] - thd_ref[j])
         if law.kind == COMPOSITE:
             tau[j] += law.kf[j] * qd[law.tip_index[j]]
     return tau

@@ -129,3 +129,28 @@ def test_energy_is_conserved_with_zero_torque_fixed_base_and_no_damping(arm):
     e0 = energy(y0)
     drift = max(abs(energy(sol.sol(t)) - e0) for t in np.linspace(0, 0.3, 31)) / e0
     assert drift < 1e-8  # integration error at rtol 1e-11 over ~100 periods of the fastest mode
+
+
+def test_kernel_cache_is_stamped_with_every_kernel_file(tmp_path):
+    """numba's cache of a kernel must go stale when a *callee's* file changes (fem_model.kernel_cache)."""
+    import pathlib
+
+    import fem_model
+    from dlcc import integrator
+    from fem_model.kernel_cache import KERNEL_FILES, package_stamp
+
+    root = pathlib.Path(fem_model.__file__).resolve().parent.parent
+    sources = [p.resolve() for d in ("fem_model", "dlcc") for p in (root / d).rglob("*.py")]
+    with_njit = {p for p in sources if any(line.startswith("@njit") for line in p.read_text().splitlines())}
+    assert with_njit <= set(KERNEL_FILES)
+    # the locator of a cached kernel is the package's, whose stamp covers every kernel file
+    locator = integrator.integrate._cache._impl.locator
+    assert type(locator).__name__ == "PackageInTreeCacheLocator"
+    assert locator.get_source_stamp() == package_stamp()
+    # and the stamp moves with any one file
+    files = [tmp_path / "a.py", tmp_path / "b.py"]
+    for f in files:
+        f.write_text("x = 1\n")
+    before = package_stamp(tuple(files))
+    files[1].write_text("x = 22\n")
+    assert package_stamp(tuple(files)) != before
