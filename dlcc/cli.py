@@ -14,10 +14,13 @@ DEFAULT_CASE = "case1"
 
 
 def _parser() -> argparse.ArgumentParser:
+    from dlcc import __version__
+
     p = argparse.ArgumentParser(
         prog="dlcc",
         description="Dynamic load carrying capacity (DLCC) of flexible-link arms on a moving base "
-                    "under feedback-linearization control (Korayem & Firouzy).")
+                    "under closed-loop control (Korayem & Firouzy).")
+    p.add_argument("--version", action="version", version=f"dlcc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser(
         "run", help="compute the DLCC of a case (paper method and exact search)",
@@ -149,9 +152,24 @@ def _controller_option(parser: argparse.ArgumentParser) -> None:
                              f"table ({', '.join(BY_NAME)}; see `dlcc controllers`)")
 
 
+#: Commands that simulate (and so may have to compile the kernels first).
+_SIMULATING = {"run", "compare", "report", "sweep", "validate", "controllers"}
+
+
+def _announce_compilation() -> None:
+    """One line on stderr when the compiled kernels are not cached yet (first run, or after an upgrade)."""
+    from dlcc.integrator import integrate
+    from fem_model.kernel_cache import is_compiled
+
+    if not is_compiled(integrate):
+        print("dlcc: compiling the numerical kernels (first run only, about 20 s)", file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if args.command in _SIMULATING:
+            _announce_compilation()
         if args.command == "run":
             return _run(args)
         if args.command == "replay":

@@ -72,3 +72,15 @@ def install() -> None:
     for cls in (PackageUserWideCacheLocator, PackageInTreeCacheLocator):
         if cls not in classes:
             classes.insert(0, cls)
+
+
+def is_compiled(dispatcher) -> bool:
+    """Whether ``dispatcher`` (an ``@njit(cache=True)`` function) has a current compiled version on disk.
+
+    False on a fresh install or after a kernel file changed: the next call compiles (tens of seconds).
+    Reads numba's index of the function, as numba's own loader does.
+    """
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except (AttributeError, OSError):
+        return False

@@ -59,3 +59,20 @@ def test_bad_case_is_one_message_without_traceback(tmp_path):
     proc = _dlcc("run", bad, "--out", tmp_path / "o")
     assert proc.returncode == 2
     assert "links[0].length_m" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
+    import pytest
+
+    import fem_model.kernel_cache as kc
+    from dlcc import __version__
+    from dlcc.cli import main
+    with pytest.raises(SystemExit) as err:
+        main(["--version"])
+    assert err.value.code == 0 and capsys.readouterr().out.strip() == f"dlcc {__version__}"
+    monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: True)  # a warm cache: no notice
+    assert main(["controllers", "--json"]) == 0
+    assert "compiling" not in capsys.readouterr().err
+    monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: False)  # as on a fresh install
+    assert main(["controllers", "--json"]) == 0
+    assert "compiling the numerical kernels (first run only" in capsys.readouterr().err
