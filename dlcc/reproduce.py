@@ -211,7 +211,9 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
            "model (`benchmarks/spillover.py`). Its joint feedback reaches the torque through the Schur inertia of "
            "the joints, which vanishes as the links are refined, so the loop relies on an exact cancellation a "
            "real arm does not provide. A closed-loop DLCC from this method is therefore that of an ideal "
-           "joint-tracking controller, not a property of the controller the paper designs.", "",
+           "joint-tracking controller, not a property of the controller the paper designs. The section "
+           "\"Controllers that work on a real plant\" above gives the capacity under controllers that do run on "
+           "MuJoCo.", "",
            f"_Wall time of this report: {time.perf_counter() - t0:.0f} s._", ""]
     path = out_dir / "reproduction.md"
     path.write_text("\n".join(md))
