@@ -295,12 +295,8 @@ def _step_loop(plan: _Plan) -> _Trace:
     tr = _new_trace(plan)
     model_arrays = arm.packed[:-1]  # the controller's model; its payload is law.payload
     fl_all = arm.flexural_index.astype(np.int64)
-    th, nj = arm.theta_index, arm.n_links
+    th = arm.theta_index
     base_cmd = _base_command(plan, plan.mid_ref)
-    if drive is not None:  # the drive's set-point change from t_c to the middle of each hold interval
-        mid, ref = plan.mid_ref, plan.ref
-        drive_shift = (drive[0] * (mid[:, 6:6 + nj] - ref[:, 6:6 + nj])
-                       + drive[1] * (mid[:, 6 + nj:6 + 2 * nj] - ref[:, 6 + nj:6 + 2 * nj]))
     q, qd = tr.q, tr.qd
     for j in range(plan.n_ctrl + 1):
         tr.reached = j
@@ -326,9 +322,12 @@ def _step_loop(plan: _Plan) -> _Trace:
             break
         x0, v0 = d.qpos[marm.base_qpos].copy(), d.qvel[marm.base_dof].copy()
         d.ctrl[marm.base_actuators] = base_cmd[j]
-        # the drive subtracts K_p θ + K_d θ̇ at every step (see dlcc.controllers.drive_gains)
-        d.ctrl[marm.joint_actuators] = tau if drive is None else (
-            tau + drive[0] * q[j, th] + drive[1] * qd[j, th] + drive_shift[j])
+        if drive is None:
+            d.ctrl[marm.joint_actuators] = tau
+        else:  # the law on the reference in the middle of the period; the drive subtracts K_p θ + K_d θ̇ at every
+            # step (dlcc.controllers.drive_gains), so its set-point is the law plus K_p θ + K_d θ̇ at t_c
+            held = control_torque(law, plan.mid_ref[j], q[j], sensed, *model_arrays, fl_all)
+            d.ctrl[marm.joint_actuators] = held + drive[0] * q[j, th] + drive[1] * qd[j, th]
         mujoco.mj_step(m, d, plan.substeps)
         bad = _bad_state_warning(d)
         if bad:
