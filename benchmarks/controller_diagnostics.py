@@ -1,0 +1,105 @@
+"""Diagnostics behind docs/controllers.md: closed-loop eigenvalues, tip-rate agreement, the composite's fast gain.
+
+    python benchmarks/controller_diagnostics.py eigenvalues [--case case1]
+    python benchmarks/controller_diagnostics.py tip-rates
+    python benchmarks/controller_diagnostics.py fast-gain [--values 0.02 0.05 0.1]
+
+* ``eigenvalues``: frozen-time eigenvalues of the analytic closed loop at the path's start (initial load, 1 element,
+  reference accelerations set to zero), by central differences of the state derivative, under ``joint_pd`` and
+  ``composite``: the complex pairs (frequency, damping ratio) and the real ones.
+* ``tip-rates``: under ``joint_pd`` on every case, RMS of each link's tip deflection and of its rate, analytic
+  against MuJoCo (the default link model), and their correlation.
+* ``fast-gain``: ``composite`` on cases 2 and 3 with several ``flexural_damping_ratio`` values, MuJoCo against the
+  analytic closed loop (peak deviation difference, deviation NRMSE).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from dlcc.case import load_case, with_controller
+from dlcc.control import system_step
+from dlcc.integrator import work_arrays
+from dlcc.problem import build_problem
+from dlcc.simulate import run_law, simulate
+from mujoco_sim.simulate import simulate_mujoco
+from mujoco_sim.validate import Comparison
+
+
+def eigenvalues(case: str) -> None:
+    base, text = load_case(case)
+    for name in ("joint_pd", "composite"):
+        c, t = with_controller(base, text, name)
+        p = build_problem(c, t)
+        m = c.dlcc.initial_payload_kg
+        plant = p.arm_with_payload(m)
+        law = run_law(p, plant, m)
+        n, nj = plant.n_q, plant.n_links
+        work, fl = work_arrays(n), plant.flexural_index.astype(np.int64)
+        ref = np.concatenate([p.base_ref[0], p.joint_ref[0].ravel()])
+        ref[4:6] = 0.0
+        ref[6 + 2 * nj:] = 0.0
+        y = np.zeros(2 * (n - 2))
+        y[plant.theta_index - 2] = p.joint_ref[0, 0]
+        jac = np.empty((len(y), len(y)))
+        for k in range(len(y)):
+            yp, ym = y.copy(), y.copy()
+            yp[k] += 1e-7
+            ym[k] -= 1e-7
+            jac[:, k] = (system_step(0, ref, yp, law, *plant.packed, fl, *work)[0]
+                         - system_step(0, ref, ym, law, *plant.packed, fl, *work)[0]) / 2e-7
+        ev = np.linalg.eigvals(jac)
+        pairs = sorted(ev[ev.imag > 1e-6], key=abs)
+        real = np.sort(ev[np.abs(ev.imag) <= 1e-6].real)
+        print(f"{case} {name}: pairs " + ", ".join(f"{abs(e) / 2 / np.pi:.2f} Hz (zeta {-e.real / abs(e):.3f})"
+                                                   for e in pairs))
+        print(f"{case} {name}: real " + ", ".join(f"{x:.4g} /s" for x in real))
+
+
+def tip_rates() -> None:
+    for case in ("case1", "case2", "case3"):
+        c, t = with_controller(*load_case(case), "joint_pd")
+        p = build_problem(c, t)
+        m = c.dlcc.initial_payload_kg
+        a, r = simulate(p, m), simulate_mujoco(p, m)
+        k = len(r.t_s)
+        for i in range(p.arm.n_links):
+            ti = p.arm.link_flex_slice(i).stop - 2
+            qa, qm, va, vm = a.q[:k, ti], r.q[:k, ti], a.qd[:k, ti], r.qd[:k, ti]
+            rms = lambda x: float(np.sqrt(np.mean(x**2)))  # noqa: E731
+            print(f"{case} link {i + 1}: deflection RMS {rms(qa) * 1e3:.4f} / {rms(qm) * 1e3:.4f} mm, rate RMS "
+                  f"{rms(va):.4f} / {rms(vm):.4f} m/s (analytic / MuJoCo), rate correlation "
+                  f"{np.corrcoef(va, vm)[0, 1]:.3f}")
+
+
+def fast_gain(values: list[float]) -> None:
+    for case in ("case2", "case3"):
+        base, text = with_controller(*load_case(case), "composite")
+        for zf in values:
+            c = base.model_copy(update={"control": base.control.model_copy(update={"flexural_damping_ratio": zf})})
+            p = build_problem(c, text)
+            m = c.dlcc.initial_payload_kg
+            a, r = simulate(p, m), simulate_mujoco(p, m)
+            met = Comparison("initial_load", m, a, r).metrics()
+            print(f"{case} zeta_f = {zf:g}: MuJoCo {r.status}, peak {met['peak_deviation_rel']:+.1%}, "
+                  f"deviation NRMSE {met['deviation_nrmse']:.3f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=("eigenvalues", "tip-rates", "fast-gain"))
+    ap.add_argument("--case", default="case1")
+    ap.add_argument("--values", nargs="+", type=float, default=[0.02, 0.05, 0.1])
+    args = ap.parse_args()
+    if args.what == "eigenvalues":
+        eigenvalues(args.case)
+    elif args.what == "tip-rates":
+        tip_rates()
+    else:
+        fast_gain(args.values)
+
+
+if __name__ == "__main__":
+    main()
