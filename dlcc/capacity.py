@@ -278,8 +278,9 @@ def exact_capacity(
     run_batch : callable, optional
         ``run_batch(payloads_kg) -> list of SimulationResult`` for the scan of lighter payloads,
         which are independent of each other (default: ``run`` one after the other). All of them
-        are then run, where the sequential scan would stop at the first infeasible one; the
-        result is the same.
+        are then run, where the sequential scan would stop at the first infeasible one: the capacity
+        is the same, but more payloads are recorded, so ``non_monotone`` can be found where the
+        sequential scan would not have looked.
     """
     tol = tolerance_kg or problem.case.dlcc.search_tolerance_kg
     scan = problem.case.dlcc.search_scan_points

@@ -12,7 +12,8 @@ but stamp the cache with the modification time and size of *all* kernel files, s
 one recompiles every kernel once. It uses numba's cache-locator extension point
 (``numba.core.caching.CacheImpl._locator_classes``, the list numba itself iterates; numba is
 pinned below 0.70 in ``pyproject.toml``). It must run before the first ``@njit(cache=True)``
-decorator, which is why ``fem_model/__init__.py`` calls it first.
+decorator, which is why ``fem_model/__init__.py`` calls it first. (``NUMBA_CACHE_LOCATOR_CLASSES``, if set,
+replaces numba's list and bypasses this.)
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from numba.core.caching import CacheImpl, InTreeCacheLocator, UserWideCacheLocator
+from numba.core.caching import CacheImpl, InTreeCacheLocator, UserProvidedCacheLocator, UserWideCacheLocator
 
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -58,6 +59,10 @@ class _PackageStamp:
         return super().from_function(py_func, py_file)
 
 
+class PackageUserProvidedCacheLocator(_PackageStamp, UserProvidedCacheLocator):
+    """numba's ``NUMBA_CACHE_DIR`` locator, stamped with every kernel file."""
+
+
 class PackageInTreeCacheLocator(_PackageStamp, InTreeCacheLocator):
     """numba's ``__pycache__`` locator, stamped with every kernel file."""
 
@@ -67,9 +72,9 @@ class PackageUserWideCacheLocator(_PackageStamp, UserWideCacheLocator):
 
 
 def install() -> None:
-    """Put the package's locators first in numba's list (idempotent)."""
+    """Put the package's locators first in numba's list, in numba's own order (idempotent)."""
     classes = CacheImpl._locator_classes
-    for cls in (PackageUserWideCacheLocator, PackageInTreeCacheLocator):
+    for cls in (PackageUserWideCacheLocator, PackageInTreeCacheLocator, PackageUserProvidedCacheLocator):
         if cls not in classes:
             classes.insert(0, cls)
 
@@ -82,5 +87,5 @@ def is_compiled(dispatcher) -> bool:
     """
     try:
         return bool(dispatcher._cache._cache_file._load_index())
-    except (AttributeError, OSError):
+    except Exception:  # noqa: BLE001 - a missing, truncated or foreign index all mean "will compile"
         return False

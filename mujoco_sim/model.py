@@ -87,6 +87,8 @@ class MujocoArm:
     base_drive_mass_kg : float
         Armature plus total moving mass on the base slides, the mass the base drive's actuators are
         tuned for (:func:`mujoco_sim.mjcf.base_drive_mass_kg`).
+    base_body : int
+        Id of the base body (its subtree is everything the base carries).
     """
 
     model: mujoco.MjModel = field(repr=False)
@@ -100,6 +102,7 @@ class MujocoArm:
     links: tuple[LinkAddresses, ...]
     end_effector_site: int
     base_drive_mass_kg: float
+    base_body: int = 0
 
     @property
     def total_mass_kg(self) -> float:
@@ -176,7 +179,8 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
         joint_actuators=np.array([act[f"motor{i + 1}"] for i in range(arm.n_links)]),
         links=tuple(links),
         end_effector_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "end_effector"),
-        base_drive_mass_kg=base_drive_mass_kg(case, payload_kg, settings))
+        base_drive_mass_kg=base_drive_mass_kg(case, payload_kg, settings),
+        base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base"))
 
 
 def analytic_state(marm: MujocoArm, arm: ArmModel, qpos: np.ndarray, qvel: np.ndarray,

@@ -31,8 +31,9 @@ ctrl = M (ẍ_ref + 2 ω ẋ_ref + ω² x_ref), ω = 2π·50 rad/s (:func:`mujoc
 so the arm's reaction moves the base by ~reaction / (M ω²), micrometres; the tracking error is
 measured and reported. The set-point is updated at every step in the open-loop modes and held at
 its value in the middle of each control period in the closed loop. The force the base itself must
-exert (the analytic model's base force) is the mean applied force over the period minus armature ×
-base acceleration.
+exert (the analytic model's base force) is the change over the period of the linear momentum of
+everything it carries, divided by the period (the slides' armature is a modelling device, not part
+of it).
 
 A run whose rod tip deflects by more than ``divergence_deflection_fraction`` of its length or
 whose state stops being finite is stopped with status ``"diverged"``, with time and link.
@@ -231,6 +232,9 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
         end = float(torque_source.t_s[-1])  # never hold a failed run's last torque: stop where it stopped
         note = f"the replayed run ends at t = {end:.4g} s ({torque_source.status})"
     n_ctrl = int(np.floor(end / period + 1e-9))
+    if n_ctrl < 1:
+        raise DlccError(f"the MuJoCo run would last {end:.4g} s, less than one control period ({period:g} s)"
+                        + (f": {note}" if note else ""))
     t_ctrl = np.arange(n_ctrl + 1) * period
     replay = replay_at = None
     if control == "torque_replay":
@@ -262,11 +266,20 @@ def _base_command(plan: _Plan, rows: np.ndarray) -> np.ndarray:
     return plan.marm.base_drive_mass_kg * (rows[:, 4:6] + 2 * w * rows[:, 2:4] + w * w * rows[:, 0:2])
 
 
-def _applied_base_force(plan: _Plan, command: np.ndarray, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Force of the base actuators for ctrl ``command`` at base positions ``x`` and rates ``v``, shape (k, 2)."""
-    w = BASE_DRIVE_OMEGA
-    mass = plan.marm.base_drive_mass_kg
-    return command - mass * w * w * x - 2.0 * mass * w * v
+def _arm_momentum(plan: _Plan, d: mujoco.MjData) -> np.ndarray:
+    """Linear momentum [kg·m/s] in the plane of everything the base carries, base body included, shape (2,).
+
+    Over a control period the force the base exerts (the analytic model's base force: what keeps the
+    base on its path) is this momentum's change divided by the period, whatever the drive does inside
+    the period; the armature of the slides is a modelling device and is not part of it.
+    """
+    m = plan.marm.model
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    mujoco.mj_comVel(m, d)
+    mujoco.mj_subtreeVel(m, d)
+    base = plan.marm.base_body
+    return m.body_subtreemass[base] * d.subtree_linvel[base][:2]
 
 
 def _new_trace(plan: _Plan) -> _Trace:
@@ -299,7 +312,6 @@ def _step_loop(plan: _Plan) -> _Trace:
     base_cmd = _base_command(plan, plan.mid_ref)
     q, qd = tr.q, tr.qd
     for j in range(plan.n_ctrl + 1):
-        tr.reached = j
         analytic_state(marm, arm, d.qpos, d.qvel, q[j], qd[j])
         failure = _deflection_failure(plan, q[j], j)
         if failure:
@@ -309,18 +321,18 @@ def _step_loop(plan: _Plan) -> _Trace:
         if drive is not None:  # laws that read a tip sensor get the tip's own rate
             sensed[law.tip_index] = tip_deflection_rates(marm, d.qpos, d.qvel)
         tau = control_torque(law, plan.ref[j], q[j], sensed, *model_arrays, fl_all)
-        tr.tau[j] = tau
         if not np.all(np.isfinite(tau)):
             tr.status = "diverged"
             tr.message = (f"the MuJoCo run diverged at t = {plan.t_ctrl[j]:.4g} s: the joint torque is not finite "
                           f"({tau})")
             break
+        tr.tau[j] = tau
+        tr.reached = j
+        p0 = _arm_momentum(plan, d)  # also leaves the kinematics of this state
         if j % plan.every == 0:
-            mujoco.mj_kinematics(m, d)
             tr.tip[j] = d.site_xpos[marm.end_effector_site][:2]
         if j == plan.n_ctrl:
             break
-        x0, v0 = d.qpos[marm.base_qpos].copy(), d.qvel[marm.base_dof].copy()
         d.ctrl[marm.base_actuators] = base_cmd[j]
         if drive is None:
             d.ctrl[marm.joint_actuators] = tau
@@ -335,9 +347,7 @@ def _step_loop(plan: _Plan) -> _Trace:
             tr.message = (f"the MuJoCo simulation diverged between t = {plan.t_ctrl[j]:.4g} and "
                           f"{plan.t_ctrl[j + 1]:.4g} s: {bad}")
             break
-        x1, v1 = d.qpos[marm.base_qpos], d.qvel[marm.base_dof]
-        applied = _applied_base_force(plan, base_cmd[j], 0.5 * (x0 + x1), 0.5 * (v0 + v1))
-        tr.base_force[j] = applied - plan.settings.base_armature_kg * (v1 - v0) / plan.period
+        tr.base_force[j] = (_arm_momentum(plan, d) - p0) / plan.period
     return tr
 
 
@@ -376,33 +386,32 @@ def _traces_of_rollouts(plans: list[_Plan], threads: int = 1) -> list[_Trace]:
         controls.append(np.vstack([c, np.repeat(c[-1:], n_steps - len(c), axis=0)]) if len(c) < n_steps else c)
     states, _ = rollout.rollout(models if len(models) > 1 else models[0], datas if len(datas) > 1 else datas[0],
                                 np.array(initial), np.array(controls))
-    return [_trace_of_states(p, initial[i], states[i], controls[i], datas[0]) for i, p in enumerate(plans)]
+    return [_trace_of_states(p, initial[i], states[i]) for i, p in enumerate(plans)]
 
 
-def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray, controls: np.ndarray,
-                     scratch: mujoco.MjData) -> _Trace:
+def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _Trace:
     """Map a rollout's states at the control instants to the analytic coordinates, as :func:`_step_loop` records."""
     m, marm, arm = plan.marm.model, plan.marm, plan.arm
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     d = mujoco.MjData(m)
     n_steps = plan.n_ctrl * plan.substeps
     all_states = np.vstack([initial[None, :], states[:n_steps]])
-    qpos_at = 1 + np.arange(m.nq)  # mjSTATE_FULLPHYSICS: time, qpos, qvel, act, ...
-    qvel_at = 1 + m.nq + np.arange(m.nv)
-    if not np.all(np.isfinite(all_states[:, 1:1 + m.nq + m.nv])):
-        first = int(np.argmax(~np.all(np.isfinite(all_states[:, 1:1 + m.nq + m.nv]), axis=1)))
-        all_states = all_states[:first]
-    base_x = all_states[:, qpos_at[marm.base_qpos]]
-    base_v = all_states[:, qvel_at[marm.base_dof]]
+    # A step that MuJoCo rejects (non-finite or huge state or control) ends the rollout: its last state is copied
+    # into the remaining rows and the time stops, and its warning counters are not kept. Cut there.
+    h = plan.settings.timestep_s
+    advanced = np.abs(np.diff(all_states[:, 0]) - h) <= 1e-6 * h
+    finite = np.all(np.isfinite(all_states[:, 1:1 + m.nq + m.nv]), axis=1)
+    good = np.concatenate([[True], advanced]) & finite
+    valid = len(all_states) if good.all() else int(np.argmin(good))
     tr = _new_trace(plan)
     nj, th = arm.n_links, arm.theta_index
+    momentum = None
     for j in range(plan.n_ctrl + 1):
-        tr.reached = j
         row = j * plan.substeps
-        if row >= len(all_states):
+        if row >= valid:
             tr.status = "diverged"
-            tr.message = f"the MuJoCo state stopped being finite before t = {plan.t_ctrl[j]:.4g} s"
-            tr.reached = j - 1
+            tr.message = (f"MuJoCo stopped the run between t = {plan.t_ctrl[j - 1]:.4g} and {plan.t_ctrl[j]:.4g} s: "
+                          "a non-finite or huge state or control")
             break
         mujoco.mj_setState(m, d, all_states[row], spec)
         analytic_state(marm, arm, d.qpos, d.qvel, tr.q[j], tr.qd[j])
@@ -410,24 +419,18 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray, contr
         if failure:
             tr.status, tr.message = "diverged", failure
             break
+        tr.reached = j
         if plan.control == "joint_servo":
             # the discrete integrator applies the servo force at the end of each step, i.e. at this state
             r, (kp, kv) = plan.ref[j], JOINT_SERVO
             tr.tau[j] = kp * (r[6:6 + nj] - tr.q[j, th]) + kv * (r[6 + nj:6 + 2 * nj] - tr.qd[j, th])
         else:
             tr.tau[j] = plan.replay_at[j]
+        previous, momentum = momentum, _arm_momentum(plan, d)  # also leaves the kinematics of this state
+        if previous is not None:
+            tr.base_force[j - 1] = (momentum - previous) / plan.period
         if j % plan.every == 0:
-            mujoco.mj_kinematics(m, d)
             tr.tip[j] = d.site_xpos[marm.end_effector_site][:2]
-        if j < plan.n_ctrl and row + plan.substeps < len(all_states):
-            steps = slice(row + 1, row + plan.substeps + 1)  # the states at the end of each step of the period
-            applied = _applied_base_force(plan, controls[row:row + plan.substeps, marm.base_actuators],
-                                          base_x[steps], base_v[steps]).mean(axis=0)
-            tr.base_force[j] = applied - plan.settings.base_armature_kg * (
-                base_v[row + plan.substeps] - base_v[row]) / plan.period
-    if _bad_state_warning(scratch):
-        tr.status = "diverged"
-        tr.message = (tr.message + "; " if tr.message else "") + _bad_state_warning(scratch)
     return tr
 
 

@@ -218,3 +218,42 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
     assert main(["replay", str(out / "analytic.mcap"), str(out / "mujoco.mcap"), "--out", str(out / "ov")]) == 0
     assert (out / "ov" / "deviation_overlay.png").is_file()
     assert any(a.endswith(".xml") for a in log.attachments)
+
+
+def test_closed_loop_base_force_agrees_with_the_analytic_model(case1):
+    """The base force of a closed-loop MuJoCo run (joint PD in the drive, base set-point held per period).
+
+    It is the momentum change of everything on the base over each period, so the held set-point's swing of the
+    drive force inside a period (~1e5 N on the 1e4 kg armature) does not enter it. Bound as for the torque
+    replay: RMS difference within 8 % of the analytic RMS over the first 0.5 s of case 1, from t = 10 ms on: the
+    start-up transient (a 300 N analytic spike at t = 0 that decays within milliseconds) is sampled instantaneously
+    by the analytic model and averaged over each 0.5 ms period by MuJoCo.
+    """
+    from dlcc.case import with_controller
+
+    case, text = with_controller(*case1, "joint_pd")
+    problem = build_problem(case, text)
+    a = simulate(problem, 0.5)
+    r = simulate_mujoco(problem, 0.5, duration_s=0.5)
+    assert r.completed
+    k = len(r.t_s)
+    after = r.t_s >= 0.01
+    fa, fm = a.base_force_n[:k][after], r.base_force_n[after]
+    assert np.all(np.sqrt(np.mean((fa - fm) ** 2, axis=0)) < 0.08 * np.sqrt(np.mean(fa**2, axis=0)))
+
+
+def test_a_rollout_that_mujoco_stops_is_reported_with_its_time(case1):
+    """A non-finite replayed torque from t = 0.1 s: MuJoCo ends the rollout (and forgets its warnings); the run must
+    say diverged near 0.1 s, not return a frozen trajectory as completed."""
+    import dataclasses
+
+    case, text = case1
+    problem = build_problem(case, text)
+    a = simulate(problem, 0.5)
+    tau = a.torque_nm.copy()
+    tau[a.t_s >= 0.1] = np.nan
+    bad = dataclasses.replace(a, torque_nm=tau)
+    r = simulate_mujoco(problem, 0.5, control="torque_replay", torque_source=bad, duration_s=0.3)
+    assert r.status == "diverged" and "MuJoCo stopped the run" in r.message
+    assert 0.09 <= r.t_s[-1] <= 0.1
+    assert np.all(np.isfinite(r.tip_m)) and np.all(np.isfinite(r.torque_nm[:-1]))
