@@ -310,6 +310,7 @@ def _step_loop(plan: _Plan) -> _Trace:
     fl_all = arm.flexural_index.astype(np.int64)
     th = arm.theta_index
     base_cmd = _base_command(plan, plan.mid_ref)
+    reads_tip = bool(np.any(law.kf != 0.0))  # only the composite law feeds back the tip-deflection rates
     q, qd = tr.q, tr.qd
     for j in range(plan.n_ctrl + 1):
         analytic_state(marm, arm, d.qpos, d.qvel, q[j], qd[j])
@@ -318,7 +319,7 @@ def _step_loop(plan: _Plan) -> _Trace:
             tr.status, tr.message = "diverged", failure
             break
         sensed = qd[j].copy()
-        if drive is not None:  # laws that read a tip sensor get the tip's own rate
+        if reads_tip:  # laws that read a tip sensor get the tip's own rate
             sensed[law.tip_index] = tip_deflection_rates(marm, d.qpos, d.qvel)
         tau = control_torque(law, plan.ref[j], q[j], sensed, *model_arrays, fl_all)
         if not np.all(np.isfinite(tau)):
