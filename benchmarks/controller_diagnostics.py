@@ -1,16 +1,16 @@
-"""Diagnostics behind docs/controllers.md: closed-loop eigenvalues, tip-rate agreement, the composite's fast gain.
+"""Diagnostics behind docs/controllers.md: closed-loop eigenvalues and tip-rate agreement.
 
     python benchmarks/controller_diagnostics.py eigenvalues [--case case1]
     python benchmarks/controller_diagnostics.py tip-rates
-    python benchmarks/controller_diagnostics.py fast-gain [--values 0.02 0.05 0.1]
 
 * ``eigenvalues``: frozen-time eigenvalues of the analytic closed loop at the path's start (initial load, 1 element,
   reference accelerations set to zero), by central differences of the state derivative, under ``joint_pd`` and
-  ``composite``: the complex pairs (frequency, damping ratio) and the real ones.
+  ``fe_feedforward_pd`` (the same feedback, so the same eigenvalues): the complex pairs (frequency, damping ratio)
+  and the real ones.
 * ``tip-rates``: under ``joint_pd`` on every case, RMS of each link's tip deflection and of its rate, analytic
-  against MuJoCo (the default link model), and their correlation.
-* ``fast-gain``: ``composite`` on cases 2 and 3 with several ``flexural_damping_ratio`` values, MuJoCo against the
-  analytic closed loop (peak deviation difference, deviation NRMSE).
+  against MuJoCo (the default link model), and their correlation (what a tip-rate feedback would see).
+
+The composite controller's fast-gain scan that this script also ran is in the history (commit a0e9dd5).
 """
 
 from __future__ import annotations
@@ -25,12 +25,11 @@ from dlcc.integrator import work_arrays
 from dlcc.problem import build_problem
 from dlcc.simulate import run_law, simulate
 from mujoco_sim.simulate import simulate_mujoco
-from mujoco_sim.validate import Comparison
 
 
 def eigenvalues(case: str) -> None:
     base, text = load_case(case)
-    for name in ("joint_pd", "composite"):
+    for name in ("joint_pd", "fe_feedforward_pd"):
         c, t = with_controller(base, text, name)
         p = build_problem(c, t)
         m = c.dlcc.initial_payload_kg
@@ -48,8 +47,8 @@ def eigenvalues(case: str) -> None:
             yp, ym = y.copy(), y.copy()
             yp[k] += 1e-7
             ym[k] -= 1e-7
-            jac[:, k] = (system_step(0, ref, yp, law, *plant.packed, fl, *work)[0]
-                         - system_step(0, ref, ym, law, *plant.packed, fl, *work)[0]) / 2e-7
+            jac[:, k] = (system_step(0, 0.0, ref, yp, law, *plant.packed, fl, *work)[0]
+                         - system_step(0, 0.0, ref, ym, law, *plant.packed, fl, *work)[0]) / 2e-7
         ev = np.linalg.eigvals(jac)
         pairs = sorted(ev[ev.imag > 1e-6], key=abs)
         real = np.sort(ev[np.abs(ev.imag) <= 1e-6].real)
@@ -74,31 +73,15 @@ def tip_rates() -> None:
                   f"{np.corrcoef(va, vm)[0, 1]:.3f}")
 
 
-def fast_gain(values: list[float]) -> None:
-    for case in ("case2", "case3"):
-        base, text = with_controller(*load_case(case), "composite")
-        for zf in values:
-            c = base.model_copy(update={"control": base.control.model_copy(update={"flexural_damping_ratio": zf})})
-            p = build_problem(c, text)
-            m = c.dlcc.initial_payload_kg
-            a, r = simulate(p, m), simulate_mujoco(p, m)
-            met = Comparison("initial_load", m, a, r).metrics()
-            print(f"{case} zeta_f = {zf:g}: MuJoCo {r.status}, peak {met['peak_deviation_rel']:+.1%}, "
-                  f"deviation NRMSE {met['deviation_nrmse']:.3f}")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("eigenvalues", "tip-rates", "fast-gain"))
+    ap.add_argument("what", choices=("eigenvalues", "tip-rates"))
     ap.add_argument("--case", default="case1")
-    ap.add_argument("--values", nargs="+", type=float, default=[0.02, 0.05, 0.1])
     args = ap.parse_args()
     if args.what == "eigenvalues":
         eigenvalues(args.case)
-    elif args.what == "tip-rates":
-        tip_rates()
     else:
-        fast_gain(args.values)
+        tip_rates()
 
 
 if __name__ == "__main__":

@@ -69,7 +69,7 @@ def main() -> None:
         q, qd = np.zeros(n_p), np.zeros(n_p)
         q[:2], qd[:2], q[2:], qd[2:] = ref[:2], ref[2:4], y[: n_p - 2], y[n_p - 2:]
         yc = np.concatenate([to_controller(q)[2:], to_controller(qd)[2:]])
-        _, tau = closed_loop_step(ref, yc, law_c, *ac.packed, fl_c, *work_c)
+        _, tau = closed_loop_step(t, ref, yc, law_c, *ac.packed, fl_c, *work_c)
         _, _, qdd, mass, bias, jac, ee = work_p
         dynamics_kernel(q, qd, *ap_.packed, mass, bias, jac, ee)
         plant_acceleration(mass, bias, ref[4:6], tau, ap_.theta_index, qdd)

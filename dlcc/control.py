@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dlcc.controllers.law import COMPOSITE, FEEDBACK_LINEARIZATION
+from dlcc.controllers.law import FE_FEEDFORWARD_PD, FEEDBACK_LINEARIZATION
 from fem_model.dynamics import dynamics_kernel
 
 
@@ -178,19 +178,39 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, th
     return tau
 
 
-@njit(cache=True, error_model="numpy")
-def measured_state_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx):
-    """Torque of a law that needs no flexible model: joint PD + rigid feed-forward, or the composite law.
+@njit(cache=True, error_model="numpy", inline="always")
+def feedforward_from_table(law, t):
+    """The feed-forward torque of ``law``'s table at time ``t`` [s], linear between rows, shape (N,).
 
-    Reads only what the sensors give: joint angles and rates, the base state and, for the composite
-    law, each link's tip-deflection rate (see :mod:`dlcc.controllers.joint_pd`,
-    :mod:`dlcc.controllers.composite`).
+    Outside the table the end rows hold (the table spans the run; see ``ControlLaw.ff_end_s``).
+    """
+    table = law.ff_torque_nm
+    k = table.shape[0]
+    s = (t - law.ff_t0_s) / law.ff_dt_s
+    if s <= 0.0:
+        return table[0].copy()
+    if s >= k - 1:
+        return table[k - 1].copy()
+    i = int(s)
+    w = s - i
+    return (1.0 - w) * table[i] + w * table[i + 1]
+
+
+@njit(cache=True, error_model="numpy")
+def measured_state_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx):
+    """Torque of a feed-forward + joint PD law: what a servo drive runs on its own encoder.
+
+    τ = τ_ff(t) − K_p (θ − θ_d) − K_d (θ̇ − θ̇_d), with τ_ff the rigid arm's inverse dynamics of the
+    desired motion (:mod:`dlcc.controllers.joint_pd`) or the finite-element model's feed-forward
+    table (:mod:`dlcc.controllers.fe_feedforward_pd`). Reads only the joint encoders.
 
     Parameters
     ----------
     law : ControlLaw
+    t : float
+        Time [s] (the feed-forward table's argument).
     t_ref : ndarray, shape (6 + 3 N,)
-        Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d.
+        Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d at t.
     q, qd : ndarray, shape (n,)
         Measured generalized coordinates and rates.
 
@@ -204,36 +224,32 @@ def measured_state_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slo
     th_ref = t_ref[6:6 + n_j]
     thd_ref = t_ref[6 + n_j:6 + 2 * n_j]
     thdd_ref = t_ref[6 + 2 * n_j:6 + 3 * n_j]
-    theta = np.empty(n_j)
-    theta_rate = np.empty(n_j)
+    if law.kind == FE_FEEDFORWARD_PD:
+        tau = feedforward_from_table(law, t)
+    else:
+        tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, scal, a,
+                                     b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
     for j in range(n_j):
-        theta[j] = q[th_idx[j]]
-        theta_rate[j] = qd[th_idx[j]]
-    # both laws: rigid inverse dynamics of the desired motion, joint PD; the composite law adds the
-    # damping of the tip-deflection rates (its fast subsystem)
-    tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, scal, a, b,
-                                 mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
-    for j in range(n_j):
-        tau[j] -= law.kp[j] * (theta[j] - th_ref[j]) + law.kd[j] * (theta_rate[j] - thd_ref[j])
-        if law.kind == COMPOSITE:
-            tau[j] += law.kf[j] * qd[law.tip_index[j]]
+        tj = th_idx[j]
+        tau[j] -= law.kp[j] * (q[tj] - th_ref[j]) + law.kd[j] * (qd[tj] - thd_ref[j])
     return tau
 
 
 @njit(cache=True, error_model="numpy")
-def control_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all):
+def control_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all):
     """Joint torque of ``law`` at the measured state (q, q̇): what runs on MuJoCo, or on hardware.
 
-    The arrays are the controller's model (:attr:`fem_model.arm.ArmModel.packed` without the
-    payload, which is ``law.payload``); feedback linearization uses all of it, the other laws only
-    its rigid part.
+    ``t`` [s] is the time of the reference row ``t_ref``. The arrays are the controller's model
+    (:attr:`fem_model.arm.ArmModel.packed` without the payload, which is ``law.payload``); feedback
+    linearization uses all of it, the rigid feed-forward only its rigid part, the finite-element
+    feed-forward none (its table was computed on that model beforehand).
 
     Returns
     -------
     ndarray, shape (N,)
     """
     if law.kind != FEEDBACK_LINEARIZATION:
-        return measured_state_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx)
+        return measured_state_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx)
     n = q.shape[0]
     n_j = th_idx.shape[0]
     mass = np.empty((n, n))
@@ -259,14 +275,16 @@ def _nu(law, t_ref, q, qd, th_idx, n_j):
 
 
 @njit(cache=True, error_model="numpy", inline="always")  # inlined into system_step: no extra call in the RK stages
-def closed_loop_step(t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
+def closed_loop_step(t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
                      q, qd, qdd, mass, bias, jac, ee):
     """State derivative of the closed loop at one instant; also leaves τ, q, q̇, q̈ and the tip.
 
     Parameters
     ----------
+    t : float
+        Time [s].
     t_ref : ndarray, shape (6 + 3 N,)
-        Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d.
+        Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d at t.
     y : ndarray, shape (2 (n − 2),)
         State [q', q̇'] of the unprescribed coordinates.
     law : ControlLaw
@@ -294,7 +312,7 @@ def closed_loop_step(t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, t
     if law.kind == FEEDBACK_LINEARIZATION and law.matched:
         tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j), th_idx, fl_all, qdd)
     else:
-        tau = control_torque(law, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all)
+        tau = control_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all)
         plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd)
     dy = np.empty(2 * m_u)
     for i in range(m_u):
@@ -321,7 +339,7 @@ def rigid_feedforward(t_ref, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_
 
 
 @njit(cache=True, error_model="numpy")
-def system_step(mode, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
+def system_step(mode, t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
                 q, qd, qdd, mass, bias, jac, ee):
     """State derivative of the arm under one of the torque sources of :data:`MODES`.
 
@@ -338,7 +356,7 @@ def system_step(mode, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, 
         Torque applied to the plant; the work arrays hold the plant's q, q̇, q̈, tip.
     """
     if mode == 0:
-        return closed_loop_step(t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
+        return closed_loop_step(t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
                                 fl_all, q, qd, qdd, mass, bias, jac, ee)
     n = q.shape[0]
     m_u = n - 2
@@ -347,7 +365,7 @@ def system_step(mode, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, 
         tau = rigid_feedforward(t_ref, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
         dy = np.empty(2 * m_u)
     else:
-        dy_nom, tau = closed_loop_step(t_ref, y[: 2 * m_u], law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx,
+        dy_nom, tau = closed_loop_step(t, t_ref, y[: 2 * m_u], law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx,
                                        fl_idx, law.payload, fl_all, q, qd, qdd, mass, bias, jac, ee)
         dy = np.empty(4 * m_u)
         dy[: 2 * m_u] = dy_nom

@@ -182,7 +182,7 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
     y = y0.copy()
     t = t_start
     _reference(t, t_nodes, f0, f1, f2, interp, t_ref)
-    f, _ = system_step(mode, t_ref, y, law, scal, a, b, mff, kff, cff,
+    f, _ = system_step(mode, t, t_ref, y, law, scal, a, b, mff, kff, cff,
                             tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias,
                             jac, ee)
     n_rhs = 1
@@ -209,7 +209,7 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
                     acc += _A[s, r] * k_st[r, c]
                 y_tmp[c] = y[c] + h * acc
             _reference(t + _C[s] * h, t_nodes, f0, f1, f2, interp, t_ref)
-            k_st[s], _ = system_step(mode, t_ref, y_tmp, law, scal, a, b,
+            k_st[s], _ = system_step(mode, t + _C[s] * h, t_ref, y_tmp, law, scal, a, b,
                                           mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
                                           fl_all, q, qd, qdd, mass, bias, jac, ee)
         for c in range(ny):
@@ -219,7 +219,7 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         _reference(t_new, t_nodes, f0, f1, f2, interp, t_ref)
-        f_new, _ = system_step(mode, t_ref, y_new, law, scal, a, b, mff,
+        f_new, _ = system_step(mode, t_new, t_ref, y_new, law, scal, a, b, mff,
                                     kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd,
                                     qdd, mass, bias, jac, ee)
         k_st[6] = f_new
@@ -262,14 +262,14 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def closed_loop_outputs(mode, states, t_ref_rows, law, scal, a, b, mff, kff,
+def closed_loop_outputs(mode, times, states, t_ref_rows, law, scal, a, b, mff, kff,
                         cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, base_mass,
                         q_out, qd_out, qdd_out, tau_out, tip_out, force_out):
     """τ, q, q̇, q̈, tip position and base force at each output sample."""
     q, qd, qdd, mass, bias, jac, ee = work_arrays(q_out.shape[1])
     n = q_out.shape[1]
     for i in range(states.shape[0]):
-        _, tau = system_step(mode, t_ref_rows[i], states[i], law, scal, a,
+        _, tau = system_step(mode, times[i], t_ref_rows[i], states[i], law, scal, a,
                                   b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
                                   q, qd, qdd, mass, bias, jac, ee)
         q_out[i] = q

@@ -70,8 +70,8 @@ def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 
             yp, ym = y.copy(), y.copy()
             yp[col] += h
             ym[col] -= h
-            dp = system_step(mode, ref, yp, law, *plant.packed, fl.astype(np.int64), *work)[0]
-            dm = system_step(mode, ref, ym, law, *plant.packed, fl.astype(np.int64), *work)[0]
+            dp = system_step(mode, float(run.t_s[i]), ref, yp, law, *plant.packed, fl.astype(np.int64), *work)[0]
+            dm = system_step(mode, float(run.t_s[i]), ref, ym, law, *plant.packed, fl.astype(np.int64), *work)[0]
             jac[:, k] = (dp[fl_state] - dm[fl_state]) / (2 * h)
         eig = np.linalg.eigvals(jac)
         if eig.real.max() > worst:

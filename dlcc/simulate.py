@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dlcc.control import MODES
-from dlcc.controllers import ControlLaw, control_law, feedback_linearization
+from dlcc.controllers import ControlLaw, control_law, feedback_linearization, feedforward_failure
 from dlcc.integrator import (
     STATUS_DIVERGED,
     STATUS_DONE,
@@ -131,6 +131,7 @@ def simulate(
     controller_payload_kg: float | None = None,
     arm: ArmModel | None = None,
     control: str = "closed_loop",
+    law: ControlLaw | None = None,
 ) -> SimulationResult:
     """Simulate the arm carrying ``payload_kg`` under closed-loop control or an open-loop torque.
 
@@ -148,6 +149,8 @@ def simulate(
         inverse dynamics of the desired motion with ``controller_payload_kg``) or ``"fe_feedforward"``
         (the finite-element model's torques for ``controller_payload_kg``, see
         :func:`dlcc.control.system_step`).
+    law : ControlLaw, optional
+        Controller to use instead of the case's (a controller's own offline model runs).
 
     Returns
     -------
@@ -159,7 +162,8 @@ def simulate(
     mode = MODES[control]
     plant = arm if arm is not None else problem.arm_with_payload(payload_kg)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
-    law = run_law(problem, plant, ctrl_kg, mode)
+    if law is None:
+        law = run_law(problem, plant, ctrl_kg, mode)
     fl_all = plant.flexural_index.astype(np.int64)
     n = plant.n_q
     sim = problem.case.simulation
@@ -176,10 +180,14 @@ def simulate(
         states[0, c * n_u + (n - 2) + th] = problem.joint_ref[0, 1]
     y = states[0].copy()
     filled, n_rhs, status, message = 1, 0, "completed", ""
+    horizon_s = law.ff_end_s  # a feed-forward table that ends early ends the run there
     for seg in problem.segments:
-        sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= seg.t_end_s))[0]
+        if seg.t_start_s >= horizon_s:
+            break
+        t_stop = min(seg.t_end_s, horizon_s)
+        sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= t_stop))[0]
         code, n_out, t_reached, y, evals = integrate(
-            mode, y, seg.t_start_s, seg.t_end_s, t_grid[sel], seg.t_nodes_s, seg.value, seg.rate, seg.accel,
+            mode, y, seg.t_start_s, t_stop, t_grid[sel], seg.t_nodes_s, seg.value, seg.rate, seg.accel,
             sim.rtol, sim.atol, MAX_STEPS, law, *plant.packed, fl_all,
             tip_idx, limits, states[sel[0]:sel[-1] + 1] if len(sel) else states[:0])
         n_rhs += evals
@@ -188,6 +196,8 @@ def simulate(
             status = "diverged"
             message = _failure_message(code, y, t_reached, limits, tip_idx)
             break
+    if status == "completed" and horizon_s < problem.duration_s:
+        status, message = "diverged", feedforward_failure(law, problem)
     k = filled
     outputs = _outputs(problem, plant, law, states[:k], mode)
     return SimulationResult(
@@ -229,7 +239,7 @@ def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndar
     t_ref = np.concatenate([problem.base_ref[:k], problem.joint_ref[:k].reshape(k, 3 * n_j)], axis=1)
     q, qd, qdd = np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
     tau, tip, force = np.empty((k, n_j)), np.empty((k, 2)), np.empty((k, 2))
-    closed_loop_outputs(mode, states, t_ref, law, *plant.packed,
+    closed_loop_outputs(mode, problem.t_s[:k], states, t_ref, law, *plant.packed,
                         plant.flexural_index.astype(np.int64), plant.base_mass_kg, q, qd, qdd, tau, tip,
                         force)
     joint_rate = qd[:, plant.theta_index]

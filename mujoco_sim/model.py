@@ -197,11 +197,3 @@ def analytic_state(marm: MujocoArm, arm: ArmModel, qpos: np.ndarray, qvel: np.nd
         q[sl] = la.fit @ data
         qd[sl] = la.fit @ rate
 
-
-def tip_deflection_rates(marm: MujocoArm, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-    """Rate of each link's tip deflection from its clamped tangent [m/s], as a tip sensor reads it, shape (N,).
-
-    The tip's own lateral velocity in the link frame, not the least-squares fit of :func:`analytic_state`
-    (which mixes the whole rod's shape into the controller model's tip coordinate).
-    """
-    return np.array([la.shape_data(qpos, qvel)[1][-2] for la in marm.links])

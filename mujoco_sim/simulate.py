@@ -9,8 +9,10 @@ At every control instant t_c the MuJoCo state is mapped to the analytic coordina
   feedback linearization of eqs. 9–10 by default) evaluated by the same compiled code as the
   analytic simulation (:func:`dlcc.control.control_torque`), with the analytic model (the
   controller's model, carrying the controller's payload) at the measured state and the reference
-  θ_d, θ̇_d, θ̈_d, ẍ_b at t_c;
-  the law's joint PD, if it has one, runs in the drive (:func:`dlcc.controllers.drive_gains`);
+  θ_d, θ̇_d, θ̈_d, ẍ_b at t_c. A feed-forward + joint PD law (:func:`dlcc.controllers.drive_gains`)
+  runs as a servo drive does: the PD on the joint's own encoder at every MuJoCo step (a MuJoCo
+  actuator with that stiffness and damping), its set-point τ_ff + K_p θ_d + K_d θ̇_d taken in the
+  middle of each control period and held over it;
 * **torque replay**: the torques of an analytic run, linearly interpolated at the middle of the
   hold interval, are applied open loop (this separates model differences from control effects);
 * **joint servo**: stiff joint servos (:data:`JOINT_SERVO`, integrated implicitly by MuJoCo) make
@@ -18,10 +20,11 @@ At every control instant t_c the MuJoCo state is mapped to the analytic coordina
   its own model (θ̈ = ν with θ(0) = θ_d(0) gives θ ≡ θ_d): the *ideal* closed loop, with the torque
   it needs measured from the actuators, independent of the analytic model.
 
-The two open-loop modes need no Python in the step loop: their whole control sequence is known
-in advance and runs in one :func:`mujoco.rollout.rollout` call (:func:`simulate_mujoco_batch`
-runs several payloads at once, one thread per core). The closed loop steps from Python once per
-control period.
+The open-loop modes and the drive laws need no Python in the step loop: their whole control
+sequence is known in advance (the drive's feedback is MuJoCo's own actuator) and runs in one
+:func:`mujoco.rollout.rollout` call (:func:`simulate_mujoco_batch` runs several payloads at once,
+one thread per core). A law that needs the whole measured state (feedback linearization) steps
+from Python once per control period.
 
 Base drive
 ----------
@@ -30,7 +33,7 @@ MuJoCo cannot prescribe a joint's motion. The base slides carry a large armature
 ctrl = M (ẍ_ref + 2 ω ẋ_ref + ω² x_ref), ω = 2π·50 rad/s (:func:`mujoco_sim.mjcf.base_drive_mass_kg`),
 so the arm's reaction moves the base by ~reaction / (M ω²), micrometres; the tracking error is
 measured and reported. The set-point is updated at every step in the open-loop modes and held at
-its value in the middle of each control period in the closed loop. The force the base itself must
+its value in the middle of each control period in the Python-stepped closed loop. The force the base itself must
 exert (the analytic model's base force) is the change over the period of the linear momentum of
 everything it carries, divided by the period (the slides' armature is a modelling device, not part
 of it).
@@ -48,14 +51,14 @@ import mujoco
 import numpy as np
 
 from dlcc.control import control_torque
-from dlcc.controllers import ControlLaw, control_law, drive_gains
+from dlcc.controllers import ControlLaw, control_law, drive_gains, feedforward_failure
 from dlcc.integrator import reference_at
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulate import SimulationResult
 from fem_model.arm import ArmModel
 from fem_model.errors import DlccError
 from mujoco_sim.mjcf import BASE_DRIVE_OMEGA, MujocoSettings
-from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm, tip_deflection_rates
+from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm
 
 #: Stiffness and damping of the joint servos of ``control="joint_servo"`` [N·m/rad, N·m·s/rad]: a 50 N·m
 #: torque then costs 5e-6 rad of tracking error (~0.01 mm at the tip of case 1).
@@ -109,9 +112,10 @@ class _Plan:
     t_ctrl: np.ndarray  # (n_ctrl + 1,) control instants
     ref: np.ndarray  # (n_ctrl + 1, 6 + 3 N) reference at the control instants
     mid_ref: np.ndarray  # (n_ctrl + 1, 6 + 3 N) reference in the middle of each period
-    replay: np.ndarray | None  # (n_ctrl + 1, N) torque applied over each period (torque replay)
+    held: np.ndarray | None  # (n_ctrl + 1, N) joint ctrl over each period: torque replay's torque, a drive's set-point
     replay_at: np.ndarray | None  # (n_ctrl + 1, N) torque reported at each instant (torque replay)
     note: str
+    failure: str  # why the run must end at its last control instant although it completed ('' if it need not)
 
     @property
     def n_ctrl(self) -> int:
@@ -120,6 +124,11 @@ class _Plan:
     @property
     def period(self) -> float:
         return self.settings.control_period_s
+
+    @property
+    def is_sequence(self) -> bool:
+        """True when the whole control sequence is known in advance (a rollout runs it)."""
+        return self.control != "closed_loop" or self.drive is not None
 
 
 @dataclass
@@ -176,28 +185,28 @@ def simulate_mujoco(
     """
     start = time.perf_counter()
     plan = _plan(problem, payload_kg, settings, control, torque_source, controller_payload_kg, duration_s, marm)
-    if control == "closed_loop":
-        trace = _step_loop(plan)
-    else:
-        trace = _traces_of_rollouts([plan])[0]
+    trace = _traces_of_rollouts([plan])[0] if plan.is_sequence else _step_loop(plan)
     return _result(plan, trace, time.perf_counter() - start)
 
 
 def simulate_mujoco_batch(problem: Problem, payloads_kg: list[float], settings: MujocoSettings | None = None,
                           control: str = "joint_servo", torque_sources: list[SimulationResult] | None = None,
                           threads: int | None = None) -> list[SimulationResult]:
-    """Open-loop MuJoCo runs (``joint_servo`` or ``torque_replay``) at several payloads in one rollout, in parallel.
+    """MuJoCo runs at several payloads in one rollout, in parallel: open loop, or a drive law in closed loop.
 
-    One model per payload (all of the same size) and one thread per core (``threads``, default
-    ``os.cpu_count()``); results as :func:`simulate_mujoco` gives them, in the order of ``payloads_kg``.
+    ``control`` is ``joint_servo``, ``torque_replay`` or ``closed_loop`` under a feed-forward + joint
+    PD controller (its controller told each run's payload). One model per payload (all of the same
+    size) and one thread per core (``threads``, default ``os.cpu_count()``); results as
+    :func:`simulate_mujoco` gives them, in the order of ``payloads_kg``.
     """
     import os
 
-    if control not in ("joint_servo", "torque_replay"):
-        raise DlccError(f"a batch runs open-loop controls (joint_servo, torque_replay), not {control!r}")
     start = time.perf_counter()
     sources = torque_sources or [None] * len(payloads_kg)
     plans = [_plan(problem, m, settings, control, src, None, None, None) for m, src in zip(payloads_kg, sources)]
+    if not all(p.is_sequence for p in plans):
+        raise DlccError(f"the case's controller {problem.case.control.type!r} needs the measured state at every "
+                        "control period: run it with simulate_mujoco, one payload at a time")
     traces = _traces_of_rollouts(plans, threads or os.cpu_count() or 1)
     wall = (time.perf_counter() - start) / max(len(plans), 1)
     return [_result(p, t, wall) for p, t in zip(plans, traces)]
@@ -227,7 +236,9 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
         raise DlccError(f"simulation.output_step_s = {problem.case.simulation.output_step_s} s must be a "
                         f"multiple of the MuJoCo control period {period} s")
     end = problem.duration_s if duration_s is None else min(duration_s, problem.duration_s)
-    note = ""
+    note = failure = ""
+    if law.ff_end_s < end:  # the controller's feed-forward model did not complete the path: neither can the run
+        end, failure = law.ff_end_s, feedforward_failure(law, problem)
     if control == "torque_replay" and torque_source.t_s[-1] < end - 1e-12:
         end = float(torque_source.t_s[-1])  # never hold a failed run's last torque: stop where it stopped
         note = f"the replayed run ends at t = {end:.4g} s ({torque_source.status})"
@@ -236,17 +247,35 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
         raise DlccError(f"the MuJoCo run would last {end:.4g} s, less than one control period ({period:g} s)"
                         + (f": {note}" if note else ""))
     t_ctrl = np.arange(n_ctrl + 1) * period
-    replay = replay_at = None
+    t_mid = np.minimum(t_ctrl + 0.5 * period, problem.duration_s)
+    mid_ref = reference_rows(problem, t_mid)
+    held = replay_at = None
     if control == "torque_replay":
         src_t, src_tau = torque_source.t_s, torque_source.torque_nm
         # applied: the source torque at the middle of each hold interval; reported: at the sample time
         mid = np.minimum(t_ctrl + 0.5 * period, src_t[-1])
-        replay = np.stack([np.interp(mid, src_t, src_tau[:, j]) for j in range(arm.n_links)], axis=1)
+        held = np.stack([np.interp(mid, src_t, src_tau[:, j]) for j in range(arm.n_links)], axis=1)
         replay_at = np.stack([np.interp(t_ctrl, src_t, src_tau[:, j]) for j in range(arm.n_links)], axis=1)
+    elif drive is not None:
+        held = _drive_setpoints(arm, law, t_mid, mid_ref)
     return _Plan(problem, arm, marm, settings, control, law, drive, float(payload_kg), ctrl_kg, substeps,
-                 int(round(every)), t_ctrl, reference_rows(problem, t_ctrl),
-                 reference_rows(problem, np.minimum(t_ctrl + 0.5 * period, problem.duration_s)), replay, replay_at,
-                 note)
+                 int(round(every)), t_ctrl, reference_rows(problem, t_ctrl), mid_ref, held, replay_at, note, failure)
+
+
+def _drive_setpoints(arm: ArmModel, law: ControlLaw, t_s: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Set-point τ_ff + K_p θ_d + K_d θ̇_d of a drive law at instants ``t_s`` with reference rows ``ref``, shape (k, N).
+
+    The drive adds −K_p θ − K_d θ̇ on its own encoder (:func:`dlcc.controllers.drive_gains`), so the
+    torque it applies is the law's. τ_ff is the law on the reference itself, where its PD is zero.
+    """
+    nj, th = arm.n_links, arm.theta_index
+    model_arrays, fl_all = arm.packed[:-1], arm.flexural_index.astype(np.int64)
+    q, qd = np.zeros(arm.n_q), np.zeros(arm.n_q)
+    out = np.empty((len(t_s), nj))
+    for j, r in enumerate(ref):
+        q[th], qd[th] = r[6:6 + nj], r[6 + nj:6 + 2 * nj]
+        out[j] = control_torque(law, float(t_s[j]), r, q, qd, *model_arrays, fl_all) + law.kp * q[th] + law.kd * qd[th]
+    return out
 
 
 def _initial_state(plan: _Plan, d: mujoco.MjData) -> None:
@@ -302,15 +331,13 @@ def _deflection_failure(plan: _Plan, q: np.ndarray, j: int) -> str:
 
 def _step_loop(plan: _Plan) -> _Trace:
     """The closed loop: map the state, evaluate the law, hold it for one control period (module docstring)."""
-    m, marm, arm, law, drive = plan.marm.model, plan.marm, plan.arm, plan.law, plan.drive
+    m, marm, arm, law = plan.marm.model, plan.marm, plan.arm, plan.law
     d = mujoco.MjData(m)
     _initial_state(plan, d)
     tr = _new_trace(plan)
     model_arrays = arm.packed[:-1]  # the controller's model; its payload is law.payload
     fl_all = arm.flexural_index.astype(np.int64)
-    th = arm.theta_index
     base_cmd = _base_command(plan, plan.mid_ref)
-    reads_tip = bool(np.any(law.kf != 0.0))  # only the composite law feeds back the tip-deflection rates
     q, qd = tr.q, tr.qd
     for j in range(plan.n_ctrl + 1):
         analytic_state(marm, arm, d.qpos, d.qvel, q[j], qd[j])
@@ -318,10 +345,7 @@ def _step_loop(plan: _Plan) -> _Trace:
         if failure:
             tr.status, tr.message = "diverged", failure
             break
-        sensed = qd[j].copy()
-        if reads_tip:  # laws that read a tip sensor get the tip's own rate
-            sensed[law.tip_index] = tip_deflection_rates(marm, d.qpos, d.qvel)
-        tau = control_torque(law, plan.ref[j], q[j], sensed, *model_arrays, fl_all)
+        tau = control_torque(law, plan.t_ctrl[j], plan.ref[j], q[j], qd[j], *model_arrays, fl_all)
         if not np.all(np.isfinite(tau)):
             tr.status = "diverged"
             tr.message = (f"the MuJoCo run diverged at t = {plan.t_ctrl[j]:.4g} s: the joint torque is not finite "
@@ -335,12 +359,7 @@ def _step_loop(plan: _Plan) -> _Trace:
         if j == plan.n_ctrl:
             break
         d.ctrl[marm.base_actuators] = base_cmd[j]
-        if drive is None:
-            d.ctrl[marm.joint_actuators] = tau
-        else:  # the law on the reference in the middle of the period; the drive subtracts K_p θ + K_d θ̇ at every
-            # step (dlcc.controllers.drive_gains), so its set-point is the law plus K_p θ + K_d θ̇ at t_c
-            held = control_torque(law, plan.mid_ref[j], q[j], sensed, *model_arrays, fl_all)
-            d.ctrl[marm.joint_actuators] = held + drive[0] * q[j, th] + drive[1] * qd[j, th]
+        d.ctrl[marm.joint_actuators] = tau
         mujoco.mj_step(m, d, plan.substeps)
         bad = _bad_state_warning(d)
         if bad:
@@ -363,8 +382,8 @@ def _open_loop_controls(plan: _Plan) -> np.ndarray:
     if plan.control == "joint_servo":
         kp, kv = JOINT_SERVO
         ctrl[:, marm.joint_actuators] = kp * fine[:, 6:6 + nj] + kv * fine[:, 6 + nj:6 + 2 * nj]
-    else:
-        ctrl[:, marm.joint_actuators] = np.repeat(plan.replay[:-1], plan.substeps, axis=0)
+    else:  # torque replay, or a drive law's set-points (held over each control period)
+        ctrl[:, marm.joint_actuators] = np.repeat(plan.held[:-1], plan.substeps, axis=0)
     return ctrl
 
 
@@ -406,6 +425,7 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
     valid = len(all_states) if good.all() else int(np.argmin(good))
     tr = _new_trace(plan)
     nj, th = arm.n_links, arm.theta_index
+    model_arrays, fl_all = arm.packed[:-1], arm.flexural_index.astype(np.int64)
     momentum = None
     for j in range(plan.n_ctrl + 1):
         row = j * plan.substeps
@@ -425,6 +445,9 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
             # the discrete integrator applies the servo force at the end of each step, i.e. at this state
             r, (kp, kv) = plan.ref[j], JOINT_SERVO
             tr.tau[j] = kp * (r[6:6 + nj] - tr.q[j, th]) + kv * (r[6 + nj:6 + 2 * nj] - tr.qd[j, th])
+        elif plan.control == "closed_loop":  # the drive law at this instant on this state
+            tr.tau[j] = control_torque(plan.law, plan.t_ctrl[j], plan.ref[j], tr.q[j], tr.qd[j], *model_arrays,
+                                       fl_all)
         else:
             tr.tau[j] = plan.replay_at[j]
         previous, momentum = momentum, _arm_momentum(plan, d)  # also leaves the kinematics of this state
@@ -459,10 +482,13 @@ def _result(plan: _Plan, tr: _Trace, wall: float) -> SimulationResult:
                  if plan.control == "joint_servo" else 0.0)
     simulated = float(plan.t_ctrl[last])
     steps = int(last * plan.substeps)
+    status = tr.status
+    if status == "completed" and plan.failure:
+        status, tr.message = "diverged", plan.failure
     message = f"{tr.message}; {plan.note}" if tr.message and plan.note else (tr.message or plan.note)
     s = plan.settings
     return SimulationResult(
-        status=tr.status, message=message, payload_kg=plan.payload_kg,
+        status=status, message=message, payload_kg=plan.payload_kg,
         controller_payload_kg=plan.controller_payload_kg, t_s=t_out, q=tr.q[rows], qd=qd_k, qdd=qdd_k,
         torque_nm=tr.tau[rows], upper_bound_nm=k1 - k2 * rate, lower_bound_nm=-k1 - k2 * rate, tip_m=tr.tip[rows],
         desired_tip_m=desired, base_force_n=force, wall_time_s=wall, n_rhs=steps, control=f"mujoco_{plan.control}",

@@ -37,7 +37,7 @@ def test_compiled_integrator_agrees_with_scipy_dop853():
     def rhs(t, y):
         ref[:6] = p.base_path.at(t)
         ref[6:] = p.reference.at(t).ravel()
-        return closed_loop_step(ref, y, law, *plant.packed, fl, *work)[0]
+        return closed_loop_step(t, ref, y, law, *plant.packed, fl, *work)[0]
 
     sol = solve_ivp(rhs, (0, 0.3), np.concatenate([run.q[0, 2:], run.qd[0, 2:]]),
                     method="DOP853", t_eval=p.t_s, rtol=1e-11, atol=1e-13)

@@ -23,10 +23,10 @@ from dlcc.cli import main
 from dlcc.controllers import BY_NAME, describe
 from dlcc.problem import build_problem
 from dlcc.simulate import simulate
-from fem_model.errors import CaseFileError
+from fem_model.errors import CaseFileError, DlccError
 from tests.conftest import case_dict
 
-NEW = ("joint_pd", "composite")
+NEW = ("joint_pd", "fe_feedforward_pd")
 
 
 def _problem(controller: str, name: str = "case1", duration_s: float = 0.5, n_elements: int | None = None,
@@ -178,3 +178,44 @@ def test_controller_study_tables():
     md = "\n".join(controller_markdown(rows, 2, {"case1": 1.0}))
     assert md.count("| case1 |") == 2 * len(BY_NAME)  # a robustness row and a DLCC row per controller
     assert "closed / open" in md and "| diverged: " in md
+
+
+def test_fe_feedforward_pd_on_its_own_model_is_the_paper_closed_loop():
+    """On the plant that is its model the PD sees no error: θ ≡ θ_d and the paper's torques and deviation.
+
+    What separates the two is the feed-forward table's linear interpolation between its 0.5 ms rows
+    (measured: 2e-7 rad of joint error, 0.012 N·m of torque on a 60 N·m peak, 1e-6 m of deviation).
+    """
+    paper = _problem("feedback_linearization", n_elements=1)
+    fe = _problem("fe_feedforward_pd", n_elements=1)
+    a, b = simulate(paper, 0.5), simulate(fe, 0.5)
+    assert a.completed and b.completed, b.message
+    assert _joint_error(fe, b) < 1e-6
+    np.testing.assert_allclose(b.torque_nm, a.torque_nm, atol=1e-3 * np.abs(a.torque_nm).max())
+    assert b.peak_deviation_m == pytest.approx(a.peak_deviation_m, rel=1e-4)
+
+
+def test_fe_feedforward_pd_ends_where_its_model_diverges():
+    """20 kg on case 1: the model under eq. 9 leaves the small-deflection range at 0.35 s; so does the run, with why."""
+    fe = _problem("fe_feedforward_pd", n_elements=1)
+    paper = simulate(_problem("feedback_linearization", n_elements=1), 20.0)
+    run = simulate(fe, 20.0)
+    assert paper.status == run.status == "diverged"
+    assert run.t_s[-1] == pytest.approx(paper.t_s[-1])
+    assert "feed-forward ends at t = 0.3515 s" in run.message and "20 kg" in run.message
+
+
+@pytest.mark.slow
+def test_drive_laws_run_on_mujoco_as_one_rollout():
+    """A feed-forward + joint PD law is a known control sequence: the batch gives each run as a single run does."""
+    from mujoco_sim.simulate import simulate_mujoco, simulate_mujoco_batch
+
+    p = _problem("fe_feedforward_pd", duration_s=0.3)
+    one = simulate_mujoco(p, 0.7)
+    batch = simulate_mujoco_batch(p, [0.3, 0.7], control="closed_loop")
+    assert [r.payload_kg for r in batch] == [0.3, 0.7] and all(r.completed for r in batch)
+    np.testing.assert_allclose(batch[1].tip_m, one.tip_m, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(batch[1].torque_nm, one.torque_nm, rtol=0, atol=1e-9)
+    assert batch[0].peak_deviation_m != batch[1].peak_deviation_m
+    with pytest.raises(DlccError, match="needs the measured state"):
+        simulate_mujoco_batch(_problem("feedback_linearization", duration_s=0.3), [0.5], control="closed_loop")

@@ -9,10 +9,15 @@ A controller module provides
 * ``make_law(problem, spec, plant, controller_payload) -> ControlLaw``, the structure the compiled
   kernels read (:mod:`dlcc.controllers.law`, :func:`dlcc.control.control_torque`).
 
-Adding a controller: a module here, a line in :data:`MODULES`, and its branch in
-:func:`dlcc.control.measured_state_torque` (numba compiles one dispatch, so the law itself is
-compiled code there). ``feedback_linearization`` is the default so that every case reproduces the
-paper.
+Adding a controller of the feed-forward + joint PD family (:data:`dlcc.controllers.law.JOINT_PD_KINDS`),
+or one whose feed-forward is a table computed in ``make_law``, takes a module here and a line in
+:data:`MODULES`; a law with a new compiled structure also takes its branch in
+:func:`dlcc.control.control_torque` (numba compiles one dispatch). ``feedback_linearization`` is
+the default so that every case reproduces the paper.
+
+A two-time-scale composite law (joint PD plus positive feedback of the tip-deflection rates,
+Siciliano & Book 1988) was shipped and withdrawn: its non-collocated fast loop diverged on MuJoCo
+on cases 2 and 3 (``docs/controllers.md``).
 """
 
 from __future__ import annotations
@@ -23,15 +28,15 @@ from typing import TYPE_CHECKING, Annotated, Any, Union
 import numpy as np
 from pydantic import Discriminator, Tag
 
-from dlcc.controllers import composite, feedback_linearization, joint_pd
-from dlcc.controllers.law import COMPOSITE, JOINT_PD, ControlLaw
+from dlcc.controllers import fe_feedforward_pd, feedback_linearization, joint_pd
+from dlcc.controllers.law import JOINT_PD_KINDS, ControlLaw
 
 if TYPE_CHECKING:
     from dlcc.problem import Problem
     from fem_model.arm import ArmModel
 
 #: Registered controller modules; the first is the default.
-MODULES: tuple[ModuleType, ...] = (feedback_linearization, joint_pd, composite)
+MODULES: tuple[ModuleType, ...] = (feedback_linearization, joint_pd, fe_feedforward_pd)
 DEFAULT = MODULES[0].NAME
 BY_NAME: dict[str, ModuleType] = {m.NAME: m for m in MODULES}
 
@@ -91,13 +96,20 @@ def _plain(d: dict) -> dict:
 def drive_gains(law: ControlLaw) -> tuple[np.ndarray, np.ndarray] | None:
     """The joint-local PD of ``law`` that a servo drive runs at its own rate: (K_p, K_d) per joint, or None.
 
-    The joint PD and composite laws contain τ = ... − K_p (θ − θ_d) − K_d (θ̇ − θ̇_d) with each joint's
-    own encoder; a real drive closes that loop at tens of kHz while the rest of the law is updated
-    at the control period. Run instead at the control period, the derivative term would be unstable
+    The feed-forward + joint PD laws are τ = τ_ff(t) − K_p (θ − θ_d) − K_d (θ̇ − θ̇_d) with each joint's
+    own encoder; a real drive closes that loop at tens of kHz while the set-point is updated at the
+    control period. Run instead at the control period, the derivative term would be unstable
     on an arm without hub inertia (the joint's own high-frequency inertia is that of the link root,
     so K_d T / J_root ≫ 2). Feedback linearization has no such part (its feedback goes through the
     whole model) and returns None.
     """
-    if law.kind in (JOINT_PD, COMPOSITE):
+    if law.kind in JOINT_PD_KINDS:
         return law.kp, law.kd
     return None
+
+
+def feedforward_failure(law: ControlLaw, problem: Problem) -> str:
+    """Why a run under ``law`` stops at ``law.ff_end_s``: its feed-forward model did not complete the path."""
+    return (f"the controller's feed-forward ends at t = {law.ff_end_s:.4g} s of {problem.duration_s:.4g} s: its "
+            f"finite-element model carrying {law.payload[0]:.4g} kg, following θ_d under eq. 9, diverged or left the "
+            "small-deflection range there")

@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from pydantic import Field
 
-from dlcc.controllers.base import ControllerSpec, tip_index
-from dlcc.controllers.law import FEEDBACK_LINEARIZATION, ControlLaw
+from dlcc.controllers.base import ControllerSpec
+from dlcc.controllers.law import FEEDBACK_LINEARIZATION, ControlLaw, without_table
 from fem_model.arm import ArmModel
 
 if TYPE_CHECKING:
@@ -39,9 +39,8 @@ class Spec(ControllerSpec):
 def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: np.ndarray) -> ControlLaw:
     """ν gains per joint: kd = λ1, kp = λ2 (acceleration level)."""
     n = plant.n_links
-    return ControlLaw(FEEDBACK_LINEARIZATION, np.full(n, spec.lambda2), np.full(n, spec.lambda1), np.zeros(n),
-                      tip_index(plant), controller_payload, bool(np.array_equal(controller_payload,
-                                                                                plant.packed[-1])))
+    return without_table(FEEDBACK_LINEARIZATION, np.full(n, spec.lambda2), np.full(n, spec.lambda1),
+                         controller_payload, bool(np.array_equal(controller_payload, plant.packed[-1])))
 
 
 def gains(problem: Problem, spec: Spec) -> dict:

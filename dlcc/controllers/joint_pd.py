@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from pydantic import Field
 
-from dlcc.controllers.base import ControllerSpec, default_bandwidth_hz, joint_inertia_kg_m2, omega, tip_index
-from dlcc.controllers.law import JOINT_PD, ControlLaw
+from dlcc.controllers.base import ControllerSpec, default_bandwidth_hz, joint_inertia_kg_m2, omega
+from dlcc.controllers.law import JOINT_PD, ControlLaw, without_table
 from fem_model.arm import ArmModel
 
 if TYPE_CHECKING:
@@ -59,6 +59,5 @@ def gains(problem: Problem, spec: Spec) -> dict:
 
 def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: np.ndarray) -> ControlLaw:
     g = gains(problem, spec)
-    n = plant.n_links
-    return ControlLaw(JOINT_PD, np.array(g["stiffness_nm_rad"]), np.array(g["damping_nm_s_rad"]), np.zeros(n),
-                      tip_index(plant), controller_payload, False)
+    return without_table(JOINT_PD, np.array(g["stiffness_nm_rad"]), np.array(g["damping_nm_s_rad"]),
+                         controller_payload, False)

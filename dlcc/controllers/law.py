@@ -13,7 +13,11 @@ from typing import NamedTuple
 import numpy as np
 
 #: ``ControlLaw.kind`` of each compiled torque law (one branch each in :func:`dlcc.control.control_torque`).
-FEEDBACK_LINEARIZATION, JOINT_PD, COMPOSITE = 0, 1, 2
+FEEDBACK_LINEARIZATION, JOINT_PD, FE_FEEDFORWARD_PD = 0, 1, 2
+
+#: Laws made of a feed-forward torque known in advance plus a joint-local PD on each joint's own
+#: encoder: a servo drive runs such a law by itself (:func:`dlcc.controllers.drive_gains`).
+JOINT_PD_KINDS = (JOINT_PD, FE_FEEDFORWARD_PD)
 
 
 class ControlLaw(NamedTuple):
@@ -25,21 +29,33 @@ class ControlLaw(NamedTuple):
         Which law, one of the module constants.
     kp, kd : ndarray, shape (N,)
         Position and rate gains of each joint (units set by the law).
-    kf : ndarray, shape (N,)
-        Gain on each link's tip-deflection rate [N·s] (composite law; 0 elsewhere).
-    tip_index : ndarray of int, shape (N,)
-        Index in q of each link's tip deflection (the sensor of ``kf``).
     payload : ndarray, shape (2,)
         Payload mass [kg] and rotary inertia [kg·m²] the controller's model assumes.
     matched : bool
         True when ``payload`` is the plant's payload (feedback linearization then needs one model
         evaluation instead of two).
+    ff_t0_s, ff_dt_s : float
+        Time of the first row of ``ff_torque_nm`` and the spacing of its rows [s].
+    ff_torque_nm : ndarray, shape (k, N)
+        Feed-forward torque table, interpolated linearly in time (finite-element feed-forward
+        law; a 2-row table of zeros elsewhere).
+    ff_end_s : float
+        Last instant the table is valid [s]: where its model run ended (the path's duration
+        when it completed, ``inf`` for laws without a table).
     """
 
     kind: int
     kp: np.ndarray
     kd: np.ndarray
-    kf: np.ndarray
-    tip_index: np.ndarray
     payload: np.ndarray
     matched: bool
+    ff_t0_s: float
+    ff_dt_s: float
+    ff_torque_nm: np.ndarray
+    ff_end_s: float
+
+
+def without_table(kind: int, kp: np.ndarray, kd: np.ndarray, payload: np.ndarray, matched: bool) -> ControlLaw:
+    """A law that needs no feed-forward table (the table fields hold a 2-row table of zeros)."""
+    return ControlLaw(kind, np.asarray(kp, dtype=float), np.asarray(kd, dtype=float),
+                      np.asarray(payload, dtype=float), bool(matched), 0.0, 1.0, np.zeros((2, len(kp))), np.inf)
