@@ -323,21 +323,31 @@ def _controllers_section(rows: list, open_exact: dict) -> list[str]:
     from mujoco_sim.controller_study import controller_markdown
 
     md = ["## Controllers that work on a real plant", "",
-          "The paper's law cancels the joint dynamics through the full finite-element model; `joint_pd` (rigid "
-          "feed-forward + collocated joint PD) and `composite` (the same + damping of the link tip-deflection rates) "
-          "need no flexible model (`dlcc controllers`, [controllers.md](controllers.md)). Each case below is run "
-          "under each controller at its default gains, analytic and on MuJoCo.", ""]
+          "The paper's law cancels the joint dynamics through the full finite-element model at the measured "
+          "state. The two other controllers feed the joints a torque known in advance and close only a collocated "
+          "joint PD on each joint's encoder, which is passive and so stable on any plant: `joint_pd` with the rigid "
+          "arm's inverse dynamics of the desired motion, `fe_feedforward_pd` with the torque with which the "
+          "finite-element model itself follows θ_d (eq. 9 on its own model, computed offline) (`dlcc controllers`, "
+          "[controllers.md](controllers.md)). Each case below is run under each controller at its default gains, "
+          "analytic and on MuJoCo.", ""]
     md += controller_markdown(rows, open_loop_exact_kg=open_exact)
     for case in dict.fromkeys(r.case for r in rows):
         mine = {r.controller: r for r in rows if r.case == case}
-        paper, pd = mine.get("feedback_linearization"), mine.get("joint_pd")
-        if paper and pd and paper.analytic_dlcc.exact_dlcc_kg and pd.analytic_dlcc.exact_dlcc_kg:
-            opened = open_exact.get(case)
-            claim = "" if not opened else (
-                f"; against the open loop's {opened:.3f} kg the closed loop under `joint_pd` carries "
-                f"{pd.analytic_dlcc.exact_dlcc_kg / opened:.2f}× as much")
-            md.append(f"- {case}: exact DLCC {pd.analytic_dlcc.exact_dlcc_kg:.3f} kg under `joint_pd` against "
-                      f"{paper.analytic_dlcc.exact_dlcc_kg:.3f} kg under the paper's law{claim}.")
+        paper = mine.get("feedback_linearization")
+        if paper is None or not paper.analytic_dlcc.exact_dlcc_kg:
+            continue
+        opened = open_exact.get(case)
+        parts = []
+        for name in ("joint_pd", "fe_feedforward_pd"):
+            row = mine.get(name)
+            if row is None or row.analytic_dlcc.exact_dlcc_kg is None:
+                continue
+            kg = row.analytic_dlcc.exact_dlcc_kg
+            ratio = f" ({kg / opened:.2f}× the open loop's {opened:.3f} kg)" if opened else ""
+            parts.append(f"{kg:.3f} kg under `{name}`{ratio}")
+        if parts:
+            md.append(f"- {case}: exact DLCC " + ", ".join(parts)
+                      + f", against {paper.analytic_dlcc.exact_dlcc_kg:.3f} kg under the paper's law.")
     return md + [""]
 
 

@@ -154,8 +154,9 @@ def controller_markdown(rows: list[ControllerRow], plant_elements: int = 4,
     """The report's tables: robustness and MuJoCo agreement, then the DLCC on both engines."""
     md = [f"Peak tip deviation / peak joint error at the case's initial load. *Plant {plant_elements} el.*: the "
           f"analytic arm with {plant_elements} elements per link as the plant, the controller from the case's "
-          "1-element problem. *Payload ±20 %*: the controller's payload off. *MuJoCo*: the same law on MuJoCo's "
-          "measured state (joint PD in the drive, the rest every 0.5 ms), peak-deviation difference and deviation "
+          "1-element problem. *Payload ±20 %*: the controller's payload off. *MuJoCo*: the same law on MuJoCo "
+          "(a joint PD in the drive on MuJoCo's joint state with its feed-forward set-point held over each 0.5 ms "
+          "period; the paper's law on the measured state every 0.5 ms), peak-deviation difference and deviation "
           "NRMSE against the analytic closed loop (targets 5 % and 0.10).", "",
           f"| case | controller | own model | plant {plant_elements} el. | payload −20 % | payload +20 % | MuJoCo |",
           "|---|---|---|---|---|---|---|"]
