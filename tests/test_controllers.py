@@ -181,25 +181,29 @@ def test_controller_study_tables():
 
 
 def test_fe_feedforward_pd_on_its_own_model_is_the_paper_closed_loop():
-    """On the plant that is its model the PD sees no error: θ ≡ θ_d and the paper's torques and deviation.
+    """On the plant that is its model the PD sees no error: θ ≡ θ_d, the paper's torques and deviation.
 
-    What separates the two is the feed-forward table's linear interpolation between its 0.5 ms rows
-    (measured: 2e-7 rad of joint error, 0.012 N·m of torque on a 60 N·m peak, 1e-6 m of deviation).
+    ``simulate`` then returns the feed-forward run itself (the paper's closed loop); integrated in
+    full (the plant passed explicitly), the loop differs from it only by the feed-forward table's
+    linear interpolation between its 0.5 ms rows (measured: 2e-7 rad of joint error, 0.012 N·m of
+    torque on a 60 N·m peak, 1e-6 m of deviation).
     """
     paper = _problem("feedback_linearization", n_elements=1)
     fe = _problem("fe_feedforward_pd", n_elements=1)
-    a, b = simulate(paper, 0.5), simulate(fe, 0.5)
-    assert a.completed and b.completed, b.message
-    assert _joint_error(fe, b) < 1e-6
-    np.testing.assert_allclose(b.torque_nm, a.torque_nm, atol=1e-3 * np.abs(a.torque_nm).max())
-    assert b.peak_deviation_m == pytest.approx(a.peak_deviation_m, rel=1e-4)
+    a, shortcut, full = simulate(paper, 0.5), simulate(fe, 0.5), simulate(fe, 0.5, arm=fe.arm_with_payload(0.5))
+    assert a.completed and shortcut.completed and full.completed, full.message
+    np.testing.assert_array_equal(shortcut.tip_m, a.tip_m)
+    assert _joint_error(fe, full) < 1e-6
+    np.testing.assert_allclose(full.torque_nm, a.torque_nm, atol=1e-3 * np.abs(a.torque_nm).max())
+    assert full.peak_deviation_m == pytest.approx(a.peak_deviation_m, rel=1e-4)
+    assert shortcut.n_rhs == a.n_rhs < full.n_rhs  # the shortcut integrated the model once, without the stiff PD
 
 
 def test_fe_feedforward_pd_ends_where_its_model_diverges():
     """20 kg on case 1: the model under eq. 9 leaves the small-deflection range at 0.35 s; so does the run, with why."""
     fe = _problem("fe_feedforward_pd", n_elements=1)
     paper = simulate(_problem("feedback_linearization", n_elements=1), 20.0)
-    run = simulate(fe, 20.0)
+    run = simulate(fe, 20.0, arm=fe.arm_with_payload(20.0))  # integrated, not the own-model shortcut
     assert paper.status == run.status == "diverged"
     assert run.t_s[-1] == pytest.approx(paper.t_s[-1])
     assert "feed-forward ends at t = 0.3515 s" in run.message and "20 kg" in run.message

@@ -75,6 +75,16 @@ def control_law(problem: Problem, plant: ArmModel, controller_payload_kg: float)
     return module_of(spec.type).make_law(problem, spec, plant, payload)
 
 
+def own_model_run(problem: Problem, payload_kg: float):
+    """The case's closed loop on its own model carrying ``payload_kg``, if the controller knows it without integrating.
+
+    A controller module may define ``own_model_run(problem, payload_kg)`` (the finite-element
+    feed-forward law, whose closed loop on its own model is its feed-forward run); otherwise None.
+    """
+    run = getattr(module_of(problem.case.control.type), "own_model_run", None)
+    return None if run is None else run(problem, payload_kg)
+
+
 def describe(problem: Problem | None = None) -> list[dict]:
     """Every controller: name, summary, parameters (with defaults) and, given a problem, its gains."""
     out = []

@@ -76,6 +76,17 @@ def feedforward_run(problem: Problem, controller_payload: np.ndarray):
     return simulate(problem, float(controller_payload[0]), arm=model, law=law)
 
 
+def own_model_run(problem: Problem, payload_kg: float):
+    """The closed loop on the plant that is the controller's model, carrying the payload it is told.
+
+    The feed-forward is then exactly the torque with which this plant follows θ_d from the desired
+    initial state, so θ ≡ θ_d solves the closed loop with the PD idle, and the solution is unique: the
+    run *is* :func:`feedforward_run`, without integrating the stiff PD (tested against the full
+    integration, which differs only by the table's interpolation).
+    """
+    return feedforward_run(problem, problem.arm_with_payload(payload_kg).packed[-1])
+
+
 def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: np.ndarray) -> ControlLaw:
     g = gains(problem, spec)
     run = feedforward_run(problem, controller_payload)
