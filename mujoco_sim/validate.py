@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from dlcc.case import Case
+from dlcc.controllers import runs_in_drive
 from dlcc.problem import Problem, build_problem
 from dlcc.report import controller_dict
 from dlcc.simulate import SimulationResult, simulate
@@ -162,15 +163,15 @@ def mujoco_simulator(settings: MujocoSettings, control: str, known: dict[float, 
     """``simulator(problem, payload_kg)`` running MuJoCo with ``control`` (torque replay: of the analytic run).
 
     ``known`` runs (by payload) are returned instead of being simulated again. Its ``many`` attribute
-    is the matching ``simulate_many`` of :func:`dlcc.study.run_study`: open-loop controls run as one
-    parallel rollout (:func:`mujoco_sim.simulate.simulate_mujoco_batch`), the closed loop one run after
-    the other (its Python step loop holds the GIL).
+    is the matching ``simulate_many`` of :func:`dlcc.study.run_study`: open-loop controls and the
+    closed loop of a drive law run as one parallel rollout (:func:`mujoco_sim.simulate.simulate_mujoco_batch`),
+    a closed loop on the measured state one run after the other (its Python step loop holds the GIL).
     """
     cache = dict(known or {})
 
     def many(problem: Problem, payloads_kg: list[float]) -> list[SimulationResult]:
         todo = list(dict.fromkeys(m for m in payloads_kg if m not in cache))
-        if todo and control == "closed_loop":
+        if todo and control == "closed_loop" and not runs_in_drive(problem):
             for m in todo:
                 cache[m] = simulate_mujoco(problem, m, settings, control=control)
         elif todo:
@@ -225,8 +226,8 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     comparisons: dict[str, list[Comparison]] = {mode: [] for mode in MODES}
     analytic = {label: study.runs.get(label) or simulate(problem, m) for label, m in payloads.items()}
     masses = list(payloads.values())
-    for mode in MODES:  # the open-loop modes as one parallel rollout over the payloads
-        if mode == "closed_loop":
+    for mode in MODES:  # one parallel rollout over the payloads, except a closed loop on the measured state
+        if mode == "closed_loop" and not runs_in_drive(problem):
             runs = [simulate_mujoco(problem, m, settings, control=mode) for m in masses]
         else:
             runs = simulate_mujoco_batch(problem, masses, settings, mode,

@@ -2,7 +2,8 @@
 
 A controller module provides
 
-* ``NAME``, the ``type`` of its ``[control]`` table;
+* ``NAME``, the ``type`` of its ``[control]`` table, and ``KIND``, its compiled law
+  (:mod:`dlcc.controllers.law`);
 * ``Spec``, the pydantic model of that table (defaults derived from the arm where a gain has no
   natural default);
 * ``gains(problem, spec) -> dict``, the numbers it will use (for listings, logs and reports);
@@ -101,6 +102,11 @@ def describe(problem: Problem | None = None) -> list[dict]:
 
 def _plain(d: dict) -> dict:
     return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
+
+
+def runs_in_drive(problem: Problem) -> bool:
+    """True when the case's controller is a feed-forward + joint PD law (:func:`drive_gains` is not None)."""
+    return module_of(problem.case.control.type).KIND in JOINT_PD_KINDS
 
 
 def drive_gains(law: ControlLaw) -> tuple[np.ndarray, np.ndarray] | None:

@@ -43,6 +43,7 @@ if TYPE_CHECKING:
     from dlcc.problem import Problem
 
 NAME = "fe_feedforward_pd"
+KIND = FE_FEEDFORWARD_PD  # its compiled law (dlcc.controllers.law)
 
 
 class Spec(joint_pd.Spec):

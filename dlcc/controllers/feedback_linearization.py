@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from dlcc.problem import Problem
 
 NAME = "feedback_linearization"
+KIND = FEEDBACK_LINEARIZATION  # its compiled law (dlcc.controllers.law)
 
 
 class Spec(ControllerSpec):

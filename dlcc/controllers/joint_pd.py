@@ -37,6 +37,7 @@ if TYPE_CHECKING:
     from dlcc.problem import Problem
 
 NAME = "joint_pd"
+KIND = JOINT_PD  # its compiled law (dlcc.controllers.law)
 
 
 class Spec(ControllerSpec):
