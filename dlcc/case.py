@@ -10,11 +10,12 @@ nothing in a case file is ever evaluated as code.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from dlcc.controllers import BY_NAME as CONTROLLERS
 from dlcc.controllers import ControlSpec, default_spec
@@ -27,7 +28,16 @@ Point = tuple[float, float]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    """Unknown keys are errors, values are final, and inf / nan are refused in every number."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+#: Largest case file read [bytes]: the shipped ones are ~3 kB; a file this big is not a case.
+MAX_CASE_BYTES = 1_000_000
+
+#: What a case's ``name`` may be: it names the output folder (``out/<name>``), so no path parts.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 
 # ----------------------------------------------------------------- scalar functions of time
@@ -215,6 +225,14 @@ class Case(_Strict):
     simulation: SimulationSpec = SimulationSpec()
     mujoco: MujocoSpec = MujocoSpec()
 
+    @field_validator("name")
+    @classmethod
+    def _name_is_a_plain_name(cls, v: str) -> str:
+        if not NAME_PATTERN.fullmatch(v):
+            raise ValueError("must be a plain name (letters, digits, '.', '_', '-', starting with a letter or "
+                             "digit, at most 100 characters): it names the output folder")
+        return v
+
     @model_validator(mode="after")
     def _reference_matches_links(self) -> Case:
         if self.path.end_effector is not None and len(self.links) != 2:
@@ -290,15 +308,36 @@ def load_case(name_or_path: str | Path) -> tuple[Case, str]:
         The TOML text as read (for logs and provenance).
     """
     path = resolve_case_path(str(name_or_path))
+    text = read_case_text(path)
+    return parse_case(parse_case_text(text, path), repr(str(path))), text
+
+
+def read_case_text(path: Path) -> str:
+    """The text of a case file: at most :data:`MAX_CASE_BYTES`, UTF-8 (CaseFileError otherwise)."""
     try:
-        text = path.read_text(encoding="utf-8")
+        size = path.stat().st_size
+        if size > MAX_CASE_BYTES:
+            raise CaseFileError(f"case file {str(path)!r} is {size} bytes, more than a case file can be "
+                                f"({MAX_CASE_BYTES} bytes): is it the right file?")
+        raw = path.read_bytes()
     except OSError as err:
         raise CaseFileError(f"cannot read case file {str(path)!r}: {err.strerror}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise CaseFileError(f"case file {str(path)!r} is not a UTF-8 text file (byte {err.start}): "
+                            "a case file is TOML text") from None
+
+
+def parse_case_text(text: str, path: Path | str = "<memory>") -> dict:
+    """The TOML table of a case file's text (CaseFileError naming the file on bad or empty TOML)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise CaseFileError(f"case file {str(path)!r} is not valid TOML: {err}") from None
-    return parse_case(data, repr(str(path))), text
+    if not data:
+        raise CaseFileError(f"case file {str(path)!r} is empty: see models/case1.toml for a complete case")
+    return data
 
 
 # ----------------------------------------------------------------- spec → path objects

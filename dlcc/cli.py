@@ -123,9 +123,10 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--no-log", action="store_true", help="do not write the MCAP run logs")
     mj = sub.add_parser("mjcf", help="write the MuJoCo model (MJCF) of cases",
                         description="Write the MJCF of each case, carrying its initial payload, at the case's "
-                                    "MuJoCo resolution (default: all shipped cases into the models folder).")
+                                    "MuJoCo resolution (default: all shipped cases into out/mjcf; --out models "
+                                    "regenerates the shipped ones in a source checkout).")
     mj.add_argument("cases", nargs="*", default=None, help="case files or shipped names (default: case1-3)")
-    mj.add_argument("--out", type=Path, default=None, help="output folder (default: the shipped models folder)")
+    mj.add_argument("--out", type=Path, default=Path("out") / "mjcf", help="output folder (default: out/mjcf)")
     modes = sub.add_parser(
         "modes", help="natural frequencies of the arm with its joints locked",
         description="Natural frequencies (Hz) of the arm linearized at the initial configuration of "
@@ -189,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "report":
             from dlcc.reproduce import build_report
 
-            path = build_report(args.out, tuple(args.cases), args.workers, args.duration,
+            path = build_report(output_folder(args.out), tuple(args.cases), args.workers, args.duration,
                                 reading_search=not args.no_reading_search, controllers=not args.no_controllers)
             print(f"wrote {path}")
             return 0
@@ -215,8 +216,7 @@ def _validate(args: argparse.Namespace) -> int:
     if args.segments is not None and not 3 <= args.segments <= 200:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
     settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep)
-    out = args.out or Path("out") / f"{case.name}-validate"
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out or Path("out") / f"{case.name}-validate")
     mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
     logs = {}
     if not args.no_log:
@@ -274,18 +274,37 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _mjcf(args: argparse.Namespace) -> int:
-    from dlcc.case import load_case, models_dir
+    from dlcc.case import load_case
     from mujoco_sim import settings_for
     from mujoco_sim.mjcf import build_mjcf
 
-    out = args.out or models_dir()
-    out.mkdir(parents=True, exist_ok=True)
-    for name in args.cases or ["case1", "case2", "case3"]:
-        case, _ = load_case(name)
+    cases = [load_case(name)[0] for name in args.cases or ["case1", "case2", "case3"]]
+    out = output_folder(args.out)
+    for case in cases:
         path = out / f"{case.name}.xml"
         path.write_text(build_mjcf(case, case.dlcc.initial_payload_kg, settings_for(case)))
         print(f"wrote {path}")
     return 0
+
+
+def output_folder(path: Path) -> Path:
+    """Create the output folder ``path`` (and its parents) before any work, or fail with one clear message.
+
+    Raises
+    ------
+    DlccError
+        If ``path`` is a file, cannot be created, or cannot be written into.
+    """
+    if path.exists() and not path.is_dir():
+        raise DlccError(f"output folder {str(path)!r} is a file, not a folder: choose another --out")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".dlcc-write-check"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise DlccError(f"cannot write into the output folder {str(path)!r}: {err.strerror}") from None
+    return path
 
 
 def _load_case(case: str, controller: str | None = None):
@@ -336,7 +355,7 @@ def _run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     problem = _load(args.case, args.elements, args.controller)
-    out = args.out or Path("out") / problem.name
+    out = output_folder(args.out or Path("out") / problem.name)
     bar = tqdm(desc=f"{problem.name}: simulations", unit="sim", delay=1.0, leave=False,
                disable=None)
     log = None if args.no_log else _open_log(problem, out, args.elements, args.log_step)
@@ -397,7 +416,7 @@ def _replay(args: argparse.Namespace) -> int:
     if len(args.logs) > 2:
         raise DlccError(f"replay takes one or two logs, got {len(args.logs)}")
     logs = [read_log(p) for p in args.logs]
-    out = args.out or args.logs[0].parent / "replay"
+    out = output_folder(args.out or args.logs[0].parent / "replay")
     for log in logs:
         print(describe(log))
     if len(logs) == 2:
@@ -428,7 +447,7 @@ def _export(args: argparse.Namespace) -> int:
     log = read_log(args.log)
     if log.error:
         print(f"dlcc: warning: {log.error}", file=sys.stderr)
-    files = export_csv(log, args.csv)
+    files = export_csv(log, output_folder(args.csv))
     print(f"wrote {len(files)} CSV files to {args.csv}/")
     return 1 if log.error else 0
 
@@ -437,7 +456,7 @@ def _compare(args: argparse.Namespace) -> int:
     from dlcc.compare import compare, compare_table, write_compare
 
     problem = _load(args.case, args.elements, args.controller)
-    out = args.out or Path("out") / f"{problem.name}-compare"
+    out = output_folder(args.out or Path("out") / f"{problem.name}-compare")
     result, closed, opened = compare(problem, exact=not args.no_exact)
     files = write_compare(result, closed, opened, out)
     print(compare_table(result))
@@ -446,23 +465,21 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    import tomllib
-
     from tqdm import tqdm
 
-    from dlcc.case import parse_case, resolve_case_path
+    from dlcc.case import parse_case, parse_case_text, read_case_text, resolve_case_path
     from dlcc.controllers import default_spec
-    from dlcc.sweep import designs, parse_vary, plot_sweep, read_table, run_sweep
+    from dlcc.sweep import check_designs, parse_vary, plot_sweep, read_table, run_sweep
 
     path = resolve_case_path(args.case)
-    base = tomllib.loads(path.read_text())
+    base = parse_case_text(read_case_text(path), path)
     name = parse_case(base, repr(str(path))).name
     if args.controller:
         base["control"] = default_spec(args.controller).model_dump(exclude_none=True)
     fields = [parse_vary(v) for v in args.vary]
-    out = args.out or Path("out") / f"{name}-sweep"
+    out = output_folder(args.out or Path("out") / f"{name}-sweep")
     table = out / "sweep.csv"
-    n_total = len(designs(fields, args.samples, args.seed))
+    n_total = check_designs(base, fields, args.samples, args.seed)  # a misspelt field stops here, before any run
     n_done = len(read_table(table)) if args.resume else 0
     client = None
     if args.scheduler:

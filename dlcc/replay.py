@@ -78,11 +78,20 @@ class LogContents:
         return max(times) / 1e9 if times else 0.0
 
 
+#: The first bytes of every MCAP file (MCAP specification, "Magic").
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
 def read_log(path: str | Path) -> LogContents:
     """Read a log as far as it is intact (CRCs validated)."""
     path = Path(path)
     if not path.is_file():
         raise DlccError(f"log file {str(path)!r} does not exist")
+    with open(path, "rb") as f:
+        head = f.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        raise DlccError(f"{str(path)!r} is not an MCAP log (it does not start with the MCAP magic bytes): give a "
+                        "run.mcap, analytic.mcap or mujoco.mcap written by dlcc")
     schemas: dict[int, Schema] = {}
     chans: dict[int, ChannelData] = {}
     channels: dict[str, ChannelData] = {}

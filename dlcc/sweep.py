@@ -127,6 +127,28 @@ def designs(fields: list[tuple[str, list[Any]]], samples: int | None = None, see
     return grid
 
 
+def check_designs(base_case: dict, fields: list[tuple[str, list[Any]]], samples: int | None = None,
+                  seed: int = 0) -> int:
+    """Validate every design of the sweep before any runs; the number of designs.
+
+    Raises
+    ------
+    CaseFileError
+        Naming the design and the field, for a field the case does not have (a misspelt
+        ``--vary``) or a value its schema refuses.
+    """
+    from dlcc.case import parse_case
+
+    grid = designs(fields, samples, seed)
+    for overrides in grid:
+        data = copy.deepcopy(base_case)
+        for path, value in overrides.items():
+            set_field(data, path, value)
+        shown = ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
+        parse_case(data, f"(sweep design {shown})")
+    return len(grid)
+
+
 # ---------------------------------------------------------------------------- one design
 def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = True) -> dict[str, Any]:
     """Run the DLCC study of one design and return its table row (never raises on a bad design)."""

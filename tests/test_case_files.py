@@ -59,3 +59,33 @@ def test_toml_syntax_error_and_missing_file(tmp_path):
         load_case(tmp_path / "nope.toml")
     with pytest.raises(CaseFileError, match="give a .toml path or one of: case1, case2, case3"):
         load_case("case9")
+
+
+@pytest.mark.parametrize("value", [float("inf"), float("-inf"), float("nan")])
+def test_non_finite_numbers_are_refused_by_the_schema(value):
+    """inf / nan would otherwise reach the model as overflows or a 'singular configuration' naming no field."""
+    msg = _bad(lambda d: d["links"][0].update(length_m=value))
+    assert "links[0].length_m" in msg and "finite number" in msg
+    msg = _bad(lambda d: d.update(control={"type": "joint_pd", "bandwidth_hz": value}))
+    assert "control.bandwidth_hz" in msg and "finite number" in msg
+
+
+@pytest.mark.parametrize("name", ["../../escaped", "/tmp/x", "a/b", "", ".hidden", "x" * 101])
+def test_a_name_that_is_not_a_plain_folder_name_is_refused(name):
+    msg = _bad(lambda d: d.update(name=name))
+    assert "field name: must be a plain name" in msg
+
+
+def test_files_that_are_not_a_case_are_named(tmp_path):
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(CaseFileError, match="is not a UTF-8 text file"):
+        load_case(binary)
+    empty = tmp_path / "empty.toml"
+    empty.write_text("# only a comment\n")
+    with pytest.raises(CaseFileError, match="is empty"):
+        load_case(empty)
+    big = tmp_path / "big.toml"
+    big.write_text("# " + "x" * 1_000_000)
+    with pytest.raises(CaseFileError, match="more than a case file can be"):
+        load_case(big)

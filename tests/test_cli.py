@@ -76,3 +76,23 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: False)  # as on a fresh install
     assert main(["controllers", "--json"]) == 0
     assert "compiling the numerical kernels (first run only" in capsys.readouterr().err
+
+
+def test_input_and_output_problems_are_one_message_before_any_run(tmp_path, capsys, monkeypatch):
+    """An output folder that is a file, a misspelt sweep field, a log that is not MCAP: exit 2, one line, no output."""
+    from dlcc.cli import main
+
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    assert main(["run", "case1", "--no-exact", "--out", str(taken)]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
+    out = tmp_path / "sweep"
+    assert main(["sweep", "case1", "--vary", "links.*.lenght_m=1,1.2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "links[0].lenght_m: Extra inputs are not permitted" in err and not (out / "sweep.csv").exists()
+    assert main(["replay", str(resolve_case_path("case1"))]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and "is not an MCAP log" in captured.err
+    monkeypatch.chdir(tmp_path)  # mjcf writes under out/ by default, never into the installed package
+    assert main(["mjcf", "case3"]) == 0
+    assert (tmp_path / "out" / "mjcf" / "case3.xml").is_file()

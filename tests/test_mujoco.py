@@ -81,12 +81,12 @@ def test_generated_model_mass_lengths_and_names(case1, link_model):
 
 
 def test_committed_mjcf_files_are_current():
-    """models/<case>.xml must be what `dlcc mjcf` writes now (regenerate with `dlcc mjcf`)."""
+    """models/<case>.xml must be what `dlcc mjcf` writes now (regenerate with `dlcc mjcf --out models`)."""
     for name in ("case1", "case2", "case3"):
         case, _ = load_case(name)
         committed = (models_dir() / f"{name}.xml").read_text()
         assert committed == build_mjcf(case, case.dlcc.initial_payload_kg, settings_for(case)), \
-            f"models/{name}.xml is stale: run `dlcc mjcf`"
+            f"models/{name}.xml is stale: run `dlcc mjcf --out models`"
 
 
 def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):

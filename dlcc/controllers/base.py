@@ -17,9 +17,9 @@ if TYPE_CHECKING:  # the problem is built from a case, whose schema holds the co
 
 
 class ControllerSpec(BaseModel):
-    """Base of every controller's ``[control]`` table: unknown keys are errors, values are final."""
+    """Base of every controller's ``[control]`` table: unknown keys are errors, values are final, no inf / nan."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def rigid_configuration(problem: Problem, arm: ArmModel, sample: int = 0) -> np.ndarray:
