@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from dlcc.problem import Problem
-from dlcc.report import _clean, result_dict
+from dlcc.report import REPORT_POINTER, plain_json, result_dict
 from dlcc.study import StudyResult, run_study
 
 OPEN_LOOP = "rigid_feedforward"
@@ -55,7 +55,7 @@ def compare(problem: Problem, exact: bool = True) -> tuple[dict, StudyResult, St
         "closed_over_open": {k: _ratio(c[k], o[k]) for k in
                              ("dlcc_kg", "dlcc_additional_kg", "exact_dlcc_kg", "initial_load_peak_deviation_m")},
     }
-    return _clean(out), closed, opened
+    return plain_json(out), closed, opened
 
 
 def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_dir: Path) -> list[Path]:
@@ -129,4 +129,9 @@ def compare_table(result: dict) -> str:
             ("peak joint error, m_e [rad]", f(c["initial_load_peak_joint_error_rad"]),
              f(o["initial_load_peak_joint_error_rad"]), "")]
     w = [max(len(row[i]) for row in rows) for i in range(4)]
-    return "\n".join("  ".join(cell.ljust(w[i]) for i, cell in enumerate(row)) for row in rows)
+    table = "\n".join("  ".join(cell.ljust(w[i]) for i, cell in enumerate(row)) for row in rows)
+    return table + "\n" + (
+        "reading it: the open loop is rigid-link inverse dynamics of the desired motion applied without feedback. "
+        "Under the paper's law the joints follow θ_d exactly and so drive the links with the full joint acceleration, "
+        "which is why its deviation is larger and its capacity can be smaller than the open loop's, the reverse of the "
+        f"paper's claim: {REPORT_POINTER}, \"Does the paper's conclusion hold here?\".")

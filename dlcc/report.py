@@ -16,16 +16,16 @@ from dlcc.study import StudyResult
 PAPER_DLCC_KG = {"case1": 1.37, "case2": 0.25, "case3": 0.77}
 
 
-def _clean(obj):
+def plain_json(obj):
     """JSON-safe copy: dataclasses to dicts, arrays to lists, ±inf/NaN to strings."""
     if dataclasses.is_dataclass(obj):
-        return {f.name: _clean(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.repr}
+        return {f.name: plain_json(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.repr}
     if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
+        return {str(k): plain_json(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [plain_json(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
+        return plain_json(obj.tolist())
     if isinstance(obj, (np.floating, float)):
         f = float(obj)
         return f if math.isfinite(f) else ("inf" if f > 0 else "-inf" if f < 0 else "nan")
@@ -57,9 +57,9 @@ def result_dict(study: StudyResult) -> dict:
         },
         "accuracy_denominator_m": c.accuracy_denominator_m,
         "accuracy_unbounded_by_method": c.accuracy_unbounded,
-        "binding": _clean(c.binding),
-        "verification": _clean(study.verification),
-        "verification_additional": _clean(study.verification_additional),
+        "binding": plain_json(c.binding),
+        "verification": plain_json(study.verification),
+        "verification_additional": plain_json(study.verification_additional),
         "exact_dlcc_kg": None,
         "exact": None,
         "exact_over_paper_method": None,
@@ -74,12 +74,12 @@ def result_dict(study: StudyResult) -> dict:
         "timing_s": study.timing_s,
     }
     if study.internal is not None:
-        out["internal_dynamics"] = _clean(study.internal)
+        out["internal_dynamics"] = plain_json(study.internal)
     if study.exact is not None:
         e = study.exact
         out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0
         out["exact"] = {"status": e.status, "payload_kg": e.payload_kg, "upper_kg": e.upper_kg,
-                        "binding": _clean(e.binding), "simulations": e.simulations,
+                        "binding": plain_json(e.binding), "simulations": e.simulations,
                         "non_monotone": e.non_monotone,
                         "evaluations": [{"payload_kg": m, "margin": g} for m, g in e.evaluations]}
         if c.dlcc_as_printed_kg > 0:
@@ -87,7 +87,7 @@ def result_dict(study: StudyResult) -> dict:
                 "vs_dlcc_kg": e.payload_kg / c.dlcc_as_printed_kg,
                 "vs_dlcc_additional_kg": e.payload_kg / c.dlcc_additional_kg,
             }
-    return _clean(out)
+    return plain_json(out)
 
 
 def write_result(study: StudyResult, out_dir: Path) -> Path:
@@ -156,7 +156,23 @@ def summary_table(res: dict) -> str:
                      f"amplitude growth {idyn['growth_ratio']:.2f}"))
     rows.append(("wall time", f"{res['timing_s']['total']:.2f} s"))
     width = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows) + "\n" + reading_note(res.get("paper_value_kg"))
+
+
+#: Where the report explains what a reader of the summaries asks first (docs/reproduction.md sections).
+REPORT_POINTER = "docs/reproduction.md"
+
+
+def reading_note(paper_value_kg: float | None) -> str:
+    """Two or three lines under a summary: what each DLCC figure is and why it differs from the paper's."""
+    lines = ["reading it: C m_e is eq. 19 as the paper prints it, (1 + C) m_e the reading that adds the initial load "
+             "back, and the exact DLCC the largest payload whose simulation keeps both bounds at every instant (the "
+             "figure to design with)."]
+    if paper_value_kg is not None:
+        lines.append(f"the paper's {paper_value_kg} kg rests on parameters the paper does not give or prints garbled "
+                     f"(duration, damping, table readings): {REPORT_POINTER}, \"Can any reading give the published "
+                     "numbers?\", searches them all.")
+    return "\n".join(lines)
 
 
 def _num(x) -> str:
