@@ -442,13 +442,17 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from dlcc.replay import export_csv, read_log
+    from dlcc.replay import export_csv, read_log, scene_channels
 
     log = read_log(args.log)
     if log.error:
         print(f"dlcc: warning: {log.error}", file=sys.stderr)
     files = export_csv(log, output_folder(args.csv))
     print(f"wrote {len(files)} CSV files to {args.csv}/")
+    scenes = scene_channels(log)
+    if scenes:
+        print(f"skipped {len(scenes)} foxglove.SceneUpdate channels (3-D link drawings for Foxglove, not tables; "
+              "their shapes are the exported flexural coordinates)")
     return 1 if log.error else 0
 
 

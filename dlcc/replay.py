@@ -339,12 +339,22 @@ def _flatten(prefix: str, value, row: dict) -> None:
         row[prefix] = value
 
 
+def scene_channels(log: LogContents) -> list[str]:
+    """Topics of the ``foxglove.SceneUpdate`` channels: 3-D line strips for Foxglove, which :func:`export_csv` skips."""
+    return [t for t, ch in log.channels.items() if ch.schema_name == "foxglove.SceneUpdate"]
+
+
 def export_csv(log: LogContents, out_dir: Path) -> list[Path]:
-    """One CSV per channel (column ``log_time_s`` then the flattened message fields)."""
+    """One CSV per channel (column ``log_time_s`` then the flattened message fields).
+
+    The ``foxglove.SceneUpdate`` channels (:func:`scene_channels`) are not tables and are skipped:
+    the link shapes they draw are the ``flexural`` channel's coordinates, which are exported.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
+    skip = set(scene_channels(log))
     for topic, ch in log.channels.items():
-        if ch.schema_name == "foxglove.SceneUpdate":
+        if topic in skip:
             continue
         path = out_dir / (topic.strip("/").replace("/", "__") + ".csv")
         rows = []

@@ -56,12 +56,17 @@ def parse_values(spec: str) -> list[Any]:
             if kind == "log":
                 if a <= 0 or b <= 0:
                     raise CaseFileError(f"log range {spec!r} needs positive ends")
-                return np.geomspace(a, b, n).tolist()
-            return np.linspace(a, b, n).tolist()
+                return _tidy(np.geomspace(a, b, n))
+            return _tidy(np.linspace(a, b, n))
     values = [v.strip() for v in spec.split(",") if v.strip()]
     if not values:
         raise CaseFileError(f"empty value list {spec!r}")
     return [_number(v) for v in values]
+
+
+def _tidy(values: np.ndarray) -> list[float]:
+    """Range values without float noise (1.275, not 1.2750000000000001): 12 significant digits."""
+    return [float(f"{v:.12g}") for v in values]
 
 
 def _number(text: str) -> Any:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from dlcc.replay import export_csv, read_log, replot, resimulate, result_from_log
+from dlcc.replay import export_csv, read_log, replot, resimulate, result_from_log, scene_channels
 from dlcc.report import result_dict
 from dlcc.runlog import RunLog
 from dlcc.study import run_study
@@ -120,6 +120,10 @@ def test_export_csv(logged, tmp_path):
     assert ee in files
     header = ee.read_text().splitlines()[0].split(",")
     assert header[:3] == ["log_time_s", "desired_m.x", "desired_m.y"]
+    log = read_log(paths[1e-3])
+    scenes = scene_channels(log)  # the only channels not exported: every other one is a file
+    assert scenes and all(t.endswith("/links") for t in scenes)
+    assert len(files) == len(log.channels) - len(scenes)
 
 
 def _dlcc(*args):

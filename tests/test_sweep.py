@@ -29,6 +29,7 @@ def _values(rows):
 def test_specs_and_field_paths():
     assert parse_values("1,2.5,up") == [1, 2.5, "up"]
     assert parse_values("lin:0:1:3") == [0.0, 0.5, 1.0]
+    assert parse_values("lin:1.2:1.35:3") == [1.2, 1.275, 1.35]  # no float noise (1.2750000000000001) in sweep.csv
     assert parse_values("log:1e-8:1e-6:3") == pytest.approx([1e-8, 1e-7, 1e-6])
     assert parse_vary("path.duration_s=1,2") == ("path.duration_s", [1, 2])
     with pytest.raises(CaseFileError, match="FIELD=SPEC"):
