@@ -118,6 +118,7 @@ class ValidationResult:
             "case": self.case.name,
             "controller": controller_dict(self.problem),
             "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
+            "case_elements_per_link": [lk.n_elements for lk in self.case.links],
             "mujoco": {"segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
                        "control_period_s": s.control_period_s, "integrator": "discrete (Newton)",
                        "constraint_timeconst_s": s.constraint_timeconst_s, "base_armature_kg": s.base_armature_kg},
@@ -255,7 +256,10 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
 
 def summary_table(res: dict) -> str:
     """Side-by-side text table of ``validation.json``."""
-    lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link, MuJoCo "
+    own = res.get("case_elements_per_link")
+    why = ("" if own is None or own == res["analytic_elements_per_link"] else
+           f" (converged, against the independent engine; the case and `dlcc run` use {own}: --elements to change)")
+    lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link{why}, MuJoCo "
              f"{res['mujoco']['segments_per_link']} segments/link, h = {res['mujoco']['timestep_s']:g} s, "
              f"control every {res['mujoco']['control_period_s']:g} s", "",
              "first clamped frequency [Hz]   Euler-Bernoulli   analytic FE        MuJoCo rod"]
