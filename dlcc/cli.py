@@ -198,9 +198,27 @@ def main(argv: list[str] | None = None) -> int:
     except DlccError as err:
         print(f"dlcc: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as err:
+        if not was_interrupted(err):
+            raise
         print("dlcc: interrupted", file=sys.stderr)
         return 130
+
+
+def was_interrupted(err: BaseException) -> bool:
+    """True for Ctrl-C, also when it landed inside a compiled call and came back wrapped in a SystemError.
+
+    numba's dispatcher reports a KeyboardInterrupt raised while it was entering a kernel as
+    ``SystemError: CPUDispatcher(...) returned a result with an exception set``, the interrupt
+    being the error's context.
+    """
+    while err is not None:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        if not isinstance(err, SystemError):
+            return False
+        err = err.__cause__ or err.__context__
+    return False
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -370,7 +388,10 @@ def _run(args: argparse.Namespace) -> int:
         study = run_study(problem, exact=not args.no_exact, on_simulation=progress)
     except BaseException as err:
         if log is not None:
-            log.close("failed", str(err))
+            if was_interrupted(err):
+                log.close("interrupted", "stopped by the user (Ctrl-C)")
+            else:
+                log.close("failed", str(err))
         raise
     finally:
         bar.close()

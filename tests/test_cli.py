@@ -96,3 +96,24 @@ def test_input_and_output_problems_are_one_message_before_any_run(tmp_path, caps
     monkeypatch.chdir(tmp_path)  # mjcf writes under out/ by default, never into the installed package
     assert main(["mjcf", "case3"]) == 0
     assert (tmp_path / "out" / "mjcf" / "case3.xml").is_file()
+
+
+def test_an_interrupt_wrapped_by_the_kernel_dispatcher_is_still_an_interrupt(monkeypatch, capsys):
+    """Ctrl-C landing while numba enters a kernel surfaces as SystemError with the interrupt as its context."""
+    import dlcc.cli as cli
+
+    def interrupted_inside_a_kernel(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise SystemError("CPUDispatcher(<function integrate>) returned a result with an exception set")  # noqa: B904
+
+    def other_system_error(args):
+        raise SystemError("not an interrupt")
+
+    monkeypatch.setattr(cli, "_modes", interrupted_inside_a_kernel)
+    assert cli.main(["modes"]) == 130
+    assert capsys.readouterr().err.strip().endswith("dlcc: interrupted")
+    monkeypatch.setattr(cli, "_modes", other_system_error)
+    with pytest.raises(SystemError, match="not an interrupt"):
+        cli.main(["modes"])
