@@ -58,10 +58,5 @@ def default_bandwidth_hz(problem: Problem) -> float:
     return BANDWIDTH_FRACTION * first_arm_mode_hz(problem, problem.case.dlcc.initial_payload_kg)
 
 
-def tip_index(arm: ArmModel) -> np.ndarray:
-    """Index in q of each link's tip deflection (the last node's displacement), shape (N,)."""
-    return np.array([arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)], dtype=np.int64)
-
-
 def omega(bandwidth_hz: float) -> float:
     return 2.0 * math.pi * bandwidth_hz
