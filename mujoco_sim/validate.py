@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -216,42 +217,72 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     note = on_simulation or (lambda label, r: None)
     freqs = link_frequency_table(case, problem, settings)
     t_freq = time.perf_counter()
-    study = run_study(problem, exact=exact, on_simulation=lambda label, r: None if "_search_" in label
-                      else note(label, r))
-    if "exact_dlcc" in study.runs:
-        note("exact_dlcc", study.runs["exact_dlcc"])
-    t_analytic = time.perf_counter()
-    payloads = {"no_load": 0.0, "initial_load": case.dlcc.initial_payload_kg}
-    if study.exact is not None and study.exact.payload_kg > 0.0:
-        payloads["exact_dlcc"] = study.exact.payload_kg
-    comparisons: dict[str, list[Comparison]] = {mode: [] for mode in MODES}
-    analytic = {label: study.runs.get(label) or simulate(problem, m) for label, m in payloads.items()}
-    masses = list(payloads.values())
-    for mode in MODES:  # one parallel rollout over the payloads, except a closed loop on the measured state
-        if mode == "closed_loop" and not runs_in_drive(problem):
-            runs = [simulate_mujoco(problem, m, settings, control=mode) for m in masses]
-        else:
-            runs = simulate_mujoco_batch(problem, masses, settings, mode,
-                                         list(analytic.values()) if mode == "torque_replay" else None)
-        for (label, m), r in zip(payloads.items(), runs, strict=True):
-            note(label if mode == "joint_servo" else f"{mode}_{label}", r)
-            comparisons[mode].append(Comparison(label, m, analytic[label], r))
-    t_compare = time.perf_counter()
-    studies: dict[str, StudyResult | str] = {}
-    if mujoco_dlcc:
-        for key in DLCC_MODES:
-            sim = mujoco_simulator(settings, key, {c.payload_kg: c.mujoco for c in comparisons[key]})
-            try:
-                studies[key] = run_study(
-                    problem, exact=exact, simulator=sim, simulate_many=sim.many,
-                    exact_near_kg=study.exact.payload_kg if study.exact is not None else None,
-                    on_simulation=lambda label, r, key=key: note(f"{key}_dlcc_{label}", r))
-            except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
-                studies[key] = str(err)
+    m_e = case.dlcc.initial_payload_kg
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        # the MuJoCo runs that need nothing from the analytic study run beside it (both release the GIL)
+        early = pool.submit(_comparison_runs, problem, settings, {"no_load": 0.0, "initial_load": m_e},
+                            ("joint_servo", "closed_loop"), {})
+        study = run_study(problem, exact=exact, on_simulation=lambda label, r: None if "_search_" in label
+                          else note(label, r))
+        if "exact_dlcc" in study.runs:
+            note("exact_dlcc", study.runs["exact_dlcc"])
+        t_analytic = time.perf_counter()
+        payloads = {"no_load": 0.0, "initial_load": m_e}
+        if study.exact is not None and study.exact.payload_kg > 0.0:
+            payloads["exact_dlcc"] = study.exact.payload_kg
+        analytic = {label: study.runs.get(label) or simulate(problem, m) for label, m in payloads.items()}
+        runs = early.result()
+        late = {label: m for label, m in payloads.items() if label not in ("no_load", "initial_load")}
+        for mode, more in _comparison_runs(problem, settings, late, ("joint_servo", "closed_loop"), {}).items():
+            runs[mode].update(more)
+        runs.update(_comparison_runs(problem, settings, payloads, ("torque_replay",), analytic))
+        comparisons: dict[str, list[Comparison]] = {mode: [] for mode in MODES}
+        for mode in MODES:
+            for label, m in payloads.items():
+                r = runs[mode][label]
+                note(label if mode == "joint_servo" else f"{mode}_{label}", r)
+                comparisons[mode].append(Comparison(label, m, analytic[label], r))
+        t_compare = time.perf_counter()
+        studies: dict[str, StudyResult | str] = {}
+        if mujoco_dlcc:  # the two DLCC procedures side by side
+            seed = study.exact.payload_kg if study.exact is not None else None
+            futures = {key: pool.submit(_mujoco_study, problem, settings, key, comparisons[key], exact, seed, note)
+                       for key in DLCC_MODES}
+            studies = {key: f.result() for key, f in futures.items()}
     t_end = time.perf_counter()
     timing = {"frequencies": t_freq - t0, "analytic_study": t_analytic - t_freq,
               "comparison_runs": t_compare - t_analytic, "mujoco_dlcc": t_end - t_compare, "total": t_end - t0}
     return ValidationResult(case, problem, settings, freqs, study, comparisons, studies, timing)
+
+
+def _comparison_runs(problem: Problem, settings: MujocoSettings, payloads: dict[str, float], modes: tuple[str, ...],
+                     sources: dict[str, SimulationResult]) -> dict[str, dict[str, SimulationResult]]:
+    """MuJoCo runs per mode and payload label: a parallel rollout per mode, but a closed loop on the measured state.
+
+    ``sources`` are the analytic runs (by label) whose torques a ``torque_replay`` replays.
+    """
+    out: dict[str, dict[str, SimulationResult]] = {}
+    labels, masses = list(payloads), list(payloads.values())
+    for mode in modes:
+        if not masses:
+            out[mode] = {}
+        elif mode == "closed_loop" and not runs_in_drive(problem):
+            out[mode] = {label: simulate_mujoco(problem, m, settings, control=mode) for label, m in payloads.items()}
+        else:
+            src = [sources[label] for label in labels] if mode == "torque_replay" else None
+            out[mode] = dict(zip(labels, simulate_mujoco_batch(problem, masses, settings, mode, src), strict=True))
+    return out
+
+
+def _mujoco_study(problem: Problem, settings: MujocoSettings, key: str, compared: list[Comparison], exact: bool,
+                  seed_kg: float | None, note: Callable[[str, SimulationResult], None]) -> StudyResult | str:
+    """The DLCC procedure on MuJoCo under ``key``, reusing the compared runs, its exact search seeded at ``seed_kg``."""
+    sim = mujoco_simulator(settings, key, {c.payload_kg: c.mujoco for c in compared})
+    try:
+        return run_study(problem, exact=exact, simulator=sim, simulate_many=sim.many, exact_near_kg=seed_kg,
+                         on_simulation=lambda label, r: note(f"{key}_dlcc_{label}", r))
+    except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
+        return str(err)
 
 
 def summary_table(res: dict) -> str:
