@@ -339,6 +339,8 @@ def plot_validation(v: ValidationResult, out: Path) -> list[Path]:
                 ("MuJoCo, analytic torques replayed", rp.mujoco, "C0--"),
                 (f"MuJoCo, {v.case.control.type}", cl.mujoco, "C3:"))
         for name, r, style in runs:
+            if not r.completed:  # clipped to the analytic run's scale below, so say it in the legend
+                name += f" — {r.status} at t = {r.t_s[-1]:.3g} s"
             axes[0, 0].plot(r.t_s, r.deviation_norm_m * 1e3, style, label=name, lw=1)
             axes[0, 1].plot(r.t_s, r.deviation_m[:, 1] * 1e3, style, lw=1)
             for j in range(min(arm.n_links, 2)):  # the first two joints (the paper's arms have two)
