@@ -194,6 +194,8 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
     y_new = np.empty(ny)
     y_tmp = np.empty(ny)
     steps = 0
+    err_old = 1e-4  # previous accepted error norm (PI step control)
+    rejected_last = False
     while t < t_end:
         if steps >= max_steps:
             return STATUS_TOO_MANY_STEPS, i_out, t, y, n_rhs
@@ -254,10 +256,16 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
             for li in range(tip_state_idx.shape[0]):
                 if abs(y[tip_state_idx[li]]) > tip_limit_m[li]:
                     return STATUS_DIVERGED, i_out, t, y, n_rhs
-            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.2)
-            h *= factor
+            # PI step control (Hairer-Wanner's DOPRI5, beta = 0.04): smooth at the stability boundary
+            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.17 * err_old ** 0.04)
+            if rejected_last:
+                factor = min(factor, 1.0)
+            rejected_last = False
+            err_old = max(err, 1e-4)
+            h *= max(0.2, factor)
         else:
             h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
+            rejected_last = True
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
