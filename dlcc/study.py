@@ -150,7 +150,8 @@ def run_study(
             return out
 
         known = {r.payload_kg: r for r in runs.values()}
-        if exact_near_kg is not None and exact_near_kg > 0.0:
+        feasible_without_load = verify(runs["no_load"], spec.accuracy_bound_m).margin >= 0.0
+        if exact_near_kg is not None and exact_near_kg > 0.0 and feasible_without_load:  # else the answer is 0 kg
             near = [exact_near_kg * (1.0 - NEAR_SPREAD), exact_near_kg * (1.0 + NEAR_SPREAD)]
             known.update(zip(near, run_exact_batch(near), strict=True))
         found = exact_capacity(problem, max(coeffs.dlcc_additional_kg, spec.initial_payload_kg),
