@@ -33,7 +33,6 @@ payload to work too.
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -291,19 +290,16 @@ def exact_capacity(
     evals: list[tuple[float, float]] = []
     last: dict[float, Verification] = {}
 
-    def record(m: float, result: SimulationResult) -> None:
-        v = verify(result, bound)
-        evals.append((m, v.margin))
-        last[m] = v
-        if progress is not None:
-            progress(m, v.margin)
-
     def margin(m: float) -> float:
         for m_done, g in evals:  # brentq re-evaluates the bracket ends
             if m_done == m:
                 return g
-        record(m, runner(m))
-        return evals[-1][1]
+        v = verify(runner(m), bound)
+        evals.append((m, v.margin))
+        last[m] = v
+        if progress is not None:
+            progress(m, v.margin)
+        return v.margin
 
     for m, result in sorted((known or {}).items()):  # runs the study already made
         v = verify(result, bound)
@@ -333,30 +329,30 @@ def exact_capacity(
         bad = min(m for m, g in evals if g < 0.0)
         return max(m for m, g in evals if g >= 0.0 and m < bad), bad
 
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        while True:
+    while True:
+        lo, hi = first_boundary()
+        if hi - lo > tol:
+            brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
             lo, hi = first_boundary()
-            # Feasibility need not be monotone in the payload (the ringing's phase moves with it):
-            # lighter payloads are checked too, and the search restarts below the first infeasible
-            # one found. They are independent of the bisection, so they run beside it (a batch on
-            # the other cores while the bisection's runs follow one another).
-            trial = [float(m) for m in np.linspace(0.0, lo, scan + 2)[1:-1]
-                     if min(abs(m - e) for e, _ in evals) > tol]
-            scanning = pool.submit(run_batch, trial) if run_batch is not None and len(trial) > 1 else None
-            if hi - lo > tol:
-                brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
-                lo, hi = first_boundary()
-            while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin
-                mid = 0.5 * (lo + hi)
-                if margin(mid) >= 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-            if scanning is not None:
-                for m, result in zip(trial, scanning.result(), strict=True):
-                    record(m, result)
-            if all(margin(m) >= 0.0 for m in trial):
-                break
+        while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin
+            mid = 0.5 * (lo + hi)
+            if margin(mid) >= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        # Feasibility need not be monotone in the payload (the ringing's phase moves with it):
+        # check lighter payloads too, and restart below the first infeasible one found.
+        trial = [float(m) for m in np.linspace(0.0, lo, scan + 2)[1:-1]
+                 if min(abs(m - e) for e, _ in evals) > tol]
+        if run_batch is not None and len(trial) > 1:
+            for m, result in zip(trial, run_batch(trial), strict=True):
+                v = verify(result, bound)
+                evals.append((m, v.margin))
+                last[m] = v
+                if progress is not None:
+                    progress(m, v.margin)
+        if all(margin(m) >= 0.0 for m in trial):
+            break
     lo, hi = first_boundary()
     non_monotone = any(g >= 0.0 and m > hi for m, g in evals)
     return ExactCapacity("found", lo, hi, last[hi].binding, evals, len(evals) - n_known, non_monotone)

@@ -102,9 +102,7 @@ def run_study(
         (1 ∓ :data:`NEAR_SPREAD`) × it are run first, at once, and seed the search's bracket; the
         search is the same, it only starts there (a boundary outside them is still found).
     """
-    import itertools
     import os
-    import threading
     from concurrent.futures import ThreadPoolExecutor
 
     t0 = time.perf_counter()
@@ -144,12 +142,9 @@ def run_study(
     found: ExactCapacity | None = None
     if exact:
         searched: dict[float, SimulationResult] = {}
-        numbering = itertools.count(1)  # the scan of lighter payloads runs beside the bisection: labels stay unique
-        label_lock = threading.Lock()
 
         def run_exact_batch(payloads: list[float]) -> list[SimulationResult]:
-            with label_lock:
-                labelled = [(f"exact_search_{next(numbering)}", m) for m in payloads]
+            labelled = [(f"exact_search_{len(searched) + 1 + i}", m) for i, m in enumerate(payloads)]
             out = sim_all(labelled)
             searched.update(zip(payloads, out, strict=True))
             return out
