@@ -270,7 +270,10 @@ def _validate(args: argparse.Namespace) -> int:
                            mujoco_dlcc=not args.no_mujoco_dlcc, on_simulation=progress)
     except BaseException as err:
         for log in logs.values():
-            log.close("failed", str(err))
+            if was_interrupted(err):
+                log.close("interrupted", "stopped by the user (Ctrl-C)")
+            else:
+                log.close("failed", str(err))
         raise
     finally:
         bar.close()

@@ -23,6 +23,7 @@ import numpy as np
 
 from dlcc.control import MODES
 from dlcc.controllers import ControlLaw, control_law, feedback_linearization, feedforward_failure, own_model_run
+from dlcc.controllers.law import JOINT_PD, without_table
 from dlcc.integrator import (
     STATUS_DIVERGED,
     STATUS_DONE,
@@ -223,16 +224,25 @@ def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip
 
 
 def run_law(problem: Problem, plant: ArmModel, controller_payload_kg: float, mode: int = 0) -> ControlLaw:
-    """The controller of a run: the case's, or for the FE feed-forward (mode 2) the paper's law on the nominal arm.
+    """The torque law of a run: the case's controller in closed loop, else what the open-loop source needs.
 
-    The nominal arm of mode 2 carries the controller's payload and is its own model, so its
-    feedback linearization is the exact FE inverse dynamics of the desired joint motion.
+    * closed loop (mode 0): the case's controller (:func:`dlcc.controllers.control_law`);
+    * rigid feed-forward (mode 1): only the payload it computes the rigid inverse dynamics with;
+    * FE feed-forward (mode 2): the paper's law on the nominal arm, which carries the controller's
+      payload and is its own model, so that its feedback linearization is the exact FE inverse
+      dynamics of the desired joint motion.
+
+    The open-loop sources never build the case's controller (whose own model run, for the
+    finite-element feed-forward law, would cost a simulation and could end the run early).
     """
-    law = control_law(problem, plant, controller_payload_kg)
+    payload = problem.arm_with_payload(controller_payload_kg).packed[-1]
+    if mode == MODES["closed_loop"]:
+        return control_law(problem, plant, controller_payload_kg)
     if mode == MODES["fe_feedforward"]:
-        fl = feedback_linearization.Spec()
-        law = feedback_linearization.make_law(problem, fl, plant, law.payload)._replace(matched=True)
-    return law
+        return feedback_linearization.make_law(problem, feedback_linearization.Spec(), plant, payload
+                                               )._replace(matched=True)
+    n = plant.n_links
+    return without_table(JOINT_PD, np.zeros(n), np.zeros(n), payload, False)
 
 
 def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndarray, mode: int = 0) -> dict:

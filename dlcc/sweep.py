@@ -4,9 +4,11 @@ A design is the case with some fields replaced (``--vary links.0.area_moment_m4=
 Each design is an independent ``run_study``; designs run in local processes
 (``concurrent.futures``) or on a Dask cluster (``dask.distributed``), and every
 finished design is appended to the table at once, so an interrupted sweep keeps
-its rows and ``resume`` computes only the missing ones. A design that fails
-(invalid value, unreachable path, diverging simulation, infeasible even without
-load) is a row with its status and message.
+its rows and ``resume`` computes only the missing ones. Before any run, every design is
+validated against the case schema (:func:`check_designs`): a field the case does not have or a
+value its schema refuses stops the sweep with one message. A design that fails while it runs
+(unreachable path, diverging simulation, infeasible even without load) is a row with its status
+and message.
 """
 
 from __future__ import annotations

@@ -103,7 +103,7 @@ class _Plan:
     marm: MujocoArm
     settings: MujocoSettings
     control: str
-    law: ControlLaw
+    law: ControlLaw | None  # the case's controller (closed loop only)
     drive: tuple | None
     payload_kg: float
     controller_payload_kg: float
@@ -224,8 +224,9 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
     settings = settings or settings_for(problem.case)
     arm = problem.arm_with_payload(payload_kg)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
-    law = control_law(problem, arm, ctrl_kg)
-    drive = drive_gains(law) if control == "closed_loop" else None
+    # only the closed loop runs the case's controller (the open-loop modes never build it)
+    law = control_law(problem, arm, ctrl_kg) if control == "closed_loop" else None
+    drive = drive_gains(law) if law is not None else None
     servo = JOINT_SERVO if control == "joint_servo" else None
     if marm is None:
         marm = build_mujoco_arm(problem.case, arm, payload_kg, settings, joint_servo=servo or drive)
@@ -237,7 +238,7 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
                         f"multiple of the MuJoCo control period {period} s")
     end = problem.duration_s if duration_s is None else min(duration_s, problem.duration_s)
     note = failure = ""
-    if law.ff_end_s < end:  # the controller's feed-forward model did not complete the path: neither can the run
+    if law is not None and law.ff_end_s < end:  # the feed-forward model did not complete the path: nor can the run
         end, failure = law.ff_end_s, feedforward_failure(law, problem)
     if control == "torque_replay" and torque_source.t_s[-1] < end - 1e-12:
         end = float(torque_source.t_s[-1])  # never hold a failed run's last torque: stop where it stopped

@@ -26,6 +26,7 @@ Metrics (on the common output grid):
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -209,12 +210,19 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
         names of the logs: the analytic study's (``no_load``, ..., ``exact_dlcc``); for MuJoCo
         (``result.engine == "mujoco"``) the joint-servo runs at the compared payloads carry the
         same names (so ``dlcc replay analytic.mcap mujoco.mcap`` pairs them), the others
-        ``torque_replay_<payload>``, ``closed_loop_<payload>`` and ``<mode>_dlcc_<run>``.
+        ``torque_replay_<payload>``, ``closed_loop_<payload>`` and ``<mode>_dlcc_<run>``. It is called
+        from several threads (MuJoCo runs overlap the analytic study), one call at a time.
     """
     t0 = time.perf_counter()
     settings = settings or settings_for(case)
     problem = build_problem(case, case_text, n_elements=n_elements)
-    note = on_simulation or (lambda label, r: None)
+    report = on_simulation or (lambda label, r: None)
+    lock = threading.Lock()  # runs finish on several threads (the overlapped and side-by-side work below)
+
+    def note(label: str, r: SimulationResult) -> None:
+        with lock:
+            report(label, r)
+
     freqs = link_frequency_table(case, problem, settings)
     t_freq = time.perf_counter()
     m_e = case.dlcc.initial_payload_kg

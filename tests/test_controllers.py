@@ -223,3 +223,16 @@ def test_drive_laws_run_on_mujoco_as_one_rollout():
     assert batch[0].peak_deviation_m != batch[1].peak_deviation_m
     with pytest.raises(DlccError, match="needs the measured state"):
         simulate_mujoco_batch(_problem("feedback_linearization", duration_s=0.3), [0.5], control="closed_loop")
+
+
+def test_open_loop_sources_do_not_depend_on_the_case_controller():
+    """The open loop and MuJoCo's servo never build the controller: its feed-forward cannot end them (review)."""
+    from mujoco_sim.simulate import simulate_mujoco
+
+    fe, pd = _problem("fe_feedforward_pd", n_elements=1), _problem("joint_pd", n_elements=1)
+    a, b = simulate(fe, 20.0, control="rigid_feedforward"), simulate(pd, 20.0, control="rigid_feedforward")
+    assert a.t_s[-1] == b.t_s[-1] == 0.5 and a.status == b.status
+    np.testing.assert_array_equal(a.tip_m, b.tip_m)
+    servo = simulate_mujoco(fe, 20.0, control="joint_servo", duration_s=0.45)
+    # the servo's own arm leaves the small-deflection range (as the paper's loop does), not the controller's table
+    assert "MuJoCo arm diverged" in servo.message and "feed-forward" not in servo.message
