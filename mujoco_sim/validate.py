@@ -29,7 +29,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -165,7 +165,8 @@ def mujoco_simulator(settings: MujocoSettings, control: str, known: dict[float, 
                      ) -> Callable[[Problem, float], SimulationResult]:
     """``simulator(problem, payload_kg)`` running MuJoCo with ``control`` (torque replay: of the analytic run).
 
-    ``known`` runs (by payload) are returned instead of being simulated again. Its ``many`` attribute
+    ``known`` runs (by payload) are returned instead of being simulated again; the simulator's
+    ``known`` attribute is that dict, which later runs (its own and the caller's) extend. Its ``many`` attribute
     is the matching ``simulate_many`` of :func:`dlcc.study.run_study`: open-loop controls and the
     closed loop of a drive law run as one parallel rollout (:func:`mujoco_sim.simulate.simulate_mujoco_batch`),
     a closed loop on the measured state one run after the other (its Python step loop holds the GIL).
@@ -186,6 +187,7 @@ def mujoco_simulator(settings: MujocoSettings, control: str, known: dict[float, 
         return many(problem, [payload_kg])[0]
 
     run.many = many
+    run.known = cache
     return run
 
 
@@ -226,24 +228,41 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     freqs = link_frequency_table(case, problem, settings)
     t_freq = time.perf_counter()
     m_e = case.dlcc.initial_payload_kg
+    sims = {key: mujoco_simulator(settings, key) for key in DLCC_MODES}
+    first = {"no_load": 0.0, "initial_load": m_e}
     with ThreadPoolExecutor(max_workers=2) as pool:
-        # the MuJoCo runs that need nothing from the analytic study run beside it (both release the GIL)
-        early = pool.submit(_comparison_runs, problem, settings, {"no_load": 0.0, "initial_load": m_e},
-                            ("joint_servo", "closed_loop"), {})
-        study = run_study(problem, exact=exact, on_simulation=lambda label, r: None if "_search_" in label
-                          else note(label, r))
+        # MuJoCo work that needs nothing more from the analytic study than it has run so far goes beside it
+        # (the integrator and the rollouts release the GIL): the comparisons and the paper-method runs at once,
+        # the torque replays of the no-load and initial-load runs as soon as those exist
+        early = pool.submit(_early_mujoco_runs, problem, settings, m_e, sims if mujoco_dlcc else {})
+        replays: dict[str, Future] = {}
+        done: dict[str, SimulationResult] = {}
+
+        def on_analytic(label: str, r: SimulationResult) -> None:
+            if "_search_" not in label:
+                note(label, r)
+            if label in first and not replays:
+                done[label] = r
+                if len(done) == len(first):
+                    replays["first"] = pool.submit(_comparison_runs, problem, settings, first, ("torque_replay",),
+                                                   dict(done))
+
+        study = run_study(problem, exact=exact, on_simulation=on_analytic)
         if "exact_dlcc" in study.runs:
             note("exact_dlcc", study.runs["exact_dlcc"])
         t_analytic = time.perf_counter()
-        payloads = {"no_load": 0.0, "initial_load": m_e}
+        payloads = dict(first)
         if study.exact is not None and study.exact.payload_kg > 0.0:
             payloads["exact_dlcc"] = study.exact.payload_kg
         analytic = {label: study.runs.get(label) or simulate(problem, m) for label, m in payloads.items()}
+        late = {label: m for label, m in payloads.items() if label not in first}
+        late_replay = pool.submit(_comparison_runs, problem, settings, late, ("torque_replay",), analytic)
         runs = early.result()
-        late = {label: m for label, m in payloads.items() if label not in ("no_load", "initial_load")}
         for mode, more in _comparison_runs(problem, settings, late, ("joint_servo", "closed_loop"), {}).items():
             runs[mode].update(more)
-        runs.update(_comparison_runs(problem, settings, payloads, ("torque_replay",), analytic))
+        for key, sim in sims.items():
+            sim.known.update({payloads[label]: r for label, r in runs[key].items()})
+        runs["torque_replay"] = {**replays["first"].result()["torque_replay"], **late_replay.result()["torque_replay"]}
         comparisons: dict[str, list[Comparison]] = {mode: [] for mode in MODES}
         for mode in MODES:
             for label, m in payloads.items():
@@ -254,7 +273,7 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
         studies: dict[str, StudyResult | str] = {}
         if mujoco_dlcc:  # the two DLCC procedures side by side
             seed = study.exact.payload_kg if study.exact is not None else None
-            futures = {key: pool.submit(_mujoco_study, problem, settings, key, comparisons[key], exact, seed, note)
+            futures = {key: pool.submit(_mujoco_study, problem, sims[key], key, exact, seed, note)
                        for key in DLCC_MODES}
             studies = {key: f.result() for key, f in futures.items()}
     t_end = time.perf_counter()
@@ -282,10 +301,25 @@ def _comparison_runs(problem: Problem, settings: MujocoSettings, payloads: dict[
     return out
 
 
-def _mujoco_study(problem: Problem, settings: MujocoSettings, key: str, compared: list[Comparison], exact: bool,
-                  seed_kg: float | None, note: Callable[[str, SimulationResult], None]) -> StudyResult | str:
-    """The DLCC procedure on MuJoCo under ``key``, reusing the compared runs, its exact search seeded at ``seed_kg``."""
-    sim = mujoco_simulator(settings, key, {c.payload_kg: c.mujoco for c in compared})
+def _early_mujoco_runs(problem: Problem, settings: MujocoSettings, m_e: float,
+                       sims: dict[str, Callable]) -> dict[str, dict[str, SimulationResult]]:
+    """What MuJoCo can run before the analytic study ends: the comparisons at no load and at ``m_e``, then the
+    paper-method part of each DLCC procedure in ``sims`` (its runs stay in the simulator's ``known``)."""
+    runs = _comparison_runs(problem, settings, {"no_load": 0.0, "initial_load": m_e}, ("joint_servo", "closed_loop"),
+                            {})
+    for key, sim in sims.items():
+        sim.known.update({0.0: runs[key]["no_load"], m_e: runs[key]["initial_load"]})
+        try:
+            run_study(problem, exact=False, simulator=sim, simulate_many=sim.many)
+        except DlccError:  # reported when the procedure runs in full (_mujoco_study)
+            pass
+    return runs
+
+
+def _mujoco_study(problem: Problem, sim: Callable, key: str, exact: bool, seed_kg: float | None,
+                  note: Callable[[str, SimulationResult], None]) -> StudyResult | str:
+    """The DLCC procedure on MuJoCo under ``key`` with simulator ``sim`` (its known runs are reused), its exact
+    search seeded at ``seed_kg``."""
     try:
         return run_study(problem, exact=exact, simulator=sim, simulate_many=sim.many, exact_near_kg=seed_kg,
                          on_simulation=lambda label, r: note(f"{key}_dlcc_{label}", r))
