@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from dlcc.study import StudyResult  # noqa: E402
+from fem_model.shapes import link_points  # noqa: E402
 
 _STYLE = {"no_load": ("no load", "tab:gray", "-"),
           "initial_load": ("initial load", "tab:blue", "-"),
@@ -59,11 +60,16 @@ def plot_study(study: StudyResult, out_dir: Path) -> list[Path]:
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Lay out, write (120 dpi) and close a figure; returns ``path``."""
+    """Lay out, write (120 dpi, cropped to what is drawn, legends outside the axes included) and close a figure."""
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def legend_below(ax, columns: int = 3) -> None:
+    """The legend under the axes, where it cannot hide the curves (the paths and deviations fill the plot)."""
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=columns, frameon=False)
 
 
 def _path(study: StudyResult, out: Path) -> Path:
@@ -75,12 +81,30 @@ def _path(study: StudyResult, out: Path) -> Path:
         ax.plot(*r.tip_m.T, color=_STYLE[k][1], ls=_STYLE[k][2], lw=1, label=_label(study, k))
     base = study.problem.base_ref
     ax.plot(base[:, 0], base[:, 1], ":", color="tab:green", label="base")
+    draw_arm(ax, study, r0)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(f"{_title(study)}: end-effector path")
-    ax.legend(fontsize=8)
+    legend_below(ax)
     return save_figure(fig, out / "path.png")
+
+
+#: Instants at which the path figure draws the arm (as the paper's figs. 4 and 11 do).
+ARM_SNAPSHOTS = 6
+
+
+def draw_arm(ax, study: StudyResult, run) -> None:
+    """The deformed arm of ``run`` at :data:`ARM_SNAPSHOTS` instants, lighter to darker, base as a square."""
+    arm = study.problem.arm_with_payload(run.payload_kg)
+    rows = np.linspace(0, len(run.t_s) - 1, ARM_SNAPSHOTS).astype(int)
+    for n, i in enumerate(rows):
+        shade = str(0.75 - 0.6 * n / max(len(rows) - 1, 1))
+        for k, pts in enumerate(link_points(arm, run.q[i], np.linspace(0.0, 1.0, 21))):
+            ax.plot(pts[:, 0], pts[:, 1], "-", color=shade, lw=1.6,
+                    label=f"arm at t = {run.t_s[rows[0]]:.2g}…{run.t_s[rows[-1]]:.2g} s"
+                    if n == len(rows) - 1 and k == 0 else None)
+        ax.plot(run.q[i, 0], run.q[i, 1], "s", color=shade, ms=5)
 
 
 def _deviation(study: StudyResult, out: Path) -> Path:
@@ -94,7 +118,7 @@ def _deviation(study: StudyResult, out: Path) -> Path:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|tip − desired| [mm]")
     ax.set_title(f"{_title(study)}: end-effector deviation")
-    ax.legend(fontsize=8)
+    legend_below(ax)
     return save_figure(fig, out / "deviation.png")
 
 
@@ -110,7 +134,7 @@ def _torque(study: StudyResult, out: Path, j: int) -> Path:
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"τ{j + 1} [N·m]")
     ax.set_title(f"{_title(study)}: torque of joint {j + 1}")
-    ax.legend(fontsize=8)
+    legend_below(ax)
     return save_figure(fig, out / f"torque_joint{j + 1}.png")
 
 
@@ -167,5 +191,5 @@ def _coefficients(study: StudyResult, out: Path) -> Path:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("load coefficient [-]")
     ax.set_title(f"{_title(study)}: load coefficients (clipped at {top:.3g})")
-    ax.legend(fontsize=8)
+    legend_below(ax)
     return save_figure(fig, out / "coefficients.png")

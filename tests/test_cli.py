@@ -117,3 +117,30 @@ def test_an_interrupt_wrapped_by_the_kernel_dispatcher_is_still_an_interrupt(mon
     monkeypatch.setattr(cli, "_modes", other_system_error)
     with pytest.raises(SystemError, match="not an interrupt"):
         cli.main(["modes"])
+
+
+def test_the_path_figure_draws_the_simulated_arm():
+    """path.png draws the arm like the paper's figs. 4 and 11: each snapshot's last link ends on the run's tip."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from dlcc.case import load_case
+    from dlcc.plots import ARM_SNAPSHOTS, draw_arm
+    from dlcc.problem import build_problem
+    from dlcc.study import run_study
+
+    case, text = load_case("case1")
+    short = case.model_copy(update={"path": case.path.model_copy(update={"duration_s": 0.3})})
+    study = run_study(build_problem(short, text), exact=False)
+    run = study.runs["initial_load"]
+    fig, ax = plt.subplots()
+    draw_arm(ax, study, run)
+    links = [ln for ln in ax.lines if len(ln.get_xdata()) > 1]
+    assert len(links) == ARM_SNAPSHOTS * 2
+    rows = np.linspace(0, len(run.t_s) - 1, ARM_SNAPSHOTS).astype(int)
+    ends = np.array([[ln.get_xdata()[-1], ln.get_ydata()[-1]] for ln in links[1::2]])
+    np.testing.assert_allclose(ends, run.tip_m[rows], atol=1e-9)
+    plt.close(fig)
