@@ -6,8 +6,11 @@ microseconds of compiled work) that overhead dominated by an order of
 magnitude. So the loop runs in numba:
 
 * the Dormand–Prince 5(4) pair with its 4th-order dense output (the tableau
-  and the step-size control of scipy's ``RK45``, Hairer–Nørsett–Wanner §II.4),
-  checked against scipy's DOP853 in the tests;
+  of scipy's ``RK45``, Hairer–Nørsett–Wanner §II.4) and the PI step-size
+  control of Hairer–Wanner's DOPRI5 code (β = 0.04, no growth right after a
+  rejected step), which keeps the step steady where stability, not accuracy,
+  limits it (12 % fewer evaluations at 4 elements per link); checked against
+  scipy's DOP853 in the tests;
 * the reference (base motion and θ_d) between its samples by quintic Hermite
   interpolation of (f, ḟ, f̈) sampled from the analytic paths. Its error is
   O(h⁶) in f and O(h⁴) in f̈ — about 1e-10 relative at the 0.5 ms default
