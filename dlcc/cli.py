@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
+from dlcc.files import write_text_atomic
 from fem_model.errors import DlccError
 
 DEFAULT_CASE = "case1"
@@ -202,7 +204,27 @@ def main(argv: list[str] | None = None) -> int:
         if not was_interrupted(err):
             raise
         print("dlcc: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+
+
+#: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
+
+
+def console_main() -> None:
+    """The ``dlcc`` executable: :func:`main`, then exit with its status.
+
+    After Ctrl-C, :func:`main` has closed the run logs (marked interrupted) and the pools have
+    cancelled their queued work (:mod:`dlcc.parallel`); simulations still running inside a compiled
+    kernel or a MuJoCo rollout cannot be interrupted, so the process ends without waiting for
+    their threads.
+    """
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 def was_interrupted(err: BaseException) -> bool:
@@ -279,7 +301,7 @@ def _validate(args: argparse.Namespace) -> int:
         bar.close()
     res = v.to_dict()
     path = out / "validation.json"
-    path.write_text(json.dumps(res, indent=2, default=float))
+    write_text_atomic(path, json.dumps(res, indent=2, default=float) + "\n")
     for log in logs.values():
         log.close("completed", summary=res, wait=False)
     print(summary_table(res))
@@ -303,7 +325,7 @@ def _mjcf(args: argparse.Namespace) -> int:
     out = output_folder(args.out)
     for case in cases:
         path = out / f"{case.name}.xml"
-        path.write_text(build_mjcf(case, case.dlcc.initial_payload_kg, settings_for(case)))
+        write_text_atomic(path, build_mjcf(case, case.dlcc.initial_payload_kg, settings_for(case)))
         print(f"wrote {path}")
     return 0
 
@@ -577,4 +599,4 @@ def _modes(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console_main()

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dlcc.files import write_text_atomic
 from dlcc.problem import Problem
 from dlcc.report import REPORT_POINTER, plain_json, result_dict
 from dlcc.study import StudyResult, run_study
@@ -66,7 +67,7 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [out_dir / "compare.json"]
-    files[0].write_text(json.dumps(result, indent=2) + "\n")
+    write_text_atomic(files[0], json.dumps(result, indent=2) + "\n")
     pairs = [("closed loop", "tab:blue", closed), ("open loop (rigid feed-forward)", "tab:red", opened)]
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     r0 = closed.runs["initial_load"]

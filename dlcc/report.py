@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from dlcc.controllers import module_of
+from dlcc.files import write_text_atomic
 from dlcc.study import StudyResult
 
 #: Values the paper reports for its three case studies (closed loop).
@@ -93,7 +94,7 @@ def result_dict(study: StudyResult) -> dict:
 def write_result(study: StudyResult, out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "result.json"
-    path.write_text(json.dumps(result_dict(study), indent=2) + "\n", encoding="utf-8")
+    write_text_atomic(path, json.dumps(result_dict(study), indent=2) + "\n")
     return path
 
 

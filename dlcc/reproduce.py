@@ -14,6 +14,7 @@ from typing import Any
 
 from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.compare import compare, write_compare
+from dlcc.files import write_text_atomic
 from dlcc.plots import plot_study
 from dlcc.problem import build_problem
 from dlcc.readings import (
@@ -216,7 +217,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
            "MuJoCo.", "",
            f"_Wall time of this report: {time.perf_counter() - t0:.0f} s._", ""]
     path = out_dir / "reproduction.md"
-    path.write_text("\n".join(md))
+    write_text_atomic(path, "\n".join(md))
     return path
 
 

@@ -21,6 +21,7 @@ from dlcc.capacity import (
     verify,
 )
 from dlcc.internal import InternalDynamics, internal_dynamics
+from dlcc.parallel import thread_map
 from dlcc.problem import Problem
 from dlcc.simulate import SimulationResult, simulate
 
@@ -103,7 +104,6 @@ def run_study(
         search is the same, it only starts there (a boundary outside them is still found).
     """
     import os
-    from concurrent.futures import ThreadPoolExecutor
 
     t0 = time.perf_counter()
     spec = problem.case.dlcc
@@ -117,10 +117,7 @@ def run_study(
     def many(payloads: list[float]) -> list[SimulationResult]:
         if simulate_many is not None:
             return simulate_many(problem, payloads)
-        if n_threads == 1 or len(payloads) == 1:
-            return [one(m) for m in payloads]
-        with ThreadPoolExecutor(min(n_threads, len(payloads))) as pool:
-            return list(pool.map(one, payloads))
+        return thread_map(one, payloads, n_threads)
 
     def sim_all(labelled: list[tuple[str, float]]) -> list[SimulationResult]:
         """Run independent payloads at once; report them in order, from this thread."""

@@ -2,8 +2,8 @@
 
 A design is the case with some fields replaced (``--vary links.0.area_moment_m4=log:1e-8:1e-7:5``).
 Each design is an independent ``run_study``; designs run in local processes
-(``concurrent.futures``) or on a Dask cluster (``dask.distributed``), and every
-finished design is appended to the table at once, so an interrupted sweep keeps
+(:func:`dlcc.parallel.process_map_unordered`, stopped at once by Ctrl-C) or on a Dask cluster
+(``dask.distributed``), and every finished design is appended to the table at once, so an interrupted sweep keeps
 its rows and ``resume`` computes only the missing ones. Before any run, every design is
 validated against the case schema (:func:`check_designs`): a field the case does not have or a
 value its schema refuses stops the sweep with one message. A design that fails while it runs
@@ -20,13 +20,14 @@ import math
 import multiprocessing as mp
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from dlcc.parallel import process_map_unordered
 from fem_model.errors import CaseFileError, DlccError
 
 #: Columns of the result table after the varied fields.
@@ -278,12 +279,13 @@ def run_sweep(
         writer.writerows(done_rows)
         f.flush()
         rows = list(done_rows)
-        for _, row in execute_designs(base_case, pending, exact, workers, client):
-            writer.writerow({k: _cell(row.get(k)) for k in columns})
-            f.flush()
-            rows.append(row)
-            if progress is not None:
-                progress(row)
+        with closing(execute_designs(base_case, pending, exact, workers, client)) as finished:
+            for _, row in finished:  # closing: an interrupt stops the worker processes at once
+                writer.writerow({k: _cell(row.get(k)) for k in columns})
+                f.flush()
+                rows.append(row)
+                if progress is not None:
+                    progress(row)
     failed = sum(1 for r in rows if r["status"] != "ok")
     return SweepResult(table, names, rows, len(pending), len(todo) - len(pending), failed,
                        time.perf_counter() - t0)
@@ -312,11 +314,7 @@ def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, wo
         for i, d in enumerate(pending):
             yield i, evaluate_design(base_case, d, exact)
         return
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(max_workers=min(n, len(pending)), mp_context=ctx) as pool:
-        futures = {pool.submit(evaluate_design, base_case, d, exact): i for i, d in enumerate(pending)}
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+    yield from process_map_unordered(evaluate_design, [(base_case, d, exact) for d in pending], n)
 
 
 # ---------------------------------------------------------------------------- figures

@@ -29,7 +29,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +37,7 @@ import numpy as np
 
 from dlcc.case import Case
 from dlcc.controllers import runs_in_drive
+from dlcc.parallel import thread_pool
 from dlcc.problem import Problem, build_problem
 from dlcc.report import controller_dict
 from dlcc.simulate import SimulationResult, simulate
@@ -230,7 +231,7 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     m_e = case.dlcc.initial_payload_kg
     sims = {key: mujoco_simulator(settings, key) for key in DLCC_MODES}
     first = {"no_load": 0.0, "initial_load": m_e}
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    with thread_pool(2) as pool:
         # MuJoCo work that needs nothing more from the analytic study than it has run so far goes beside it
         # (the integrator and the rollouts release the GIL): the comparisons and the paper-method runs at once,
         # the torque replays of the no-load and initial-load runs as soon as those exist
