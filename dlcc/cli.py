@@ -52,11 +52,15 @@ def _parser() -> argparse.ArgumentParser:
     replay.add_argument("logs", nargs="+", type=Path, metavar="LOG.mcap", help="one or two log files")
     replay.add_argument("--out", type=Path, default=None, help="folder for figures (default: LOG folder/replay)")
     replay.add_argument("--resimulate", action="store_true", help="re-run from the embedded case and compare")
-    export = sub.add_parser("export", help="write one CSV per channel of an MCAP run log",
-                            description="Write one CSV file per channel of the log into DIR (column log_time_s, "
-                                        "then the flattened message fields).")
+    export = sub.add_parser("export", help="write one CSV or Parquet table per channel of an MCAP run log",
+                            description="Write one table per channel of the log into DIR (column log_time_s, "
+                                        "then the flattened message fields: deviation_m.x, theta_rad[0], ...), as "
+                                        "CSV and/or Parquet (for pandas and polars; needs pyarrow). The "
+                                        "foxglove.SceneUpdate channels (3-D drawings of the links) are not tables "
+                                        "and are skipped.")
     export.add_argument("log", type=Path, metavar="LOG.mcap")
-    export.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
+    export.add_argument("--csv", type=Path, default=None, metavar="DIR", help="write CSV files into DIR")
+    export.add_argument("--parquet", type=Path, default=None, metavar="DIR", help="write Parquet files into DIR")
     comp = sub.add_parser(
         "compare", help="closed-loop vs open-loop DLCC (the paper's comparison)",
         description="Run the DLCC study under feedback-linearization control and open loop (rigid-link inverse "
@@ -488,13 +492,19 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from dlcc.replay import export_csv, read_log, scene_channels
+    from dlcc.replay import export_csv, export_parquet, read_log, scene_channels
 
+    targets = [(fmt, folder, fn) for fmt, folder, fn in (("CSV", args.csv, export_csv),
+                                                          ("Parquet", args.parquet, export_parquet)) if folder]
+    if not targets:
+        raise DlccError("export needs --csv DIR and/or --parquet DIR")
+    folders = [(fmt, output_folder(folder), fn) for fmt, folder, fn in targets]  # checked before reading the log
     log = read_log(args.log)
     if log.error:
         print(f"dlcc: warning: {log.error}", file=sys.stderr)
-    files = export_csv(log, output_folder(args.csv))
-    print(f"wrote {len(files)} CSV files to {args.csv}/")
+    for fmt, folder, fn in folders:
+        files = fn(log, folder)
+        print(f"wrote {len(files)} {fmt} files to {folder}/")
     scenes = scene_channels(log)
     if scenes:
         print(f"skipped {len(scenes)} foxglove.SceneUpdate channels (3-D link drawings for Foxglove, not tables; "

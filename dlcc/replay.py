@@ -1,4 +1,4 @@
-"""Reading run logs back: listing, figures from the log alone, resimulation, overlays, CSV export.
+"""Reading run logs back: listing, figures from the log alone, resimulation, overlays, CSV and Parquet export.
 
 Logs are read record by record with the MCAP stream reader and CRC validation,
 so a truncated or corrupted file yields everything before the damage plus a
@@ -165,16 +165,22 @@ def result_from_log(log: LogContents, label: str, problem: Problem) -> Simulatio
     q[:, arm.flexural_index] = _arr(flex.messages[:k], "q")
     qd[:, arm.flexural_index] = _arr(flex.messages[:k], "q_rate")
     meta = log.metadata.get(f"run/{label}", {})
+    t_s = np.array(joints.log_time_ns[:k]) / 1e9
+    if joints.messages and "theta_desired_rad" in joints.messages[0]:
+        desired_theta = _arr(joints.messages[:k], "theta_desired_rad")
+    else:  # a log written before θ_d was logged: the case's reference at the logged times
+        ref = problem.joint_ref[:, 0]
+        desired_theta = np.stack([np.interp(t_s, problem.t_s, ref[:, j]) for j in range(ref.shape[1])], axis=1)
     return SimulationResult(
         status=meta.get("status", "unknown"), message=meta.get("message", ""),
         payload_kg=float(meta.get("payload_kg", "nan")),
         controller_payload_kg=float(meta.get("controller_payload_kg", "nan")),
-        t_s=np.array(joints.log_time_ns[:k]) / 1e9, q=q, qd=qd, qdd=np.zeros_like(q),
+        t_s=t_s, q=q, qd=qd, qdd=np.zeros_like(q),
         torque_nm=_arr(joints.messages[:k], "torque_nm"),
         upper_bound_nm=_arr(joints.messages[:k], "torque_upper_nm"),
         lower_bound_nm=_arr(joints.messages[:k], "torque_lower_nm"),
         tip_m=_xy(ee.messages[:k], "actual_m"), desired_tip_m=_xy(ee.messages[:k], "desired_m"),
-        base_force_n=_xy(base.messages[:k], "force_n"),
+        base_force_n=_xy(base.messages[:k], "force_n"), desired_theta_rad=desired_theta,
         wall_time_s=float(meta.get("wall_time_s", "nan")), n_rhs=int(meta.get("n_rhs", "0")))
 
 
@@ -344,28 +350,71 @@ def scene_channels(log: LogContents) -> list[str]:
     return [t for t, ch in log.channels.items() if ch.schema_name == "foxglove.SceneUpdate"]
 
 
+def channel_table(ch: ChannelData) -> tuple[list[str], list[dict]]:
+    """One channel as a table: the column names (``log_time_s``, then the flattened message fields) and its rows.
+
+    Nested objects become dotted names (``deviation_m.x``), arrays indexed ones (``theta_rad[0]``); ``null``
+    (an unbounded load coefficient) is ``None``.
+    """
+    rows = []
+    for t, m in zip(ch.log_time_ns, ch.messages, strict=True):
+        row = {"log_time_s": t / 1e9}
+        _flatten("", m, row)
+        rows.append(row)
+    return (list(rows[0]) if rows else ["log_time_s"]), rows
+
+
+def _exported_channels(log: LogContents, out_dir: Path, suffix: str):
+    """(topic, channel, file path) of every channel written as a table (all but :func:`scene_channels`)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    skip = set(scene_channels(log))
+    for topic, ch in log.channels.items():
+        if topic not in skip:
+            yield topic, ch, out_dir / (topic.strip("/").replace("/", "__") + suffix)
+
+
 def export_csv(log: LogContents, out_dir: Path) -> list[Path]:
-    """One CSV per channel (column ``log_time_s`` then the flattened message fields).
+    """One CSV per channel (:func:`channel_table`).
 
     The ``foxglove.SceneUpdate`` channels (:func:`scene_channels`) are not tables and are skipped:
     the link shapes they draw are the ``flexural`` channel's coordinates, which are exported.
     """
-    out_dir.mkdir(parents=True, exist_ok=True)
     files = []
-    skip = set(scene_channels(log))
-    for topic, ch in log.channels.items():
-        if topic in skip:
-            continue
-        path = out_dir / (topic.strip("/").replace("/", "__") + ".csv")
-        rows = []
-        for t, m in zip(ch.log_time_ns, ch.messages, strict=True):
-            row = {"log_time_s": t / 1e9}
-            _flatten("", m, row)
-            rows.append(row)
+    for _, ch, path in _exported_channels(log, out_dir, ".csv"):
+        columns, rows = channel_table(ch)
         with open(path, "w", newline="") as f:
-            if rows:
-                w = csv.DictWriter(f, fieldnames=list(rows[0]))
-                w.writeheader()
-                w.writerows(rows)
+            w = csv.DictWriter(f, fieldnames=columns)
+            w.writeheader()
+            w.writerows(rows)
         files.append(path)
     return files
+
+
+def export_parquet(log: LogContents, out_dir: Path) -> list[Path]:
+    """One Parquet file per channel, the same tables as :func:`export_csv` with typed columns.
+
+    For pandas (``pd.read_parquet``) and polars (``pl.read_parquet``); needs ``pyarrow``
+    (``pip install 'dlcc[parquet]'``). Numbers are float64 (``null`` → missing), the log time too.
+    """
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise DlccError("Parquet export needs pyarrow: pip install 'dlcc[parquet]' (or pip install pyarrow)") from None
+    files = []
+    for topic, ch, path in _exported_channels(log, out_dir, ".parquet"):
+        columns, rows = channel_table(ch)
+        arrays = {c: [r.get(c) for r in rows] for c in columns}
+        table = pa.table({c: pa.array(v, type=_arrow_type(pa, v)) for c, v in arrays.items()},
+                         metadata={"topic": topic, "schema": ch.schema_name, "source_log": str(log.path)})
+        pq.write_table(table, path)
+        files.append(path)
+    return files
+
+
+def _arrow_type(pa, values: list):
+    """float64 for numbers (ints too, so that a column never changes type between logs), else inferred."""
+    present = [v for v in values if v is not None]
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+        return pa.float64()
+    return None

@@ -4,11 +4,14 @@ One log holds every run of a study under ``/<source>/<run>/<signal>`` (source
 ``analytic``; ``mujoco`` for the cross-check), log time = simulation time in
 nanoseconds:
 
-* ``joints``: θ [rad], θ̇ [rad/s], commanded τ [N·m], bounds U± [N·m]
+* ``joints``: θ and the desired θ_d [rad], θ̇ [rad/s], commanded τ [N·m], bounds U± [N·m]
 * ``flexural``: the flexural coordinates and their rates, tip deflection [m] and slope [rad] of each link
 * ``end_effector``: desired, actual, deviation [m] and its magnitude
 * ``base``: position [m], velocity [m/s], force [N]
-* ``links``: the deformed links as a ``foxglove.SceneUpdate`` of line strips (at most 50 Hz)
+* ``links``: the deformed links as a ``foxglove.SceneUpdate`` of line strips in frame ``world`` (at most 50 Hz)
+* ``base_frame``: a ``foxglove.FrameTransform`` from ``world`` to the moving base, frame
+  ``<source>/<run>/base``, at the same instants (so Foxglove's 3D panel finds the ``world`` frame
+  the drawings use, and can follow the base)
 * ``/<source>/dlcc/coefficients``: C_p, C_a per joint and C along the path (null = unbounded, +∞)
 
 Metadata records hold the case file, versions, integrator settings, each run's
@@ -79,7 +82,7 @@ def schemas(n_joints: int, n_flex: int) -> dict[str, dict]:
     nullable = {"type": ["number", "null"]}
     return {
         "dlcc.JointState": _obj("dlcc.JointState", {
-            "theta_rad": _vec(n), "theta_rate_rad_s": _vec(n), "torque_nm": _vec(n),
+            "theta_rad": _vec(n), "theta_desired_rad": _vec(n), "theta_rate_rad_s": _vec(n), "torque_nm": _vec(n),
             "torque_upper_nm": _vec(n), "torque_lower_nm": _vec(n)}),
         "dlcc.Flexural": _obj("dlcc.Flexural", {
             "q": _vec(n_flex), "q_rate": _vec(n_flex), "tip_deflection_m": _vec(n), "tip_slope_rad": _vec(n)}),
@@ -92,6 +95,12 @@ def schemas(n_joints: int, n_flex: int) -> dict[str, dict]:
         "dlcc.LoadCoefficients": _obj("dlcc.LoadCoefficients", {
             "accuracy": nullable, "torque": {"type": "array", "items": nullable, "minItems": n, "maxItems": n},
             "combined": nullable}),
+        "foxglove.FrameTransform": {
+            "$schema": "https://json-schema.org/draft/2020-12/schema", "title": "foxglove.FrameTransform",
+            "type": "object", "required": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"],
+            "properties": {"timestamp": time_schema, "parent_frame_id": {"type": "string"},
+                           "child_frame_id": {"type": "string"}, "translation": xyz,
+                           "rotation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}}},
         "foxglove.SceneUpdate": {"$schema": "https://json-schema.org/draft/2020-12/schema",
                                  "title": "foxglove.SceneUpdate", "type": "object",
                                  "properties": {"deletions": {"type": "array"},
@@ -137,8 +146,8 @@ def _every(t_s: np.ndarray, log_step_s: float) -> int:
 # Message templates: each message is one bytes % (row, row, ...), the rows JSON-encoded per column in bulk.
 # This is 5x cheaper than building a dict per message and encoding it (measured: 3 ms instead of 16 ms for
 # 2000 joint-state messages); the schema test checks every message against its JSON Schema.
-_JOINTS = (b'{"theta_rad":[%s],"theta_rate_rad_s":[%s],"torque_nm":[%s],"torque_upper_nm":[%s],'
-           b'"torque_lower_nm":[%s]}')
+_JOINTS = (b'{"theta_rad":[%s],"theta_desired_rad":[%s],"theta_rate_rad_s":[%s],"torque_nm":[%s],'
+           b'"torque_upper_nm":[%s],"torque_lower_nm":[%s]}')
 _FLEX = b'{"q":[%s],"q_rate":[%s],"tip_deflection_m":[%s],"tip_slope_rad":[%s]}'
 _XY = b'{"x":%s,"y":%s}'
 _EE = (b'{"desired_m":{"x":%s,"y":%s},"actual_m":{"x":%s,"y":%s},"deviation_m":{"x":%s,"y":%s},'
@@ -146,11 +155,12 @@ _EE = (b'{"desired_m":{"x":%s,"y":%s},"actual_m":{"x":%s,"y":%s},"deviation_m":{
 _BASE = b'{"position_m":{"x":%s,"y":%s},"velocity_m_s":{"x":%s,"y":%s},"force_n":{"x":%s,"y":%s}}'
 
 
-def run_messages(result: SimulationResult, arm: ArmModel, log_step_s: float = 0.0
+def run_messages(result: SimulationResult, arm: ArmModel, log_step_s: float = 0.0, base_frame: str = "base"
                  ) -> dict[str, tuple[str, list[tuple[int, bytes]]]]:
     """Encode one run: signal name → (schema name, [(log_time_ns, JSON bytes)]).
 
-    ``log_step_s`` thins the output grid (0: every sample).
+    ``log_step_s`` thins the output grid (0: every sample); ``base_frame`` names the base's frame in
+    the ``base_frame`` channel's transforms.
     """
     result = _thin(result, _every(result.t_s, log_step_s))
     t_ns = np.round(result.t_s * 1e9).astype(np.int64).tolist()
@@ -164,7 +174,8 @@ def run_messages(result: SimulationResult, arm: ArmModel, log_step_s: float = 0.
     def xy(a: np.ndarray) -> tuple[list[bytes], list[bytes]]:
         return vals(a[:, 0]), vals(a[:, 1])
 
-    joints = [_JOINTS % c for c in zip(rows(q[:, th]), rows(qd[:, th]), rows(result.torque_nm),
+    joints = [_JOINTS % c for c in zip(rows(q[:, th]), rows(result.desired_theta_rad), rows(qd[:, th]),
+                                       rows(result.torque_nm),
                                        rows(result.upper_bound_nm), rows(result.lower_bound_nm))]
     flexural = [_FLEX % c for c in zip(rows(q[:, flex]), rows(qd[:, flex]), rows(q[:, tip_d]), rows(q[:, tip_s]))]
     ee = [_EE % c for c in zip(*xy(result.desired_tip_m), *xy(result.tip_m), *xy(result.deviation_m),
@@ -173,7 +184,8 @@ def run_messages(result: SimulationResult, arm: ArmModel, log_step_s: float = 0.
     return {"joints": ("dlcc.JointState", list(zip(t_ns, joints))),
             "flexural": ("dlcc.Flexural", list(zip(t_ns, flexural))),
             "end_effector": ("dlcc.EndEffector", list(zip(t_ns, ee))), "base": ("dlcc.Base", list(zip(t_ns, base))),
-            "links": ("foxglove.SceneUpdate", _scene(result, arm, t_ns))}
+            "links": ("foxglove.SceneUpdate", _scene(result, arm, t_ns)),
+            "base_frame": ("foxglove.FrameTransform", _frames(result, t_ns, base_frame))}
 
 
 def _thin(result: SimulationResult, every: int) -> SimulationResult:
@@ -206,9 +218,7 @@ def _link_points_batch(arm: ArmModel, q: np.ndarray, x_fraction: np.ndarray) -> 
 
 def _scene(result: SimulationResult, arm: ArmModel, t_ns: list[int]) -> list[tuple[int, bytes]]:
     """``foxglove.SceneUpdate`` of the deformed links (11 points each) every SCENE_PERIOD_S."""
-    dt = result.t_s[1] - result.t_s[0] if len(result.t_s) > 1 else SCENE_PERIOD_S
-    every = max(1, int(round(SCENE_PERIOD_S / dt)))
-    rows = np.arange(0, len(t_ns), every)
+    rows = _scene_rows(result, len(t_ns))
     if len(rows) == 0:
         return []
     links = _link_points_batch(arm, result.q[rows], np.linspace(0.0, 1.0, 11))
@@ -229,6 +239,23 @@ def _scene(result: SimulationResult, arm: ArmModel, t_ns: list[int]) -> list[tup
             lines.append(line % (pts, colors[k % 2]))
         out.append((t, entity % (t // 1_000_000_000, t % 1_000_000_000, b",".join(lines))))
     return out
+
+
+def _scene_rows(result: SimulationResult, n_samples: int) -> np.ndarray:
+    """Output samples drawn in the scene: every SCENE_PERIOD_S."""
+    dt = result.t_s[1] - result.t_s[0] if len(result.t_s) > 1 else SCENE_PERIOD_S
+    return np.arange(0, n_samples, max(1, int(round(SCENE_PERIOD_S / dt))))
+
+
+def _frames(result: SimulationResult, t_ns: list[int], child_frame: str) -> list[tuple[int, bytes]]:
+    """``foxglove.FrameTransform`` world → base (translation = base position, no rotation) at the scene's instants."""
+    rows = _scene_rows(result, len(t_ns))
+    template = (b'{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world","child_frame_id":%s,'
+                b'"translation":{"x":%s,"y":%s,"z":0.0},"rotation":{"x":0.0,"y":0.0,"z":0.0,"w":1.0}}')
+    child = orjson.dumps(child_frame)
+    xs, ys = _json_values(result.q[rows, 0]), _json_values(result.q[rows, 1])
+    return [(t_ns[r], template % (t_ns[r] // 1_000_000_000, t_ns[r] % 1_000_000_000, child, x, y))
+            for r, x, y in zip(rows, xs, ys, strict=True)]
 
 
 def coefficient_messages(c: LoadCoefficients, log_step_s: float = 0.0) -> list[tuple[int, bytes]]:
@@ -326,7 +353,8 @@ class RunLog:
         arm = self._arm
 
         def job() -> None:
-            for signal, (schema, msgs) in run_messages(result, arm, self.log_step_s).items():
+            frame = f"{self.source}/{label}/base"
+            for signal, (schema, msgs) in run_messages(result, arm, self.log_step_s, frame).items():
                 self._write(f"/{self.source}/{label}/{signal}", schema, msgs)
             self._writer.add_metadata(f"run/{label}", {
                 "source": self.source, "engine": result.engine, "control": result.control,

@@ -61,6 +61,8 @@ class SimulationResult:
     tip_m, desired_tip_m : ndarray, shape (k, 2)
     base_force_n : ndarray, shape (k, 2)
         Force the base must apply to follow its path (row 1 of eq. 1, in x and y).
+    desired_theta_rad : ndarray, shape (k, N)
+        Desired joint angles θ_d (inverse kinematics of the path, eq. 9's reference).
     wall_time_s : float
     n_rhs : int
         Right-hand-side evaluations (MuJoCo: time steps).
@@ -86,6 +88,7 @@ class SimulationResult:
     tip_m: np.ndarray = field(repr=False)
     desired_tip_m: np.ndarray = field(repr=False)
     base_force_n: np.ndarray = field(repr=False)
+    desired_theta_rad: np.ndarray = field(repr=False)
     wall_time_s: float = 0.0
     n_rhs: int = 0
     control: str = "closed_loop"
@@ -260,4 +263,5 @@ def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndar
     k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
     return dict(t_s=problem.t_s[:k].copy(), q=q, qd=qd, qdd=qdd, torque_nm=tau,
                 upper_bound_nm=k1 - k2 * joint_rate, lower_bound_nm=-k1 - k2 * joint_rate,
-                tip_m=tip, desired_tip_m=problem.desired_tip_m[:k].copy(), base_force_n=force)
+                tip_m=tip, desired_tip_m=problem.desired_tip_m[:k].copy(), base_force_n=force,
+                desired_theta_rad=problem.joint_ref[:k, 0].copy())

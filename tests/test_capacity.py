@@ -18,7 +18,8 @@ def _run(payload, dev, tau, rate=None, k1=10.0, k2=1.0):
     tip = np.stack([np.asarray(dev, dtype=float), np.zeros(m)], axis=1)
     zeros = np.zeros((m, 2))
     return SimulationResult("completed", "", payload, payload, t, np.zeros((m, 2 + n)), np.zeros((m, 2 + n)),
-                            np.zeros((m, 2 + n)), tau, k1 - k2 * rate, -k1 - k2 * rate, tip, zeros, zeros)
+                            np.zeros((m, 2 + n)), tau, k1 - k2 * rate, -k1 - k2 * rate, tip, zeros, zeros,
+                            np.zeros((m, n)))
 
 
 def test_coefficients_match_a_hand_computation():

@@ -10,7 +10,16 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from dlcc.replay import export_csv, read_log, replot, resimulate, result_from_log, scene_channels
+from dlcc.replay import (
+    channel_table,
+    export_csv,
+    export_parquet,
+    read_log,
+    replot,
+    resimulate,
+    result_from_log,
+    scene_channels,
+)
 from dlcc.report import result_dict
 from dlcc.runlog import RunLog
 from dlcc.study import run_study
@@ -126,6 +135,58 @@ def test_export_csv(logged, tmp_path):
     assert len(files) == len(log.channels) - len(scenes)
 
 
+def test_joint_states_carry_the_desired_angles_of_the_reference(logged, tmp_path):
+    p, study, paths = logged
+    log = read_log(paths[0.0])
+    for label, run in study.runs.items():
+        back = result_from_log(log, label, p)
+        np.testing.assert_array_equal(back.desired_theta_rad, p.joint_ref[: len(run.t_s), 0])
+    export_csv(log, tmp_path / "csv")
+    header = (tmp_path / "csv" / "analytic__no_load__joints.csv").read_text().splitlines()[0].split(",")
+    assert header[:5] == ["log_time_s", "theta_rad[0]", "theta_rad[1]", "theta_desired_rad[0]",
+                          "theta_desired_rad[1]"]
+
+
+def test_frame_transforms_place_the_world_frame_and_follow_the_base(logged):
+    """Foxglove's 3D panel needs a transform naming the frame the SceneUpdate draws in (``world``)."""
+    _, study, paths = logged
+    log = read_log(paths[1e-3])
+    for label, run in study.runs.items():
+        tf = log.channels[f"/analytic/{label}/base_frame"]
+        scene = log.channels[f"/analytic/{label}/links"]
+        assert tf.schema_name == "foxglove.FrameTransform"
+        assert tf.log_time_ns == scene.log_time_ns  # one transform per drawing
+        assert {e["frame_id"] for m in scene.messages for e in m["entities"]} == {"world"}
+        assert {m["parent_frame_id"] for m in tf.messages} == {"world"}
+        assert {m["child_frame_id"] for m in tf.messages} == {f"analytic/{label}/base"}
+        t = np.array(tf.log_time_ns) / 1e9
+        rows = np.searchsorted(run.t_s, t - 1e-12)
+        xy = np.array([[m["translation"]["x"], m["translation"]["y"]] for m in tf.messages])
+        np.testing.assert_array_equal(xy, run.q[rows, :2])
+        sec = np.array([m["timestamp"]["sec"] + m["timestamp"]["nsec"] * 1e-9 for m in tf.messages])
+        np.testing.assert_allclose(sec, t, atol=1e-9)
+
+
+def test_parquet_export_holds_the_csv_tables_with_typed_columns(logged, tmp_path):
+    import pyarrow.parquet as pq
+
+    _, _, paths = logged
+    log = read_log(paths[1e-3])
+    files = export_parquet(log, tmp_path / "pq")
+    assert len(files) == len(log.channels) - len(scene_channels(log))
+    joints = pq.read_table(tmp_path / "pq" / "analytic__initial_load__joints.parquet")
+    columns, rows = channel_table(log.channels["/analytic/initial_load/joints"])
+    assert joints.column_names == columns and joints.num_rows == len(rows)
+    assert all(str(t) == "double" for t in joints.schema.types)
+    np.testing.assert_array_equal(joints.column("torque_nm[1]").to_numpy(), [r["torque_nm[1]"] for r in rows])
+    coeffs = pq.read_table(tmp_path / "pq" / "analytic__dlcc__coefficients.parquet")
+    assert coeffs.schema.metadata[b"topic"] == b"/analytic/dlcc/coefficients"
+    acc = coeffs.column("accuracy").to_pylist()  # an unbounded coefficient (JSON null) is a missing value
+    logged_acc = [m["accuracy"] for m in log.channels["/analytic/dlcc/coefficients"].messages]
+    assert [v is None for v in acc] == [v is None for v in logged_acc]
+    assert [v for v in acc if v is not None] == [v for v in logged_acc if v is not None]
+
+
 def _dlcc(*args):
     return subprocess.run([sys.executable, "-m", "dlcc.cli", *map(str, args)], capture_output=True, text=True,
                           timeout=600)
@@ -163,3 +224,15 @@ def test_batched_link_points_match_the_shapes_module():
     for k in range(len(q)):
         for i, pts in enumerate(link_points(arm, q[k], x)):
             np.testing.assert_allclose(batch[i][k], pts, rtol=0, atol=1e-14)
+
+
+def test_cli_export_writes_both_formats_and_asks_for_one(logged, tmp_path):
+    _, _, paths = logged
+    proc = _dlcc("export", paths[1e-3], "--csv", tmp_path / "c", "--parquet", tmp_path / "p")
+    assert proc.returncode == 0, proc.stderr
+    n = len(read_log(paths[1e-3]).channels) - len(scene_channels(read_log(paths[1e-3])))
+    assert f"wrote {n} CSV files" in proc.stdout and f"wrote {n} Parquet files" in proc.stdout
+    assert len(list((tmp_path / "p").glob("*.parquet"))) == n
+    proc = _dlcc("export", paths[1e-3])
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "dlcc: error: export needs --csv DIR and/or --parquet DIR"
