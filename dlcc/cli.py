@@ -194,10 +194,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "controllers":
             return _controllers(args)
         if args.command == "report":
-            from dlcc.reproduce import build_report
+            from dlcc.progress import StageProgress
+            from dlcc.reproduce import build_report, report_stages
 
-            path = build_report(output_folder(args.out), tuple(args.cases), args.workers, args.duration,
-                                reading_search=not args.no_reading_search, controllers=not args.no_controllers)
+            cases, searches, ctl = tuple(args.cases), not args.no_reading_search, not args.no_controllers
+            with StageProgress("report", report_stages(cases, searches, ctl)) as stage:
+                path = build_report(output_folder(args.out), cases, args.workers, args.duration,
+                                    reading_search=searches, controllers=ctl, on_stage=stage)
             print(f"wrote {path}")
             return 0
         return _modes(args)
@@ -277,16 +280,15 @@ def _validate(args: argparse.Namespace) -> int:
         logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml", mjcf_text.encode())
 
     logged: set[int] = set()
-    from tqdm import tqdm
+    from dlcc.progress import SimulationProgress
+    from mujoco_sim.validate import expected_validation_runs
 
-    # the number of runs depends on the searches: the bar counts them, each run is a line on stderr
-    bar = tqdm(desc=f"{case.name} validate", unit="run", disable=None, file=sys.stderr, leave=False)
+    # k of about N runs (the searches decide N), and a line on stderr per run
+    bar = SimulationProgress(f"{case.name} validate", expected_validation_runs(
+        case, exact=not args.no_exact, mujoco_dlcc=not args.no_mujoco_dlcc), lines=True)
 
     def progress(label: str, r) -> None:
-        bar.update()
-        bar.set_postfix_str(f"{r.engine} {label}")
-        tqdm.write(f"  {r.engine:8s} {label:40s} {r.payload_kg:9.3f} kg  {r.status:9s} {r.wall_time_s:6.2f} s",
-                   file=sys.stderr)
+        bar(label, r)
         if logs and "_search_" not in label and id(r) not in logged:  # a reused run is logged once
             logged.add(id(r))
             logs[r.engine].add_run(label, r)
@@ -395,21 +397,18 @@ def _fmt_gain(v) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
+    from dlcc.progress import SimulationProgress
     from dlcc.report import result_dict, summary_table, write_result
-    from dlcc.study import run_study
+    from dlcc.study import expected_simulations, run_study
 
     t0 = time.perf_counter()
     problem = _load(args.case, args.elements, args.controller)
     out = output_folder(args.out or Path("out") / problem.name)
-    bar = tqdm(desc=f"{problem.name}: simulations", unit="sim", delay=1.0, leave=False,
-               disable=None)
+    bar = SimulationProgress(f"{problem.name} run", expected_simulations(problem.case, not args.no_exact))
     log = None if args.no_log else _open_log(problem, out, args.elements, args.log_step)
 
     def progress(label: str, r) -> None:
-        bar.set_postfix_str(f"{label} {r.payload_kg:.3f} kg")
-        bar.update()
+        bar(label, r)
         if log is not None and (args.log_search or not label.startswith("exact_search")):
             log.add_run(label, r)
 
@@ -514,10 +513,14 @@ def _export(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     from dlcc.compare import compare, compare_table, write_compare
+    from dlcc.progress import SimulationProgress
+    from dlcc.study import expected_simulations
 
     problem = _load(args.case, args.elements, args.controller)
     out = output_folder(args.out or Path("out") / f"{problem.name}-compare")
-    result, closed, opened = compare(problem, exact=not args.no_exact)
+    expected = 2 * expected_simulations(problem.case, not args.no_exact)
+    with SimulationProgress(f"{problem.name} compare", expected) as bar:
+        result, closed, opened = compare(problem, exact=not args.no_exact, on_simulation=bar)
     files = write_compare(result, closed, opened, out)
     print(compare_table(result))
     print(f"wrote {files[0]} and {len(files) - 1} figures to {out}/")
@@ -547,7 +550,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
         client = Client(args.scheduler)
     counts = {"done": 0, "failed": 0}
-    bar = tqdm(total=max(n_total - n_done, 0), desc=f"{name} sweep", unit="design", disable=None)
+    bar = tqdm(total=max(n_total - n_done, 0), desc=f"{name} sweep", unit="design", disable=None, file=sys.stderr)
 
     def progress(row: dict) -> None:
         counts["done"] += 1

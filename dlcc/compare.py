@@ -11,6 +11,7 @@ flexibility in the torques, which is what the rigid feed-forward does.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ import numpy as np
 from dlcc.files import write_text_atomic
 from dlcc.problem import Problem
 from dlcc.report import REPORT_POINTER, plain_json, result_dict
+from dlcc.simulate import SimulationResult
 from dlcc.study import StudyResult, run_study
 
 OPEN_LOOP = "rigid_feedforward"
@@ -44,10 +46,14 @@ def _ratio(a, b):
     return None
 
 
-def compare(problem: Problem, exact: bool = True) -> tuple[dict, StudyResult, StudyResult]:
-    """Run the DLCC study closed loop and open loop; returns (compare.json content, both studies)."""
-    closed = run_study(problem, exact=exact)
-    opened = run_study(problem, exact=exact, control=OPEN_LOOP)
+def compare(problem: Problem, exact: bool = True, on_simulation: Callable[[str, SimulationResult], None] | None = None
+            ) -> tuple[dict, StudyResult, StudyResult]:
+    """Run the DLCC study closed loop and open loop; returns (compare.json content, both studies).
+
+    ``on_simulation(label, result)`` is called after every simulation of both studies.
+    """
+    closed = run_study(problem, exact=exact, on_simulation=on_simulation)
+    opened = run_study(problem, exact=exact, control=OPEN_LOOP, on_simulation=on_simulation)
     c, o = _summary(closed), _summary(opened)
     out = {
         "case": problem.name,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -107,15 +108,23 @@ def _load(name: str, duration_override_s: float | None) -> tuple[Case, str, dict
     return case, text, data
 
 
+def report_stages(cases: tuple[str, ...], reading_search: bool = True, controllers: bool = True) -> int:
+    """Number of stages :func:`build_report` announces through ``on_stage``."""
+    per_case = 1 + len(SENSITIVITY) + int(reading_search) + int(controllers)
+    return len(cases) * per_case + 1  # + the mismatch study of all cases
+
+
 def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "case3"), workers: int | None = None,
                  duration_override_s: float | None = None, reading_search: bool = True,
-                 controllers: bool = True) -> Path:
+                 controllers: bool = True, on_stage: Callable[[str], None] | None = None) -> Path:
     """Run everything and write ``out_dir/reproduction.md``; figures go to ``out_dir/figures/<case>/``.
 
     ``reading_search=False`` leaves out the search over the paper's open readings (:mod:`dlcc.readings`);
     ``controllers=False`` the section on the other controllers, analytic and on MuJoCo
-    (:mod:`mujoco_sim.controller_study`).
+    (:mod:`mujoco_sim.controller_study`). ``on_stage(name)`` is called as each of the
+    :func:`report_stages` stages begins (progress).
     """
+    stage = on_stage or (lambda name: None)
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
     md: list[str] = ["# Reproduction of Korayem & Firouzy: closed-loop DLCC of mobile-base flexible-link arms", "",
@@ -133,6 +142,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         case, text, data = _load(name, duration_override_s)
         problem = build_problem(case, text)
         fig_dir = out_dir / "figures" / name
+        stage(f"{name}: closed and open loop")
         result, closed, opened = compare(problem)
         write_compare(result, closed, opened, fig_dir)
         plot_study(closed, fig_dir)
@@ -167,6 +177,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
                "| field | value | status | C m_e [kg] | (1 + C) m_e [kg] | exact [kg] | binding (exact) |",
                "|---|---|---|---|---|---|---|"]
         for field, values, what in SENSITIVITY:
+            stage(f"{name}: sensitivity to {field}")
             sweep = run_sweep(data, [(field, values)], fig_dir / f"sensitivity_{field.split('.')[-1]}.csv",
                               workers=workers)
             for row in sorted(sweep.rows, key=lambda rw: values.index(_typed(rw[field], values))):
@@ -178,6 +189,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         speeds = motor_speed_line(closed)
         md += [speeds, ""] if speeds else []
         if reading_search:
+            stage(f"{name}: search of the paper's readings")
             search = search_readings(name, data, workers=workers)
             searches.append((search, data))
             md += readings_markdown(search)
@@ -186,7 +198,10 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         if controllers:
             from mujoco_sim.controller_study import controller_study
 
+            stage(f"{name}: controllers, analytic and MuJoCo")
             controller_rows += controller_study(case, text)
+    stage("controller payload mismatch")
+    mismatch = _mismatch_section(cases, duration_override_s)
     md += ["## Does the paper's conclusion hold here?", "",
            "The paper: closed-loop control raises the DLCC when accuracy binds (case 3, +43 %) and leaves it "
            "unchanged when torque binds (case 2). In this reproduction (exact DLCC, closed loop over open loop):", ""]
@@ -200,7 +215,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
            *(_readings_summary([search for search, _ in searches]) if searches else []),
-           *_mismatch_section(cases, duration_override_s),
+           *mismatch,
            *(_controllers_section(controller_rows, open_exact) if controllers else []),
            *_figure_index(out_dir, cases),
            "## What the MuJoCo cross-check adds", "",

@@ -20,6 +20,7 @@ from dlcc.capacity import (
     load_coefficients,
     verify,
 )
+from dlcc.case import Case
 from dlcc.internal import InternalDynamics, internal_dynamics
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
@@ -59,6 +60,16 @@ class StudyResult:
     exact: ExactCapacity | None
     timing_s: dict[str, float]
     internal: InternalDynamics | None = None
+
+
+#: Simulations of the exact search besides its scan of lighter payloads, typical of the shipped cases (one or
+#: two to bracket, four or five of the root finder). Only the progress bar's estimate depends on it.
+TYPICAL_SEARCH_STEPS = 6
+
+
+def expected_simulations(case: Case, exact: bool = True) -> int:
+    """Estimated number of simulations :func:`run_study` reports: the paper method's four and a typical search."""
+    return 4 + (TYPICAL_SEARCH_STEPS + case.dlcc.search_scan_points if exact else 0)
 
 
 #: Relative half-width of the bracket tried first around ``exact_near_kg`` (MuJoCo's exact DLCC is within

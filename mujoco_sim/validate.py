@@ -41,7 +41,7 @@ from dlcc.parallel import thread_pool
 from dlcc.problem import Problem, build_problem
 from dlcc.report import controller_dict
 from dlcc.simulate import SimulationResult, simulate
-from dlcc.study import StudyResult, run_study
+from dlcc.study import StudyResult, expected_simulations, run_study
 from fem_model.errors import DlccError
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
@@ -190,6 +190,18 @@ def mujoco_simulator(settings: MujocoSettings, control: str, known: dict[float, 
     run.many = many
     run.known = cache
     return run
+
+
+def expected_validation_runs(case: Case, exact: bool = True, mujoco_dlcc: bool = True) -> int:
+    """Estimated number of runs :func:`run_validation` reports (for its progress bar).
+
+    The analytic study's runs but its search's, one comparison per mode and payload (no load, initial
+    load, exact DLCC), and both MuJoCo DLCC procedures in full (their exact searches seeded with two runs).
+    """
+    payloads = 3 if exact else 2
+    analytic = 4 + (1 if exact else 0)
+    mujoco = 2 * (expected_simulations(case, exact) + (2 if exact else 0)) if mujoco_dlcc else 0
+    return analytic + len(MODES) * payloads + mujoco
 
 
 def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: MujocoSettings | None = None,

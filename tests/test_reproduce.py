@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from dlcc.reproduce import build_report
+from dlcc.reproduce import build_report, report_stages
 
 
 @pytest.mark.slow
@@ -198,6 +198,10 @@ def test_claim_verdict_thresholds():
 
 @pytest.mark.slow
 def test_report_without_the_reading_search(tmp_path):
+    stages: list[str] = []
     text = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, reading_search=False,
-                        controllers=False).read_text()
+                        controllers=False, on_stage=stages.append).read_text()
+    # the progress bar's N is the number of stages announced, each named once
+    assert len(stages) == len(set(stages)) == report_stages(("case1",), reading_search=False, controllers=False)
+    assert stages[0] == "case1: closed and open loop" and stages[-1] == "controller payload mismatch"
     assert "Can any reading" not in text and "## Does the paper's conclusion hold here?" in text

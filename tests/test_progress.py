@@ -1,0 +1,43 @@
+"""Progress bars: k of N with an estimated N that grows when passed, silent when not on a terminal."""
+
+from __future__ import annotations
+
+import io
+import subprocess
+import sys
+from types import SimpleNamespace
+
+from dlcc.progress import SimulationProgress, StageProgress
+
+
+def _result(payload_kg: float = 0.5):
+    return SimpleNamespace(payload_kg=payload_kg, engine="analytic", status="completed", wall_time_s=0.1)
+
+
+def test_the_estimate_grows_when_passed_and_ends_at_the_count(monkeypatch):
+    monkeypatch.setattr(sys, "stderr", io.StringIO())  # a drawn bar, kept off the test's output
+    bar = SimulationProgress("test", expected=4, show=True)
+    for _ in range(3):
+        bar("no_load", _result())
+    assert (bar.count, bar.total) == (3, 4)
+    for _ in range(4):
+        bar("exact_search", _result())
+    assert bar.count == 7 and bar.total >= 7
+    bar.close()
+    assert bar.total == 7
+
+
+def test_stage_bar_counts_the_stages_it_was_told():
+    with StageProgress("report", total=3, show=False) as stage:
+        for name in ("a", "b", "c"):
+            stage(name)
+    assert stage.stages == ["a", "b", "c"]
+
+
+def test_piped_run_prints_the_summary_alone_on_stdout(tmp_path):
+    """Not on a terminal: no bar anywhere, the summary on stdout, nothing on stdout but the summary."""
+    proc = subprocess.run([sys.executable, "-m", "dlcc.cli", "run", "case1", "--no-exact", "--no-plots", "--no-log",
+                           "--out", tmp_path], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "%|" not in proc.stderr and "%|" not in proc.stdout
+    assert proc.stdout.splitlines()[0].startswith("case ")
