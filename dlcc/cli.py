@@ -35,6 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE)")
     run.add_argument("--elements", type=int, default=None, metavar="N",
                      help="finite elements per link (overrides the case file)")
+    _cutoff_option(run)
     run.add_argument("--no-exact", action="store_true", help="skip the exact capacity search")
     _controller_option(run)
     run.add_argument("--no-plots", action="store_true", help="do not write figures")
@@ -70,6 +71,7 @@ def _parser() -> argparse.ArgumentParser:
     comp.add_argument("case", nargs="?", default=DEFAULT_CASE, help="case file or shipped case name")
     comp.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-compare)")
     comp.add_argument("--elements", type=int, default=None, metavar="N", help="elements per link")
+    _cutoff_option(comp)
     comp.add_argument("--no-exact", action="store_true", help="paper method only")
     _controller_option(comp)
     rep = sub.add_parser(
@@ -120,8 +122,10 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-validate)")
     val.add_argument("--segments", type=int, default=None, metavar="N", help="MuJoCo rod segments per link")
     val.add_argument("--timestep", type=float, default=None, metavar="S", help="MuJoCo time step [s]")
-    val.add_argument("--elements", type=int, default=4, metavar="N",
-                     help="analytic elements per link (default 4, converged)")
+    val.add_argument("--elements", type=int, default=8, metavar="N",
+                     help="analytic elements per link (default 8; with the default --cutoff, converged)")
+    _cutoff_option(val, "1000 Hz: two modes per link on the shipped cases, within 0.03 %% of the full 8-element "
+                        "model")
     val.add_argument("--no-exact", action="store_true", help="skip the exact capacity searches")
     _controller_option(val)
     val.add_argument("--no-mujoco-dlcc", action="store_true", help="do not run the DLCC procedure on MuJoCo")
@@ -140,6 +144,7 @@ def _parser() -> argparse.ArgumentParser:
                     "alone as a clamped-free beam beside Euler-Bernoulli theory.")
     modes.add_argument("case", nargs="?", default=DEFAULT_CASE, help="case file or shipped case name")
     modes.add_argument("--elements", type=int, default=None, metavar="N", help="elements per link")
+    _cutoff_option(modes)
     modes.add_argument("--json", action="store_true", help="print JSON instead of a table")
     ctl = sub.add_parser(
         "controllers", help="list the controllers, their parameters and the gains they derive for a case",
@@ -149,6 +154,13 @@ def _parser() -> argparse.ArgumentParser:
     ctl.add_argument("case", nargs="?", default=DEFAULT_CASE, help="case whose derived gains are shown")
     ctl.add_argument("--json", action="store_true", help="print JSON (a list of objects with name and parameters)")
     return p
+
+
+def _cutoff_option(parser: argparse.ArgumentParser, default_text: str = "the case's [simulation] "
+                   "component_cutoff_hz, unset: the full mesh") -> None:
+    parser.add_argument("--cutoff", type=float, default=None, metavar="HZ",
+                        help="reduce each link to its fixed-interface modes below HZ and its tip displacement and "
+                             f"slope (Craig-Bampton; inf: the full mesh; default: {default_text})")
 
 
 def _controller_option(parser: argparse.ArgumentParser) -> None:
@@ -256,9 +268,13 @@ def _validate(args: argparse.Namespace) -> int:
     from dlcc.runlog import RunLog
     from mujoco_sim import settings_for
     from mujoco_sim.mjcf import build_mjcf
-    from mujoco_sim.validate import plot_validation, run_validation, summary_table
+    from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, plot_validation, run_validation, summary_table
 
     t0 = time.perf_counter()
+    _check_cutoff(args.cutoff)
+    if not 1 <= args.elements <= 64:
+        raise DlccError(f"--elements must be between 1 and 64, got {args.elements}")
+    cutoff_hz = ANALYTIC_CUTOFF_HZ if args.cutoff is None else args.cutoff
     case, text = _load_case(args.case, args.controller)
     if args.segments is not None and not 3 <= args.segments <= 200:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
@@ -269,13 +285,13 @@ def _validate(args: argparse.Namespace) -> int:
     if not args.no_log:
         from dlcc.problem import build_problem
 
-        arm = build_problem(case, text, n_elements=args.elements).arm
+        arm = build_problem(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz).arm
         sim = case.simulation
+        model = {"n_elements_override": args.elements, "component_cutoff_hz_override": cutoff_hz}
         logs["analytic"] = RunLog(out / "analytic.mcap", "analytic", case.name, text, arm,
-                                  {"integrator": "Dormand-Prince 5(4)", "rtol": sim.rtol, "atol": sim.atol,
-                                   "n_elements_override": args.elements})
+                                  {"integrator": "Dormand-Prince 5(4)", "rtol": sim.rtol, "atol": sim.atol, **model})
         logs["mujoco"] = RunLog(out / "mujoco.mcap", "mujoco", case.name, text, arm,
-                                {"integrator": "MuJoCo discrete (Newton)", "n_elements_override": args.elements,
+                                {"integrator": "MuJoCo discrete (Newton)", **model,
                                  **{f"mujoco.{k}": v for k, v in settings.__dict__.items()}})
         logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml", mjcf_text.encode())
 
@@ -294,7 +310,8 @@ def _validate(args: argparse.Namespace) -> int:
             logs[r.engine].add_run(label, r)
 
     try:
-        v = run_validation(case, text, n_elements=args.elements, settings=settings, exact=not args.no_exact,
+        v = run_validation(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz, settings=settings,
+                           exact=not args.no_exact,
                            mujoco_dlcc=not args.no_mujoco_dlcc, on_simulation=progress)
     except BaseException as err:
         for log in logs.values():
@@ -364,13 +381,19 @@ def _load_case(case: str, controller: str | None = None):
     return with_controller(c, text, controller) if controller else (c, text)
 
 
-def _load(case: str, elements: int | None, controller: str | None = None):
+def _load(case: str, elements: int | None, controller: str | None = None, cutoff_hz: float | None = None):
     from dlcc.problem import build_problem
 
     if elements is not None and not 1 <= elements <= 64:
         raise DlccError(f"--elements must be between 1 and 64, got {elements}")
+    _check_cutoff(cutoff_hz)
     c, text = _load_case(case, controller)
-    return build_problem(c, text, n_elements=elements)
+    return build_problem(c, text, n_elements=elements, component_cutoff_hz=cutoff_hz)
+
+
+def _check_cutoff(cutoff_hz: float | None) -> None:
+    if cutoff_hz is not None and not cutoff_hz > 0.0:  # also refuses nan
+        raise DlccError(f"--cutoff must be a positive frequency in Hz (or inf), got {cutoff_hz}")
 
 
 def _controllers(args: argparse.Namespace) -> int:
@@ -402,10 +425,10 @@ def _run(args: argparse.Namespace) -> int:
     from dlcc.study import expected_simulations, run_study
 
     t0 = time.perf_counter()
-    problem = _load(args.case, args.elements, args.controller)
+    problem = _load(args.case, args.elements, args.controller, args.cutoff)
     out = output_folder(args.out or Path("out") / problem.name)
     bar = SimulationProgress(f"{problem.name} run", expected_simulations(problem.case, not args.no_exact))
-    log = None if args.no_log else _open_log(problem, out, args.elements, args.log_step)
+    log = None if args.no_log else _open_log(problem, out, args.elements, args.log_step, args.cutoff)
 
     def progress(label: str, r) -> None:
         bar(label, r)
@@ -444,7 +467,8 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if study.status == "ok" else 1
 
 
-def _open_log(problem, out: Path, elements: int | None, log_step_s: float | None = None):
+def _open_log(problem, out: Path, elements: int | None, log_step_s: float | None = None,
+              cutoff_hz: float | None = None):
     from dlcc.runlog import LOG_STEP_S, RunLog
 
     if log_step_s is not None and not log_step_s >= 0.0:
@@ -454,7 +478,9 @@ def _open_log(problem, out: Path, elements: int | None, log_step_s: float | None
     settings = {"integrator": "Dormand-Prince 5(4), compiled, dense output", "rtol": sim.rtol,
                 "atol": sim.atol, "output_step_s": sim.output_step_s,
                 "divergence_deflection_fraction": sim.divergence_deflection_fraction,
-                "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links]}
+                "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links],
+                "component_cutoff_hz_override": cutoff_hz,
+                "component_modes": [s.component_modes for s in problem.arm.links]}
     return RunLog(out / "run.mcap", "analytic", problem.name, problem.case_text, problem.arm, settings,
                   LOG_STEP_S if log_step_s is None else log_step_s)
 
@@ -516,7 +542,7 @@ def _compare(args: argparse.Namespace) -> int:
     from dlcc.progress import SimulationProgress
     from dlcc.study import expected_simulations
 
-    problem = _load(args.case, args.elements, args.controller)
+    problem = _load(args.case, args.elements, args.controller, args.cutoff)
     out = output_folder(args.out or Path("out") / f"{problem.name}-compare")
     expected = 2 * expected_simulations(problem.case, not args.no_exact)
     with SimulationProgress(f"{problem.name} compare", expected) as bar:
@@ -583,7 +609,7 @@ def _modes(args: argparse.Namespace) -> int:
         locked_joint_frequencies_hz,
     )
 
-    problem = _load(args.case, args.elements)
+    problem = _load(args.case, args.elements, cutoff_hz=args.cutoff)
     arm = problem.arm_with_payload(problem.case.dlcc.initial_payload_kg)
     q0 = np.zeros(arm.n_q)
     q0[:2] = problem.base_ref[0, :2]
@@ -594,8 +620,8 @@ def _modes(args: argparse.Namespace) -> int:
         fe = link_frequencies_hz(arm, i)
         eb = euler_bernoulli_frequencies_hz(s.length_m, s.mass_per_length_kg_m, s.flexural_rigidity_nm2,
                                             len(fe))
-        links.append({"link": i + 1, "n_elements": s.n_elements, "fe_hz": fe.tolist(),
-                      "euler_bernoulli_hz": eb.tolist()})
+        links.append({"link": i + 1, "n_elements": s.n_elements, "component_modes": s.component_modes,
+                      "fe_hz": fe.tolist(), "euler_bernoulli_hz": eb.tolist()})
     res = {"case": problem.name, "payload_kg": arm.payload_kg, "locked_joints_hz": arm_hz.tolist(),
            "links_clamped_free": links}
     if args.json:
@@ -604,7 +630,9 @@ def _modes(args: argparse.Namespace) -> int:
     print(f"{problem.name}: arm with base and joints locked at t = 0, payload {arm.payload_kg:g} kg")
     print("  " + ", ".join(f"{f:.2f}" for f in arm_hz) + " Hz")
     for lk in links:
-        print(f"link {lk['link']} alone, clamped-free, {lk['n_elements']} element(s):")
+        reduced = ("" if lk["component_modes"] is None else
+                   f" reduced to {lk['component_modes']} fixed-interface mode(s) and the tip")
+        print(f"link {lk['link']} alone, clamped-free, {lk['n_elements']} element(s){reduced}:")
         print(f"  {'mode':>4}  {'FE [Hz]':>10}  {'Euler-Bernoulli [Hz]':>20}  {'error':>8}")
         for k, (a, b) in enumerate(zip(lk["fe_hz"], lk["euler_bernoulli_hz"])):
             print(f"  {k + 1:>4}  {a:>10.3f}  {b:>20.3f}  {100 * (a - b) / b:>7.3f}%")

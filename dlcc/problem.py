@@ -9,6 +9,7 @@ that the whole path is reachable and non-singular).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +23,7 @@ from fem_model.inverse_kinematics import (
     TwoLinkReference,
 )
 from fem_model.paths import PlanarPath
+from fem_model.reduction import modes_below
 
 
 @dataclass(frozen=True)
@@ -98,6 +100,8 @@ class Problem:
     segments : tuple of ReferenceSegment
         The reference sampled for the compiled integrator, one segment between
         consecutive breakpoints.
+    component_cutoff_hz : float or None
+        The component-mode cut-off the arm's links were reduced with (None: full meshes).
     """
 
     case: Case
@@ -114,6 +118,7 @@ class Problem:
     desired_tip_m: np.ndarray = field(repr=False)
     breakpoints_s: tuple[float, ...] = ()
     segments: tuple[ReferenceSegment, ...] = field(default=(), repr=False)
+    component_cutoff_hz: float | None = None
 
     @property
     def name(self) -> str:
@@ -129,22 +134,41 @@ class Problem:
         return with_payload(self.arm, payload_kg, payload_kg * k * k)
 
 
-def link_specs(case: Case, n_elements: int | None = None) -> list[LinkSpec]:
-    """Finite-element link descriptions, optionally overriding every link's element count."""
-    return [
-        LinkSpec(
+def effective_cutoff_hz(case: Case, override_hz: float | None = None) -> float | None:
+    """The component-mode cut-off in force: the override, else the case's; None (or ``inf``) for full meshes."""
+    cutoff = case.simulation.component_cutoff_hz if override_hz is None else override_hz
+    return cutoff if cutoff is not None and math.isfinite(cutoff) else None
+
+
+def link_specs(case: Case, n_elements: int | None = None, component_cutoff_hz: float | None = None
+               ) -> list[LinkSpec]:
+    """Finite-element link descriptions, optionally overriding every link's element count and the cut-off.
+
+    With a component cut-off (``[simulation] component_cutoff_hz``, or the override; ``inf`` keeps the
+    full mesh) each link keeps its fixed-interface modes below it and its tip displacement and slope
+    (:mod:`fem_model.reduction`).
+    """
+    cutoff = effective_cutoff_hz(case, component_cutoff_hz)
+    specs = []
+    for lk in case.links:
+        n_e = n_elements or lk.n_elements
+        modes = None
+        if cutoff is not None:
+            modes = modes_below(lk.length_m, lk.mass_per_length_kg_m, lk.youngs_modulus_pa * lk.area_moment_m4,
+                                n_e, cutoff)
+        specs.append(LinkSpec(
             length_m=lk.length_m,
             mass_per_length_kg_m=lk.mass_per_length_kg_m,
             youngs_modulus_pa=lk.youngs_modulus_pa,
             area_moment_m4=lk.area_moment_m4,
-            n_elements=n_elements or lk.n_elements,
+            n_elements=n_e,
             hub_mass_kg=lk.hub_mass_kg,
             hub_inertia_kg_m2=lk.hub_inertia_kg_m2,
             damping_stiffness_s=lk.damping_stiffness_s,
             damping_ratio=lk.damping_ratio,
-        )
-        for lk in case.links
-    ]
+            component_modes=modes,
+        ))
+    return specs
 
 
 def rigid_tip(base_xy: np.ndarray, theta: np.ndarray, lengths_m: np.ndarray) -> np.ndarray:
@@ -153,7 +177,8 @@ def rigid_tip(base_xy: np.ndarray, theta: np.ndarray, lengths_m: np.ndarray) -> 
     return base_xy + np.stack([(lengths_m * np.cos(phi)).sum(-1), (lengths_m * np.sin(phi)).sum(-1)], -1)
 
 
-def build_problem(case: Case, case_text: str = "", n_elements: int | None = None) -> Problem:
+def build_problem(case: Case, case_text: str = "", n_elements: int | None = None,
+                  component_cutoff_hz: float | None = None) -> Problem:
     """Build the problem of a validated case.
 
     Parameters
@@ -163,6 +188,8 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
         The TOML text (kept for logs).
     n_elements : int, optional
         Override the number of finite elements of every link.
+    component_cutoff_hz : float, optional
+        Override the case's component-mode cut-off [Hz] (:func:`link_specs`; ``inf``: no reduction).
 
     Raises
     ------
@@ -170,7 +197,7 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
         If the desired path leaves the workspace or crosses a singularity.
     """
     duration = case.path.duration_s
-    arm = build_arm(link_specs(case, n_elements), base_mass_kg=case.base.mass_kg)
+    arm = build_arm(link_specs(case, n_elements, component_cutoff_hz), base_mass_kg=case.base.mass_kg)
     base = planar_path(case.path.base, duration)
     ee = planar_path(case.path.end_effector, duration) if case.path.end_effector is not None else None
     if ee is not None:
@@ -194,4 +221,4 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
     k2 = np.array([lk.motor.speed_coefficient_nm_s_rad for lk in case.links])
     segments = _segments(base, reference, t, grid, breaks)
     return Problem(case, case_text, arm, base, ee, reference, k1, k2, t, base_arr, joint_ref,
-                   desired, breaks, segments)
+                   desired, breaks, segments, effective_cutoff_hz(case, component_cutoff_hz))

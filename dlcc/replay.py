@@ -146,7 +146,9 @@ def problem_from_log(log: LogContents) -> Problem:
     case = parse_case(tomllib.loads(case_meta["toml"]), f"embedded in {log.path}")
     settings = log.metadata.get("settings", {})
     n_el = settings.get("n_elements_override")
-    return build_problem(case, case_meta["toml"], n_elements=int(n_el) if n_el not in (None, "", "None") else None)
+    cutoff = settings.get("component_cutoff_hz_override")  # absent in logs written before the reduction existed
+    return build_problem(case, case_meta["toml"], n_elements=int(n_el) if n_el not in (None, "", "None") else None,
+                         component_cutoff_hz=float(cutoff) if cutoff not in (None, "", "None") else None)
 
 
 def result_from_log(log: LogContents, label: str, problem: Problem) -> SimulationResult:

@@ -44,6 +44,9 @@ def result_dict(study: StudyResult) -> dict:
         "status": study.status,
         "controller": controller_dict(p),
         "n_elements": [s.n_elements for s in p.arm.links],
+        **({"component_cutoff_hz": p.component_cutoff_hz,
+            "component_modes": [s.component_modes for s in p.arm.links]}
+           if any(s.component_modes is not None for s in p.arm.links) else {}),
         "initial_payload_kg": c.initial_payload_kg,
         "accuracy_bound_m": p.case.dlcc.accuracy_bound_m,
         "load_coefficient": c.coefficient,
@@ -117,7 +120,9 @@ def summary_table(res: dict) -> str:
         ("case", res["case"]),
         ("status", res["status"]),
         ("controller", res["controller"]["name"]),
-        ("elements per link", ", ".join(map(str, res["n_elements"]))),
+        ("elements per link", ", ".join(map(str, res["n_elements"]))
+         + (f" (reduced to {', '.join(map(str, res['component_modes']))} fixed-interface modes below "
+            f"{res['component_cutoff_hz']:g} Hz)" if "component_modes" in res else "")),
         ("initial payload m_e", f"{res['initial_payload_kg']:.3f} kg"),
         ("load coefficient C", f"{_num(res['load_coefficient'])}"),
         ("DLCC, eq. 19 as printed (C m_e)", f"{_num(res['dlcc_kg'])} kg"),

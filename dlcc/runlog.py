@@ -207,7 +207,7 @@ def _link_points_batch(arm: ArmModel, q: np.ndarray, x_fraction: np.ndarray) -> 
         phi = phi + q[:, arm.theta_index[i]]
         delta = q[:, arm.link_flex_slice(i)]
         x = x_fraction * spec.length_m
-        v = deflection_along(delta, spec.length_m, spec.n_elements, x)  # (k, m)
+        v = deflection_along(arm.nodal_flexural(i, delta), spec.length_m, spec.n_elements, x)  # (k, m)
         c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
         out.append(origin[:, None, :] + np.stack([c * x - s * v, s * x + c * v], axis=-1))
         tip_v = delta[:, -2:-1]

@@ -10,6 +10,12 @@ the flexural dofs of link i (node displacement [m] and slope [rad], node by
 node, see :mod:`fem_model.beam`). For two links with one element each this is
 the paper's q = [x0 θ1 u3 u4 θ2 w3 w4] with y0 added.
 
+A link may instead carry its Craig–Bampton coordinates (:mod:`fem_model.reduction`,
+``LinkSpec.component_modes``): k fixed-interface mode amplitudes, then its tip
+displacement and slope. Either way the last two flexural dofs of a link are its tip
+displacement [m] and slope [rad], and :meth:`ArmModel.nodal_flexural` gives the
+nodal dofs of its mesh.
+
 Joint i+1 sits on the deformed tip of link i and its housing rotates with that
 tip's slope, so the direction of link i+1 is φ_{i+1} = φ_i + v_i'(L_i) + θ_{i+1}.
 """
@@ -21,6 +27,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fem_model.beam import LinkIntegrals, link_integrals
+from fem_model.reduction import craig_bampton_basis, reduce_integrals
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,10 @@ class LinkSpec:
         Stiffness-proportional structural damping β [s]: C = β K.
     damping_ratio : float
         Modal damping ratio ζ of every clamped–free mode of the link.
+    component_modes : int or None
+        Keep this many fixed-interface modes of the link's mesh with its tip displacement and slope
+        (Craig–Bampton, :mod:`fem_model.reduction`; 0 ≤ k ≤ 2 n_e − 2); None keeps all 2 n_e
+        nodal coordinates.
     """
 
     length_m: float
@@ -58,6 +69,12 @@ class LinkSpec:
     hub_inertia_kg_m2: float = 0.0
     damping_stiffness_s: float = 0.0
     damping_ratio: float = 0.0
+    component_modes: int | None = None
+
+    @property
+    def n_flex(self) -> int:
+        """Flexural coordinates of the link in the model: 2 n_e, or k + 2 when reduced."""
+        return 2 * self.n_elements if self.component_modes is None else self.component_modes + 2
 
     @property
     def flexural_rigidity_nm2(self) -> float:
@@ -93,6 +110,10 @@ class ArmModel:
     ----------
     links : tuple of LinkSpec
     integrals : tuple of LinkIntegrals
+        Per link, in the model's flexural coordinates (projected when the link is reduced).
+    bases : tuple of ndarray
+        Per link, the map T from the model's flexural coordinates to the nodal ones of its
+        mesh, δ_nodal = T δ, shape (2 n_e, n_flex) (the identity when not reduced).
     payload_kg : float
         Point mass at the last tip [kg].
     payload_inertia_kg_m2 : float
@@ -116,6 +137,7 @@ class ArmModel:
     theta_index: np.ndarray
     flex_index: np.ndarray
     packed: tuple = field(repr=False)
+    bases: tuple[np.ndarray, ...] = field(repr=False, default=())
 
     @property
     def n_links(self) -> int:
@@ -135,7 +157,7 @@ class ArmModel:
     def flexural_index(self) -> np.ndarray:
         """Indices of all flexural dofs in q, link by link (the paper's q_f)."""
         return np.concatenate(
-            [np.arange(f, f + 2 * s.n_elements) for f, s in zip(self.flex_index, self.links)]
+            [np.arange(f, f + s.n_flex) for f, s in zip(self.flex_index, self.links)]
         )
 
     @property
@@ -146,7 +168,11 @@ class ArmModel:
     def link_flex_slice(self, i: int) -> slice:
         """Slice of link i's flexural dofs in q."""
         f = int(self.flex_index[i])
-        return slice(f, f + 2 * self.links[i].n_elements)
+        return slice(f, f + self.links[i].n_flex)
+
+    def nodal_flexural(self, i: int, delta: np.ndarray) -> np.ndarray:
+        """Nodal flexural dofs of link i's mesh from its model coordinates ``delta``, shape (..., 2 n_e)."""
+        return np.asarray(delta, dtype=float) @ self.bases[i].T
 
     def stiffness_matrix(self) -> np.ndarray:
         """Global stiffness K, shape (n_q, n_q), zero on base and joint rows."""
@@ -166,7 +192,7 @@ def _pack(
     flex_index: np.ndarray,
 ) -> tuple:
     n = len(links)
-    nf = np.array([2 * s.n_elements for s in links], dtype=np.int64)
+    nf = np.array([s.n_flex for s in links], dtype=np.int64)
     nfmax = int(nf.max())
     scal = np.zeros((n, 6))
     a = np.zeros((n, nfmax))
@@ -216,21 +242,28 @@ def build_arm(
     links = tuple(links)
     if not links:
         raise ValueError("an arm needs at least one link")
-    integrals = tuple(
-        link_integrals(s.length_m, s.mass_per_length_kg_m, s.flexural_rigidity_nm2, s.n_elements)
-        for s in links
-    )
+    integrals, bases = [], []
+    for s in links:
+        full = link_integrals(s.length_m, s.mass_per_length_kg_m, s.flexural_rigidity_nm2, s.n_elements)
+        if s.component_modes is None:
+            integrals.append(full)
+            bases.append(np.eye(2 * s.n_elements))
+        else:
+            basis = craig_bampton_basis(full, s.component_modes)
+            integrals.append(reduce_integrals(full, basis))
+            bases.append(basis)
+    integrals = tuple(integrals)
     theta_index, flex_index = [], []
     k = 2
     for s in links:
         theta_index.append(k)
         flex_index.append(k + 1)
-        k += 1 + 2 * s.n_elements
+        k += 1 + s.n_flex
     theta = np.array(theta_index, dtype=np.int64)
     flex = np.array(flex_index, dtype=np.int64)
     packed = _pack(links, integrals, payload_kg, payload_inertia_kg_m2, theta, flex)
     return ArmModel(links, integrals, float(payload_kg), float(payload_inertia_kg_m2),
-                    float(base_mass_kg), k, theta, flex, packed)
+                    float(base_mass_kg), k, theta, flex, packed, tuple(bases))
 
 
 def with_payload(model: ArmModel, payload_kg: float, payload_inertia_kg_m2: float | None = None) -> ArmModel:

@@ -37,7 +37,7 @@ def link_points(model: ArmModel, q: np.ndarray, x_fraction: np.ndarray) -> list[
         phi += q[model.theta_index[i]]
         delta = q[model.link_flex_slice(i)]
         x = x_fraction * spec.length_m
-        v = deflection_along(delta, spec.length_m, spec.n_elements, x)
+        v = deflection_along(model.nodal_flexural(i, delta), spec.length_m, spec.n_elements, x)
         c, s = np.cos(phi), np.sin(phi)
         pts = origin + np.stack([c * x - s * v, s * x + c * v], axis=-1)
         out.append(pts)

@@ -113,10 +113,10 @@ class MujocoArm:
 
 
 def _fit_matrix(arm: ArmModel, i: int, n_segments: int) -> np.ndarray:
-    """Least-squares map from the rod data of link i to its flexural dofs δi, shape (2 n_e, n + 2).
+    """Least-squares map from the rod data of link i to its flexural dofs δi, shape (n_flex, n + 2).
 
     Data order: lateral displacement at vertices 1..n (x = (k − ½) h), at the tip point x = L,
-    then h × tip slope.
+    then h × tip slope. A reduced link (:mod:`fem_model.reduction`) is fitted in its own coordinates.
     """
     spec = arm.links[i]
     length, n_e = spec.length_m, spec.n_elements
@@ -125,7 +125,7 @@ def _fit_matrix(arm: ArmModel, i: int, n_segments: int) -> np.ndarray:
     basis = deflection_along(np.eye(2 * n_e), length, n_e, x).T  # (n + 1, 2 n_e)
     slope_row = np.zeros((1, 2 * n_e))
     slope_row[0, -1] = h  # δ[-1] is the tip slope
-    return np.linalg.pinv(np.vstack([basis, slope_row]))
+    return np.linalg.pinv(np.vstack([basis, slope_row]) @ arm.bases[i])
 
 
 def _addr(model: mujoco.MjModel, joint: str) -> tuple[int, int]:

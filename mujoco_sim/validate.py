@@ -121,6 +121,8 @@ class ValidationResult:
             "case": self.case.name,
             "controller": controller_dict(self.problem),
             "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
+            "analytic_component_modes": [lk.component_modes for lk in self.problem.arm.links],
+            "analytic_component_cutoff_hz": self.problem.component_cutoff_hz,
             "case_elements_per_link": [lk.n_elements for lk in self.case.links],
             "mujoco": {"segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
                        "control_period_s": s.control_period_s, "integrator": "discrete (Newton)",
@@ -204,16 +206,28 @@ def expected_validation_runs(case: Case, exact: bool = True, mujoco_dlcc: bool =
     return analytic + len(MODES) * payloads + mujoco
 
 
-def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: MujocoSettings | None = None,
+#: The analytic model validate compares with MuJoCo: 8 elements per link reduced to the fixed-interface modes
+#: below 1000 Hz (two per link on the shipped cases), within 0.03 % of the full 8-element model in peak deviation
+#: and peak torques on all three cases at 1/50 of its cost (docs/speed.md); the full 4-element model is 0.6 % off.
+ANALYTIC_ELEMENTS = 8
+ANALYTIC_CUTOFF_HZ = 1000.0
+
+
+def run_validation(case: Case, case_text: str, n_elements: int = ANALYTIC_ELEMENTS,
+                   settings: MujocoSettings | None = None,
                    exact: bool = True, mujoco_dlcc: bool = True,
-                   on_simulation: Callable[[str, SimulationResult], None] | None = None) -> ValidationResult:
+                   on_simulation: Callable[[str, SimulationResult], None] | None = None,
+                   component_cutoff_hz: float | None = None) -> ValidationResult:
     """Compare the analytic model (``n_elements`` per link) with MuJoCo on ``case``.
 
     Parameters
     ----------
     case, case_text : the case
     n_elements : int
-        Analytic elements per link (the element study shows 4 converged to 0.01 % in the exact DLCC).
+        Analytic elements per link.
+    component_cutoff_hz : float, optional
+        Reduce the analytic links to their fixed-interface modes below it (``inf``: the full mesh);
+        default :data:`ANALYTIC_CUTOFF_HZ`.
     settings : MujocoSettings, optional
         Default: the case's ``[mujoco]`` table.
     exact : bool
@@ -230,7 +244,8 @@ def run_validation(case: Case, case_text: str, n_elements: int = 4, settings: Mu
     """
     t0 = time.perf_counter()
     settings = settings or settings_for(case)
-    problem = build_problem(case, case_text, n_elements=n_elements)
+    cutoff_hz = ANALYTIC_CUTOFF_HZ if component_cutoff_hz is None else component_cutoff_hz
+    problem = build_problem(case, case_text, n_elements=n_elements, component_cutoff_hz=cutoff_hz)
     report = on_simulation or (lambda label, r: None)
     lock = threading.Lock()  # runs finish on several threads (the overlapped and side-by-side work below)
 
@@ -343,9 +358,14 @@ def _mujoco_study(problem: Problem, sim: Callable, key: str, exact: bool, seed_k
 def summary_table(res: dict) -> str:
     """Side-by-side text table of ``validation.json``."""
     own = res.get("case_elements_per_link")
+    modes, cutoff = res.get("analytic_component_modes"), res.get("analytic_component_cutoff_hz")
+    reduced = ("" if cutoff is None else
+               f" reduced to {modes} fixed-interface modes below {cutoff:g} Hz")
     why = ("" if own is None or own == res["analytic_elements_per_link"] else
-           f" (converged, against the independent engine; the case and `dlcc run` use {own}: --elements to change)")
-    lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link{why}, MuJoCo "
+           f" (converged, against the independent engine; the case and `dlcc run` use {own}: --elements and "
+           "--cutoff to change)")
+    lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link{reduced}{why}, "
+             f"MuJoCo "
              f"{res['mujoco']['segments_per_link']} segments/link, h = {res['mujoco']['timestep_s']:g} s, "
              f"control every {res['mujoco']['control_period_s']:g} s", "",
              "first clamped frequency [Hz]   Euler-Bernoulli   analytic FE        MuJoCo rod"]
