@@ -2,6 +2,7 @@
 
     python benchmarks/bench.py            # timings of one simulation and of `dlcc run` per case
     python benchmarks/bench.py --convergence   # tolerance and element-count convergence of case 1
+    python benchmarks/bench.py --reduction     # component-mode reduction against the full 8-element model
 """
 
 from __future__ import annotations
@@ -68,8 +69,47 @@ def convergence() -> None:
               f", {time.perf_counter() - t:.1f} s")
 
 
+#: Models of the reduction table: (elements per link, component cut-off [Hz] or None for the full mesh).
+REDUCTION_MODELS = [(1, None), (4, None), (4, 1000.0), (8, 500.0), (8, 1000.0), (8, 2000.0), (16, 1000.0)]
+
+
+def reduction_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
+    """Peak deviation and peak torques of the closed-loop run at m_e against the full 8-element model, and the cost.
+
+    One run per model (after a warm-up run that also compiles); the full 8-element reference costs about a
+    minute per case.
+    """
+    import numpy as np
+
+    print("| case | model | modes per link | peak deviation | peak torque, joint 1 / 2 | run [s] | rhs evaluations |")
+    print("|---|---|---|---|---|---|---|")
+    for name in names:
+        case, text = load_case(name)
+        m_e = case.dlcc.initial_payload_kg
+        ref = simulate(build_problem(case, text, n_elements=8), m_e)
+        ref_dev, ref_tau = ref.peak_deviation_m, np.abs(ref.torque_nm).max(axis=0)
+        print(f"| {name} | 8 elements, full (reference) | – | {ref_dev * 1e3:.4f} mm | "
+              f"{' / '.join(f'{t:.3f}' for t in ref_tau)} N·m | {ref.wall_time_s:.2f} | {ref.n_rhs} |")
+        for ne, cutoff in REDUCTION_MODELS:
+            p = build_problem(case, text, n_elements=ne, component_cutoff_hz=cutoff)
+            simulate(p, m_e)
+            r = simulate(p, m_e)
+            tau = np.abs(r.torque_nm).max(axis=0)
+            label = f"{ne} element(s), " + ("full" if cutoff is None else f"cut-off {cutoff:g} Hz")
+            modes = "–" if cutoff is None else ", ".join(str(s.component_modes) for s in p.arm.links)
+            print(f"| {name} | {label} | {modes} | {100 * (r.peak_deviation_m / ref_dev - 1):+.3f} % | "
+                  f"{' / '.join(f'{100 * (t / t0 - 1):+.3f} %' for t, t0 in zip(tau, ref_tau))} | "
+                  f"{r.wall_time_s:.2f} | {r.n_rhs} |", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--convergence", action="store_true")
+    ap.add_argument("--reduction", action="store_true")
     args = ap.parse_args()
-    convergence() if args.convergence else timings()
+    if args.reduction:
+        reduction_table()
+    elif args.convergence:
+        convergence()
+    else:
+        timings()

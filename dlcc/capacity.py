@@ -237,6 +237,13 @@ class ExactCapacity:
     non_monotone : bool
         A payload above the capacity was found feasible again: the feasible set is not an interval,
         and the capacity reported is the first boundary above zero.
+    feasible_above_kg : tuple of float
+        The payloads above the first failure that were evaluated and found feasible (sorted): reported,
+        never taken as the capacity.
+    scan_resolution_kg : float
+        Spacing of the final scan of lighter payloads, capacity / (search_scan_points + 1): every scanned
+        payload in [0, capacity] is feasible, and an infeasible gap narrower than this can be missed
+        (nan when there was no scan).
     """
 
     status: str
@@ -246,6 +253,8 @@ class ExactCapacity:
     evaluations: list[tuple[float, float]]
     simulations: int = 0
     non_monotone: bool = False
+    feasible_above_kg: tuple[float, ...] = ()
+    scan_resolution_kg: float = float("nan")
 
 
 def exact_capacity(
@@ -354,5 +363,7 @@ def exact_capacity(
         if all(margin(m) >= 0.0 for m in trial):
             break
     lo, hi = first_boundary()
-    non_monotone = any(g >= 0.0 and m > hi for m, g in evals)
-    return ExactCapacity("found", lo, hi, last[hi].binding, evals, len(evals) - n_known, non_monotone)
+    above = tuple(sorted(m for m, g in evals if g >= 0.0 and m > hi))
+    resolution = lo / (scan + 1) if scan > 0 else float("nan")
+    return ExactCapacity("found", lo, hi, last[hi].binding, evals, len(evals) - n_known, bool(above), above,
+                         resolution)

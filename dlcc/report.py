@@ -84,7 +84,8 @@ def result_dict(study: StudyResult) -> dict:
         out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0
         out["exact"] = {"status": e.status, "payload_kg": e.payload_kg, "upper_kg": e.upper_kg,
                         "binding": plain_json(e.binding), "simulations": e.simulations,
-                        "non_monotone": e.non_monotone,
+                        "non_monotone": e.non_monotone, "feasible_above_kg": list(e.feasible_above_kg),
+                        "scan_resolution_kg": e.scan_resolution_kg,
                         "evaluations": [{"payload_kg": m, "margin": g} for m, g in e.evaluations]}
         if c.dlcc_as_printed_kg > 0:
             out["exact_over_paper_method"] = {
@@ -99,6 +100,14 @@ def write_result(study: StudyResult, out_dir: Path) -> Path:
     path = out_dir / "result.json"
     write_text_atomic(path, json.dumps(result_dict(study), indent=2) + "\n")
     return path
+
+
+def _feasible_again(above: list[float] | None) -> str:
+    """The summary's note on payloads above the capacity that were feasible again (not the capacity)."""
+    if not above:
+        return "; heavier payloads feasible again: non-monotone"
+    return (f"; feasible again at {len(above)} heavier payload(s), {min(above):.4g} to {max(above):.4g} kg: "
+            "not the capacity, which needs every lighter payload feasible")
 
 
 def _binding_text(b: dict | None) -> str:
@@ -147,7 +156,7 @@ def summary_table(res: dict) -> str:
         e = res["exact"]
         rows.append(("exact DLCC", f"{_num(res['exact_dlcc_kg'])} kg ({e['status']}, "
                      f"{e['simulations']} simulations"
-                     + ("; heavier payloads feasible again: non-monotone" if e.get("non_monotone") else "") + ")"))
+                     + (_feasible_again(e.get("feasible_above_kg")) if e.get("non_monotone") else "") + ")"))
         rows.append(("binding (exact)", _binding_text(e["binding"])))
         if res["exact_over_paper_method"]:
             r = res["exact_over_paper_method"]

@@ -92,6 +92,9 @@ def test_exact_search_stops_at_the_first_boundary_when_feasibility_is_not_monoto
     found = exact_capacity(p, guess_kg=3.5, tolerance_kg=1e-3, run=runner, known=known)
     assert found.status == "found" and found.payload_kg <= 2.0 < found.upper_kg <= 2.001
     assert found.non_monotone
+    assert found.feasible_above_kg and all(3.2 < m <= 5.0 for m in found.feasible_above_kg)
+    assert 4.0 in found.feasible_above_kg  # the known feasible point beyond the gap is reported, not taken
+    assert found.scan_resolution_kg == pytest.approx(found.payload_kg / 5)
 
 
 @pytest.mark.slow
