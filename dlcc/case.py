@@ -192,9 +192,9 @@ class SimulationSpec(_Strict):
     atol: Positive = 1e-9
     divergence_deflection_fraction: Positive = 0.1
     #: Reduce each link to its fixed-interface modes below this frequency [Hz] plus its tip displacement and
-    #: slope (Craig-Bampton, fem_model.reduction); unset: every finite-element coordinate. At 4 elements per
-    #: link, 1000 Hz (two modes per link on the shipped cases) is within 0.2 % of the full 8-element model in
-    #: peak deviation and peak torques, at a fifth of the full 4-element model's cost (docs/speed.md).
+    #: slope (Craig-Bampton, fem_model.reduction); unset: every finite-element coordinate. With 8 elements per
+    #: link, 1000 Hz (two modes per link on the shipped cases) is within 0.03 % of the full 8-element model in
+    #: peak deviation and peak torques at 1/50 of its cost (docs/speed.md).
     component_cutoff_hz: Positive | None = None
 
 
