@@ -162,8 +162,8 @@ def controller_markdown(rows: list[ControllerRow], plant_elements: int = 4,
           "|---|---|---|---|---|---|---|"]
     for r in rows:
         finer = "not run: needs a model as fine as the plant" if r.finer_plant is None else r.finer_plant.cell()
-        mj = "–" if r.mujoco is None else (f"{r.mujoco['mujoco_status']}: {r.mujoco['peak_deviation_rel']:+.1%} / "
-                                          f"{r.mujoco['deviation_nrmse']:.3f}")
+        mj = "–" if r.mujoco is None or r.mujoco["peak_deviation_rel"] is None else (
+            f"{r.mujoco['mujoco_status']}: {r.mujoco['peak_deviation_rel']:+.1%} / {r.mujoco['deviation_nrmse']:.3f}")
         md.append(f"| {r.case} | {r.controller} | {r.own_model.cell()} | {finer} | "
                   f"{r.payload_error[PAYLOAD_ERRORS[0]].cell()} | {r.payload_error[PAYLOAD_ERRORS[1]].cell()} | {mj} |")
     md += ["", "DLCC per controller, C m_e / (1 + C) m_e / exact [kg] (binding of the exact search), analytic and "

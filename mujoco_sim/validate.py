@@ -74,8 +74,10 @@ class Comparison:
             "payload_kg": self.payload_kg, "mujoco_status": m.status, "mujoco_message": m.message,
             "compared_until_s": float(a.t_s[k - 1]),
             "peak_deviation_m": {"analytic": peak_a, "mujoco": peak_m},
-            "peak_deviation_rel": (peak_m - peak_a) / peak_a,
-            "deviation_nrmse": float(np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak_a),
+            # None when there is nothing to compare against (MuJoCo stopped before the first output sample)
+            "peak_deviation_rel": (peak_m - peak_a) / peak_a if peak_a > 0 else None,
+            "deviation_nrmse": (float(np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak_a) if peak_a > 0
+                                else None),
             "torque_nrmse": (np.sqrt(np.mean((a.torque_nm[:k] - on(m.torque_nm)) ** 2, axis=0))
                              / tau_scale).tolist(),
             "base_tracking_error_m": m.extras.get("base_tracking_error_m"),
@@ -379,8 +381,10 @@ def summary_table(res: dict) -> str:
         for label, c in res[mode].items():
             pk = c["peak_deviation_m"]
             tq = " ".join(f"{x:.3f}" for x in c["torque_nrmse"])
+            rel = "–" if c["peak_deviation_rel"] is None else f"{c['peak_deviation_rel']:+.1%}"
+            nrmse = "–" if c["deviation_nrmse"] is None else f"{c['deviation_nrmse']:.3f}"
             lines.append(f"{mode + ' ' + label:34s} {pk['analytic'] * 1e3:14.2f} mm {pk['mujoco'] * 1e3:6.2f} mm "
-                         f"{c['peak_deviation_rel']:+7.1%} {c['deviation_nrmse']:9.3f} {tq:>16s} "
+                         f"{rel:>7s} {nrmse:>9s} {tq:>16s} "
                          f"{c['base_tracking_error_m']:9.1e}" + ("" if c["mujoco_status"] == "completed"
                                                                  else f"  [{c['mujoco_status']}]"))
     lines += ["", f"{'DLCC':20s} {'C m_e':>9s} {'(1+C) m_e':>10s} {'exact':>9s}  binding"]

@@ -257,3 +257,23 @@ def test_a_rollout_that_mujoco_stops_is_reported_with_its_time(case1):
     assert r.status == "diverged" and "MuJoCo stopped the run" in r.message
     assert 0.09 <= r.t_s[-1] <= 0.1
     assert np.all(np.isfinite(r.tip_m)) and np.all(np.isfinite(r.torque_nm[:-1]))
+
+
+def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
+    """MuJoCo diverging at t = 0 leaves one sample: no peak to divide by, None instead of a ZeroDivisionError."""
+    from dlcc.simulate import SimulationResult
+    from mujoco_sim.validate import Comparison
+
+    def result(k: int, engine: str) -> SimulationResult:
+        z2, zn = np.zeros((k, 2)), np.zeros((k, 4))
+        end = (k - 1) / 10
+        tip = np.stack([np.linspace(0.0, 0.01 * end, k), np.zeros(k)], axis=1)  # on the path at t = 0
+        return SimulationResult("completed" if k > 1 else "diverged", "", 0.5, 0.5, np.linspace(0, 0.1 * end, k),
+                                zn, zn, zn, z2, z2 + 1, z2 - 1, tip, z2, z2, z2, engine=engine)
+
+    analytic = result(11, "analytic")
+    m = Comparison("initial_load", 0.5, analytic, result(1, "mujoco")).metrics()
+    assert m["peak_deviation_rel"] is None and m["deviation_nrmse"] is None
+    assert m["mujoco_status"] == "diverged"
+    same = Comparison("initial_load", 0.5, analytic, result(11, "mujoco")).metrics()
+    assert same["peak_deviation_rel"] == 0.0 and same["deviation_nrmse"] == 0.0
