@@ -20,8 +20,7 @@ import argparse
 import numpy as np
 
 from dlcc.case import load_case, with_controller
-from dlcc.control import system_step
-from dlcc.integrator import work_arrays
+from dlcc.control import make_work, system_step
 from dlcc.problem import build_problem
 from dlcc.simulate import run_law, simulate
 from mujoco_sim.simulate import simulate_mujoco
@@ -36,7 +35,7 @@ def eigenvalues(case: str) -> None:
         plant = p.arm_with_payload(m)
         law = run_law(p, plant, m)
         n, nj = plant.n_q, plant.n_links
-        work, fl = work_arrays(n), plant.flexural_index.astype(np.int64)
+        work = make_work(n)
         ref = np.concatenate([p.base_ref[0], p.joint_ref[0].ravel()])
         ref[4:6] = 0.0
         ref[6 + 2 * nj:] = 0.0
@@ -47,8 +46,8 @@ def eigenvalues(case: str) -> None:
             yp, ym = y.copy(), y.copy()
             yp[k] += 1e-7
             ym[k] -= 1e-7
-            jac[:, k] = (system_step(0, 0.0, ref, yp, law, *plant.packed, fl, *work)[0]
-                         - system_step(0, 0.0, ref, ym, law, *plant.packed, fl, *work)[0]) / 2e-7
+            jac[:, k] = (system_step(0, 0.0, ref, yp, law, plant.arrays, work)[0]
+                         - system_step(0, 0.0, ref, ym, law, plant.arrays, work)[0]) / 2e-7
         ev = np.linalg.eigvals(jac)
         pairs = sorted(ev[ev.imag > 1e-6], key=abs)
         real = np.sort(ev[np.abs(ev.imag) <= 1e-6].real)

@@ -19,9 +19,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from dlcc.case import parse_case, resolve_case_path
-from dlcc.control import closed_loop_step, plant_acceleration
+from dlcc.control import closed_loop_step, make_work, plant_acceleration
 from dlcc.controllers import control_law
-from dlcc.integrator import work_arrays
 from dlcc.problem import build_problem
 from fem_model.beam import deflection_along
 from fem_model.dynamics import dynamics_kernel
@@ -52,8 +51,7 @@ def main() -> None:
             rows.append(np.vstack([deflection_along(np.eye(2 * ne), spec.length_m, ne, x).T, slope]))
         fits.append(np.linalg.pinv(rows[1]) @ rows[0])
     n_p, n_c = ap_.n_q, ac.n_q
-    work_p, work_c = work_arrays(n_p), work_arrays(n_c)
-    fl_c = ac.flexural_index.astype(np.int64)
+    work_p, work_c = make_work(n_p), make_work(n_c)
     law_c = control_law(build_problem(case, n_elements=args.controller), ac, 0.5)
 
     def to_controller(v: np.ndarray) -> np.ndarray:
@@ -69,11 +67,10 @@ def main() -> None:
         q, qd = np.zeros(n_p), np.zeros(n_p)
         q[:2], qd[:2], q[2:], qd[2:] = ref[:2], ref[2:4], y[: n_p - 2], y[n_p - 2:]
         yc = np.concatenate([to_controller(q)[2:], to_controller(qd)[2:]])
-        _, tau = closed_loop_step(t, ref, yc, law_c, *ac.packed, fl_c, *work_c)
-        _, _, qdd, mass, bias, jac, ee = work_p
-        dynamics_kernel(q, qd, *ap_.packed, mass, bias, jac, ee)
-        plant_acceleration(mass, bias, ref[4:6], tau, ap_.theta_index, qdd)
-        return np.concatenate([qd[2:], qdd[2:]])
+        _, tau = closed_loop_step(t, ref, yc, law_c, ac.arrays, ac.arrays.payload, work_c)
+        dynamics_kernel(q, qd, ap_.arrays, ap_.arrays.payload, work_p.mass, work_p.bias, work_p.jac, work_p.ee)
+        plant_acceleration(work_p.mass, work_p.bias, ref[4:6], tau, ap_.theta_index, work_p.qdd)
+        return np.concatenate([qd[2:], work_p.qdd[2:]])
 
     y0 = np.zeros(2 * (n_p - 2))
     y0[ap_.theta_index - 2] = pp.joint_ref[0, 0]

@@ -20,11 +20,35 @@ assumes another payload, its torque is applied to the plant, q̈' = A⁻¹ (r + 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
 from dlcc.controllers.law import FE_FEEDFORWARD_PD, FEEDBACK_LINEARIZATION
 from fem_model.dynamics import dynamics_kernel
+
+
+class Work(NamedTuple):
+    """Scratch arrays of one evaluation of the arm (the data of a model/data split), n coordinates.
+
+    After :func:`closed_loop_step` or :func:`system_step` they hold the plant's q, q̇, q̈, M, bias,
+    end-effector Jacobian and [Px, Py, cx, cy] at that instant.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    mass: np.ndarray
+    bias: np.ndarray
+    jac: np.ndarray
+    ee: np.ndarray
+
+
+@njit(cache=True, error_model="numpy")
+def make_work(n):
+    """Fresh :class:`Work` for an arm of n generalized coordinates."""
+    return Work(np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)), np.empty(4))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -139,8 +163,7 @@ def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
 
 
 @njit(cache=True, error_model="numpy")
-def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, theta_acc, scal, a, b, mff, kff, cff,
-                           tip, slope, nf, th_idx, fl_idx, n):
+def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, theta_acc, arm):
     """τ = M_θθ θ̈ + M_θb ẍ_b + h_θ of the rigid arm (δ = δ̇ = 0) at (θ, θ̇), carrying ``law.payload``.
 
     The finite-element model with the links undeformed is exactly a rigid arm with the same
@@ -152,10 +175,11 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, th
         Base position [m], rate [m/s] and acceleration [m/s²].
     theta, theta_rate, theta_acc : ndarray, shape (N,)
         Joint angles [rad], rates [rad/s] and the joint accelerations to produce [rad/s²].
-    n : int
-        Number of generalized coordinates of the arm arrays.
+    arm : ArmArrays
     """
+    th_idx = arm.theta_index
     n_j = th_idx.shape[0]
+    n = 2 + n_j + arm.flex_index.shape[0]
     q = np.zeros(n)
     qd = np.zeros(n)
     q[0], q[1], qd[0], qd[1] = base_q[0], base_q[1], base_qd[0], base_qd[1]
@@ -166,8 +190,7 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, th
     bias = np.empty(n)
     jac = np.empty((2, n))
     ee = np.empty(4)
-    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, law.payload,
-                    mass, bias, jac, ee)
+    dynamics_kernel(q, qd, arm, law.payload, mass, bias, jac, ee)
     tau = np.empty(n_j)
     for j in range(n_j):
         tj = th_idx[j]
@@ -197,7 +220,7 @@ def feedforward_from_table(law, t):
 
 
 @njit(cache=True, error_model="numpy")
-def measured_state_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx):
+def measured_state_torque(law, t, t_ref, q, qd, arm):
     """Torque of a feed-forward + joint PD law: what a servo drive runs on its own encoder.
 
     τ = τ_ff(t) − K_p (θ − θ_d) − K_d (θ̇ − θ̇_d), with τ_ff the rigid arm's inverse dynamics of the
@@ -213,22 +236,23 @@ def measured_state_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, 
         Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d at t.
     q, qd : ndarray, shape (n,)
         Measured generalized coordinates and rates.
+    arm : ArmArrays
+        The controller's model (its rigid part for the rigid feed-forward).
 
     Returns
     -------
     ndarray, shape (N,)
         Joint torques [N·m].
     """
+    th_idx = arm.theta_index
     n_j = th_idx.shape[0]
-    n = q.shape[0]
     th_ref = t_ref[6:6 + n_j]
     thd_ref = t_ref[6 + n_j:6 + 2 * n_j]
     thdd_ref = t_ref[6 + 2 * n_j:6 + 3 * n_j]
     if law.kind == FE_FEEDFORWARD_PD:
         tau = feedforward_from_table(law, t)
     else:
-        tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, scal, a,
-                                     b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
+        tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, arm)
     for j in range(n_j):
         tj = th_idx[j]
         tau[j] -= law.kp[j] * (q[tj] - th_ref[j]) + law.kd[j] * (qd[tj] - thd_ref[j])
@@ -236,31 +260,31 @@ def measured_state_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, 
 
 
 @njit(cache=True, error_model="numpy")
-def control_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all):
+def control_torque(law, t, t_ref, q, qd, arm):
     """Joint torque of ``law`` at the measured state (q, q̇): what runs on MuJoCo, or on hardware.
 
-    ``t`` [s] is the time of the reference row ``t_ref``. The arrays are the controller's model
-    (:attr:`fem_model.arm.ArmModel.packed` without the payload, which is ``law.payload``); feedback
-    linearization uses all of it, the rigid feed-forward only its rigid part, the finite-element
-    feed-forward none (its table was computed on that model beforehand).
+    ``t`` [s] is the time of the reference row ``t_ref``. ``arm`` is the controller's model
+    (:attr:`fem_model.arm.ArmModel.arrays`; its payload is ``law.payload``, not ``arm.payload``);
+    feedback linearization uses all of it, the rigid feed-forward only its rigid part, the
+    finite-element feed-forward none (its table was computed on that model beforehand).
 
     Returns
     -------
     ndarray, shape (N,)
     """
     if law.kind != FEEDBACK_LINEARIZATION:
-        return measured_state_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx)
+        return measured_state_torque(law, t, t_ref, q, qd, arm)
     n = q.shape[0]
+    th_idx = arm.theta_index
     n_j = th_idx.shape[0]
     mass = np.empty((n, n))
     bias = np.empty(n)
     jac = np.empty((2, n))
     ee = np.empty(4)
     qdd = np.empty(n)
-    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, law.payload,
-                    mass, bias, jac, ee)
-    return feedback_linearization(mass, bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j), th_idx, fl_all,
-                                  qdd)
+    dynamics_kernel(q, qd, arm, law.payload, mass, bias, jac, ee)
+    return feedback_linearization(mass, bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j), th_idx,
+                                  arm.flex_index, qdd)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -275,8 +299,7 @@ def _nu(law, t_ref, q, qd, th_idx, n_j):
 
 
 @njit(cache=True, error_model="numpy", inline="always")  # inlined into system_step: no extra call in the RK stages
-def closed_loop_step(t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
-                     q, qd, qdd, mass, bias, jac, ee):
+def closed_loop_step(t, t_ref, y, law, arm, payload, work):
     """State derivative of the closed loop at one instant; also leaves τ, q, q̇, q̈ and the tip.
 
     Parameters
@@ -288,14 +311,19 @@ def closed_loop_step(t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf
     y : ndarray, shape (2 (n − 2),)
         State [q', q̇'] of the unprescribed coordinates.
     law : ControlLaw
-        The controller (:mod:`dlcc.controllers`); the plant is the arm arrays with ``payload``.
-    q, qd, qdd, mass, bias, jac, ee : work arrays (outputs)
+        The controller (:mod:`dlcc.controllers`).
+    arm : ArmArrays
+        The plant, carrying ``payload`` (``arm.payload``, or a nominal arm's).
+    work : Work
+        Scratch arrays, left holding the plant's state at t (outputs).
 
     Returns
     -------
     dy : ndarray, shape (2 (n − 2),)
     tau : ndarray, shape (N,)
     """
+    q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
+    th_idx = arm.theta_index
     n = q.shape[0]
     m_u = n - 2
     n_j = th_idx.shape[0]
@@ -307,12 +335,12 @@ def closed_loop_step(t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf
         q[i + 2] = y[i]
         qd[i + 2] = y[m_u + i]
     base_acc = t_ref[4:6]
-    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
-                    mass, bias, jac, ee)
+    dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee)
     if law.kind == FEEDBACK_LINEARIZATION and law.matched:
-        tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j), th_idx, fl_all, qdd)
+        tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j), th_idx,
+                                     arm.flex_index, qdd)
     else:
-        tau = control_torque(law, t, t_ref, q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, fl_all)
+        tau = control_torque(law, t, t_ref, q, qd, arm)
         plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd)
     dy = np.empty(2 * m_u)
     for i in range(m_u):
@@ -326,21 +354,19 @@ MODES = {"closed_loop": 0, "rigid_feedforward": 1, "fe_feedforward": 2}
 
 
 @njit(cache=True, error_model="numpy")
-def rigid_feedforward(t_ref, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n):
+def rigid_feedforward(t_ref, law, arm):
     """Open-loop torque of rigid-link inverse dynamics of the desired motion (the paper's ref. [9] approach).
 
     τ = M_θθ θ̈_d + M_θb ẍ_b + h_θ evaluated on the reference, carrying ``law.payload``
     (:func:`rigid_inverse_dynamics`).
     """
-    n_j = th_idx.shape[0]
+    n_j = arm.theta_index.shape[0]
     return rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], t_ref[6:6 + n_j],
-                                  t_ref[6 + n_j:6 + 2 * n_j], t_ref[6 + 2 * n_j:6 + 3 * n_j], scal, a, b, mff, kff,
-                                  cff, tip, slope, nf, th_idx, fl_idx, n)
+                                  t_ref[6 + n_j:6 + 2 * n_j], t_ref[6 + 2 * n_j:6 + 3 * n_j], arm)
 
 
 @njit(cache=True, error_model="numpy")
-def system_step(mode, t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
-                q, qd, qdd, mass, bias, jac, ee):
+def system_step(mode, t, t_ref, y, law, arm, work):
     """State derivative of the arm under one of the torque sources of :data:`MODES`.
 
     * 0, closed loop: :func:`closed_loop_step` under ``law``.
@@ -356,17 +382,16 @@ def system_step(mode, t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, n
         Torque applied to the plant; the work arrays hold the plant's q, q̇, q̈, tip.
     """
     if mode == 0:
-        return closed_loop_step(t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
-                                fl_all, q, qd, qdd, mass, bias, jac, ee)
+        return closed_loop_step(t, t_ref, y, law, arm, arm.payload, work)
+    q, qd, qdd = work.q, work.qd, work.qdd
     n = q.shape[0]
     m_u = n - 2
     off = 0
     if mode == 1:
-        tau = rigid_feedforward(t_ref, law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, n)
+        tau = rigid_feedforward(t_ref, law, arm)
         dy = np.empty(2 * m_u)
     else:
-        dy_nom, tau = closed_loop_step(t, t_ref, y[: 2 * m_u], law, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx,
-                                       fl_idx, law.payload, fl_all, q, qd, qdd, mass, bias, jac, ee)
+        dy_nom, tau = closed_loop_step(t, t_ref, y[: 2 * m_u], law, arm, law.payload, work)
         dy = np.empty(4 * m_u)
         dy[: 2 * m_u] = dy_nom
         off = 2 * m_u
@@ -374,9 +399,8 @@ def system_step(mode, t, t_ref, y, law, scal, a, b, mff, kff, cff, tip, slope, n
     for i in range(m_u):
         q[i + 2] = y[off + i]
         qd[i + 2] = y[off + m_u + i]
-    dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, mass, bias,
-                    jac, ee)
-    plant_acceleration(mass, bias, t_ref[4:6], tau, th_idx, qdd)
+    dynamics_kernel(q, qd, arm, arm.payload, work.mass, work.bias, work.jac, work.ee)
+    plant_acceleration(work.mass, work.bias, t_ref[4:6], tau, arm.theta_index, qdd)
     for i in range(m_u):
         dy[off + i] = qd[i + 2]
         dy[off + m_u + i] = qdd[i + 2]

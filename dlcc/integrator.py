@@ -23,10 +23,48 @@ thread while the next simulation runs (:mod:`dlcc.runlog`).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
-from dlcc.control import system_step
+from dlcc.control import make_work, system_step
+
+
+class StepControl(NamedTuple):
+    """Options of :func:`integrate`: local error tolerances, a step cap and the divergence check.
+
+    Attributes
+    ----------
+    rtol, atol : float
+        Relative and absolute tolerance of the local error (scipy's RMS norm).
+    max_steps : int
+        Accepted steps before the run is stopped (reported, not hung).
+    tip_state_index : ndarray of int, shape (N,)
+        Positions in the state y of each link's tip deflection.
+    tip_limit_m : ndarray, shape (N,)
+        Divergence threshold of each tip deflection [m] (the small-deflection range).
+    """
+
+    rtol: float
+    atol: float
+    max_steps: int
+    tip_state_index: np.ndarray
+    tip_limit_m: np.ndarray
+
+
+class Outputs(NamedTuple):
+    """Signals at the output samples, filled by :func:`closed_loop_outputs`; k samples, n coordinates, N joints.
+
+    q, qd, qdd (k, n); tau (k, N) [N·m]; tip (k, 2) [m]; force (k, 2) [N] (the base force).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    tip: np.ndarray
+    force: np.ndarray
 
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array([
@@ -107,16 +145,12 @@ def hermite5(t, t_nodes, f0, f1, f2, out):
 
 
 @njit(cache=True, error_model="numpy")
-def work_arrays(n):
-    """Scratch arrays of :func:`dlcc.control.closed_loop_step` for n generalized coordinates."""
-    return (np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)),
-            np.empty(4))
+def reference_row(t, segment, interp, t_ref):
+    """Fill t_ref = [base x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at time t from a :class:`dlcc.problem.ReferenceSegment`.
 
-
-@njit(cache=True, error_model="numpy")
-def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
-    """Fill t_ref = [base x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at time t."""
-    hermite5(t, t_nodes, f0, f1, f2, interp)
+    The one layout of the reference that every kernel reads (``interp`` is scratch, shape (3, 2 + N)).
+    """
+    hermite5(t, segment.t_nodes_s, segment.value, segment.rate, segment.accel, interp)
     n_j = interp.shape[1] - 2
     for r in range(3):
         t_ref[2 * r] = interp[r, 0]
@@ -127,41 +161,37 @@ def _reference(t, t_nodes, f0, f1, f2, interp, t_ref):
 
 
 @njit(cache=True, error_model="numpy")
-def reference_at(times, t_nodes, f0, f1, f2, rows):
-    """Fill ``rows[i]`` with the reference [x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at ``times[i]`` (one segment's samples).
+def reference_at(times, segment, rows):
+    """Fill ``rows[i]`` with the reference row (:func:`reference_row`) at ``times[i]``, inside one segment.
 
     The quintic Hermite interpolation of the integrator (:func:`hermite5`), for callers that need the
     reference at many more instants than the output grid (the MuJoCo step loop).
     """
-    interp = np.empty((3, f0.shape[1]))
+    interp = np.empty((3, segment.value.shape[1]))
     for i in range(times.shape[0]):
-        _reference(times[i], t_nodes, f0, f1, f2, interp, rows[i])
+        reference_row(times[i], segment, interp, rows[i])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, max_steps,
-              law, scal, a, b, mff, kff, cff, tip, slope, nf,
-              th_idx, fl_idx, payload, fl_all, tip_state_idx, tip_limit_m, y_out):
-    """Integrate the closed loop from ``t_start`` to ``t_end`` with DOPRI5.
+def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
+    """Integrate the arm under torque source ``mode`` from ``segment.t_start_s`` to ``t_end`` with DOPRI5.
 
     Parameters
     ----------
     mode : int
         Torque source, see :data:`dlcc.control.MODES`.
     y0 : ndarray, shape (ny,)
-        State at t_start: [q', q̇'] (twice that, nominal then plant, in mode 2).
+        State at the segment's start: [q', q̇'] (twice that, nominal then plant, in mode 2).
+    segment : ReferenceSegment
+        Reference samples covering [t_start, t_end] (:class:`dlcc.problem.ReferenceSegment`).
+    t_end : float
+        Stop time [s], at most ``segment.t_end_s``.
     t_out : ndarray, shape (m,)
         Output times in (t_start, t_end], increasing.
-    t_nodes, f0, f1, f2 : arrays
-        Reference samples covering [t_start, t_end] (see :func:`hermite5`), columns
-        [base x, base y, θ1..θN].
-    rtol, atol : float
-        Relative and absolute tolerance of the local error (scipy's RMS norm).
-    max_steps : int
-    tip_state_idx : ndarray of int
-        Positions in y of each link's tip deflection.
-    tip_limit_m : ndarray
-        Divergence threshold of each tip deflection [m].
+    options : StepControl
+    law : ControlLaw
+    arm : ArmArrays
+        The plant (:attr:`fem_model.arm.ArmModel.arrays`).
     y_out : ndarray, shape (m, ny)
         Output states at t_out.
 
@@ -175,19 +205,19 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
     y_reached : ndarray, shape (ny,)
     n_rhs : int
     """
-    n = 2 + th_idx.shape[0] + fl_all.shape[0]
+    rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
+    tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
+    n_j = arm.theta_index.shape[0]
+    work = make_work(2 + n_j + arm.flex_index.shape[0])
     ny = y0.shape[0]
-    n_j = th_idx.shape[0]
-    q, qd, qdd, mass, bias, jac, ee = work_arrays(n)
     interp = np.empty((3, 2 + n_j))
     t_ref = np.empty(6 + 3 * n_j)
     k_st = np.empty((7, ny))
     y = y0.copy()
+    t_start = segment.t_start_s
     t = t_start
-    _reference(t, t_nodes, f0, f1, f2, interp, t_ref)
-    f, _ = system_step(mode, t, t_ref, y, law, scal, a, b, mff, kff, cff,
-                            tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd, qdd, mass, bias,
-                            jac, ee)
+    reference_row(t, segment, interp, t_ref)
+    f, _ = system_step(mode, t, t_ref, y, law, arm, work)
     n_rhs = 1
     span = t_end - t_start
     h = min(1e-4, span)
@@ -213,20 +243,16 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
                 for r in range(s):
                     acc += _A[s, r] * k_st[r, c]
                 y_tmp[c] = y[c] + h * acc
-            _reference(t + _C[s] * h, t_nodes, f0, f1, f2, interp, t_ref)
-            k_st[s], _ = system_step(mode, t + _C[s] * h, t_ref, y_tmp, law, scal, a, b,
-                                          mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
-                                          fl_all, q, qd, qdd, mass, bias, jac, ee)
+            reference_row(t + _C[s] * h, segment, interp, t_ref)
+            k_st[s], _ = system_step(mode, t + _C[s] * h, t_ref, y_tmp, law, arm, work)
         for c in range(ny):
             acc = 0.0
             for r in range(6):
                 acc += _B[r] * k_st[r, c]
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
-        _reference(t_new, t_nodes, f0, f1, f2, interp, t_ref)
-        f_new, _ = system_step(mode, t_new, t_ref, y_new, law, scal, a, b, mff,
-                                    kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, q, qd,
-                                    qdd, mass, bias, jac, ee)
+        reference_row(t_new, segment, interp, t_ref)
+        f_new, _ = system_step(mode, t_new, t_ref, y_new, law, arm, work)
         k_st[6] = f_new
         n_rhs += 6
         err = 0.0
@@ -273,24 +299,24 @@ def integrate(mode, y0, t_start, t_end, t_out, t_nodes, f0, f1, f2, rtol, atol, 
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def closed_loop_outputs(mode, times, states, t_ref_rows, law, scal, a, b, mff, kff,
-                        cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all, base_mass,
-                        q_out, qd_out, qdd_out, tau_out, tip_out, force_out):
-    """τ, q, q̇, q̈, tip position and base force at each output sample."""
-    q, qd, qdd, mass, bias, jac, ee = work_arrays(q_out.shape[1])
-    n = q_out.shape[1]
+def closed_loop_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, out):
+    """Fill ``out`` (:class:`Outputs`): τ, q, q̇, q̈, tip position and base force at each output sample.
+
+    ``t_ref_rows[i]`` is the reference row (:func:`reference_row`) at ``times[i]``; ``base_mass`` [kg]
+    is the base body's own mass, which enters only the base force.
+    """
+    n = out.q.shape[1]
+    work = make_work(n)
     for i in range(states.shape[0]):
-        _, tau = system_step(mode, times[i], t_ref_rows[i], states[i], law, scal, a,
-                                  b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload, fl_all,
-                                  q, qd, qdd, mass, bias, jac, ee)
-        q_out[i] = q
-        qd_out[i] = qd
-        qdd_out[i] = qdd
-        tau_out[i] = tau
-        tip_out[i, 0] = ee[0]
-        tip_out[i, 1] = ee[1]
+        _, tau = system_step(mode, times[i], t_ref_rows[i], states[i], law, arm, work)
+        out.q[i] = work.q
+        out.qd[i] = work.qd
+        out.qdd[i] = work.qdd
+        out.tau[i] = tau
+        out.tip[i, 0] = work.ee[0]
+        out.tip[i, 1] = work.ee[1]
         for r in range(2):
-            acc = bias[r] + base_mass * t_ref_rows[i, 4 + r]
+            acc = work.bias[r] + base_mass * t_ref_rows[i, 4 + r]
             for c in range(n):
-                acc += mass[r, c] * qdd[c]
-            force_out[i, r] = acc
+                acc += work.mass[r, c] * work.qdd[c]
+            out.force[i, r] = acc

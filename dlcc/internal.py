@@ -16,8 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dlcc.control import MODES, system_step
-from dlcc.integrator import work_arrays
+from dlcc.control import MODES, make_work, system_step
 from dlcc.problem import Problem
 from dlcc.simulate import SimulationResult, run_law
 
@@ -57,7 +56,7 @@ def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 
     fl = plant.flexural_index
     nf = len(fl)
     fl_state = np.concatenate([fl - 2, m_u + fl - 2])  # positions of (q_f, q̇_f) in y
-    work = work_arrays(n)
+    work = make_work(n)
     mode = MODES["closed_loop"] if run.control == "closed_loop" else MODES["rigid_feedforward"]
     law = run_law(problem, plant, run.controller_payload_kg, mode)
     worst, t_worst, fmax = -np.inf, 0.0, 0.0
@@ -70,8 +69,8 @@ def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 
             yp, ym = y.copy(), y.copy()
             yp[col] += h
             ym[col] -= h
-            dp = system_step(mode, float(run.t_s[i]), ref, yp, law, *plant.packed, fl.astype(np.int64), *work)[0]
-            dm = system_step(mode, float(run.t_s[i]), ref, ym, law, *plant.packed, fl.astype(np.int64), *work)[0]
+            dp = system_step(mode, float(run.t_s[i]), ref, yp, law, plant.arrays, work)[0]
+            dm = system_step(mode, float(run.t_s[i]), ref, ym, law, plant.arrays, work)[0]
             jac[:, k] = (dp[fl_state] - dm[fl_state]) / (2 * h)
         eig = np.linalg.eigvals(jac)
         if eig.real.max() > worst:

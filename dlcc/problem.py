@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,9 +27,9 @@ from fem_model.paths import PlanarPath
 from fem_model.reduction import modes_below
 
 
-@dataclass(frozen=True)
-class ReferenceSegment:
-    """Reference samples on [t_start, t_end] for :func:`dlcc.integrator.integrate`.
+class ReferenceSegment(NamedTuple):
+    """Reference samples on [t_start, t_end] for :func:`dlcc.integrator.integrate` (a named tuple: the
+    compiled kernels take it as one argument).
 
     Attributes
     ----------
@@ -42,10 +43,10 @@ class ReferenceSegment:
 
     t_start_s: float
     t_end_s: float
-    t_nodes_s: np.ndarray = field(repr=False)
-    value: np.ndarray = field(repr=False)
-    rate: np.ndarray = field(repr=False)
-    accel: np.ndarray = field(repr=False)
+    t_nodes_s: np.ndarray
+    value: np.ndarray
+    rate: np.ndarray
+    accel: np.ndarray
 
 
 def sample_reference(base: PlanarPath, reference: JointReference, t_s: np.ndarray):

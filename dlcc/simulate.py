@@ -28,6 +28,8 @@ from dlcc.integrator import (
     STATUS_DIVERGED,
     STATUS_DONE,
     STATUS_STEP_TOO_SMALL,
+    Outputs,
+    StepControl,
     closed_loop_outputs,
     integrate,
 )
@@ -172,7 +174,6 @@ def simulate(
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
     if law is None:
         law = run_law(problem, plant, ctrl_kg, mode)
-    fl_all = plant.flexural_index.astype(np.int64)
     n = plant.n_q
     sim = problem.case.simulation
     n_u = 2 * (n - 2)
@@ -180,6 +181,7 @@ def simulate(
     tip_idx = _tip_state_index(plant) + (copies - 1) * n_u
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
+    options = StepControl(sim.rtol, sim.atol, MAX_STEPS, tip_idx, limits)
     t_grid = problem.t_s
     states = np.zeros((len(t_grid), copies * n_u))
     th = plant.theta_index - 2
@@ -195,9 +197,8 @@ def simulate(
         t_stop = min(seg.t_end_s, horizon_s)
         sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= t_stop))[0]
         code, n_out, t_reached, y, evals = integrate(
-            mode, y, seg.t_start_s, t_stop, t_grid[sel], seg.t_nodes_s, seg.value, seg.rate, seg.accel,
-            sim.rtol, sim.atol, MAX_STEPS, law, *plant.packed, fl_all,
-            tip_idx, limits, states[sel[0]:sel[-1] + 1] if len(sel) else states[:0])
+            mode, y, seg, t_stop, t_grid[sel], options, law, plant.arrays,
+            states[sel[0]:sel[-1] + 1] if len(sel) else states[:0])
         n_rhs += evals
         filled += n_out
         if code != STATUS_DONE:
@@ -238,7 +239,7 @@ def run_law(problem: Problem, plant: ArmModel, controller_payload_kg: float, mod
     The open-loop sources never build the case's controller (whose own model run, for the
     finite-element feed-forward law, would cost a simulation and could end the run early).
     """
-    payload = problem.arm_with_payload(controller_payload_kg).packed[-1]
+    payload = problem.arm_with_payload(controller_payload_kg).arrays.payload
     if mode == MODES["closed_loop"]:
         return control_law(problem, plant, controller_payload_kg)
     if mode == MODES["fe_feedforward"]:
@@ -254,11 +255,10 @@ def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndar
     n = plant.n_q
     n_j = plant.n_links
     t_ref = np.concatenate([problem.base_ref[:k], problem.joint_ref[:k].reshape(k, 3 * n_j)], axis=1)
-    q, qd, qdd = np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
-    tau, tip, force = np.empty((k, n_j)), np.empty((k, 2)), np.empty((k, 2))
-    closed_loop_outputs(mode, problem.t_s[:k], states, t_ref, law, *plant.packed,
-                        plant.flexural_index.astype(np.int64), plant.base_mass_kg, q, qd, qdd, tau, tip,
-                        force)
+    out = Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)), np.empty((k, 2)),
+                  np.empty((k, 2)))
+    closed_loop_outputs(mode, problem.t_s[:k], states, t_ref, law, plant.arrays, plant.base_mass_kg, out)
+    q, qd, qdd, tau, tip, force = out
     joint_rate = qd[:, plant.theta_index]
     k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
     return dict(t_s=problem.t_s[:k].copy(), q=q, qd=qd, qdd=qdd, torque_nm=tau,

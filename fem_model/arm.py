@@ -23,6 +23,7 @@ tip's slope, so the direction of link i+1 is φ_{i+1} = φ_i + v_i'(L_i) + θ_{i
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -99,9 +100,57 @@ def _link_damping(spec: LinkSpec, integ: LinkIntegrals) -> np.ndarray:
     return c
 
 
+class ArmArrays(NamedTuple):
+    """The arm as the compiled kernels read it: one read-only array per quantity.
+
+    numba passes a named tuple of arrays as one argument, so every kernel takes the whole arm as
+    ``arm`` and reads the fields by name. Per link i, with nf_i flexural dofs (padded to the largest):
+
+    Attributes
+    ----------
+    link_scalars : ndarray, shape (N, 6)
+        [L, m, S1, J, hub mass, hub inertia] (:class:`fem_model.beam.LinkIntegrals`, :class:`LinkSpec`).
+    shape_a, shape_b : ndarray, shape (N, nf_max)
+        ∫ ρA N dx and ∫ ρA x N dx.
+    mass_ff, stiffness_ff, damping_ff : ndarray, shape (N, nf_max, nf_max)
+        Flexural mass, stiffness and damping matrices.
+    tip_shape, slope_shape : ndarray, shape (N, nf_max)
+        Tip deflection and tip slope as linear forms of the link's flexural dofs.
+    n_flex : ndarray of int, shape (N,)
+    theta_index : ndarray of int, shape (N,)
+        Index of θi in q.
+    flex_start : ndarray of int, shape (N,)
+        Index of link i's first flexural dof in q.
+    flex_index : ndarray of int, shape (n_f,)
+        Indices of all flexural dofs in q (the paper's q_f).
+    payload : ndarray, shape (2,)
+        Payload mass [kg] and rotary inertia [kg·m²] at the last tip.
+    """
+
+    link_scalars: np.ndarray
+    shape_a: np.ndarray
+    shape_b: np.ndarray
+    mass_ff: np.ndarray
+    stiffness_ff: np.ndarray
+    damping_ff: np.ndarray
+    tip_shape: np.ndarray
+    slope_shape: np.ndarray
+    n_flex: np.ndarray
+    theta_index: np.ndarray
+    flex_start: np.ndarray
+    flex_index: np.ndarray
+    payload: np.ndarray
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
 @dataclass(frozen=True)
 class ArmModel:
-    """Immutable model: link data, payload and the packed arrays the kernels use.
+    """Immutable model: link data, payload and the arrays the kernels use.
 
     Build it with :func:`build_arm`; change the payload with :func:`with_payload`
     (a new model, the old one is untouched).
@@ -126,6 +175,8 @@ class ArmModel:
         Index of θi in q.
     flex_index : ndarray of int, shape (N,)
         Index of the first flexural dof of link i in q.
+    arrays : ArmArrays
+        What the compiled kernels read (read-only).
     """
 
     links: tuple[LinkSpec, ...]
@@ -136,7 +187,7 @@ class ArmModel:
     n_q: int
     theta_index: np.ndarray
     flex_index: np.ndarray
-    packed: tuple = field(repr=False)
+    arrays: ArmArrays = field(repr=False)
     bases: tuple[np.ndarray, ...] = field(repr=False, default=())
 
     @property
@@ -190,7 +241,7 @@ def _pack(
     payload_inertia_kg_m2: float,
     theta_index: np.ndarray,
     flex_index: np.ndarray,
-) -> tuple:
+) -> ArmArrays:
     n = len(links)
     nf = np.array([s.n_flex for s in links], dtype=np.int64)
     nfmax = int(nf.max())
@@ -213,9 +264,10 @@ def _pack(
         cff[i, :k, :k] = _link_damping(s, g)
         tip[i, :k] = g.tip_shape
         slope[i, :k] = g.tip_slope_shape
-    payload = np.array([payload_kg, payload_inertia_kg_m2])
-    return (scal, a, b, mff, kff, cff, tip, slope, nf,
-            theta_index.astype(np.int64), flex_index.astype(np.int64), payload)
+    flex_all = np.concatenate([np.arange(f, f + k) for f, k in zip(flex_index, nf)]).astype(np.int64)
+    arrays = (scal, a, b, mff, kff, cff, tip, slope, nf, theta_index.astype(np.int64), flex_index.astype(np.int64),
+              flex_all, np.array([payload_kg, payload_inertia_kg_m2]))
+    return ArmArrays(*(_read_only(x) for x in arrays))
 
 
 def build_arm(
@@ -261,13 +313,13 @@ def build_arm(
         k += 1 + s.n_flex
     theta = np.array(theta_index, dtype=np.int64)
     flex = np.array(flex_index, dtype=np.int64)
-    packed = _pack(links, integrals, payload_kg, payload_inertia_kg_m2, theta, flex)
+    arrays = _pack(links, integrals, payload_kg, payload_inertia_kg_m2, theta, flex)
     return ArmModel(links, integrals, float(payload_kg), float(payload_inertia_kg_m2),
-                    float(base_mass_kg), k, theta, flex, packed, tuple(bases))
+                    float(base_mass_kg), k, theta, flex, arrays, tuple(bases))
 
 
 def with_payload(model: ArmModel, payload_kg: float, payload_inertia_kg_m2: float | None = None) -> ArmModel:
     """Return a copy of ``model`` carrying another payload (the link data is shared)."""
     inertia = model.payload_inertia_kg_m2 if payload_inertia_kg_m2 is None else payload_inertia_kg_m2
-    packed = model.packed[:-1] + (np.array([float(payload_kg), float(inertia)]),)
-    return replace(model, payload_kg=float(payload_kg), payload_inertia_kg_m2=float(inertia), packed=packed)
+    arrays = model.arrays._replace(payload=_read_only(np.array([float(payload_kg), float(inertia)])))
+    return replace(model, payload_kg=float(payload_kg), payload_inertia_kg_m2=float(inertia), arrays=arrays)

@@ -30,16 +30,18 @@ from fem_model.arm import ArmModel
 
 
 @njit(cache=True, error_model="numpy")
-def dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl_idx, payload,
-                    mass, bias, ee_jac, ee_out):
+def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
     """Fill M, the bias b = h + C q̇ + K q, the end-effector Jacobian and position.
 
     Parameters
     ----------
     q, qd : ndarray, shape (n,)
         Generalized coordinates and rates.
-    scal ... payload : arrays
-        The packed model (:attr:`fem_model.arm.ArmModel.packed`).
+    arm : ArmArrays
+        The model (:attr:`fem_model.arm.ArmModel.arrays`).
+    payload : ndarray, shape (2,)
+        Payload mass and rotary inertia to use (``arm.payload`` for the plant; a controller's model
+        may assume another).
     mass : ndarray, shape (n, n)
         Output M(q) (overwritten).
     bias : ndarray, shape (n,)
@@ -49,6 +51,9 @@ def dynamics_kernel(q, qd, scal, a, b, mff, kff, cff, tip, slope, nf, th_idx, fl
     ee_out : ndarray, shape (4,)
         Output [Px, Py, cx, cy]: tip position [m] and P̈ − J q̈ [m/s²].
     """
+    scal, a, b, tip, slope = arm.link_scalars, arm.shape_a, arm.shape_b, arm.tip_shape, arm.slope_shape
+    mff, kff, cff = arm.mass_ff, arm.stiffness_ff, arm.damping_ff
+    nf, th_idx, fl_idx = arm.n_flex, arm.theta_index, arm.flex_start
     n = q.shape[0]
     n_links = scal.shape[0]
     mass[:, :] = 0.0
@@ -205,7 +210,7 @@ def evaluate(
     bias = np.empty(n)
     jac = np.empty((2, n))
     ee = np.empty(4)
-    dynamics_kernel(q, qd, *model.packed, mass, bias, jac, ee)
+    dynamics_kernel(q, qd, model.arrays, model.arrays.payload, mass, bias, jac, ee)
     return mass, bias, jac, ee
 
 

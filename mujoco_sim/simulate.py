@@ -88,7 +88,7 @@ def interpolated_reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray
         idx = np.nonzero(sel)[0]
         if len(idx):
             out = np.empty((len(idx), rows.shape[1]))
-            reference_at(t_s[idx], seg.t_nodes_s, seg.value, seg.rate, seg.accel, out)
+            reference_at(t_s[idx], seg, out)
             rows[idx] = out
             done[idx] = True
     return rows
@@ -270,12 +270,11 @@ def _drive_setpoints(arm: ArmModel, law: ControlLaw, t_s: np.ndarray, ref: np.nd
     torque it applies is the law's. τ_ff is the law on the reference itself, where its PD is zero.
     """
     nj, th = arm.n_links, arm.theta_index
-    model_arrays, fl_all = arm.packed[:-1], arm.flexural_index.astype(np.int64)
     q, qd = np.zeros(arm.n_q), np.zeros(arm.n_q)
     out = np.empty((len(t_s), nj))
     for j, r in enumerate(ref):
         q[th], qd[th] = r[6:6 + nj], r[6 + nj:6 + 2 * nj]
-        out[j] = control_torque(law, float(t_s[j]), r, q, qd, *model_arrays, fl_all) + law.kp * q[th] + law.kd * qd[th]
+        out[j] = control_torque(law, float(t_s[j]), r, q, qd, arm.arrays) + law.kp * q[th] + law.kd * qd[th]
     return out
 
 
@@ -336,8 +335,7 @@ def _step_loop(plan: _Plan) -> _Trace:
     d = mujoco.MjData(m)
     _initial_state(plan, d)
     tr = _new_trace(plan)
-    model_arrays = arm.packed[:-1]  # the controller's model; its payload is law.payload
-    fl_all = arm.flexural_index.astype(np.int64)
+    model = arm.arrays  # the controller's model; its payload is law.payload
     base_cmd = _base_command(plan, plan.mid_ref)
     q, qd = tr.q, tr.qd
     for j in range(plan.n_ctrl + 1):
@@ -346,7 +344,7 @@ def _step_loop(plan: _Plan) -> _Trace:
         if failure:
             tr.status, tr.message = "diverged", failure
             break
-        tau = control_torque(law, plan.t_ctrl[j], plan.ref[j], q[j], qd[j], *model_arrays, fl_all)
+        tau = control_torque(law, plan.t_ctrl[j], plan.ref[j], q[j], qd[j], model)
         if not np.all(np.isfinite(tau)):
             tr.status = "diverged"
             tr.message = (f"the MuJoCo run diverged at t = {plan.t_ctrl[j]:.4g} s: the joint torque is not finite "
@@ -426,7 +424,6 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
     valid = len(all_states) if good.all() else int(np.argmin(good))
     tr = _new_trace(plan)
     nj, th = arm.n_links, arm.theta_index
-    model_arrays, fl_all = arm.packed[:-1], arm.flexural_index.astype(np.int64)
     momentum = None
     for j in range(plan.n_ctrl + 1):
         row = j * plan.substeps
@@ -447,8 +444,7 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
             r, (kp, kv) = plan.ref[j], JOINT_SERVO
             tr.tau[j] = kp * (r[6:6 + nj] - tr.q[j, th]) + kv * (r[6 + nj:6 + 2 * nj] - tr.qd[j, th])
         elif plan.control == "closed_loop":  # the drive law at this instant on this state
-            tr.tau[j] = control_torque(plan.law, plan.t_ctrl[j], plan.ref[j], tr.q[j], tr.qd[j], *model_arrays,
-                                       fl_all)
+            tr.tau[j] = control_torque(plan.law, plan.t_ctrl[j], plan.ref[j], tr.q[j], tr.qd[j], arm.arrays)
         else:
             tr.tau[j] = plan.replay_at[j]
         previous, momentum = momentum, _arm_momentum(plan, d)  # also leaves the kinematics of this state

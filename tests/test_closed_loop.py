@@ -28,16 +28,16 @@ def test_compiled_integrator_agrees_with_scipy_dop853():
     run = simulate(p, 0.5)
     plant = p.arm_with_payload(0.5)
     n = plant.n_q
-    work = (np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)),
-            np.empty(4))
-    fl = plant.flexural_index.astype(np.int64)
+    from dlcc.control import make_work
+
+    work = make_work(n)
     ref = np.empty(12)
     law = control_law(p, plant, 0.5)
 
     def rhs(t, y):
         ref[:6] = p.base_path.at(t)
         ref[6:] = p.reference.at(t).ravel()
-        return closed_loop_step(t, ref, y, law, *plant.packed, fl, *work)[0]
+        return closed_loop_step(t, ref, y, law, plant.arrays, plant.arrays.payload, work)[0]
 
     sol = solve_ivp(rhs, (0, 0.3), np.concatenate([run.q[0, 2:], run.qd[0, 2:]]),
                     method="DOP853", t_eval=p.t_s, rtol=1e-11, atol=1e-13)
@@ -132,11 +132,10 @@ def test_rigid_feedforward_torque_is_rigid_inverse_dynamics():
 
     p = reduced_problem("case1", duration_s=0.3)
     plant = p.arm_with_payload(0.5)
-    n = plant.n_q
     law = control_law(p, plant, 0.5)
     for i in range(0, len(p.t_s), 60):
         ref = np.concatenate([p.base_ref[i], p.joint_ref[i].ravel()])
-        tau = rigid_feedforward(ref, law, *plant.packed[:-1], n)
+        tau = rigid_feedforward(ref, law, plant.arrays)
         r, b = p.joint_ref[i], p.base_ref[i]
         np.testing.assert_allclose(tau, _rigid_two_link_torque(0.96, 0.96, 1.2, 1.2, 0.5, r[0], r[1], r[2], b[4:6]),
                                    rtol=1e-10, atol=1e-9)

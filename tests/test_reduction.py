@@ -149,7 +149,7 @@ def test_projected_damping_keeps_each_reduced_mode_at_its_ratio():
     """ζ is applied to the reduced link's own clamped-free modes: Φᵀ C Φ = diag(2 ζ ω) + β Λ."""
     red = _reduced(3)
     integ = red.integrals[1]
-    cff = red.packed[5][1, : integ.a.shape[0], : integ.a.shape[0]]
+    cff = red.arrays.damping_ff[1, : integ.a.shape[0], : integ.a.shape[0]]
     w2, phi = eigh(integ.stiffness_matrix, integ.mass_matrix)
     np.testing.assert_allclose(phi.T @ cff @ phi, np.diag(2 * 0.02 * np.sqrt(w2)), atol=1e-9 * np.sqrt(w2).max())
 

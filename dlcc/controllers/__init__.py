@@ -72,7 +72,7 @@ def default_spec(name: str):
 def control_law(problem: Problem, plant: ArmModel, controller_payload_kg: float) -> ControlLaw:
     """The case's controller for one run on ``plant``, its model carrying ``controller_payload_kg``."""
     spec = problem.case.control
-    payload = problem.arm_with_payload(controller_payload_kg).packed[-1]
+    payload = problem.arm_with_payload(controller_payload_kg).arrays.payload
     return module_of(spec.type).make_law(problem, spec, plant, payload)
 
 

@@ -73,7 +73,7 @@ def feedforward_run(problem: Problem, controller_payload: np.ndarray):
     from dlcc.simulate import simulate  # the simulation builds laws through this package
 
     model = with_payload(problem.arm, float(controller_payload[0]), float(controller_payload[1]))
-    law = feedback_linearization.make_law(problem, feedback_linearization.Spec(), model, model.packed[-1])
+    law = feedback_linearization.make_law(problem, feedback_linearization.Spec(), model, model.arrays.payload)
     return simulate(problem, float(controller_payload[0]), arm=model, law=law)
 
 
@@ -85,7 +85,7 @@ def own_model_run(problem: Problem, payload_kg: float):
     run *is* :func:`feedforward_run`, without integrating the stiff PD (tested against the full
     integration, which differs only by the table's interpolation).
     """
-    return feedforward_run(problem, problem.arm_with_payload(payload_kg).packed[-1])
+    return feedforward_run(problem, problem.arm_with_payload(payload_kg).arrays.payload)
 
 
 def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: np.ndarray) -> ControlLaw:

@@ -41,7 +41,7 @@ def make_law(problem: Problem, spec: Spec, plant: ArmModel, controller_payload: 
     """ν gains per joint: kd = λ1, kp = λ2 (acceleration level)."""
     n = plant.n_links
     return without_table(FEEDBACK_LINEARIZATION, np.full(n, spec.lambda2), np.full(n, spec.lambda1),
-                         controller_payload, bool(np.array_equal(controller_payload, plant.packed[-1])))
+                         controller_payload, bool(np.array_equal(controller_payload, plant.arrays.payload)))
 
 
 def gains(problem: Problem, spec: Spec) -> dict:
