@@ -15,7 +15,7 @@ import time
 from dlcc.capacity import verify
 from dlcc.case import load_case
 from dlcc.problem import build_problem
-from dlcc.simulate import simulate
+from dlcc.simulation import simulate
 from dlcc.study import run_study
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from dlcc.case import load_case
 from dlcc.problem import build_problem
-from dlcc.simulate import SimulationResult, simulate
+from dlcc.simulation import SimulationResult, simulate
 from mujoco_sim import settings_for
 from mujoco_sim.rod import cantilever_frequency_hz
 from mujoco_sim.simulate import simulate_mujoco

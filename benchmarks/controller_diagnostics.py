@@ -22,7 +22,7 @@ import numpy as np
 from dlcc.case import load_case, with_controller
 from dlcc.control import make_work, system_step
 from dlcc.problem import build_problem
-from dlcc.simulate import run_law, simulate
+from dlcc.simulation import run_law, simulate
 from mujoco_sim.simulate import simulate_mujoco
 
 

@@ -1,3 +1,98 @@
-"""Dynamic load carrying capacity of flexible-link arms on a moving base under feedback linearization."""
+"""Dynamic load carrying capacity (DLCC) of flexible-link arms on a moving base under closed-loop control.
+
+The Python API is the command line's engine. A case file becomes a problem, a problem a study::
+
+    import dlcc
+
+    case, text = dlcc.load_case("case1")             # a shipped name or a path to a .toml file
+    problem = dlcc.build_problem(case, text)          # the model (immutable), the reference, the motors
+    run = dlcc.simulate(problem, payload_kg=0.5)      # one closed-loop run: a SimulationResult
+    study = dlcc.run_study(problem)                   # the paper's method and the exact DLCC: a StudyResult
+    print(study.coefficients.dlcc_additional_kg, study.exact.payload_kg)
+
+Names are imported on first use, so ``import dlcc`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+#: Public name → module that defines it.
+_API = {
+    "load_case": "dlcc.case",
+    "parse_case": "dlcc.case",
+    "with_controller": "dlcc.case",
+    "Case": "dlcc.case",
+    "build_problem": "dlcc.problem",
+    "Problem": "dlcc.problem",
+    "simulate": "dlcc.simulation",
+    "SimulationResult": "dlcc.simulation",
+    "run_study": "dlcc.study",
+    "StudyResult": "dlcc.study",
+    "exact_capacity": "dlcc.capacity",
+    "ExactCapacity": "dlcc.capacity",
+    "LoadCoefficients": "dlcc.capacity",
+    "Verification": "dlcc.capacity",
+    "verify": "dlcc.capacity",
+    "compare": "dlcc.compare",
+    "result_dict": "dlcc.report",
+    "RunLog": "dlcc.runlog",
+    "read_log": "dlcc.replay",
+    "DlccError": "fem_model.errors",
+    "CaseFileError": "fem_model.errors",
+}
+
+__all__ = [
+    "__version__",
+    "Case",
+    "CaseFileError",
+    "DlccError",
+    "ExactCapacity",
+    "LoadCoefficients",
+    "Problem",
+    "RunLog",
+    "SimulationResult",
+    "StudyResult",
+    "Verification",
+    "build_problem",
+    "compare",
+    "exact_capacity",
+    "load_case",
+    "parse_case",
+    "read_log",
+    "result_dict",
+    "run_study",
+    "simulate",
+    "verify",
+    "with_controller",
+]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name on first use (PEP 562)."""
+    module = _API.get(name)
+    if module is None:
+        raise AttributeError(f"module 'dlcc' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
+
+if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
+    from dlcc.capacity import ExactCapacity, LoadCoefficients, Verification, exact_capacity, verify
+    from dlcc.case import Case, load_case, parse_case, with_controller
+    from dlcc.compare import compare
+    from dlcc.problem import Problem, build_problem
+    from dlcc.replay import read_log
+    from dlcc.report import result_dict
+    from dlcc.runlog import RunLog
+    from dlcc.simulation import SimulationResult, simulate
+    from dlcc.study import StudyResult, run_study
+    from fem_model.errors import CaseFileError, DlccError

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from dlcc.problem import Problem
-from dlcc.simulate import SimulationResult, simulate
+from dlcc.simulation import SimulationResult, simulate
 from fem_model.errors import SimulationDivergedError
 
 
@@ -281,7 +281,7 @@ def exact_capacity(
     progress : callable, optional
         Called as ``progress(payload_kg, margin)`` after each simulation.
     run : callable, optional
-        ``run(payload_kg) -> SimulationResult``; default :func:`dlcc.simulate.simulate`.
+        ``run(payload_kg) -> SimulationResult``; default :func:`dlcc.simulation.simulate`.
     known : dict of payload_kg to SimulationResult, optional
         Runs already made (no-load, initial load, verification): they seed the bracket.
     run_batch : callable, optional

@@ -19,7 +19,7 @@ import numpy as np
 from dlcc.files import write_text_atomic
 from dlcc.problem import Problem
 from dlcc.report import REPORT_POINTER, plain_json, result_dict
-from dlcc.simulate import SimulationResult
+from dlcc.simulation import SimulationResult
 from dlcc.study import StudyResult, run_study
 
 OPEN_LOOP = "rigid_feedforward"

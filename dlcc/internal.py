@@ -18,7 +18,7 @@ import numpy as np
 
 from dlcc.control import MODES, make_work, system_step
 from dlcc.problem import Problem
-from dlcc.simulate import SimulationResult, run_law
+from dlcc.simulation import SimulationResult, run_law
 
 
 @dataclass(frozen=True)

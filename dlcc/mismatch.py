@@ -17,7 +17,7 @@ import numpy as np
 
 from dlcc.case import parse_case
 from dlcc.problem import build_problem
-from dlcc.simulate import simulate
+from dlcc.simulation import simulate
 
 #: Gain pairs (λ1 [1/s], λ2 [1/s²]) studied: the paper's, and two stiffer pairs with ζ = 1 (λ1² = 4 λ2).
 GAINS = ((1.1, 0.1), (10.0, 25.0), (40.0, 400.0))

@@ -20,7 +20,7 @@ from mcap.stream_reader import StreamReader
 from dlcc.capacity import Binding, LoadCoefficients
 from dlcc.case import parse_case
 from dlcc.problem import Problem, build_problem
-from dlcc.simulate import SimulationResult, simulate
+from dlcc.simulation import SimulationResult, simulate
 from fem_model.errors import DlccError
 
 _SIGNALS = ("joints", "flexural", "end_effector", "base")

@@ -193,7 +193,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             search = search_readings(name, data, workers=workers)
             searches.append((search, data))
             md += readings_markdown(search)
-        verdicts.append(_verdict(name, c, o))
+        verdicts.append(claim_verdict(name, c, o))
         open_exact[name] = o["exact_dlcc_kg"]
         if controllers:
             from mujoco_sim.controller_study import controller_study
@@ -273,7 +273,7 @@ def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
     except DlccError as err:
         return f"- {search.case} ({where}): the comparison failed: {err}"
     value = _SUMMARY_KEYS[key][0]
-    verdict = _verdict(search.case, result["closed_loop"], result["open_loop_result"], key)
+    verdict = claim_verdict(search.case, result["closed_loop"], result["open_loop_result"], key)
     verdict = verdict.replace(f"- {search.case}: ", f"- {search.case} ({where}; {label}: closed "
                               f"{_fmt(result['closed_loop'][value])} kg, open "
                               f"{_fmt(result['open_loop_result'][value])} kg): ", 1)
@@ -395,7 +395,7 @@ def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None)
     return md
 
 
-def _verdict(name: str, closed: dict, opened: dict, key: str = "exact_dlcc_kg") -> str:
+def claim_verdict(name: str, closed: dict, opened: dict, key: str = "exact_dlcc_kg") -> str:
     """The paper's claim tested on one case from the computed numbers only: DLCC figure ``key`` (a reading-search
     figure key, default the exact DLCC) closed over open loop."""
     value, binding = _SUMMARY_KEYS[key]

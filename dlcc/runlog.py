@@ -38,7 +38,7 @@ import orjson
 from mcap.writer import CompressionType, Writer
 
 from dlcc.capacity import LoadCoefficients
-from dlcc.simulate import SimulationResult
+from dlcc.simulation import SimulationResult
 from fem_model.arm import ArmModel
 from fem_model.beam import deflection_along
 
@@ -198,7 +198,7 @@ def _thin(result: SimulationResult, every: int) -> SimulationResult:
     return replace(result, **arrays)
 
 
-def _link_points_batch(arm: ArmModel, q: np.ndarray, x_fraction: np.ndarray) -> list[np.ndarray]:
+def link_points_batch(arm: ArmModel, q: np.ndarray, x_fraction: np.ndarray) -> list[np.ndarray]:
     """:func:`fem_model.shapes.link_points` for many states at once: q (k, n_q) → per link (k, m, 2)."""
     origin = q[:, :2].copy()
     phi = np.zeros(len(q))
@@ -221,7 +221,7 @@ def _scene(result: SimulationResult, arm: ArmModel, t_ns: list[int]) -> list[tup
     rows = _scene_rows(result, len(t_ns))
     if len(rows) == 0:
         return []
-    links = _link_points_batch(arm, result.q[rows], np.linspace(0.0, 1.0, 11))
+    links = link_points_batch(arm, result.q[rows], np.linspace(0.0, 1.0, 11))
     colors = [b'{"r":0.1,"g":0.4,"b":0.9,"a":1.0}', b'{"r":0.9,"g":0.4,"b":0.1,"a":1.0}']
     line = (b'{"type":0,"pose":{"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}},'
             b'"thickness":0.02,"scale_invariant":false,"points":[%s],"color":%s,"colors":[],"indices":[]}')

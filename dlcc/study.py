@@ -24,7 +24,7 @@ from dlcc.case import Case
 from dlcc.internal import InternalDynamics, internal_dynamics
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
-from dlcc.simulate import SimulationResult, simulate
+from dlcc.simulation import SimulationResult, simulate
 
 
 @dataclass(frozen=True)
@@ -97,11 +97,11 @@ def run_study(
     on_simulation : callable, optional
         Called as ``on_simulation(label, result)`` after every simulation (progress, logging).
     control : str
-        ``"closed_loop"`` (the paper), or an open-loop baseline of :func:`dlcc.simulate.simulate`
+        ``"closed_loop"`` (the paper), or an open-loop baseline of :func:`dlcc.simulation.simulate`
         whose torques are computed for each run's own payload.
     simulator : callable, optional
         ``simulator(problem, payload_kg) -> SimulationResult`` used instead of the analytic
-        :func:`dlcc.simulate.simulate` (the MuJoCo cross-check runs the same procedure on MuJoCo).
+        :func:`dlcc.simulation.simulate` (the MuJoCo cross-check runs the same procedure on MuJoCo).
     simulate_many : callable, optional
         ``simulate_many(problem, payloads_kg) -> list of SimulationResult`` for independent runs at
         once (the no-load and loaded runs, the two verifications, the exact search's scan of lighter

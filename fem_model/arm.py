@@ -83,7 +83,7 @@ class LinkSpec:
         return self.youngs_modulus_pa * self.area_moment_m4
 
 
-def _link_damping(spec: LinkSpec, integ: LinkIntegrals) -> np.ndarray:
+def link_damping(spec: LinkSpec, integ: LinkIntegrals) -> np.ndarray:
     """Damping matrix of one link, shape (nf, nf) [N·s/m, ...].
 
     C = β K + M Φ diag(2 ζ ω_k) Φᵀ M, with Φ the mass-normalized clamped–free
@@ -261,7 +261,7 @@ def _pack(
         b[i, :k] = g.b
         mff[i, :k, :k] = g.mass_matrix
         kff[i, :k, :k] = g.stiffness_matrix
-        cff[i, :k, :k] = _link_damping(s, g)
+        cff[i, :k, :k] = link_damping(s, g)
         tip[i, :k] = g.tip_shape
         slope[i, :k] = g.tip_slope_shape
     flex_all = np.concatenate([np.arange(f, f + k) for f, k in zip(flex_index, nf)]).astype(np.int64)

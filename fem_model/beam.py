@@ -20,7 +20,7 @@ import numpy as np
 
 # Gauss–Legendre rule with 4 points integrates polynomials up to degree 7
 # exactly: the highest integrand here is N^T N (degree 6).
-_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(4)
+GAUSS_X, GAUSS_W = np.polynomial.legendre.leggauss(4)
 
 
 def hermite_shape(xi: np.ndarray, length_m: float) -> np.ndarray:
@@ -68,16 +68,16 @@ def hermite_shape_d2(xi: np.ndarray, length_m: float) -> np.ndarray:
 
 def element_mass_matrix(mass_per_length_kg_m: float, length_m: float) -> np.ndarray:
     """Consistent mass matrix ∫ ρA Nᵀ N ds of one element, shape (4, 4) [kg, kg·m, kg·m²]."""
-    xi = 0.5 * (_GAUSS_X + 1.0)
-    w = 0.5 * _GAUSS_W * length_m
+    xi = 0.5 * (GAUSS_X + 1.0)
+    w = 0.5 * GAUSS_W * length_m
     n = hermite_shape(xi, length_m)
     return mass_per_length_kg_m * (n.T * w) @ n
 
 
 def element_stiffness_matrix(flexural_rigidity_nm2: float, length_m: float) -> np.ndarray:
     """Bending stiffness matrix ∫ EI N''ᵀ N'' ds of one element, shape (4, 4) [N/m, N, N·m]."""
-    xi = 0.5 * (_GAUSS_X + 1.0)
-    w = 0.5 * _GAUSS_W * length_m
+    xi = 0.5 * (GAUSS_X + 1.0)
+    w = 0.5 * GAUSS_W * length_m
     b = hermite_shape_d2(xi, length_m)
     return flexural_rigidity_nm2 * (b.T * w) @ b
 
@@ -152,8 +152,8 @@ def link_integrals(
     b_full = np.zeros(ndof_free)
     me = element_mass_matrix(mass_per_length_kg_m, le)
     ke = element_stiffness_matrix(flexural_rigidity_nm2, le)
-    xi = 0.5 * (_GAUSS_X + 1.0)
-    w = 0.5 * _GAUSS_W * le
+    xi = 0.5 * (GAUSS_X + 1.0)
+    w = 0.5 * GAUSS_W * le
     n_q = hermite_shape(xi, le)
     for e in range(ne):
         sl = slice(2 * e, 2 * e + 4)

@@ -24,7 +24,7 @@ import numpy as np
 from dlcc.case import Case, with_controller
 from dlcc.controllers import BY_NAME
 from dlcc.problem import Problem, build_problem
-from dlcc.simulate import SimulationResult, simulate
+from dlcc.simulation import SimulationResult, simulate
 from dlcc.study import StudyResult, run_study
 from fem_model.errors import DlccError
 from mujoco_sim.simulate import simulate_mujoco

@@ -54,7 +54,7 @@ from dlcc.control import control_torque
 from dlcc.controllers import ControlLaw, control_law, drive_gains, feedforward_failure
 from dlcc.integrator import reference_at
 from dlcc.problem import Problem, sample_reference
-from dlcc.simulate import SimulationResult
+from dlcc.simulation import SimulationResult
 from fem_model.arm import ArmModel
 from fem_model.errors import DlccError
 from mujoco_sim.mjcf import BASE_DRIVE_OMEGA, MujocoSettings

@@ -10,10 +10,10 @@ from scipy.linalg import eigh
 
 from dlcc.case import parse_case
 from dlcc.problem import build_problem
-from dlcc.simulate import simulate
-from fem_model.arm import LinkSpec, _link_damping
+from dlcc.simulation import simulate
+from fem_model.arm import LinkSpec, link_damping
 from fem_model.beam import link_integrals
-from tests.conftest import case_dict
+from tests.cases import case_dict
 
 
 @pytest.mark.parametrize("n_links", [1, 3])
@@ -36,7 +36,7 @@ def test_modal_damping_gives_the_requested_ratio_on_every_mode():
     spec = LinkSpec(1.2, 0.8, 2e11, 5.5e-8, n_elements=4, damping_ratio=0.05, damping_stiffness_s=1e-4)
     g = link_integrals(1.2, 0.8, spec.flexural_rigidity_nm2, 4)
     w2, phi = eigh(g.stiffness_matrix, g.mass_matrix)
-    modal = phi.T @ _link_damping(spec, g) @ phi
+    modal = phi.T @ link_damping(spec, g) @ phi
     omega = np.sqrt(w2)
     # β K adds β ω² on the diagonal; the modal part adds 2 ζ ω
     np.testing.assert_allclose(np.diag(modal), 2 * 0.05 * omega + 1e-4 * w2, rtol=1e-9)

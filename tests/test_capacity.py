@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dlcc.capacity import exact_capacity, load_coefficients, verify
-from dlcc.simulate import SimulationResult
-from tests.conftest import reduced_problem
+from dlcc.simulation import SimulationResult
+from tests.cases import reduced_problem
 
 
 def _run(payload, dev, tau, rate=None, k1=10.0, k2=1.0):
@@ -100,7 +100,7 @@ def test_exact_search_stops_at_the_first_boundary_when_feasibility_is_not_monoto
 @pytest.mark.slow
 def test_exact_capacity_brackets_the_feasibility_boundary_of_the_real_model():
     """The search's contract on a real closed loop: feasible at the result, infeasible just above."""
-    from dlcc.simulate import simulate
+    from dlcc.simulation import simulate
 
     p = reduced_problem("case2", duration_s=3.25)
     found = exact_capacity(p, guess_kg=1.0)

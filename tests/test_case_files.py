@@ -8,7 +8,7 @@ import pytest
 
 from dlcc.case import load_case, parse_case
 from fem_model.errors import CaseFileError
-from tests.conftest import case_dict
+from tests.cases import case_dict
 
 
 @pytest.mark.parametrize("name", ["case1", "case2", "case3"])

@@ -11,8 +11,8 @@ from scipy.integrate import solve_ivp
 
 from dlcc.control import closed_loop_step
 from dlcc.controllers import control_law
-from dlcc.simulate import simulate
-from tests.conftest import case_dict, reduced_problem
+from dlcc.simulation import simulate
+from tests.cases import case_dict, reduced_problem
 
 
 def test_joint_angles_follow_the_reference_exactly(case1_problem):

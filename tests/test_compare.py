@@ -7,7 +7,7 @@ import json
 import pytest
 
 from dlcc.compare import compare, compare_table, write_compare
-from tests.conftest import reduced_problem
+from tests.cases import reduced_problem
 
 
 @pytest.mark.slow

@@ -22,9 +22,9 @@ from dlcc.case import parse_case
 from dlcc.cli import main
 from dlcc.controllers import BY_NAME, describe
 from dlcc.problem import build_problem
-from dlcc.simulate import simulate
+from dlcc.simulation import simulate
 from fem_model.errors import CaseFileError, DlccError
-from tests.conftest import case_dict
+from tests.cases import case_dict
 
 NEW = ("joint_pd", "fe_feedforward_pd")
 

@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from fem_model.arm import LinkSpec, build_arm
-from fem_model.beam import _GAUSS_W, _GAUSS_X
+from fem_model.beam import GAUSS_W, GAUSS_X
 from fem_model.dynamics import evaluate, kinetic_energy, mass_matrix, strain_energy
 from fem_model.shapes import link_points
 
@@ -38,8 +38,8 @@ def kinetic_energy_by_quadrature(arm, q, qd, eps=1e-6):
     total = 0.0
     for i, s in enumerate(arm.links):
         le = s.length_m / s.n_elements
-        xf = np.concatenate([(e + 0.5 * (_GAUSS_X + 1)) * le for e in range(s.n_elements)]) / s.length_m
-        w = np.tile(0.5 * _GAUSS_W * le, s.n_elements)
+        xf = np.concatenate([(e + 0.5 * (GAUSS_X + 1)) * le for e in range(s.n_elements)]) / s.length_m
+        w = np.tile(0.5 * GAUSS_W * le, s.n_elements)
         v = (link_points(arm, q + eps * qd, xf)[i] - link_points(arm, q - eps * qd, xf)[i]) / (2 * eps)
         total += 0.5 * s.mass_per_length_kg_m * np.sum(w * np.sum(v * v, axis=1))
     op, pp = _frames(arm, q + eps * qd)
@@ -93,7 +93,7 @@ def test_end_effector_jacobian_and_bias_acceleration(arm):
 
 
 def test_mass_matrix_symmetric_positive_definite_along_a_path(case1_problem):
-    from dlcc.simulate import simulate
+    from dlcc.simulation import simulate
 
     run = simulate(case1_problem, 0.5)
     arm = case1_problem.arm_with_payload(0.5)

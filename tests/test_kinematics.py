@@ -11,7 +11,7 @@ from dlcc.problem import build_problem
 from fem_model.errors import SingularConfigurationError, UnreachablePathError
 from fem_model.inverse_kinematics import two_link_forward, two_link_ik
 from fem_model.paths import Arc, SpeedProfile
-from tests.conftest import case_dict, reduced_problem
+from tests.cases import case_dict, reduced_problem
 
 
 def test_ik_round_trips_and_derivatives_match_finite_differences(case1_problem):

@@ -11,7 +11,7 @@ import pytest
 from dlcc.case import load_case, models_dir
 from dlcc.cli import main
 from dlcc.problem import build_problem
-from dlcc.simulate import simulate
+from dlcc.simulation import simulate
 from fem_model.modes import euler_bernoulli_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import build_mjcf
@@ -261,7 +261,7 @@ def test_a_rollout_that_mujoco_stops_is_reported_with_its_time(case1):
 
 def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
     """MuJoCo diverging at t = 0 leaves one sample: no peak to divide by, None instead of a ZeroDivisionError."""
-    from dlcc.simulate import SimulationResult
+    from dlcc.simulation import SimulationResult
     from mujoco_sim.validate import Comparison
 
     def result(k: int, engine: str) -> SimulationResult:

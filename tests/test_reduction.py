@@ -16,7 +16,7 @@ from scipy.linalg import eigh
 
 from dlcc.case import load_case
 from dlcc.problem import build_problem
-from dlcc.simulate import simulate
+from dlcc.simulation import simulate
 from fem_model.arm import LinkSpec, build_arm
 from fem_model.beam import link_integrals
 from fem_model.dynamics import evaluate

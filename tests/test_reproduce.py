@@ -181,19 +181,19 @@ def test_reading_search_edge_cases():
 
 
 def test_claim_verdict_thresholds():
-    from dlcc.reproduce import _verdict
+    from dlcc.reproduce import claim_verdict
 
     def study(kg, constraint="torque", status="found"):
         return {"exact_dlcc_kg": kg, "exact_binding": {"constraint": constraint, "joint": 1, "time_s": 0.1},
                 "exact_status": status, "status": "ok"}
 
-    assert _verdict("c", study(1.03), study(1.0)).endswith("closed/open = 1.030: the claim holds.")
-    assert _verdict("c", study(1.2), study(1.0)).endswith("the claim does not hold.")
-    assert _verdict("c", study(1.2, "accuracy"), study(1.0, "accuracy")).endswith("the claim holds.")
-    assert _verdict("c", study(1.04, "accuracy"), study(1.0, "accuracy")).endswith("the claim does not hold.")
-    assert "holds only qualitatively" in _verdict("c", study(1.2, "accuracy"), study(0.0))
-    assert "not testable" in _verdict("c", study(0.0), study(1.0))
-    assert "not testable" in _verdict("c", study(2.0, status="not_bracketed"), study(1.0))
+    assert claim_verdict("c", study(1.03), study(1.0)).endswith("closed/open = 1.030: the claim holds.")
+    assert claim_verdict("c", study(1.2), study(1.0)).endswith("the claim does not hold.")
+    assert claim_verdict("c", study(1.2, "accuracy"), study(1.0, "accuracy")).endswith("the claim holds.")
+    assert claim_verdict("c", study(1.04, "accuracy"), study(1.0, "accuracy")).endswith("the claim does not hold.")
+    assert "holds only qualitatively" in claim_verdict("c", study(1.2, "accuracy"), study(0.0))
+    assert "not testable" in claim_verdict("c", study(0.0), study(1.0))
+    assert "not testable" in claim_verdict("c", study(2.0, status="not_bracketed"), study(1.0))
 
 
 @pytest.mark.slow

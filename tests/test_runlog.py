@@ -23,7 +23,7 @@ from dlcc.replay import (
 from dlcc.report import result_dict
 from dlcc.runlog import RunLog
 from dlcc.study import run_study
-from tests.conftest import reduced_problem
+from tests.cases import reduced_problem
 
 
 @pytest.fixture(scope="module")
@@ -212,15 +212,15 @@ def test_cli_failed_run_still_leaves_a_finished_log(tmp_path):
 
 def test_batched_link_points_match_the_shapes_module():
     """The log's vectorized deformed-link points equal fem_model.shapes.link_points state by state."""
-    from dlcc.runlog import _link_points_batch
+    from dlcc.runlog import link_points_batch
     from fem_model.shapes import link_points
-    from tests.conftest import reduced_problem
+    from tests.cases import reduced_problem
 
     arm = reduced_problem("case1", 0.1).arm_with_payload(0.5)
     rng = np.random.default_rng(1)
     q = rng.normal(scale=0.05, size=(7, arm.n_q))
     x = np.linspace(0.0, 1.0, 11)
-    batch = _link_points_batch(arm, q, x)
+    batch = link_points_batch(arm, q, x)
     for k in range(len(q)):
         for i, pts in enumerate(link_points(arm, q[k], x)):
             np.testing.assert_allclose(batch[i][k], pts, rtol=0, atol=1e-14)

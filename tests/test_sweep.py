@@ -8,7 +8,7 @@ import pytest
 
 from dlcc.sweep import designs, parse_values, parse_vary, read_table, run_sweep, set_field
 from fem_model.errors import CaseFileError
-from tests.conftest import case_dict
+from tests.cases import case_dict
 
 
 @pytest.fixture(scope="module")

@@ -68,9 +68,9 @@ def feedforward_run(problem: Problem, controller_payload: np.ndarray):
 
     Returns
     -------
-    dlcc.simulate.SimulationResult
+    dlcc.simulation.SimulationResult
     """
-    from dlcc.simulate import simulate  # the simulation builds laws through this package
+    from dlcc.simulation import simulate  # the simulation builds laws through this package
 
     model = with_payload(problem.arm, float(controller_payload[0]), float(controller_payload[1]))
     law = feedback_linearization.make_law(problem, feedback_linearization.Spec(), model, model.arrays.payload)
