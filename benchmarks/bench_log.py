@@ -17,20 +17,17 @@ import tempfile
 import time
 from pathlib import Path
 
+from dlcc.app import open_run_log, study_with_log
 from dlcc.case import load_case
 from dlcc.problem import build_problem
-from dlcc.report import result_dict
-from dlcc.runlog import RunLog
 from dlcc.study import run_study
 
 
-def logged_study(problem, text: str, path: Path) -> None:
-    log = RunLog(path, "analytic", problem.name, text, problem.arm, {})
-    study = run_study(problem, on_simulation=lambda label, r: label.startswith("exact_search")
-                      or log.add_run(label, r))
-    log.add_run("exact_dlcc", study.runs["exact_dlcc"])
-    log.add_coefficients(study.coefficients)
-    log.close("completed", summary=result_dict(study))
+def logged_study(problem, path: Path) -> None:
+    """The study as ``dlcc run`` logs it, until the file is complete."""
+    log = open_run_log(problem, path)
+    study_with_log(problem, log)
+    log.wait()
 
 
 def main() -> None:
@@ -49,7 +46,7 @@ def main() -> None:
             plain.append(time.perf_counter() - t)
             cpu_plain.append(time.process_time() - c)
             t, c = time.perf_counter(), time.process_time()
-            logged_study(problem, text, Path(tmp) / "run.mcap")
+            logged_study(problem, Path(tmp) / "run.mcap")
             logged.append(time.perf_counter() - t)
             cpu_logged.append(time.process_time() - c)
         size = (Path(tmp) / "run.mcap").stat().st_size

@@ -34,12 +34,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 from scipy.optimize import brentq
 
 from dlcc.problem import Problem
-from dlcc.simulation import SimulationResult, simulate
+from dlcc.simulation import RunStatus, SimulationResult, simulate
 from fem_model.errors import SimulationDivergedError
 
 
@@ -165,7 +166,7 @@ class Verification:
     """Constraint margins of one run (the paper's section 5-1 check)."""
 
     payload_kg: float
-    status: str
+    status: RunStatus  # of the run checked
     peak_deviation_m: float
     accuracy_bound_m: float
     peak_torque_usage: list[float]  # per joint, max_t |τ + k2 θ̇| / k1 (1 = on a bound)
@@ -215,14 +216,24 @@ def _next_trial(evals: list[tuple[float, float]], lo: float, fallback: float, to
     return fallback
 
 
+class SearchStatus(StrEnum):
+    """How the exact search ended (a ``str``: compares equal to, and serializes as, its value)."""
+
+    FOUND = "found"
+    #: Even the unloaded arm violates a constraint: the capacity is 0 kg.
+    INFEASIBLE_WITHOUT_LOAD = "infeasible_without_load"
+    #: Feasible up to the search limit (``search_max_kg``).
+    NOT_BRACKETED = "not_bracketed"
+
+
 @dataclass(frozen=True)
 class ExactCapacity:
     """Result of the exact search.
 
     Attributes
     ----------
-    status : str
-        ``"found"``, ``"infeasible_without_load"`` or ``"not_bracketed"`` (feasible up to the
+    status : SearchStatus
+        Found, infeasible without load, or not bracketed (feasible up to the
         search limit).
     payload_kg : float
         Largest payload verified feasible (lower end of the final bracket).
@@ -246,7 +257,7 @@ class ExactCapacity:
         (nan when there was no scan).
     """
 
-    status: str
+    status: SearchStatus
     payload_kg: float
     upper_kg: float
     binding: Binding | None
@@ -316,7 +327,8 @@ def exact_capacity(
         last[m] = v
     n_known = len(evals)
     if margin(0.0) < 0.0:
-        return ExactCapacity("infeasible_without_load", 0.0, 0.0, last[0.0].binding, evals, len(evals) - n_known)
+        return ExactCapacity(SearchStatus.INFEASIBLE_WITHOUT_LOAD, 0.0, 0.0, last[0.0].binding, evals,
+                             len(evals) - n_known)
     lo = max(m for m, g in evals if g >= 0.0)
     above = [m for m, g in evals if g < 0.0 and m > lo]
     if above:
@@ -330,7 +342,7 @@ def exact_capacity(
                 break
             lo = hi
             if hi >= limit:
-                return ExactCapacity("not_bracketed", lo, float("inf"), last[lo].binding, evals,
+                return ExactCapacity(SearchStatus.NOT_BRACKETED, lo, float("inf"), last[lo].binding, evals,
                                      len(evals) - n_known)
             hi = _next_trial(evals, lo, 2.0 * lo, tol)
     def first_boundary() -> tuple[float, float]:
@@ -365,5 +377,5 @@ def exact_capacity(
     lo, hi = first_boundary()
     above = tuple(sorted(m for m, g in evals if g >= 0.0 and m > hi))
     resolution = lo / (scan + 1) if scan > 0 else float("nan")
-    return ExactCapacity("found", lo, hi, last[hi].binding, evals, len(evals) - n_known, bool(above), above,
+    return ExactCapacity(SearchStatus.FOUND, lo, hi, last[hi].binding, evals, len(evals) - n_known, bool(above), above,
                          resolution)

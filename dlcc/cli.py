@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -10,6 +11,7 @@ import time
 from pathlib import Path
 
 from dlcc.files import write_text_atomic
+from dlcc.parallel import was_interrupted
 from fem_model.errors import DlccError
 
 DEFAULT_CASE = "case1"
@@ -189,33 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command in _SIMULATING:
             _announce_compilation()
-        if args.command == "run":
-            return _run(args)
-        if args.command == "replay":
-            return _replay(args)
-        if args.command == "export":
-            return _export(args)
-        if args.command == "sweep":
-            return _sweep(args)
-        if args.command == "compare":
-            return _compare(args)
-        if args.command == "validate":
-            return _validate(args)
-        if args.command == "mjcf":
-            return _mjcf(args)
-        if args.command == "controllers":
-            return _controllers(args)
-        if args.command == "report":
-            from dlcc.progress import StageProgress
-            from dlcc.reproduce import build_report, report_stages
-
-            cases, searches, ctl = tuple(args.cases), not args.no_reading_search, not args.no_controllers
-            with StageProgress("report", report_stages(cases, searches, ctl)) as stage:
-                path = build_report(output_folder(args.out), cases, args.workers, args.duration,
-                                    reading_search=searches, controllers=ctl, on_stage=stage)
-            print(f"wrote {path}")
-            return 0
-        return _modes(args)
+        return COMMANDS[args.command](args)
     except DlccError as err:
         print(f"dlcc: error: {err}", file=sys.stderr)
         return 2
@@ -246,26 +222,10 @@ def console_main() -> None:
     sys.exit(code)
 
 
-def was_interrupted(err: BaseException) -> bool:
-    """True for Ctrl-C, also when it landed inside a compiled call and came back wrapped in a SystemError.
-
-    numba's dispatcher reports a KeyboardInterrupt raised while it was entering a kernel as
-    ``SystemError: CPUDispatcher(...) returned a result with an exception set``, the interrupt
-    being the error's context.
-    """
-    while err is not None:
-        if isinstance(err, KeyboardInterrupt):
-            return True
-        if not isinstance(err, SystemError):
-            return False
-        err = err.__cause__ or err.__context__
-    return False
-
-
 def _validate(args: argparse.Namespace) -> int:
     import json
 
-    from dlcc.runlog import RunLog
+    from dlcc.runlog import LogStatus, RunLog
     from mujoco_sim import settings_for
     from mujoco_sim.mjcf import build_mjcf
     from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, plot_validation, run_validation, summary_table
@@ -309,24 +269,18 @@ def _validate(args: argparse.Namespace) -> int:
             logged.add(id(r))
             logs[r.engine].add_run(label, r)
 
-    try:
-        v = run_validation(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz, settings=settings,
-                           exact=not args.no_exact,
-                           mujoco_dlcc=not args.no_mujoco_dlcc, on_simulation=progress)
-    except BaseException as err:
+    with contextlib.ExitStack() as stack:  # each log closed as failed or interrupted if validation raises
         for log in logs.values():
-            if was_interrupted(err):
-                log.close("interrupted", "stopped by the user (Ctrl-C)")
-            else:
-                log.close("failed", str(err))
-        raise
-    finally:
-        bar.close()
-    res = v.to_dict()
-    path = out / "validation.json"
-    write_text_atomic(path, json.dumps(res, indent=2, default=float) + "\n")
-    for log in logs.values():
-        log.close("completed", summary=res, wait=False)
+            stack.enter_context(log)
+        with bar:
+            v = run_validation(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz,
+                               settings=settings, exact=not args.no_exact, mujoco_dlcc=not args.no_mujoco_dlcc,
+                               on_simulation=progress)
+        res = v.to_dict()
+        path = out / "validation.json"
+        write_text_atomic(path, json.dumps(res, indent=2, default=float) + "\n")
+        for log in logs.values():  # they finish writing while the summary and the figures are made
+            log.close(LogStatus.COMPLETED, summary=res, wait=False)
     print(summary_table(res))
     print(f"wrote {path}")
     if not args.no_plots:
@@ -336,6 +290,18 @@ def _validate(args: argparse.Namespace) -> int:
         log.wait()
         print(f"wrote the run log {log.path}")
     print(f"{time.perf_counter() - t0:.1f} s in all")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from dlcc.progress import StageProgress
+    from dlcc.reproduce import build_report, report_stages
+
+    cases, searches, ctl = tuple(args.cases), not args.no_reading_search, not args.no_controllers
+    with StageProgress("report", report_stages(cases, searches, ctl)) as stage:
+        path = build_report(output_folder(args.out), cases, args.workers, args.duration,
+                            reading_search=searches, controllers=ctl, on_stage=stage)
+    print(f"wrote {path}")
     return 0
 
 
@@ -420,41 +386,21 @@ def _fmt_gain(v) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from dlcc.app import open_run_log, study_with_log
     from dlcc.progress import SimulationProgress
-    from dlcc.report import result_dict, summary_table, write_result
-    from dlcc.study import expected_simulations, run_study
+    from dlcc.report import result_dict, summary_table
+    from dlcc.study import StudyStatus, expected_simulations
 
     t0 = time.perf_counter()
     problem = _load(args.case, args.elements, args.controller, args.cutoff)
     out = output_folder(args.out or Path("out") / problem.name)
-    bar = SimulationProgress(f"{problem.name} run", expected_simulations(problem.case, not args.no_exact))
-    log = None if args.no_log else _open_log(problem, out, args.elements, args.log_step, args.cutoff)
-
-    def progress(label: str, r) -> None:
-        bar(label, r)
-        if log is not None and (args.log_search or not label.startswith("exact_search")):
-            log.add_run(label, r)
-
-    try:
-        study = run_study(problem, exact=not args.no_exact, on_simulation=progress)
-    except BaseException as err:
-        if log is not None:
-            if was_interrupted(err):
-                log.close("interrupted", "stopped by the user (Ctrl-C)")
-            else:
-                log.close("failed", str(err))
-        raise
-    finally:
-        bar.close()
-    res = result_dict(study)
-    path = write_result(study, out)
-    if log is not None:  # the writer finishes while the figures are drawn
-        if "exact_dlcc" in study.runs:
-            log.add_run("exact_dlcc", study.runs["exact_dlcc"])
-        log.add_coefficients(study.coefficients)
-        log.close("completed", summary=res, wait=False)
-    print(summary_table(res))
-    print(f"wrote {path}")
+    log = None if args.no_log else open_run_log(problem, out / "run.mcap", args.elements, args.cutoff, args.log_step)
+    with SimulationProgress(f"{problem.name} run", expected_simulations(problem.case, not args.no_exact)) as bar:
+        # the log finishes writing while the summary and the figures are made
+        study = study_with_log(problem, log, exact=not args.no_exact, log_search=args.log_search,
+                               on_simulation=bar, result_dir=out)
+    print(summary_table(result_dict(study)))
+    print(f"wrote {out / 'result.json'}")
     if not args.no_plots:
         from dlcc.plots import plot_study
 
@@ -464,25 +410,7 @@ def _run(args: argparse.Namespace) -> int:
         log.wait()
         print(f"wrote the run log {log.path}")
     print(f"{time.perf_counter() - t0:.1f} s in all")
-    return 0 if study.status == "ok" else 1
-
-
-def _open_log(problem, out: Path, elements: int | None, log_step_s: float | None = None,
-              cutoff_hz: float | None = None):
-    from dlcc.runlog import LOG_STEP_S, RunLog
-
-    if log_step_s is not None and not log_step_s >= 0.0:
-        raise DlccError(f"--log-step must be 0 or a positive time in seconds, got {log_step_s}")
-
-    sim = problem.case.simulation
-    settings = {"integrator": "Dormand-Prince 5(4), compiled, dense output", "rtol": sim.rtol,
-                "atol": sim.atol, "output_step_s": sim.output_step_s,
-                "divergence_deflection_fraction": sim.divergence_deflection_fraction,
-                "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links],
-                "component_cutoff_hz_override": cutoff_hz,
-                "component_modes": [s.component_modes for s in problem.arm.links]}
-    return RunLog(out / "run.mcap", "analytic", problem.name, problem.case_text, problem.arm, settings,
-                  LOG_STEP_S if log_step_s is None else log_step_s)
+    return 0 if study.status == StudyStatus.OK else 1
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -637,6 +565,11 @@ def _modes(args: argparse.Namespace) -> int:
         for k, (a, b) in enumerate(zip(lk["fe_hz"], lk["euler_bernoulli_hz"])):
             print(f"  {k + 1:>4}  {a:>10.3f}  {b:>20.3f}  {100 * (a - b) / b:>7.3f}%")
     return 0
+
+
+#: Each command's handler: parse → call the library → print; exit status.
+COMMANDS = {"run": _run, "replay": _replay, "export": _export, "sweep": _sweep, "compare": _compare,
+             "validate": _validate, "mjcf": _mjcf, "controllers": _controllers, "report": _report, "modes": _modes}
 
 
 if __name__ == "__main__":  # pragma: no cover

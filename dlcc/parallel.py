@@ -45,6 +45,22 @@ def thread_map(fn: Callable[[T], R], items: list[T], workers: int) -> list[R]:
         return list(pool.map(fn, items))
 
 
+def was_interrupted(err: BaseException | None) -> bool:
+    """True for Ctrl-C, also when it landed inside a compiled call and came back wrapped in a SystemError.
+
+    numba's dispatcher reports a KeyboardInterrupt raised while it was entering a kernel as
+    ``SystemError: CPUDispatcher(...) returned a result with an exception set``, the interrupt
+    being the error's context.
+    """
+    while err is not None:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        if not isinstance(err, SystemError):
+            return False
+        err = err.__cause__ or err.__context__
+    return False
+
+
 def _ignore_interrupts() -> None:
     """Worker initializer: Ctrl-C reaches the whole process group; only the parent handles it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)

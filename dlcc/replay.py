@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from mcap.stream_reader import StreamReader
 from dlcc.capacity import Binding, LoadCoefficients
 from dlcc.case import parse_case
 from dlcc.problem import Problem, build_problem
-from dlcc.simulation import SimulationResult, simulate
+from dlcc.simulation import RunStatus, SimulationResult, TorqueSource, simulate
 from fem_model.errors import DlccError
 
 _SIGNALS = ("joints", "flexural", "end_effector", "base")
@@ -174,7 +175,7 @@ def result_from_log(log: LogContents, label: str, problem: Problem) -> Simulatio
         ref = problem.joint_ref[:, 0]
         desired_theta = np.stack([np.interp(t_s, problem.t_s, ref[:, j]) for j in range(ref.shape[1])], axis=1)
     return SimulationResult(
-        status=meta.get("status", "unknown"), message=meta.get("message", ""),
+        status=_member(RunStatus, meta.get("status"), RunStatus.UNKNOWN), message=meta.get("message", ""),
         payload_kg=float(meta.get("payload_kg", "nan")),
         controller_payload_kg=float(meta.get("controller_payload_kg", "nan")),
         t_s=t_s, q=q, qd=qd, qdd=np.zeros_like(q),
@@ -183,7 +184,17 @@ def result_from_log(log: LogContents, label: str, problem: Problem) -> Simulatio
         lower_bound_nm=_arr(joints.messages[:k], "torque_lower_nm"),
         tip_m=_xy(ee.messages[:k], "actual_m"), desired_tip_m=_xy(ee.messages[:k], "desired_m"),
         base_force_n=_xy(base.messages[:k], "force_n"), desired_theta_rad=desired_theta,
-        wall_time_s=float(meta.get("wall_time_s", "nan")), n_rhs=int(meta.get("n_rhs", "0")))
+        wall_time_s=float(meta.get("wall_time_s", "nan")), n_rhs=int(meta.get("n_rhs", "0")),
+        control=_member(TorqueSource, meta.get("control"), TorqueSource.CLOSED_LOOP),
+        engine=meta.get("engine", "analytic"))
+
+
+def _member(kind: type[StrEnum], value: str | None, default: StrEnum) -> StrEnum:
+    """``kind(value)``, or ``default`` for a value the log does not have or this version does not know."""
+    try:
+        return kind(value)
+    except ValueError:
+        return default
 
 
 def coefficients_from_log(log: LogContents) -> LoadCoefficients | None:

@@ -30,6 +30,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from enum import StrEnum
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -38,9 +39,20 @@ import orjson
 from mcap.writer import CompressionType, Writer
 
 from dlcc.capacity import LoadCoefficients
+from dlcc.parallel import was_interrupted
 from dlcc.simulation import SimulationResult
 from fem_model.arm import ArmModel
 from fem_model.beam import deflection_along
+from fem_model.errors import DlccError
+
+
+class LogStatus(StrEnum):
+    """Final status recorded in a run log's ``status`` metadata."""
+
+    COMPLETED = "completed"
+    FAILED = "failed"
+    INTERRUPTED = "interrupted"
+
 
 SCENE_PERIOD_S = 0.02
 #: Default spacing of the logged samples [s] (see :class:`RunLog`).
@@ -373,7 +385,7 @@ class RunLog:
         self._do(lambda: self._write(f"/{self.source}/dlcc/coefficients", "dlcc.LoadCoefficients",
                                      coefficient_messages(coefficients, self.log_step_s)))
 
-    def close(self, status: str, message: str = "", summary: dict | None = None, wait: bool = True) -> None:
+    def close(self, status: LogStatus, message: str = "", summary: dict | None = None, wait: bool = True) -> None:
         """Record the final status and summary and finish the file.
 
         With ``wait=False`` the writer finishes in the background (for example while figures are
@@ -404,7 +416,15 @@ class RunLog:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc is not None:
-            self.close("failed", f"{type(exc).__name__}: {exc}")
+        """Close as completed, or as interrupted (Ctrl-C) or failed with the error.
+
+        A log the block closed itself keeps that status; closed with ``wait=False`` it goes on
+        finishing in the background (:meth:`wait`).
+        """
+        if exc is None:
+            if not self._closed:
+                self.close(LogStatus.COMPLETED)
+        elif was_interrupted(exc):
+            self.close(LogStatus.INTERRUPTED, "stopped by the user (Ctrl-C)")
         else:
-            self.close("completed")
+            self.close(LogStatus.FAILED, str(exc) if isinstance(exc, DlccError) else f"{type(exc).__name__}: {exc}")

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 
 import numpy as np
 
@@ -28,6 +29,7 @@ from dlcc.integrator import (
     STATUS_DIVERGED,
     STATUS_DONE,
     STATUS_STEP_TOO_SMALL,
+    STATUS_TOO_MANY_STEPS,
     Outputs,
     StepControl,
     closed_loop_outputs,
@@ -40,14 +42,36 @@ from fem_model.arm import ArmModel
 MAX_STEPS = 5_000_000
 
 
+class RunStatus(StrEnum):
+    """How a simulation ended (a ``str``: compares equal to, and serializes as, its value)."""
+
+    COMPLETED = "completed"
+    #: Left the small-deflection range, stopped being finite, or the controller's feed-forward ended.
+    DIVERGED = "diverged"
+    #: Needed more than :data:`MAX_STEPS` steps in a segment (stopped, not hung).
+    STEP_LIMIT = "step_limit"
+    #: Read back from a run log whose record of the run's end is missing (a truncated log).
+    UNKNOWN = "unknown"
+
+
+class TorqueSource(StrEnum):
+    """Where a run's joint torques came from (``SimulationResult.control``)."""
+
+    CLOSED_LOOP = "closed_loop"
+    RIGID_FEEDFORWARD = "rigid_feedforward"
+    FE_FEEDFORWARD = "fe_feedforward"
+    MUJOCO_CLOSED_LOOP = "mujoco_closed_loop"
+    MUJOCO_JOINT_SERVO = "mujoco_joint_servo"
+    MUJOCO_TORQUE_REPLAY = "mujoco_torque_replay"
+
+
 @dataclass(frozen=True)
 class SimulationResult:
     """One closed-loop run on the output grid.
 
     Attributes
     ----------
-    status : str
-        ``"completed"`` or ``"diverged"``.
+    status : RunStatus
     message : str
         Empty, or what went wrong and when.
     payload_kg, controller_payload_kg : float
@@ -68,15 +92,15 @@ class SimulationResult:
     wall_time_s : float
     n_rhs : int
         Right-hand-side evaluations (MuJoCo: time steps).
-    control : str
-        Torque source (``closed_loop``, an open-loop baseline, or ``mujoco_...``).
+    control : TorqueSource
+        Torque source (closed loop, an open-loop baseline, or a MuJoCo run's).
     engine : str
         ``"analytic"`` (this module) or ``"mujoco"`` (:mod:`mujoco_sim.simulate`).
     extras : dict
         Engine-specific diagnostics (MuJoCo: base tracking error, steps, settings).
     """
 
-    status: str
+    status: RunStatus
     message: str
     payload_kg: float
     controller_payload_kg: float
@@ -93,13 +117,13 @@ class SimulationResult:
     desired_theta_rad: np.ndarray = field(repr=False)
     wall_time_s: float = 0.0
     n_rhs: int = 0
-    control: str = "closed_loop"
+    control: TorqueSource = TorqueSource.CLOSED_LOOP
     engine: str = "analytic"
     extras: dict = field(default_factory=dict, repr=False)
 
     @property
     def completed(self) -> bool:
-        return self.status == "completed"
+        return self.status == RunStatus.COMPLETED
 
     @property
     def deviation_m(self) -> np.ndarray:
@@ -189,7 +213,7 @@ def simulate(
         states[0, c * n_u + th] = problem.joint_ref[0, 0]
         states[0, c * n_u + (n - 2) + th] = problem.joint_ref[0, 1]
     y = states[0].copy()
-    filled, n_rhs, status, message = 1, 0, "completed", ""
+    filled, n_rhs, status, message = 1, 0, RunStatus.COMPLETED, ""
     horizon_s = law.ff_end_s  # a feed-forward table that ends early ends the run there
     for seg in problem.segments:
         if seg.t_start_s >= horizon_s:
@@ -202,16 +226,16 @@ def simulate(
         n_rhs += evals
         filled += n_out
         if code != STATUS_DONE:
-            status = "diverged"
+            status = RunStatus.STEP_LIMIT if code == STATUS_TOO_MANY_STEPS else RunStatus.DIVERGED
             message = _failure_message(code, y, t_reached, limits, tip_idx)
             break
-    if status == "completed" and horizon_s < problem.duration_s:
-        status, message = "diverged", feedforward_failure(law, problem)
+    if status == RunStatus.COMPLETED and horizon_s < problem.duration_s:
+        status, message = RunStatus.DIVERGED, feedforward_failure(law, problem)
     k = filled
     outputs = _outputs(problem, plant, law, states[:k], mode)
     return SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
-        **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=control)
+        **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=TorqueSource(control))
 
 
 def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip_idx: np.ndarray) -> str:

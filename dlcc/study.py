@@ -11,10 +11,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 from dlcc.capacity import (
     ExactCapacity,
     LoadCoefficients,
+    SearchStatus,
     Verification,
     exact_capacity,
     load_coefficients,
@@ -27,15 +29,37 @@ from dlcc.problem import Problem
 from dlcc.simulation import SimulationResult, simulate
 
 
+class StudyStatus(StrEnum):
+    """Outcome of a study (a ``str``: compares equal to, and serializes as, its value)."""
+
+    OK = "ok"
+    #: C < 0: the initial load already violates a constraint.
+    INFEASIBLE_INITIAL_LOAD = "infeasible_initial_load"
+    #: Even the unloaded arm violates a constraint (exact search).
+    INFEASIBLE_WITHOUT_LOAD = "infeasible_without_load"
+
+
+class RunLabel(StrEnum):
+    """Names of a study's runs (keys of ``StudyResult.runs``, topics of the run log)."""
+
+    NO_LOAD = "no_load"
+    INITIAL_LOAD = "initial_load"
+    PAPER_DLCC = "paper_dlcc"
+    PAPER_DLCC_ADDITIONAL = "paper_dlcc_additional"
+    EXACT_DLCC = "exact_dlcc"
+
+
+#: Prefix of the exact search's runs: ``exact_search_1``, ``exact_search_2``, ...
+EXACT_SEARCH_PREFIX = "exact_search_"
+
+
 @dataclass(frozen=True)
 class StudyResult:
     """Everything one ``dlcc run`` computes.
 
     Attributes
     ----------
-    status : str
-        ``"ok"``, or ``"infeasible_initial_load"`` when C < 0 (the initial load already
-        violates a constraint), ``"infeasible_without_load"``.
+    status : StudyStatus
     runs : dict of str to SimulationResult
         ``no_load``, ``initial_load``, ``paper_dlcc`` (eq. 19 as printed),
         ``paper_dlcc_additional`` and, with the exact search, ``exact_dlcc``.
@@ -51,7 +75,7 @@ class StudyResult:
         Internal-dynamics check of the initially loaded run (None if it did not complete).
     """
 
-    status: str
+    status: StudyStatus
     problem: Problem = field(repr=False)
     runs: dict[str, SimulationResult] = field(repr=False)
     coefficients: LoadCoefficients
@@ -138,42 +162,43 @@ def run_study(
                 on_simulation(label, r)
         return out
 
-    runs["no_load"], runs["initial_load"] = sim_all([("no_load", 0.0), ("initial_load", spec.initial_payload_kg)])
-    coeffs = load_coefficients(runs["no_load"], runs["initial_load"], spec.accuracy_bound_m,
-                               spec.initial_payload_kg)
+    no_load, initial = RunLabel.NO_LOAD, RunLabel.INITIAL_LOAD
+    runs[no_load], runs[initial] = sim_all([(no_load, 0.0), (initial, spec.initial_payload_kg)])
+    coeffs = load_coefficients(runs[no_load], runs[initial], spec.accuracy_bound_m, spec.initial_payload_kg)
     t_method = time.perf_counter()
-    runs["paper_dlcc"], runs["paper_dlcc_additional"] = sim_all(
-        [("paper_dlcc", coeffs.dlcc_as_printed_kg), ("paper_dlcc_additional", coeffs.dlcc_additional_kg)])
-    ver = verify(runs["paper_dlcc"], spec.accuracy_bound_m)
-    ver_add = verify(runs["paper_dlcc_additional"], spec.accuracy_bound_m)
+    paper, additional = RunLabel.PAPER_DLCC, RunLabel.PAPER_DLCC_ADDITIONAL
+    runs[paper], runs[additional] = sim_all(
+        [(paper, coeffs.dlcc_as_printed_kg), (additional, coeffs.dlcc_additional_kg)])
+    ver = verify(runs[paper], spec.accuracy_bound_m)
+    ver_add = verify(runs[additional], spec.accuracy_bound_m)
     t_verify = time.perf_counter()
     found: ExactCapacity | None = None
     if exact:
         searched: dict[float, SimulationResult] = {}
 
         def run_exact_batch(payloads: list[float]) -> list[SimulationResult]:
-            labelled = [(f"exact_search_{len(searched) + 1 + i}", m) for i, m in enumerate(payloads)]
+            labelled = [(f"{EXACT_SEARCH_PREFIX}{len(searched) + 1 + i}", m) for i, m in enumerate(payloads)]
             out = sim_all(labelled)
             searched.update(zip(payloads, out, strict=True))
             return out
 
         known = {r.payload_kg: r for r in runs.values()}
-        feasible_without_load = verify(runs["no_load"], spec.accuracy_bound_m).margin >= 0.0
+        feasible_without_load = verify(runs[no_load], spec.accuracy_bound_m).margin >= 0.0
         if exact_near_kg is not None and exact_near_kg > 0.0 and feasible_without_load:  # else the answer is 0 kg
             near = [exact_near_kg * (1.0 - NEAR_SPREAD), exact_near_kg * (1.0 + NEAR_SPREAD)]
             known.update(zip(near, run_exact_batch(near), strict=True))
         found = exact_capacity(problem, max(coeffs.dlcc_additional_kg, spec.initial_payload_kg),
                                run=lambda m: run_exact_batch([m])[0], known=known, run_batch=run_exact_batch)
-        if found.status != "infeasible_without_load":
-            runs["exact_dlcc"] = searched.get(found.payload_kg) or known[found.payload_kg]
-    loaded = runs["initial_load"]
+        if found.status != SearchStatus.INFEASIBLE_WITHOUT_LOAD:
+            runs[RunLabel.EXACT_DLCC] = searched.get(found.payload_kg) or known[found.payload_kg]
+    loaded = runs[initial]
     internal = internal_dynamics(problem, loaded) if loaded.completed and loaded.engine == "analytic" else None
     t_end = time.perf_counter()
-    status = "ok"
+    status = StudyStatus.OK
     if coeffs.coefficient < 0.0:
-        status = "infeasible_initial_load"
-    if found is not None and found.status == "infeasible_without_load":
-        status = "infeasible_without_load"
+        status = StudyStatus.INFEASIBLE_INITIAL_LOAD
+    if found is not None and found.status == SearchStatus.INFEASIBLE_WITHOUT_LOAD:
+        status = StudyStatus.INFEASIBLE_WITHOUT_LOAD
     timing = {"paper_method": t_method - t0, "verification": t_verify - t_method,
               "exact_search": t_end - t_verify, "total": t_end - t0}
     return StudyResult(status, problem, runs, coeffs, ver, ver_add, found, timing, internal)

@@ -54,7 +54,7 @@ from dlcc.control import control_torque
 from dlcc.controllers import ControlLaw, control_law, drive_gains, feedforward_failure
 from dlcc.integrator import reference_at
 from dlcc.problem import Problem, sample_reference
-from dlcc.simulation import SimulationResult
+from dlcc.simulation import RunStatus, SimulationResult, TorqueSource
 from fem_model.arm import ArmModel
 from fem_model.errors import DlccError
 from mujoco_sim.mjcf import BASE_DRIVE_OMEGA, MujocoSettings
@@ -141,7 +141,7 @@ class _Trace:
     tip: np.ndarray  # (n_ctrl + 1, 2) end-effector position (at the output instants)
     base_force: np.ndarray  # (n_ctrl + 1, 2) force the base exerts over the period that starts there
     reached: int = 0
-    status: str = "completed"
+    status: RunStatus = RunStatus.COMPLETED
     message: str = ""
 
 
@@ -342,11 +342,11 @@ def _step_loop(plan: _Plan) -> _Trace:
         analytic_state(marm, arm, d.qpos, d.qvel, q[j], qd[j])
         failure = _deflection_failure(plan, q[j], j)
         if failure:
-            tr.status, tr.message = "diverged", failure
+            tr.status, tr.message = RunStatus.DIVERGED, failure
             break
         tau = control_torque(law, plan.t_ctrl[j], plan.ref[j], q[j], qd[j], model)
         if not np.all(np.isfinite(tau)):
-            tr.status = "diverged"
+            tr.status = RunStatus.DIVERGED
             tr.message = (f"the MuJoCo run diverged at t = {plan.t_ctrl[j]:.4g} s: the joint torque is not finite "
                           f"({tau})")
             break
@@ -362,7 +362,7 @@ def _step_loop(plan: _Plan) -> _Trace:
         mujoco.mj_step(m, d, plan.substeps)
         bad = _bad_state_warning(d)
         if bad:
-            tr.status = "diverged"
+            tr.status = RunStatus.DIVERGED
             tr.message = (f"the MuJoCo simulation diverged between t = {plan.t_ctrl[j]:.4g} and "
                           f"{plan.t_ctrl[j + 1]:.4g} s: {bad}")
             break
@@ -428,7 +428,7 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
     for j in range(plan.n_ctrl + 1):
         row = j * plan.substeps
         if row >= valid:
-            tr.status = "diverged"
+            tr.status = RunStatus.DIVERGED
             tr.message = (f"MuJoCo stopped the run between t = {plan.t_ctrl[j - 1]:.4g} and {plan.t_ctrl[j]:.4g} s: "
                           "a non-finite or huge state or control")
             break
@@ -436,7 +436,7 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
         analytic_state(marm, arm, d.qpos, d.qvel, tr.q[j], tr.qd[j])
         failure = _deflection_failure(plan, tr.q[j], j)
         if failure:
-            tr.status, tr.message = "diverged", failure
+            tr.status, tr.message = RunStatus.DIVERGED, failure
             break
         tr.reached = j
         if plan.control == "joint_servo":
@@ -480,8 +480,8 @@ def _result(plan: _Plan, tr: _Trace, wall: float) -> SimulationResult:
     simulated = float(plan.t_ctrl[last])
     steps = int(last * plan.substeps)
     status = tr.status
-    if status == "completed" and plan.failure:
-        status, tr.message = "diverged", plan.failure
+    if status == RunStatus.COMPLETED and plan.failure:
+        status, tr.message = RunStatus.DIVERGED, plan.failure
     message = f"{tr.message}; {plan.note}" if tr.message and plan.note else (tr.message or plan.note)
     s = plan.settings
     return SimulationResult(
@@ -489,7 +489,7 @@ def _result(plan: _Plan, tr: _Trace, wall: float) -> SimulationResult:
         controller_payload_kg=plan.controller_payload_kg, t_s=t_out, q=tr.q[rows], qd=qd_k, qdd=qdd_k,
         torque_nm=tr.tau[rows], upper_bound_nm=k1 - k2 * rate, lower_bound_nm=-k1 - k2 * rate, tip_m=tr.tip[rows],
         desired_tip_m=desired, base_force_n=force, desired_theta_rad=plan.ref[rows, 6:6 + nj].copy(),
-        wall_time_s=wall, n_rhs=steps, control=f"mujoco_{plan.control}",
+        wall_time_s=wall, n_rhs=steps, control=TorqueSource(f"mujoco_{plan.control}"),
         engine="mujoco",
         extras={"base_tracking_error_m": base_err, "joint_tracking_error_rad": joint_err, "steps": steps,
                 "control_period_s": plan.period, "timestep_s": s.timestep_s, "segments_per_link": s.segments_per_link,

@@ -111,10 +111,10 @@ def test_an_interrupt_wrapped_by_the_kernel_dispatcher_is_still_an_interrupt(mon
     def other_system_error(args):
         raise SystemError("not an interrupt")
 
-    monkeypatch.setattr(cli, "_modes", interrupted_inside_a_kernel)
+    monkeypatch.setitem(cli.COMMANDS, "modes", interrupted_inside_a_kernel)
     assert cli.main(["modes"]) == 130
     assert capsys.readouterr().err.strip().endswith("dlcc: interrupted")
-    monkeypatch.setattr(cli, "_modes", other_system_error)
+    monkeypatch.setitem(cli.COMMANDS, "modes", other_system_error)
     with pytest.raises(SystemError, match="not an interrupt"):
         cli.main(["modes"])
 
