@@ -60,9 +60,9 @@ def plot_study(study: StudyResult, out_dir: Path) -> list[Path]:
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Lay out, write (120 dpi, cropped to what is drawn, legends outside the axes included) and close a figure."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    """Lay out (constrained: legends outside the axes included), write at 120 dpi and close a figure."""
+    fig.set_layout_engine("constrained")
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 
@@ -70,6 +70,12 @@ def save_figure(fig, path: Path) -> Path:
 def legend_below(ax, columns: int = 3) -> None:
     """The legend under the axes, where it cannot hide the curves (the paths and deviations fill the plot)."""
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=columns, frameon=False)
+
+
+def figure_legend_below(fig, ax, columns: int = 3) -> None:
+    """One legend for a grid of axes (the entries of ``ax``), under the whole figure where it hides no curve."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="outside lower center", ncol=columns, frameon=False)
 
 
 def _path(study: StudyResult, out: Path) -> Path:
@@ -150,7 +156,7 @@ def _joints(study: StudyResult, out: Path) -> Path:
             ax.plot(r.t_s, np.degrees(r.q[:, study.problem.arm.theta_index[j]]), color=_STYLE[k][1],
                     ls=_STYLE[k][2], lw=1, label=_label(study, k))
         ax.set_ylabel(f"θ{j + 1} [deg]")
-    axes[0, 0].legend(fontsize=8)
+    figure_legend_below(fig, axes[0, 0])
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(f"{_title(study)}: joint angles")
     return save_figure(fig, out / "joints.png")
@@ -170,7 +176,7 @@ def _flexural(study: StudyResult, out: Path) -> Path:
         axes[i, 1].set_ylabel(f"link {i + 1} tip slope [mrad]")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=7)
+    figure_legend_below(fig, axes[0, 0])
     fig.suptitle(f"{_title(study)}: flexural variables")
     return save_figure(fig, out / "flexural.png")
 
