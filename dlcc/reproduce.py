@@ -218,18 +218,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
            *mismatch,
            *(_controllers_section(controller_rows, open_exact) if controllers else []),
            *_figure_index(out_dir, cases),
-           "## What the MuJoCo cross-check adds", "",
-           "The closed-loop DLCC above is the arm with its joints exactly on θ_d: eq. 9 cancels the model's own "
-           "dynamics exactly. An independent engine (`dlcc validate`, [mujoco.md](mujoco.md)) agrees with that "
-           "*ideal* closed loop: MuJoCo flex rods with the joints servoed along θ_d give the exact DLCC of case 1 "
-           "within 0.4 % and of case 2 within 0.1 %, and deviation NRMSE ≤ 0.075 on all cases. But the paper's "
-           "controller itself, run on the MuJoCo state, is unstable on every case, as it is on a finer analytic "
-           "model (`benchmarks/spillover.py`). Its joint feedback reaches the torque through the Schur inertia of "
-           "the joints, which vanishes as the links are refined, so the loop relies on an exact cancellation a "
-           "real arm does not provide. A closed-loop DLCC from this method is therefore that of an ideal "
-           "joint-tracking controller, not a property of the controller the paper designs. The section "
-           "\"Controllers that work on a real plant\" above gives the capacity under controllers that do run on "
-           "MuJoCo.", "",
+           *mujoco_section(controller_rows),
            f"_Wall time of this report: {time.perf_counter() - t0:.0f} s._", ""]
     path = out_dir / "reproduction.md"
     write_text_atomic(path, "\n".join(md))
@@ -332,6 +321,26 @@ def _figure_index(out_dir: Path, cases: tuple[str, ...]) -> list[str]:
             md.append(f"| {fig} | {case} | " + ", ".join(f"`figures/{case}/{f.strip()}`" for f in files.split(","))
                       + f" | {what} |")
     return md + [""]
+
+
+def mujoco_section(controller_rows: list) -> list[str]:
+    """What the MuJoCo cross-check adds; the paper's controller on MuJoCo as this report's runs found it."""
+    text = ("The closed-loop DLCC above is the arm with its joints exactly on θ_d: eq. 9 cancels the model's own "
+            "dynamics exactly. An independent engine agrees with that *ideal* closed loop: MuJoCo with the joints "
+            "servoed along θ_d (`dlcc validate CASE`, measured figures in [mujoco.md](mujoco.md)). ")
+    fl = [r for r in controller_rows if r.controller == "feedback_linearization" and r.mujoco is not None]
+    if fl:
+        failed = [r for r in fl if r.mujoco["mujoco_status"] != "completed"]
+        where = "; ".join(f"{r.case}: {r.mujoco['mujoco_message'] or r.mujoco['mujoco_status']}" for r in failed)
+        text += (f"Run on the MuJoCo state, the paper's controller itself did not complete on {len(failed)} of "
+                 f"{len(fl)} cases in this report's runs" + (f" ({where})" if failed else "") + ". ")
+    text += ("Its joint feedback reaches the torque through the Schur inertia of the joints, which vanishes as the "
+             "links are refined (`benchmarks/spillover.py` shows the same loss of stability on a finer analytic "
+             "model), so the loop relies on an exact cancellation a real arm does not provide. A closed-loop DLCC "
+             "from this method is that of an ideal joint-tracking controller, not a property of the controller the "
+             "paper designs; the section \"Controllers that work on a real plant\" gives the capacity under "
+             "controllers that do run on MuJoCo.")
+    return ["## What the MuJoCo cross-check adds", "", text, ""]
 
 
 def _controllers_section(rows: list, open_exact: dict) -> list[str]:

@@ -205,3 +205,22 @@ def test_report_without_the_reading_search(tmp_path):
     assert len(stages) == len(set(stages)) == report_stages(("case1",), reading_search=False, controllers=False)
     assert stages[0] == "case1: closed and open loop" and stages[-1] == "controller payload mismatch"
     assert "Can any reading" not in text and "## Does the paper's conclusion hold here?" in text
+
+
+def test_the_mujoco_conclusion_is_computed_from_the_report_runs():
+    """No measured number in the prose: what the paper's controller did on MuJoCo comes from the runs."""
+    from types import SimpleNamespace
+
+    from dlcc.reproduce import mujoco_section
+
+    def row(case, controller, status, message=""):
+        return SimpleNamespace(case=case, controller=controller,
+                               mujoco={"mujoco_status": status, "mujoco_message": message})
+
+    rows = [row("case1", "feedback_linearization", "diverged", "the MuJoCo arm diverged at t = 0.1 s"),
+            row("case2", "feedback_linearization", "completed"), row("case1", "joint_pd", "completed")]
+    text = "\n".join(mujoco_section(rows))
+    assert ("did not complete on 1 of 2 cases in this report's runs (case1: the MuJoCo arm diverged at t = 0.1 s)"
+            in text)
+    alone = "\n".join(mujoco_section([]))  # without the controller runs: no claim about them, no measured figure
+    assert "did not complete" not in alone and "%" not in alone
