@@ -414,14 +414,15 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from dlcc.replay import describe, overlay, read_log, replot, resimulate
+    from dlcc.replay import describe, overlay, read_log, replot
+    from mujoco_sim.replay import SUMMARY_FORMATTERS, resimulate  # analytic runs, and MuJoCo ones on MuJoCo
 
     if len(args.logs) > 2:
         raise DlccError(f"replay takes one or two logs, got {len(args.logs)}")
     logs = [read_log(p) for p in args.logs]
     out = output_folder(args.out or args.logs[0].parent / "replay")
     for log in logs:
-        print(describe(log))
+        print(describe(log, SUMMARY_FORMATTERS))
     if len(logs) == 2:
         stats = overlay(logs[0], logs[1], out)
         print(f"deviation difference (A = {args.logs[0]}, B = {args.logs[1]}):")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -23,6 +24,9 @@ from dlcc.case import parse_case
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import RunStatus, SimulationResult, TorqueSource, simulate
 from fem_model.errors import DlccError
+
+#: ``rerun(log, problem, payload_kg, run metadata) -> SimulationResult`` of one engine's logged run.
+Resimulator = Callable[["LogContents", Problem, float, dict], SimulationResult]
 
 _SIGNALS = ("joints", "flexural", "end_effector", "base")
 
@@ -219,8 +223,13 @@ def coefficients_from_log(log: LogContents) -> LoadCoefficients | None:
 
 
 # ---------------------------------------------------------------------------- commands
-def describe(log: LogContents) -> str:
-    """Channels, message counts, duration, status and the recorded summary."""
+def describe(log: LogContents, formatters: Mapping[str, Callable[[dict], str]] | None = None) -> str:
+    """Channels, message counts, duration, status and the recorded summary.
+
+    ``formatters`` maps a key that only one kind of summary has to that summary's formatter (the MuJoCo
+    cross-check's: :data:`mujoco_sim.replay.SUMMARY_FORMATTERS`); a study's summary is formatted by
+    :func:`dlcc.report.summary_table`, any other is listed as JSON.
+    """
     lines = [f"log {log.path}", f"status: {log.status}"]
     msg = log.metadata.get("status", {}).get("message")
     if msg:
@@ -237,13 +246,16 @@ def describe(log: LogContents) -> str:
         lines.append(f"{name}: payload {float(m['payload_kg']):.4g} kg, {m['status']}"
                      + (f" ({m['message']})" if m.get("message") else ""))
     if log.summary:
-        if "first_clamped_frequency_hz" in log.summary:  # written by `dlcc validate`
-            from mujoco_sim.validate import summary_table
-        else:
-            from dlcc.report import summary_table
+        from dlcc.report import summary_table
 
         lines.append("recorded summary:")
-        lines.append(summary_table(log.summary))
+        formatter = next((f for key, f in (formatters or {}).items() if key in log.summary), None)
+        if formatter is not None:
+            lines.append(formatter(log.summary))
+        elif "load_coefficient" in log.summary:  # a study's (dlcc run)
+            lines.append(summary_table(log.summary))
+        else:
+            lines.append(json.dumps(log.summary, indent=2))
     return "\n".join(lines)
 
 
@@ -257,21 +269,30 @@ def replot(log: LogContents, out_dir: Path) -> list[Path]:
     if not runs:
         raise DlccError(f"the log {str(log.path)!r} holds no complete run to plot "
                         f"({log.error or 'status ' + log.status})")
-    study = StudyResult(log.status, problem, runs, coefficients_from_log(log),  # type: ignore[arg-type]
-                        None, None, None, {})
+    # a study read back from its log: the runs and coefficients, no verification, no search
+    study = StudyResult(log.status, problem, runs, coefficients_from_log(log), None, None, None, {})
     return plot_study(study, out_dir)
 
 
-def resimulate(log: LogContents) -> dict[str, dict[str, float]]:
-    """Re-run every logged run from the embedded case (MuJoCo runs on MuJoCo); largest |difference| per signal."""
+def resimulate(log: LogContents, resimulators: Mapping[str, Resimulator] | None = None
+               ) -> dict[str, dict[str, float]]:
+    """Re-run every logged run from the embedded case; largest |logged − new| per signal.
+
+    Analytic runs are re-run here; a run of another engine by ``resimulators[engine]``
+    (``mujoco_sim.replay.RESIMULATORS`` for MuJoCo, or use :func:`mujoco_sim.replay.resimulate`).
+    """
     problem = problem_from_log(log)
     out: dict[str, dict[str, float]] = {}
     for label, src in log.runs().items():
         logged = result_from_log(log, label, problem)
         meta = log.metadata.get(f"run/{label}", {})
         ctrl = float(meta.get("controller_payload_kg", logged.payload_kg))
-        if src == "mujoco":
-            fresh = _resimulate_mujoco(log, problem, logged.payload_kg, meta)
+        if src != "analytic":
+            rerun = (resimulators or {}).get(src)
+            if rerun is None:
+                raise DlccError(f"the log's run {label!r} ran on {src!r}: re-running it needs that engine's "
+                                "resimulator (mujoco_sim.replay.resimulate for MuJoCo)")
+            fresh = rerun(log, problem, logged.payload_kg, meta)
         else:
             fresh = simulate(problem, logged.payload_kg, controller_payload_kg=ctrl)
         # the log may keep every k-th output sample: compare at the logged times
@@ -288,25 +309,6 @@ def resimulate(log: LogContents) -> dict[str, dict[str, float]]:
             "samples_compared": int(keep.sum()), "samples_logged": len(logged.t_s),
         }
     return out
-
-
-def _resimulate_mujoco(log: LogContents, problem: Problem, payload_kg: float, meta: dict) -> SimulationResult:
-    """Re-run one MuJoCo run with the settings and torque source recorded in the log."""
-    from dataclasses import fields
-
-    from mujoco_sim.mjcf import MujocoSettings
-    from mujoco_sim.simulate import simulate_mujoco
-
-    recorded = log.metadata.get("settings", {})
-    kw = {}
-    for f in fields(MujocoSettings):
-        value = recorded.get(f"mujoco.{f.name}")
-        if value is not None:
-            kw[f.name] = (int(value) if f.type in (int, "int") else str(value) if f.type in (str, "str")
-                          else float(value))
-    control = meta.get("control", "mujoco_closed_loop").removeprefix("mujoco_")
-    source = simulate(problem, payload_kg) if control == "torque_replay" else None
-    return simulate_mujoco(problem, payload_kg, MujocoSettings(**kw), control=control, torque_source=source)
 
 
 def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str, float]]:

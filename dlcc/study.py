@@ -63,12 +63,13 @@ class StudyResult:
     runs : dict of str to SimulationResult
         ``no_load``, ``initial_load``, ``paper_dlcc`` (eq. 19 as printed),
         ``paper_dlcc_additional`` and, with the exact search, ``exact_dlcc``.
-    coefficients : LoadCoefficients
-        (None only in a study rebuilt from a truncated log.)
-    verification : Verification
-        At the eq.-19-as-printed payload (the paper's section 5-1 check).
-    verification_additional : Verification
-        At the (1 + C) m_e payload.
+    coefficients : LoadCoefficients or None
+        (None only in a study read back from a truncated log.)
+    verification : Verification or None
+        At the eq.-19-as-printed payload (the paper's section 5-1 check); None in a study read back
+        from its run log (:func:`dlcc.replay.replot`), which keeps runs and coefficients only.
+    verification_additional : Verification or None
+        At the (1 + C) m_e payload (None as above).
     exact : ExactCapacity or None
     timing_s : dict of str to float
     internal : InternalDynamics or None
@@ -78,9 +79,9 @@ class StudyResult:
     status: StudyStatus
     problem: Problem = field(repr=False)
     runs: dict[str, SimulationResult] = field(repr=False)
-    coefficients: LoadCoefficients
-    verification: Verification
-    verification_additional: Verification
+    coefficients: LoadCoefficients | None
+    verification: Verification | None
+    verification_additional: Verification | None
     exact: ExactCapacity | None
     timing_s: dict[str, float]
     internal: InternalDynamics | None = None

@@ -12,6 +12,7 @@ from dlcc.case import load_case, models_dir
 from dlcc.cli import main
 from dlcc.problem import build_problem
 from dlcc.simulation import simulate
+from fem_model.errors import DlccError
 from fem_model.modes import euler_bernoulli_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import build_mjcf
@@ -208,8 +209,13 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
     assert any(t.startswith("/mujoco/initial_load/") for t in log.channels)
     assert any(t.startswith("/mujoco/torque_replay_initial_load/") for t in log.channels)
     # MuJoCo runs re-run on MuJoCo from the log alone, identically (deterministic engine, same settings)
-    from dlcc.replay import resimulate
+    from dlcc.replay import describe
+    from dlcc.replay import resimulate as resimulate_analytic_only
+    from mujoco_sim.replay import SUMMARY_FORMATTERS, resimulate
 
+    with pytest.raises(DlccError, match="ran on 'mujoco': re-running it needs that engine's resimulator"):
+        resimulate_analytic_only(log)
+    assert "first clamped frequency [Hz]" in describe(log, SUMMARY_FORMATTERS)
     diffs = resimulate(log)
     assert {"initial_load", "torque_replay_initial_load", "closed_loop_initial_load"} <= set(diffs)
     for label, d in diffs.items():

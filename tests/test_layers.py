@@ -1,0 +1,65 @@
+"""The package's layers, checked on the source (every import, function-local ones included).
+
+fem_model ← the simulation core of dlcc ← mujoco_sim ← the applications (cli, report); MCAP only in the log
+modules; no module imports another's private names.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The simulation core: case, problem, control, integration, simulation, capacity, study, controllers.
+CORE = ["dlcc/case.py", "dlcc/problem.py", "dlcc/control.py", "dlcc/integrator.py", "dlcc/simulation.py",
+        "dlcc/capacity.py", "dlcc/study.py", "dlcc/internal.py", "dlcc/parallel.py", "dlcc/files.py",
+        *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "dlcc" / "controllers").glob("*.py"))]
+#: The only modules that read or write MCAP.
+LOG_MODULES = {"dlcc/runlog.py", "dlcc/replay.py"}
+#: Application modules, allowed to combine both engines.
+APPLICATIONS = {"dlcc/cli.py", "dlcc/reproduce.py"}
+
+
+def _imports(path: Path) -> list[tuple[str, list[str]]]:
+    """(module, names) of every import statement in the file."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out += [(a.name, []) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out.append((node.module, [a.name for a in node.names]))
+    return out
+
+
+def _package_files() -> list[Path]:
+    return sorted(p for d in ("fem_model", "dlcc", "mujoco_sim") for p in (ROOT / d).rglob("*.py"))
+
+
+def test_the_core_imports_neither_mujoco_nor_mcap():
+    for rel in CORE:
+        for module, _ in _imports(ROOT / rel):
+            assert not module.startswith(("mujoco", "mcap")), f"{rel} imports {module}"
+
+
+def test_fem_model_imports_nothing_above_it():
+    for path in (ROOT / "fem_model").rglob("*.py"):
+        for module, _ in _imports(path):
+            assert not module.startswith(("dlcc", "mujoco", "mcap")), f"{path.name} imports {module}"
+
+
+def test_mcap_only_in_the_log_modules_and_mujoco_sim_only_in_applications():
+    for path in _package_files():
+        rel = str(path.relative_to(ROOT))
+        for module, _ in _imports(path):
+            if module.startswith("mcap"):
+                assert rel in LOG_MODULES, f"{rel} imports {module}"
+            if module.startswith("mujoco_sim") and rel.startswith("dlcc/"):
+                assert rel in APPLICATIONS, f"{rel} imports {module}"
+
+
+def test_no_module_imports_another_modules_private_names():
+    for path in [*_package_files(), *(ROOT / "tests").glob("*.py"), *(ROOT / "benchmarks").glob("*.py")]:
+        for module, names in _imports(path):
+            private = [n for n in names if n.startswith("_") and not n.startswith("__")]
+            assert not private, f"{path.relative_to(ROOT)} imports {private} from {module}"
