@@ -41,8 +41,10 @@ _API = {
     "result_dict": "dlcc.report",
     "RunLog": "dlcc.runlog",
     "read_log": "dlcc.replay",
-    "DlccError": "fem_model.errors",
-    "CaseFileError": "fem_model.errors",
+    "DlccError": "dlcc.errors",
+    "CaseFileError": "dlcc.errors",
+    "ModelError": "dlcc.errors",
+    "SimulationDivergedError": "dlcc.errors",
 }
 
 __all__ = [
@@ -52,8 +54,10 @@ __all__ = [
     "DlccError",
     "ExactCapacity",
     "LoadCoefficients",
+    "ModelError",
     "Problem",
     "RunLog",
+    "SimulationDivergedError",
     "SimulationResult",
     "StudyResult",
     "Verification",
@@ -89,10 +93,10 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     from dlcc.capacity import ExactCapacity, LoadCoefficients, Verification, exact_capacity, verify
     from dlcc.case import Case, load_case, parse_case, with_controller
     from dlcc.compare import compare
+    from dlcc.errors import CaseFileError, DlccError, ModelError, SimulationDivergedError
     from dlcc.problem import Problem, build_problem
     from dlcc.replay import read_log
     from dlcc.report import result_dict
     from dlcc.runlog import RunLog
     from dlcc.simulation import SimulationResult, simulate
     from dlcc.study import StudyResult, run_study
-    from fem_model.errors import CaseFileError, DlccError

@@ -9,12 +9,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from dlcc.errors import DlccError
 from dlcc.problem import Problem
 from dlcc.report import result_dict, write_result
 from dlcc.runlog import LOG_STEP_S, LogStatus, RunLog
 from dlcc.simulation import SimulationResult
 from dlcc.study import EXACT_SEARCH_PREFIX, RunLabel, StudyResult, run_study
-from fem_model.errors import DlccError
 
 
 def log_settings(problem: Problem, elements: int | None = None, cutoff_hz: float | None = None) -> dict:

@@ -39,9 +39,9 @@ from enum import StrEnum
 import numpy as np
 from scipy.optimize import brentq
 
+from dlcc.errors import SimulationDivergedError
 from dlcc.problem import Problem
 from dlcc.simulation import RunStatus, SimulationResult, simulate
-from fem_model.errors import SimulationDivergedError
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, Validatio
 
 from dlcc.controllers import BY_NAME as CONTROLLERS
 from dlcc.controllers import ControlSpec, default_spec
+from dlcc.errors import CaseFileError
 from fem_model import paths as P
-from fem_model.errors import CaseFileError
 
 Positive = Annotated[float, Field(gt=0.0)]
 NonNegative = Annotated[float, Field(ge=0.0)]

@@ -10,9 +10,9 @@ import sys
 import time
 from pathlib import Path
 
+from dlcc.errors import DlccError
 from dlcc.files import write_text_atomic
 from dlcc.parallel import was_interrupted
-from fem_model.errors import DlccError
 
 DEFAULT_CASE = "case1"
 

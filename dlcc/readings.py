@@ -355,7 +355,7 @@ def _whole(data: dict) -> dict[str, Any]:
 def _key(data: dict) -> str:
     """Canonical form of a case: the parsed case with its defaults filled in (the raw dict if it does not parse)."""
     from dlcc.case import parse_case
-    from fem_model.errors import CaseFileError
+    from dlcc.errors import CaseFileError
 
     try:
         data = parse_case(data).model_dump(mode="json")

@@ -21,9 +21,9 @@ from mcap.stream_reader import StreamReader
 
 from dlcc.capacity import Binding, LoadCoefficients
 from dlcc.case import parse_case
+from dlcc.errors import DlccError
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import RunStatus, SimulationResult, TorqueSource, simulate
-from fem_model.errors import DlccError
 
 #: ``rerun(log, problem, payload_kg, run metadata) -> SimulationResult`` of one engine's logged run.
 Resimulator = Callable[["LogContents", Problem, float, dict], SimulationResult]

@@ -15,6 +15,7 @@ from typing import Any
 
 from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.compare import compare, write_compare
+from dlcc.errors import DlccError
 from dlcc.files import write_text_atomic
 from dlcc.plots import plot_study
 from dlcc.problem import build_problem
@@ -29,7 +30,6 @@ from dlcc.readings import (
     search_readings,
 )
 from dlcc.sweep import run_sweep
-from fem_model.errors import DlccError
 
 #: The paper's figures 4–26 and the files of ``figures/<case>/`` that show the same quantity.
 PAPER_FIGURES = [

@@ -39,11 +39,11 @@ import orjson
 from mcap.writer import CompressionType, Writer
 
 from dlcc.capacity import LoadCoefficients
+from dlcc.errors import DlccError
 from dlcc.parallel import was_interrupted
 from dlcc.simulation import SimulationResult
 from fem_model.arm import ArmModel
 from fem_model.beam import deflection_along
-from fem_model.errors import DlccError
 
 
 class LogStatus(StrEnum):

@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
-from fem_model.errors import CaseFileError, DlccError
 
 #: Columns of the result table after the varied fields.
 RESULT_COLUMNS = [

@@ -9,7 +9,7 @@ feedback-linearization controller or by a replayed torque history
 from __future__ import annotations
 
 from dlcc.case import Case
-from fem_model.errors import DlccError
+from dlcc.errors import DlccError
 from mujoco_sim.mjcf import MujocoSettings
 
 

@@ -23,10 +23,10 @@ import numpy as np
 
 from dlcc.case import Case, with_controller
 from dlcc.controllers import BY_NAME
+from dlcc.errors import DlccError
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import SimulationResult, simulate
 from dlcc.study import StudyResult, run_study
-from fem_model.errors import DlccError
 from mujoco_sim.simulate import simulate_mujoco
 from mujoco_sim.validate import Comparison, mujoco_simulator
 

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dlcc.case import Case, LinkSpecModel
-from fem_model.errors import DlccError
+from dlcc.errors import DlccError
 from fem_model.modes import euler_bernoulli_frequencies_hz
 
 #: Inertia of the point-mass vertex bodies [kg·m²]: they have no rotational dofs, any small value works.

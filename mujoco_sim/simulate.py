@@ -52,11 +52,11 @@ import numpy as np
 
 from dlcc.control import control_torque
 from dlcc.controllers import ControlLaw, control_law, drive_gains, feedforward_failure
+from dlcc.errors import DlccError
 from dlcc.integrator import reference_at
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulation import RunStatus, SimulationResult, TorqueSource
 from fem_model.arm import ArmModel
-from fem_model.errors import DlccError
 from mujoco_sim.mjcf import BASE_DRIVE_OMEGA, MujocoSettings
 from mujoco_sim.model import MujocoArm, analytic_state, build_mujoco_arm
 

@@ -37,12 +37,12 @@ import numpy as np
 
 from dlcc.case import Case
 from dlcc.controllers import runs_in_drive
+from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
 from dlcc.problem import Problem, build_problem
 from dlcc.report import controller_dict
 from dlcc.simulation import SimulationResult, simulate
 from dlcc.study import StudyResult, expected_simulations, run_study
-from fem_model.errors import DlccError
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import MujocoSettings

@@ -7,7 +7,7 @@ import copy
 import pytest
 
 from dlcc.case import load_case, parse_case
-from fem_model.errors import CaseFileError
+from dlcc.errors import CaseFileError
 from tests.cases import case_dict
 
 

@@ -21,9 +21,9 @@ import pytest
 from dlcc.case import parse_case
 from dlcc.cli import main
 from dlcc.controllers import BY_NAME, describe
+from dlcc.errors import CaseFileError, DlccError
 from dlcc.problem import build_problem
 from dlcc.simulation import simulate
-from fem_model.errors import CaseFileError, DlccError
 from tests.cases import case_dict
 
 NEW = ("joint_pd", "fe_feedforward_pd")

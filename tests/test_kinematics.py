@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from dlcc.case import parse_case
+from dlcc.errors import SingularConfigurationError, UnreachablePathError
 from dlcc.integrator import hermite5
 from dlcc.problem import build_problem
-from fem_model.errors import SingularConfigurationError, UnreachablePathError
 from fem_model.inverse_kinematics import two_link_forward, two_link_ik
 from fem_model.paths import Arc, SpeedProfile
 from tests.cases import case_dict, reduced_problem

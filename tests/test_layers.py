@@ -63,3 +63,23 @@ def test_no_module_imports_another_modules_private_names():
         for module, names in _imports(path):
             private = [n for n in names if n.startswith("_") and not n.startswith("__")]
             assert not private, f"{path.relative_to(ROOT)} imports {private} from {module}"
+
+
+def test_one_exception_tree():
+    """Every exception the package defines is a DlccError (and so a ValueError), the model's under ModelError."""
+    import importlib
+    import inspect
+
+    from dlcc.errors import DlccError, ModelError
+
+    defined = []
+    for path in _package_files():
+        name = ".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+        module = importlib.import_module(name)
+        defined += [c for _, c in inspect.getmembers(module, inspect.isclass)
+                    if issubclass(c, BaseException) and c.__module__ == name]
+    assert {c.__name__ for c in defined} >= {"DlccError", "CaseFileError", "UnreachablePathError"}
+    for cls in defined:
+        assert issubclass(cls, DlccError) and issubclass(cls, ValueError), cls
+        if cls.__module__.startswith("fem_model") and cls is not DlccError:
+            assert issubclass(cls, ModelError), cls

@@ -10,9 +10,9 @@ import pytest
 
 from dlcc.case import load_case, models_dir
 from dlcc.cli import main
+from dlcc.errors import DlccError
 from dlcc.problem import build_problem
 from dlcc.simulation import simulate
-from fem_model.errors import DlccError
 from fem_model.modes import euler_bernoulli_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import build_mjcf

@@ -6,8 +6,8 @@ import copy
 
 import pytest
 
+from dlcc.errors import CaseFileError
 from dlcc.sweep import designs, parse_values, parse_vary, read_table, run_sweep, set_field
-from fem_model.errors import CaseFileError
 from tests.cases import case_dict
 
 

@@ -1,0 +1,16 @@
+"""The application's errors, under the package's one tree (:mod:`fem_model.errors`, re-exported here)."""
+
+from __future__ import annotations
+
+from fem_model.errors import DlccError, ModelError, SingularConfigurationError, UnreachablePathError
+
+__all__ = ["CaseFileError", "DlccError", "ModelError", "SimulationDivergedError", "SingularConfigurationError",
+           "UnreachablePathError"]
+
+
+class CaseFileError(DlccError):
+    """A case file is missing, unreadable, or has a missing or invalid field."""
+
+
+class SimulationDivergedError(DlccError):
+    """A simulation blew up or left the model's range of validity."""
