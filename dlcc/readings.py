@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from dlcc.report import PAPER_DLCC_KG
+from dlcc.paper import PAPER_TARGETS, PaperTarget
 from dlcc.sweep import execute_designs, set_field
 
 #: Relative distance from the paper's value counted as a match. The paper prints its DLCCs to 2–3 digits
@@ -43,45 +43,6 @@ from dlcc.sweep import execute_designs, set_field
 #: not in the numerics.
 MATCH_TOLERANCE = 0.10
 
-
-@dataclass(frozen=True)
-class PaperTarget:
-    """What the paper reports for one case (closed loop).
-
-    Attributes
-    ----------
-    dlcc_kg : float
-    constraint : str
-        "torque" or "accuracy".
-    joint : int or None
-        Binding joint (1-based) where the paper is unambiguous, else None (any joint).
-    instant : (float, float) or None
-        Where the binding instant lies, as fractions of the motion's duration, if the paper says.
-    said : str
-        The paper's words on the binding.
-    """
-
-    dlcc_kg: float
-    constraint: str
-    joint: int | None
-    instant: tuple[float, float] | None
-    said: str
-
-    @property
-    def binding(self) -> str:
-        return self.constraint + (f" joint {self.joint}" if self.joint else "")
-
-
-PAPER_TARGETS: dict[str, PaperTarget] = {
-    "case1": PaperTarget(PAPER_DLCC_KG["case1"], "torque", 1, (0.2, 0.3),
-                         "first-joint torque at its bound near t = 0.5 s (of 2 s)"),
-    # Section 5-2 says both "Fig. 21 shows the torque of the first joint actuator" and "the torque of the
-    # second actuator has taken its maximum allowable value" at the end of the motion: the joint is ambiguous.
-    "case2": PaperTarget(PAPER_DLCC_KG["case2"], "torque", None, (0.9, 1.0),
-                         "an actuator torque (the text names joint 1's figure and joint 2) at the end of the motion"),
-    "case3": PaperTarget(PAPER_DLCC_KG["case3"], "accuracy", None, None,
-                         "the deviation reaches the 5 cm bound at one point"),
-}
 
 #: Study statuses that come with a capacity (the initial load may exceed it: the paper's case-2 value is
 #: below the 0.5 kg initial load the case file assumes).

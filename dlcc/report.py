@@ -11,10 +11,10 @@ import numpy as np
 
 from dlcc.controllers import module_of
 from dlcc.files import write_text_atomic
+from dlcc.paper import PAPER_DLCC_KG
 from dlcc.study import StudyResult
 
 #: Values the paper reports for its three case studies (closed loop).
-PAPER_DLCC_KG = {"case1": 1.37, "case2": 0.25, "case3": 0.77}
 
 
 def plain_json(obj):

@@ -17,6 +17,7 @@ from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.compare import compare, write_compare
 from dlcc.errors import DlccError
 from dlcc.files import write_text_atomic
+from dlcc.paper import PAPER_CLOSED_OVER_OPEN, PAPER_FIGURES, PAPER_FINDINGS
 from dlcc.plots import plot_study
 from dlcc.problem import build_problem
 from dlcc.readings import (
@@ -30,34 +31,6 @@ from dlcc.readings import (
     search_readings,
 )
 from dlcc.sweep import run_sweep
-
-#: The paper's figures 4–26 and the files of ``figures/<case>/`` that show the same quantity.
-PAPER_FIGURES = [
-    ("4", "case1", "path.png", "desired and actual end-effector path, initial load"),
-    ("5, 6", "case1", "torque_joint1.png, torque_joint2.png", "joint torques without and with the initial load, "
-     "with U± (our figures add the DLCC runs)"),
-    ("7–10", "case1", "flexural.png", "tip deflection and slope of both links (u3, u4, w3, w4)"),
-    ("11", "case1", "path.png", "path with the maximum load (our `exact DLCC` and `paper DLCC` curves)"),
-    ("12", "case1", "deviation.png", "deviation from the desired path, with the bound"),
-    ("13, 14", "case1", "torque_joint1.png, torque_joint2.png", "joint torques with the maximum load"),
-    ("15", "case2", "path.png", "case-2 path and base path (no drawing of the arm)"),
-    ("16", "case2", "path.png", "path with the initial load"),
-    ("17, 18", "case2", "torque_joint1.png, torque_joint2.png", "joint torques without and with the initial load"),
-    ("19", "case2", "coefficients.png", "DLCC (load coefficients) along the path"),
-    ("20", "case2", "path.png", "path with the maximum load"),
-    ("21", "case2", "torque_joint1.png", "first-joint torque with the maximum load"),
-    ("22", "case3", "path.png", "case-3 path and base path (no drawing of the arm)"),
-    ("23", "case3", "coefficients.png", "DLCC (load coefficients) along the path"),
-    ("24, 25", "case3", "joints.png", "joint angles"),
-    ("26", "case3", "path.png, deviation.png", "desired and actual path; deviation against the 50 mm bound"),
-]
-
-#: What the paper reports (closed loop), sections 5-1 to 5-3.
-PAPER = {
-    "case1": "1.37 kg, torque-bound (joint 1 near t = 0.5 s)",
-    "case2": "0.25 kg, torque-bound (joint 2 at the end); same as open loop",
-    "case3": "0.77 kg, accuracy-bound (jumps near t = 0.45 s and 1.4 s); 43 % above open loop",
-}
 
 SENSITIVITY = [
     ("links.*.damping_ratio", [0.0, 0.01, 0.02, 0.05, 0.10], "modal damping ratio of every link mode"),
@@ -148,7 +121,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         plot_study(closed, fig_dir)
         c, o, r = result["closed_loop"], result["open_loop_result"], result["closed_over_open"]
         md += [f"## {name}: {case.description}", "",
-               f"Paper: {PAPER.get(name, '–')}.", "",
+               f"Paper: {PAPER_FINDINGS.get(name, '–')}.", "",
                "| | closed loop | open loop (rigid feed-forward) | closed / open |", "|---|---|---|---|",
                f"| DLCC, eq. 19 as printed (C m_e) | {_fmt(c['dlcc_kg'])} kg | {_fmt(o['dlcc_kg'])} kg | "
                f"{_fmt(r['dlcc_kg'], 3)} |",
@@ -225,8 +198,6 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     return path
 
 
-#: The paper's closed-over-open DLCC ratio (sections 5-2 and 5-3; case 1 has no open-loop value).
-PAPER_CLOSED_OVER_OPEN = {"case2": 1.0, "case3": 1.43}
 
 
 #: Where each DLCC figure of the reading search sits in a compare() summary: (value key, binding key).

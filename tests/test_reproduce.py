@@ -58,8 +58,9 @@ def test_reading_search_reproduces_the_case_and_judges_matches():
     import tomllib
 
     from dlcc.case import parse_case, resolve_case_path
+    from dlcc.paper import PaperTarget
     from dlcc.problem import build_problem
-    from dlcc.readings import READINGS, PaperTarget, search_readings
+    from dlcc.readings import READINGS, search_readings
     from dlcc.study import run_study
 
     data = tomllib.loads(resolve_case_path("case1").read_text())
