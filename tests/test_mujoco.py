@@ -96,10 +96,9 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     """Open-loop replay of the analytic torques on MuJoCo over the first 0.5 s of case 1.
 
     Targets of issue 3: deviation NRMSE ≤ 0.10 and peak deviation within 5 % (measured over 0.5 s:
-    0.012 and 1.5 %). The base must track its path to well below the tip deviation: measured 1e-7 m
-    under ``discrete`` at h = 1e-5 s and 5e-6 m under the default ``implicitfast`` at 2e-5 s (explicit in the
-    drive's position gain); bound 1e-5 m, 0.15 % of the 7 mm peak tip deviation, which a base error shifts one
-    for one. Base force against the analytic one: RMS difference measured 4 % (x) and 1 % (y) of
+    0.012 and 1.5 %). The base must track its path to well below the tip deviation: measured 1e-7 m under
+    ``discrete`` at h = 1e-5 s and 5e-6 m under the default ``implicitfast`` at 2e-5 s (explicit in the drive's
+    position gain); bound 1e-5 m, 0.15 % of the 7 mm peak tip deviation, which a base error shifts one for one. Base force against the analytic one: RMS difference measured 4 % (x) and 1 % (y) of
     the analytic RMS, bound 8 %; at t = 0 it must not carry the armature's inertia (it did once: 5 kN).
     """
     case, text = case1
