@@ -201,17 +201,14 @@ class SimulationSpec(_Strict):
 class MujocoSpec(_Strict):
     """Resolution of the MuJoCo cross-check (:mod:`mujoco_sim`), chosen by ``benchmarks/bench_mujoco.py --table``.
 
-    The hinge chain at 10 segments under ``implicitfast`` at h = 2e-5 s keeps every joint-servo comparison of
-    cases 1 and 3 within 1.2 % in peak deviation, where ``discrete`` needs h = 1e-5 s for 4.2 %: its implicit
-    stiffness damps the link modes by about ωh/2 (docs/mujoco.md, "Link models"). A flex rod needs ``discrete``;
-    so does a chain whose fastest mode is too stiff for the step (:mod:`mujoco_sim.stability`: case 2's 20
-    segments need h < 6.2e-6 s under ``implicitfast``), to which an unset integrator falls back."""
+    The hinge chain at 10 segments and h = 1e-5 s keeps every joint-servo comparison of the three cases
+    within 5 % in peak deviation and 0.050 in deviation NRMSE (the flex rod at h = 2e-5 s, the earlier
+    default, misses 5 % on three of them through the integrator's damping) at 1/7 of the flex rod's
+    cost (docs/mujoco.md, "Link models")."""
 
     link_model: Literal["flex", "hinge_chain"] = "hinge_chain"
-    #: Unset: ``implicitfast`` for the hinge chain, ``discrete`` for the flex rod (the only one it runs under).
-    integrator: Literal["discrete", "implicitfast"] | None = None
     segments_per_link: Annotated[int, Field(ge=3, le=200)] = 10
-    timestep_s: Positive = 2e-5
+    timestep_s: Positive = 1e-5
     control_period_s: Positive = 5e-4
     constraint_timeconst_s: Positive = 1e-5
 

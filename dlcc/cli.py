@@ -124,8 +124,6 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-validate)")
     val.add_argument("--segments", type=int, default=None, metavar="N", help="MuJoCo rod segments per link")
     val.add_argument("--timestep", type=float, default=None, metavar="S", help="MuJoCo time step [s]")
-    val.add_argument("--integrator", choices=["discrete", "implicitfast"], default=None,
-                     help="MuJoCo integrator (default: the case's [mujoco] integrator)")
     val.add_argument("--elements", type=int, default=8, metavar="N",
                      help="analytic elements per link (default 8; with the default --cutoff, converged)")
     _cutoff_option(val, "1000 Hz: two modes per link on the shipped cases, within 0.03 %% of the full 8-element "
@@ -240,8 +238,7 @@ def _validate(args: argparse.Namespace) -> int:
     case, text = _load_case(args.case, args.controller)
     if args.segments is not None and not 3 <= args.segments <= 200:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
-    settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep,
-                            integrator=args.integrator)
+    settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep)
     out = output_folder(args.out or Path("out") / f"{case.name}-validate")
     mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
     logs = {}

@@ -12,14 +12,9 @@ from dlcc.case import Case
 from dlcc.errors import DlccError
 from mujoco_sim.mjcf import MujocoSettings
 
-#: The integrator of a link model when the case names none (``[mujoco] integrator``); a hinge chain too stiff for
-#: ``implicitfast`` at the step falls back to ``discrete`` (:mod:`mujoco_sim.stability`).
-DEFAULT_INTEGRATOR = {"hinge_chain": "implicitfast", "flex": "discrete"}
-
 
 def settings_for(case: Case, segments_per_link: int | None = None, timestep_s: float | None = None,
-                 control_period_s: float | None = None, link_model: str | None = None,
-                 integrator: str | None = None) -> MujocoSettings:
+                 control_period_s: float | None = None, link_model: str | None = None) -> MujocoSettings:
     """MuJoCo settings of a case (its ``[mujoco]`` table), optionally overridden.
 
     Raises
@@ -30,29 +25,14 @@ def settings_for(case: Case, segments_per_link: int | None = None, timestep_s: f
     from mujoco_sim.mjcf import check_settings
 
     spec = case.mujoco
-    model = spec.link_model if link_model is None else link_model
     settings = MujocoSettings(
         segments_per_link=spec.segments_per_link if segments_per_link is None else segments_per_link,
         timestep_s=spec.timestep_s if timestep_s is None else timestep_s,
         control_period_s=spec.control_period_s if control_period_s is None else control_period_s,
         constraint_timeconst_s=spec.constraint_timeconst_s,
-        link_model=model,
-        integrator=integrator or spec.integrator or DEFAULT_INTEGRATOR.get(model, "discrete"),
+        link_model=spec.link_model if link_model is None else link_model,
     )
     check_settings(settings)
-    if settings.integrator == "implicitfast":
-        from dataclasses import replace
-
-        from mujoco_sim.stability import STABLE_OMEGA_H, implicitfast_is_stable
-
-        stable, omega = implicitfast_is_stable(case, settings)
-        if not stable and (integrator or spec.integrator):  # asked for: say why it cannot run
-            raise DlccError(f"mujoco.integrator = 'implicitfast' is unstable for {case.name}'s arm at "
-                            f"{settings.segments_per_link} segments per link: its fastest mode is {omega:.3g} rad/s, "
-                            f"so mujoco.timestep_s must be at most {STABLE_OMEGA_H / omega:.2g} s, got "
-                            f"{settings.timestep_s:g} s (use integrator = 'discrete', or fewer segments)")
-        if not stable:
-            settings = replace(settings, integrator="discrete")
     if abs(case.simulation.output_step_s / settings.control_period_s
            - round(case.simulation.output_step_s / settings.control_period_s)) > 1e-6:
         raise DlccError(f"simulation.output_step_s = {case.simulation.output_step_s} s must be a whole multiple of "

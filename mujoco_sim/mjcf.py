@@ -64,10 +64,6 @@ class MujocoSettings:
         ``solref`` time constant of the inextensibility (edge equality) constraints [s].
     base_armature_kg : float
         Armature of the base slides [kg], see :mod:`mujoco_sim.simulate`.
-    integrator : str
-        MuJoCo's ``discrete`` (implicit in stiffness and damping; the only one for flex rods) or
-        ``implicitfast`` (implicit in damping and the actuators, explicit in the hinge springs: no
-        numerical damping of the link modes, stable while the chain's fastest mode ω h < 2).
     """
 
     segments_per_link: int = 10
@@ -76,14 +72,10 @@ class MujocoSettings:
     constraint_timeconst_s: float = 1e-5
     base_armature_kg: float = 1e4
     link_model: str = "flex"
-    integrator: str = "discrete"
 
 
 #: Natural frequency of the base drive's tracking loop [rad/s] (see :func:`base_drive_mass_kg`).
 BASE_DRIVE_OMEGA = 2 * np.pi * 50.0
-
-#: MuJoCo integrators the models are built for (``[mujoco] integrator``).
-INTEGRATORS = ("discrete", "implicitfast")
 
 #: MuJoCo link models (``[mujoco] link_model``).
 LINK_MODELS = ("flex", "hinge_chain")
@@ -126,12 +118,6 @@ def check_settings(settings: MujocoSettings) -> None:
     """Raise a :class:`DlccError` naming the value if the settings cannot make a model."""
     if settings.link_model not in LINK_MODELS:
         raise DlccError(f"mujoco.link_model must be one of {', '.join(LINK_MODELS)}, got {settings.link_model!r}")
-    if settings.integrator not in INTEGRATORS:
-        raise DlccError(f"mujoco.integrator must be one of {', '.join(INTEGRATORS)}, got {settings.integrator!r}")
-    if settings.link_model == "flex" and settings.integrator != "discrete":
-        raise DlccError(f"mujoco.integrator = {settings.integrator!r} cannot integrate a flex rod's elasticity "
-                        "(MuJoCo 4 integrates 1D rod elasticity only under 'discrete'): use integrator = 'discrete' "
-                        "with link_model = 'flex'")
     if settings.segments_per_link < 3:
         raise DlccError(f"mujoco.segments_per_link must be at least 3, got {settings.segments_per_link}")
     for name in ("timestep_s", "control_period_s", "constraint_timeconst_s", "base_armature_kg"):
@@ -148,7 +134,7 @@ def _document(name: str, settings: MujocoSettings) -> tuple[ET.Element, ET.Eleme
     """Root, worldbody, deformable, equality and actuator elements of an empty model."""
     root = ET.Element("mujoco", model=name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    opt = ET.SubElement(root, "option", timestep=_fmt(settings.timestep_s), integrator=settings.integrator,
+    opt = ET.SubElement(root, "option", timestep=_fmt(settings.timestep_s), integrator="discrete",
                         solver="Newton", gravity="0 0 0", tolerance="1e-10", iterations="50")
     ET.SubElement(opt, "flag", contact="disable", gravity="disable")
     return (root, ET.SubElement(root, "worldbody"), ET.SubElement(root, "deformable"),

@@ -75,9 +75,7 @@ def test_generated_model_mass_lengths_and_names(case1, link_model):
     assert data.site_xpos[model.site("end_effector").id][0] == pytest.approx(
         case.links[0].length_m + case.links[1].length_m)
     assert model.nflex == (2 if link_model == "flex" else 0)
-    expected_integrator = {"flex": mujoco.mjtIntegrator.mjINT_DISCRETE,  # rod elasticity runs only under discrete
-                           "hinge_chain": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}[link_model]
-    assert model.opt.integrator == expected_integrator
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
     if link_model == "hinge_chain":  # EI / h springs, one per segment
         ei, h = case.links[0].youngs_modulus_pa * case.links[0].area_moment_m4, case.links[0].length_m / 10
         assert model.jnt_stiffness[model.joint("link1_h1").id] == pytest.approx(ei / h, rel=1e-12)
@@ -96,9 +94,8 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     """Open-loop replay of the analytic torques on MuJoCo over the first 0.5 s of case 1.
 
     Targets of issue 3: deviation NRMSE ≤ 0.10 and peak deviation within 5 % (measured over 0.5 s:
-    0.012 and 1.5 %). The base must track its path to well below the tip deviation: measured 1e-7 m under
-    ``discrete`` at h = 1e-5 s and 5e-6 m under the default ``implicitfast`` at 2e-5 s (explicit in the drive's
-    position gain); bound 1e-5 m, 0.15 % of the 7 mm peak tip deviation, which a base error shifts one for one. Base force against the analytic one: RMS difference measured 4 % (x) and 1 % (y) of
+    0.012 and 1.5 %). The base must track its path to well below the tip deviation: measured 1e-7 m,
+    bound 1e-6 m. Base force against the analytic one: RMS difference measured 4 % (x) and 1 % (y) of
     the analytic RMS, bound 8 %; at t = 0 it must not carry the armature's inertia (it did once: 5 kN).
     """
     case, text = case1
@@ -112,7 +109,7 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     peak = np.hypot(*da.T).max()
     assert np.sqrt(np.mean(np.sum((da - dm) ** 2, axis=1))) / peak < 0.10
     assert abs(r.peak_deviation_m / peak - 1) < 0.05
-    assert r.extras["base_tracking_error_m"] < 1e-5
+    assert r.extras["base_tracking_error_m"] < 1e-6
     fa, fm = a.base_force_n[:k], r.base_force_n
     assert np.all(np.sqrt(np.mean((fa - fm) ** 2, axis=0)) < 0.08 * np.sqrt(np.mean(fa**2, axis=0)))
     assert np.abs(fm[0] - fa[0]).max() < 1.0
@@ -286,32 +283,3 @@ def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
     assert m["mujoco_status"] == "diverged"
     same = Comparison("initial_load", 0.5, analytic, result(11, "mujoco")).metrics()
     assert same["peak_deviation_rel"] == 0.0 and same["deviation_nrmse"] == 0.0
-
-
-def test_implicitfast_stability_bound_predicts_mujoco(case1):
-    """The fastest spring mode from the compiled chain (ω_max h < 2 for implicitfast) predicts MuJoCo's behaviour.
-
-    Case 1 at 10 segments: ω_max = 7.2e4 rad/s, so h = 2e-5 s (ω h = 1.44) runs and 5e-5 s (3.6) blows up;
-    an unset integrator falls back to ``discrete`` where the chain is too stiff, an explicit one is refused.
-    """
-    from dataclasses import replace
-
-    from mujoco_sim.stability import implicitfast_is_stable
-
-    case, text = case1
-    problem = build_problem(case, text)
-    ok = settings_for(case)
-    assert ok.integrator == "implicitfast" and ok.timestep_s == 2e-5
-    stable, omega = implicitfast_is_stable(case, ok)
-    assert stable and 6e4 < omega < 9e4
-    too_long = replace(ok, timestep_s=5e-5)
-    assert not implicitfast_is_stable(case, too_long)[0]
-    assert simulate_mujoco(problem, 0.5, ok, control="joint_servo", duration_s=0.05).completed
-    assert not simulate_mujoco(problem, 0.5, too_long, control="joint_servo", duration_s=0.05).completed
-    fine = settings_for(case, segments_per_link=20)  # ω_max grows like n²: 2.9e5 rad/s
-    assert fine.integrator == "discrete"
-    with pytest.raises(DlccError, match=r"'implicitfast' is unstable .* 20 segments .* at most 6\.\de-06 s"):
-        settings_for(case, segments_per_link=20, integrator="implicitfast")
-    with pytest.raises(DlccError, match="cannot integrate a flex rod's elasticity"):
-        settings_for(case, link_model="flex", integrator="implicitfast")
-    assert settings_for(case, link_model="flex").integrator == "discrete"
