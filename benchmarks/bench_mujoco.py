@@ -90,17 +90,17 @@ TABLE_SETTINGS = [("flex", None, 2e-5), ("hinge_chain", 10, 5e-5), ("hinge_chain
                   ("hinge_chain", 20, 2e-5), ("hinge_chain", 10, 1e-5), ("hinge_chain", 20, 1e-5)]
 
 
-def table(cases: list[str], elements: int = 4) -> None:
+def table(cases: list[str]) -> None:
     """Markdown table: every setting of :data:`TABLE_SETTINGS` on every case, no load and initial load, against the
-    analytic closed loop at ``elements`` per link (the ideal closed loop, joint servos along θ_d)."""
-    from mujoco_sim.validate import Comparison
+    analytic closed loop of ``dlcc validate`` (the ideal closed loop, joint servos along θ_d)."""
+    from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS, Comparison
 
     print("| case | payload | link model | segments | h [s] | peak deviation | deviation NRMSE | torque NRMSE | "
           "wall / simulated s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name in cases:
         case, text = load_case(name)
-        problem = build_problem(case, text, n_elements=elements)
+        problem = build_problem(case, text, n_elements=ANALYTIC_ELEMENTS, component_cutoff_hz=ANALYTIC_CUTOFF_HZ)
         for m in (0.0, case.dlcc.initial_payload_kg):
             a = simulate(problem, m)
             for link_model, segments, h in TABLE_SETTINGS:
