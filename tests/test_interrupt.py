@@ -81,3 +81,19 @@ def test_sweep_stops_its_workers_at_once_and_keeps_finished_rows(tmp_path):
     lines = table.read_text().splitlines()
     assert 3 <= len(lines) < 41
     assert all(line.count(",") == lines[0].count(",") for line in lines[1:] if '"' not in line)
+
+
+@pytest.mark.slow
+def test_validate_stops_at_once_with_both_logs_marked_interrupted(tmp_path):
+    """Ctrl-C while MuJoCo runs beside the analytic study (thread pools, rollouts): both logs closed, no result."""
+    out = tmp_path / "validate"
+    proc = _start("validate", "case3", "--no-plots", "--out", out)
+    _wait_for(lambda: (out / "mujoco.mcap").exists() and (out / "analytic.mcap").exists(), proc)
+    time.sleep(2.0)  # the analytic study and the early MuJoCo runs are under way
+    waited_s, err = _interrupt(proc)
+    assert proc.returncode == 130, err
+    assert waited_s < STOP_WITHIN_S
+    assert "Traceback" not in err
+    for name in ("analytic", "mujoco"):
+        assert read_log(out / f"{name}.mcap").metadata["status"]["status"] == "interrupted"
+    assert not (out / "validation.json").exists()
