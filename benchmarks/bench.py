@@ -3,6 +3,7 @@
     python benchmarks/bench.py            # timings of one simulation and of `dlcc run` per case
     python benchmarks/bench.py --convergence   # tolerance and element-count convergence of case 1
     python benchmarks/bench.py --reduction     # component-mode reduction against the full 8-element model
+    python benchmarks/bench.py --clamped-free  # why not the lowest clamped-free modes instead
 """
 
 from __future__ import annotations
@@ -86,6 +87,7 @@ def reduction_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> Non
     for name in names:
         case, text = load_case(name)
         m_e = case.dlcc.initial_payload_kg
+        simulate(build_problem(case, text), m_e)  # compiles (first run) before anything is timed
         ref = simulate(build_problem(case, text, n_elements=8), m_e)
         ref_dev, ref_tau = ref.peak_deviation_m, np.abs(ref.torque_nm).max(axis=0)
         print(f"| {name} | 8 elements, full (reference) | – | {ref_dev * 1e3:.4f} mm | "
@@ -102,12 +104,61 @@ def reduction_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> Non
                   f"{r.wall_time_s:.2f} | {r.n_rhs} |", flush=True)
 
 
+def clamped_free_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
+    """The alternative the issue proposed: each link of an 8-element mesh truncated to its r lowest clamped-free
+    modes (re-coordinated so that the last two are the tip displacement and slope), against the 8-element model
+    reduced below 1000 Hz (itself within 0.03 % of the full one, :func:`reduction_table`)."""
+    from contextlib import contextmanager
+
+    import numpy as np
+    from scipy.linalg import eigh
+
+    import fem_model.arm as arm_module
+
+    def clamped_free_basis(integrals, n_modes: int) -> np.ndarray:
+        r = n_modes + 2
+        _, phi = eigh(integrals.stiffness_matrix, integrals.mass_matrix, subset_by_index=[0, r - 1])
+        to_tip = np.eye(r)
+        to_tip[r - 2], to_tip[r - 1] = integrals.tip_shape @ phi, integrals.tip_slope_shape @ phi
+        return phi @ np.linalg.inv(to_tip)
+
+    @contextmanager
+    def clamped_free_modes():  # build_arm's Craig-Bampton basis swapped for the clamped-free one
+        original = arm_module.craig_bampton_basis
+        arm_module.craig_bampton_basis = clamped_free_basis
+        try:
+            yield
+        finally:
+            arm_module.craig_bampton_basis = original
+
+    print("| case | clamped-free modes per link | peak deviation | peak torque, joint 1 / 2 | run [s] |")
+    print("|---|---|---|---|---|")
+    for name in names:
+        case, text = load_case(name)
+        m_e = case.dlcc.initial_payload_kg
+        ref = simulate(build_problem(case, text, n_elements=8, component_cutoff_hz=1000.0), m_e)
+        ref_tau = np.abs(ref.torque_nm).max(axis=0)
+        for r in (2, 3, 4, 5):
+            base = build_problem(case, text, n_elements=8)
+            specs = [dataclasses.replace(s, component_modes=r - 2) for s in base.arm.links]
+            with clamped_free_modes():
+                problem = dataclasses.replace(base, arm=arm_module.build_arm(specs, base_mass_kg=base.arm.base_mass_kg))
+            run = simulate(problem, m_e)
+            tau = np.abs(run.torque_nm).max(axis=0)
+            print(f"| {name} | {r} | {100 * (run.peak_deviation_m / ref.peak_deviation_m - 1):+.1f} % | "
+                  f"{' / '.join(f'{100 * (t / t0 - 1):+.1f} %' for t, t0 in zip(tau, ref_tau))} | "
+                  f"{run.wall_time_s:.2f} |", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--reduction", action="store_true")
+    ap.add_argument("--clamped-free", action="store_true")
     args = ap.parse_args()
-    if args.reduction:
+    if args.clamped_free:
+        clamped_free_table()
+    elif args.reduction:
         reduction_table()
     elif args.convergence:
         convergence()

@@ -48,7 +48,7 @@ def main() -> None:
             ne = arm.links[i].n_elements
             slope = np.zeros((1, 2 * ne))
             slope[0, -1] = spec.length_m / 50
-            rows.append(np.vstack([deflection_along(np.eye(2 * ne), spec.length_m, ne, x).T, slope]))
+            rows.append(np.vstack([deflection_along(np.eye(2 * ne), spec.length_m, ne, x).T, slope]) @ arm.bases[i])
         fits.append(np.linalg.pinv(rows[1]) @ rows[0])
     n_p, n_c = ap_.n_q, ac.n_q
     work_p, work_c = make_work(n_p), make_work(n_c)

@@ -37,7 +37,7 @@ _API = {
     "LoadCoefficients": "dlcc.capacity",
     "Verification": "dlcc.capacity",
     "verify": "dlcc.capacity",
-    "compare": "dlcc.compare",
+    "compare": "dlcc.comparison",
     "result_dict": "dlcc.report",
     "RunLog": "dlcc.runlog",
     "read_log": "dlcc.replay",
@@ -92,7 +92,7 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
     from dlcc.capacity import ExactCapacity, LoadCoefficients, Verification, exact_capacity, verify
     from dlcc.case import Case, load_case, parse_case, with_controller
-    from dlcc.compare import compare
+    from dlcc.comparison import compare
     from dlcc.errors import CaseFileError, DlccError, ModelError, SimulationDivergedError
     from dlcc.problem import Problem, build_problem
     from dlcc.replay import read_log

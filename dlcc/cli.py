@@ -281,13 +281,16 @@ def _validate(args: argparse.Namespace) -> int:
         write_text_atomic(path, json.dumps(res, indent=2, default=float) + "\n")
         for log in logs.values():  # they finish writing while the summary and the figures are made
             log.close(LogStatus.COMPLETED, summary=res, wait=False)
-    print(summary_table(res))
-    print(f"wrote {path}")
-    if not args.no_plots:
-        files = plot_validation(v, out)
-        print(f"wrote {len(files)} figures to {out}/")
+    try:
+        print(summary_table(res))
+        print(f"wrote {path}")
+        if not args.no_plots:
+            files = plot_validation(v, out)
+            print(f"wrote {len(files)} figures to {out}/")
+    finally:  # also on Ctrl-C in the figures: the process must not end while a log is being finished
+        for log in logs.values():
+            log.wait()
     for log in logs.values():
-        log.wait()
         print(f"wrote the run log {log.path}")
     print(f"{time.perf_counter() - t0:.1f} s in all")
     return 0
@@ -399,15 +402,18 @@ def _run(args: argparse.Namespace) -> int:
         # the log finishes writing while the summary and the figures are made
         study = study_with_log(problem, log, exact=not args.no_exact, log_search=args.log_search,
                                on_simulation=bar, result_dir=out)
-    print(summary_table(result_dict(study)))
-    print(f"wrote {out / 'result.json'}")
-    if not args.no_plots:
-        from dlcc.plots import plot_study
+    try:
+        print(summary_table(result_dict(study)))
+        print(f"wrote {out / 'result.json'}")
+        if not args.no_plots:
+            from dlcc.plots import plot_study
 
-        files = plot_study(study, out)
-        print(f"wrote {len(files)} figures to {out}/")
+            files = plot_study(study, out)
+            print(f"wrote {len(files)} figures to {out}/")
+    finally:  # also on Ctrl-C in the figures: the process must not end while the log is being finished
+        if log is not None:
+            log.wait()
     if log is not None:
-        log.wait()
         print(f"wrote the run log {log.path}")
     print(f"{time.perf_counter() - t0:.1f} s in all")
     return 0 if study.status == StudyStatus.OK else 1
@@ -467,7 +473,7 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from dlcc.compare import compare, compare_table, write_compare
+    from dlcc.comparison import compare, compare_table, write_compare
     from dlcc.progress import SimulationProgress
     from dlcc.study import expected_simulations
 

@@ -179,7 +179,7 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, th
     """
     th_idx = arm.theta_index
     n_j = th_idx.shape[0]
-    n = 2 + n_j + arm.flex_index.shape[0]
+    n = 2 + n_j + arm.flexural_index.shape[0]
     q = np.zeros(n)
     qd = np.zeros(n)
     q[0], q[1], qd[0], qd[1] = base_q[0], base_q[1], base_qd[0], base_qd[1]
@@ -284,7 +284,7 @@ def control_torque(law, t, t_ref, q, qd, arm):
     qdd = np.empty(n)
     dynamics_kernel(q, qd, arm, law.payload, mass, bias, jac, ee)
     return feedback_linearization(mass, bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j), th_idx,
-                                  arm.flex_index, qdd)
+                                  arm.flexural_index, qdd)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -338,7 +338,7 @@ def closed_loop_step(t, t_ref, y, law, arm, payload, work):
     dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee)
     if law.kind == FEEDBACK_LINEARIZATION and law.matched:
         tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j), th_idx,
-                                     arm.flex_index, qdd)
+                                     arm.flexural_index, qdd)
     else:
         tau = control_torque(law, t, t_ref, q, qd, arm)
         plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd)

@@ -208,7 +208,7 @@ def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
     n_j = arm.theta_index.shape[0]
-    work = make_work(2 + n_j + arm.flex_index.shape[0])
+    work = make_work(2 + n_j + arm.flexural_index.shape[0])
     ny = y0.shape[0]
     interp = np.empty((3, 2 + n_j))
     t_ref = np.empty(6 + 3 * n_j)

@@ -65,19 +65,24 @@ class StageProgress:
     def __init__(self, description: str, total: int, show: bool | None = None) -> None:
         self._bar = tqdm(total=total, desc=description, unit="stage", file=sys.stderr, leave=False,
                          dynamic_ncols=True, disable=None if show is None else not show)
-        self._started = False
         self.stages: list[str] = []
+        self.done = 0
 
     def __call__(self, name: str) -> None:
-        if self._started:
-            self._bar.update()
-        self._started = True
+        """Stage ``name`` begins: the one before it (if any) is done."""
+        if self.stages:
+            self._finish_one()
         self.stages.append(name)
         self._bar.set_postfix_str(name)
 
+    def _finish_one(self) -> None:
+        self.done += 1
+        self._bar.update()
+
     def close(self) -> None:
-        if self._started:
-            self._bar.update()
+        """The last stage is done."""
+        if len(self.stages) > self.done:
+            self._finish_one()
         self._bar.close()
 
     def __enter__(self) -> StageProgress:

@@ -29,7 +29,8 @@ import itertools
 import json
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import closing
 from dataclasses import dataclass
 from typing import Any
 
@@ -232,6 +233,12 @@ READINGS: dict[str, tuple[Reading, ...]] = {
 
 
 # ----------------------------------------------------------------------------- the search
+def _all_of(rows: Iterator[tuple[int, dict]]) -> list[tuple[int, dict]]:
+    """Every (index, row) of a design run, collected; on an interrupt the worker processes stop at once."""
+    with closing(rows) as finished:
+        return list(finished)
+
+
 def search_readings(name: str, case_data: dict, readings: tuple[Reading, ...] | None = None,
                     target: PaperTarget | None = None, workers: int | None = None,
                     tolerance: float = MATCH_TOLERANCE) -> ReadingSearch:
@@ -273,7 +280,7 @@ def search_readings(name: str, case_data: dict, readings: tuple[Reading, ...] | 
         zip(readings, combo, strict=True)))) for combo in combos]
     stage1 = [i for i in range(len(combos)) if primary_of[i] == i]
     rows: dict[int, dict] = {}
-    for k, row in execute_designs({}, [_whole(cases[i]) for i in stage1], exact=True, workers=workers):
+    for k, row in _all_of(execute_designs({}, [_whole(cases[i]) for i in stage1], exact=True, workers=workers)):
         rows[stage1[k]] = row
     # Stage 2: the other initial loads. Paper method only where the primary has a capacity; with the exact
     # search where it failed (its initial-load run may have diverged); not run where the arm is infeasible
@@ -281,11 +288,11 @@ def search_readings(name: str, case_data: dict, readings: tuple[Reading, ...] | 
     others = [i for i in range(len(combos)) if primary_of[i] != i]
     paper_only = [i for i in others if rows[primary_of[i]]["status"] in WITH_CAPACITY]
     rerun = [i for i in others if rows[primary_of[i]]["status"] == "failed"]
-    for k, row in execute_designs({}, [_whole(cases[i]) for i in paper_only], exact=False, workers=workers):
+    for k, row in _all_of(execute_designs({}, [_whole(cases[i]) for i in paper_only], exact=False, workers=workers)):
         primary = rows[primary_of[paper_only[k]]]
         row.update({f: primary[f] for f in _EXACT_FIELDS})
         rows[paper_only[k]] = row
-    for k, row in execute_designs({}, [_whole(cases[i]) for i in rerun], exact=True, workers=workers):
+    for k, row in _all_of(execute_designs({}, [_whole(cases[i]) for i in rerun], exact=True, workers=workers)):
         rows[rerun[k]] = row
     run = {i: "exact" for i in stage1 + rerun} | {i: "paper method" for i in paper_only}
     for i in others:

@@ -262,7 +262,7 @@ def describe(log: LogContents, formatters: Mapping[str, Callable[[dict], str]] |
 def replot(log: LogContents, out_dir: Path) -> list[Path]:
     """Regenerate the study figures from the log (no simulation)."""
     from dlcc.plots import plot_study
-    from dlcc.study import StudyResult
+    from dlcc.study import StudyResult, StudyStatus
 
     problem = problem_from_log(log)
     runs = {label: result_from_log(log, label, problem) for label in log.runs()}
@@ -270,7 +270,8 @@ def replot(log: LogContents, out_dir: Path) -> list[Path]:
         raise DlccError(f"the log {str(log.path)!r} holds no complete run to plot "
                         f"({log.error or 'status ' + log.status})")
     # a study read back from its log: the runs and coefficients, no verification, no search
-    study = StudyResult(log.status, problem, runs, coefficients_from_log(log), None, None, None, {})
+    status = _member(StudyStatus, (log.summary or {}).get("status"), StudyStatus.UNKNOWN)
+    study = StudyResult(status, problem, runs, coefficients_from_log(log), None, None, None, {})
     return plot_study(study, out_dir)
 
 

@@ -14,8 +14,6 @@ from dlcc.files import write_text_atomic
 from dlcc.paper import PAPER_DLCC_KG
 from dlcc.study import StudyResult
 
-#: Values the paper reports for its three case studies (closed loop).
-
 
 def plain_json(obj):
     """JSON-safe copy: dataclasses to dicts, arrays to lists, ±inf/NaN to strings."""

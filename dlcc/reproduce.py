@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from dlcc.case import Case, load_case, parse_case, resolve_case_path
-from dlcc.compare import compare, write_compare
+from dlcc.comparison import compare, write_compare
 from dlcc.errors import DlccError
 from dlcc.files import write_text_atomic
 from dlcc.paper import PAPER_CLOSED_OVER_OPEN, PAPER_FIGURES, PAPER_FINDINGS
@@ -196,8 +196,6 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
     path = out_dir / "reproduction.md"
     write_text_atomic(path, "\n".join(md))
     return path
-
-
 
 
 #: Where each DLCC figure of the reading search sits in a compare() summary: (value key, binding key).

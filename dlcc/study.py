@@ -37,6 +37,8 @@ class StudyStatus(StrEnum):
     INFEASIBLE_INITIAL_LOAD = "infeasible_initial_load"
     #: Even the unloaded arm violates a constraint (exact search).
     INFEASIBLE_WITHOUT_LOAD = "infeasible_without_load"
+    #: Read back from a run log that has no summary of the study (it failed or was cut short).
+    UNKNOWN = "unknown"
 
 
 class RunLabel(StrEnum):

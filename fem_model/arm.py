@@ -120,9 +120,9 @@ class ArmArrays(NamedTuple):
     theta_index : ndarray of int, shape (N,)
         Index of θi in q.
     flex_start : ndarray of int, shape (N,)
-        Index of link i's first flexural dof in q.
-    flex_index : ndarray of int, shape (n_f,)
-        Indices of all flexural dofs in q (the paper's q_f).
+        Index of link i's first flexural dof in q (``ArmModel.flex_index``).
+    flexural_index : ndarray of int, shape (n_f,)
+        Indices of all flexural dofs in q, the paper's q_f (``ArmModel.flexural_index``).
     payload : ndarray, shape (2,)
         Payload mass [kg] and rotary inertia [kg·m²] at the last tip.
     """
@@ -138,7 +138,7 @@ class ArmArrays(NamedTuple):
     n_flex: np.ndarray
     theta_index: np.ndarray
     flex_start: np.ndarray
-    flex_index: np.ndarray
+    flexural_index: np.ndarray
     payload: np.ndarray
 
 

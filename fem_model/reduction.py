@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import eigh, solve
 
-from fem_model.beam import LinkIntegrals
+from fem_model.beam import LinkIntegrals, link_integrals
 
 
 def craig_bampton_basis(integrals: LinkIntegrals, n_modes: int) -> np.ndarray:
@@ -100,7 +100,5 @@ def _symmetric(a: np.ndarray) -> np.ndarray:
 def modes_below(length_m: float, mass_per_length_kg_m: float, flexural_rigidity_nm2: float, n_elements: int,
                 cutoff_hz: float) -> int:
     """How many fixed-interface modes of a uniform link's n_e-element mesh lie below ``cutoff_hz``."""
-    from fem_model.beam import link_integrals
-
     integ = link_integrals(length_m, mass_per_length_kg_m, flexural_rigidity_nm2, n_elements)
     return int(np.count_nonzero(fixed_interface_frequencies_hz(integ) < cutoff_hz))

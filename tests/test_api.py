@@ -33,10 +33,19 @@ def test_readme_example_runs_and_matches_the_study(capsys):
     assert study.exact.payload_kg == pytest.approx(1.034, abs=0.005)
 
 
-def test_every_public_name_resolves_and_is_listed():
+def test_every_public_name_is_the_function_or_class_even_after_every_submodule_is_imported():
+    """A submodule named like an API name would shadow it once imported (``dlcc.simulate`` once did)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    for info in pkgutil.walk_packages(dlcc.__path__, "dlcc."):
+        importlib.import_module(info.name)
     for name in dlcc.__all__:
-        assert getattr(dlcc, name) is not None
-    assert dlcc.simulate.__module__ == "dlcc.simulation"  # the function, not a module of that name
+        value = getattr(dlcc, name)
+        assert not inspect.ismodule(value), f"dlcc.{name} is a module"
+        if name != "__version__":
+            assert callable(value), name
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         dlcc.nope  # noqa: B018
     assert set(dir(dlcc)) == set(dlcc.__all__)

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from dlcc.compare import compare, compare_table, write_compare
+from dlcc.comparison import compare, compare_table, write_compare
 from tests.cases import reduced_problem
 
 

@@ -27,11 +27,17 @@ def test_the_estimate_grows_when_passed_and_ends_at_the_count(monkeypatch):
     assert bar.total == 7
 
 
-def test_stage_bar_counts_the_stages_it_was_told():
-    with StageProgress("report", total=3, show=False) as stage:
-        for name in ("a", "b", "c"):
-            stage(name)
-    assert stage.stages == ["a", "b", "c"]
+def test_stage_bar_counts_a_stage_done_when_the_next_begins_and_the_last_at_close():
+    stage = StageProgress("report", total=3, show=False)
+    stage("a")
+    assert stage.done == 0  # a stage is done when the next one begins
+    stage("b")
+    stage("c")
+    assert stage.done == 2
+    stage.close()
+    assert stage.done == 3 and stage.stages == ["a", "b", "c"]
+    stage.close()  # closing twice does not count the last stage twice
+    assert stage.done == 3
 
 
 def test_piped_run_prints_the_summary_alone_on_stdout(tmp_path):

@@ -210,6 +210,47 @@ def test_cli_failed_run_still_leaves_a_finished_log(tmp_path):
     assert proc.returncode == 0 and "status: failed" in proc.stdout
 
 
+def test_drawn_links_of_a_reduced_arm_are_those_of_its_full_mesh():
+    """The log draws a reduced link through its basis: the same points as the full mesh at the mapped state."""
+    from dlcc.case import load_case
+    from dlcc.problem import build_problem
+    from dlcc.runlog import link_points_batch
+    from fem_model.shapes import link_points
+
+    case, text = load_case("case1")
+    full = build_problem(case, text, n_elements=8).arm
+    red = build_problem(case, text, n_elements=8, component_cutoff_hz=1000.0).arm
+    rng = np.random.default_rng(1)
+    q = 1e-3 * rng.normal(size=(3, red.n_q))
+    q[:, red.theta_index] = [0.3, -0.8]
+    x = np.linspace(0.0, 1.0, 7)
+    for k in range(3):
+        q_full = np.zeros(full.n_q)
+        q_full[:2] = q[k, :2]
+        for i in range(red.n_links):
+            q_full[full.theta_index[i]] = q[k, red.theta_index[i]]
+            q_full[full.link_flex_slice(i)] = red.nodal_flexural(i, q[k, red.link_flex_slice(i)])
+        for pts_red, pts_full in zip(link_points_batch(red, q[k:k + 1], x), link_points(full, q_full, x),
+                                     strict=True):
+            np.testing.assert_allclose(pts_red[0], pts_full, atol=1e-13)
+
+
+def test_a_log_closed_in_its_block_keeps_that_status_and_finishes_in_the_background(tmp_path):
+    """``close(wait=False)`` inside ``with RunLog``: leaving the block does not rewrite the status; an error after
+    the close propagates and leaves the completed log as it was."""
+    from dlcc.runlog import LogStatus
+
+    p = reduced_problem("case1", duration_s=0.05)
+    path = tmp_path / "run.mcap"
+    with pytest.raises(RuntimeError, match="after the study"):
+        with RunLog(path, "analytic", p.name, _case_text(p), p.arm, {}) as log:
+            log.close(LogStatus.COMPLETED, summary={"done": True}, wait=False)
+            raise RuntimeError("after the study")
+    log.wait()
+    back = read_log(path)
+    assert back.error is None and back.status == "completed" and back.summary == {"done": True}
+
+
 def test_batched_link_points_match_the_shapes_module():
     """The log's vectorized deformed-link points equal fem_model.shapes.link_points state by state."""
     from dlcc.runlog import link_points_batch
