@@ -4,6 +4,7 @@
     python benchmarks/bench.py --convergence   # tolerance and element-count convergence of case 1
     python benchmarks/bench.py --reduction     # component-mode reduction against the full 8-element model
     python benchmarks/bench.py --clamped-free  # why not the lowest clamped-free modes instead
+    python benchmarks/bench.py --models case1 --controller joint_pd   # one run: full 4 elements vs reduced 8
 """
 
 from __future__ import annotations
@@ -104,6 +105,24 @@ def reduction_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> Non
                   f"{r.wall_time_s:.2f} | {r.n_rhs} |", flush=True)
 
 
+def model_costs(name: str, controller: str | None = None, payload_kg: float = 0.6) -> None:
+    """One run (after a warm-up) on the full 4-element model and on the 8-element model reduced below 1000 Hz."""
+    import numpy as np
+
+    from dlcc.case import with_controller
+
+    case, text = load_case(name)
+    if controller:
+        case, text = with_controller(case, text, controller)
+    for ne, cutoff in ((4, None), (8, 1000.0)):
+        p = build_problem(case, text, n_elements=ne, component_cutoff_hz=cutoff)
+        simulate(p, payload_kg)
+        r = simulate(p, payload_kg)
+        print(f"{name} {case.control.type} {payload_kg:g} kg, {ne} elements"
+              f"{'' if cutoff is None else f' below {cutoff:g} Hz'}: {r.wall_time_s:.2f} s, {r.n_rhs} rhs, "
+              f"peak deviation {r.peak_deviation_m:.7g} m, peak torques {np.abs(r.torque_nm).max(axis=0).round(6)}")
+
+
 def clamped_free_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
     """The alternative the issue proposed: each link of an 8-element mesh truncated to its r lowest clamped-free
     modes (re-coordinated so that the last two are the tip displacement and slope), against the 8-element model
@@ -155,8 +174,12 @@ if __name__ == "__main__":
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--reduction", action="store_true")
     ap.add_argument("--clamped-free", action="store_true")
+    ap.add_argument("--models", metavar="CASE", default=None)
+    ap.add_argument("--controller", default=None)
     args = ap.parse_args()
-    if args.clamped_free:
+    if args.models:
+        model_costs(args.models, args.controller)
+    elif args.clamped_free:
         clamped_free_table()
     elif args.reduction:
         reduction_table()

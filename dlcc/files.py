@@ -7,10 +7,14 @@ import tempfile
 from pathlib import Path
 
 
-def _umask() -> int:
+def _read_umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+#: The process's umask, read once at import (setting it to read it is not thread-safe).
+_UMASK = _read_umask()
 
 
 def write_text_atomic(path: Path, text: str) -> Path:
@@ -24,7 +28,7 @@ def write_text_atomic(path: Path, text: str) -> Path:
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
             f.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes the file owner-only; a result file is as open() makes it
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes the file owner-only; a result file is as open() makes it
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
