@@ -36,7 +36,7 @@ def eigenvalues(case: str) -> None:
         law = run_law(p, plant, m)
         n, nj = plant.n_q, plant.n_links
         work = make_work(n)
-        ref = np.concatenate([p.base_ref[0], p.joint_ref[0].ravel()])
+        ref = p.reference_rows(1)[0].copy()
         ref[4:6] = 0.0
         ref[6 + 2 * nj:] = 0.0
         y = np.zeros(2 * (n - 2))

@@ -29,6 +29,7 @@ _API = {
     "build_problem": "dlcc.problem",
     "Problem": "dlcc.problem",
     "simulate": "dlcc.simulation",
+    "simulate_batch": "dlcc.simulation",
     "SimulationResult": "dlcc.simulation",
     "run_study": "dlcc.study",
     "StudyResult": "dlcc.study",
@@ -70,6 +71,7 @@ __all__ = [
     "result_dict",
     "run_study",
     "simulate",
+    "simulate_batch",
     "verify",
     "with_controller",
 ]
@@ -98,5 +100,5 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     from dlcc.replay import read_log
     from dlcc.report import result_dict
     from dlcc.runlog import RunLog
-    from dlcc.simulation import SimulationResult, simulate
+    from dlcc.simulation import SimulationResult, simulate, simulate_batch
     from dlcc.study import StudyResult, run_study

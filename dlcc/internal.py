@@ -60,8 +60,9 @@ def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 
     mode = MODES["closed_loop"] if run.control == "closed_loop" else MODES["rigid_feedforward"]
     law = run_law(problem, plant, run.controller_payload_kg, mode)
     worst, t_worst, fmax = -np.inf, 0.0, 0.0
+    rows = problem.reference_rows()
     for i in np.linspace(0, len(run.t_s) - 1, n_samples).astype(int):
-        ref = np.concatenate([problem.base_ref[i], problem.joint_ref[i].ravel()])
+        ref = rows[i]
         y = np.concatenate([run.q[i, 2:], run.qd[i, 2:]])
         jac = np.empty((2 * nf, 2 * nf))
         for k, col in enumerate(fl_state):

@@ -129,6 +129,15 @@ class Problem:
     def duration_s(self) -> float:
         return self.case.path.duration_s
 
+    def reference_rows(self, k: int | None = None) -> np.ndarray:
+        """The reference on the first ``k`` output samples (all by default), shape (k, 6 + 3 N).
+
+        Row layout [x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d]: the one the kernels read
+        (:func:`dlcc.integrator.reference_row` produces it between samples).
+        """
+        k = len(self.t_s) if k is None else k
+        return np.concatenate([self.base_ref[:k], self.joint_ref[:k].reshape(k, -1)], axis=1)
+
     def arm_with_payload(self, payload_kg: float) -> ArmModel:
         """The arm carrying ``payload_kg`` (rotary inertia m k² from the case's gyration radius)."""
         k = self.case.dlcc.payload_gyration_radius_m

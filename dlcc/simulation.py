@@ -16,6 +16,7 @@ time and the offending link — never with NaNs.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
@@ -35,6 +36,7 @@ from dlcc.integrator import (
     closed_loop_outputs,
     integrate,
 )
+from dlcc.parallel import thread_map
 from dlcc.problem import Problem
 from fem_model.arm import ArmModel
 
@@ -238,6 +240,17 @@ def simulate(
         **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=TorqueSource(control))
 
 
+def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "closed_loop",
+                   workers: int | None = None) -> list[SimulationResult]:
+    """Independent runs of ``problem`` at several payloads at once, in order.
+
+    The compiled integrator releases the GIL, so the runs go to ``workers`` threads (default: the CPU
+    count) and use every core; an interrupt cancels the queued ones (:func:`dlcc.parallel.thread_map`).
+    """
+    return thread_map(lambda m: simulate(problem, m, control=control), list(payloads_kg),
+                      workers or os.cpu_count() or 1)
+
+
 def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip_idx: np.ndarray) -> str:
     if code == STATUS_DIVERGED:
         ratio = np.abs(y[tip_idx]) / limits
@@ -278,7 +291,7 @@ def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndar
     k = len(states)
     n = plant.n_q
     n_j = plant.n_links
-    t_ref = np.concatenate([problem.base_ref[:k], problem.joint_ref[:k].reshape(k, 3 * n_j)], axis=1)
+    t_ref = problem.reference_rows(k)
     out = Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)), np.empty((k, 2)),
                   np.empty((k, 2)))
     closed_loop_outputs(mode, problem.t_s[:k], states, t_ref, law, plant.arrays, plant.base_mass_kg, out)

@@ -8,6 +8,7 @@ elsewhere (:mod:`dlcc.report`, :mod:`dlcc.plots`) from the returned result.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,7 +27,7 @@ from dlcc.case import Case
 from dlcc.internal import InternalDynamics, internal_dynamics
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
-from dlcc.simulation import SimulationResult, simulate
+from dlcc.simulation import SimulationResult, simulate, simulate_batch
 
 
 class StudyStatus(StrEnum):
@@ -141,8 +142,6 @@ def run_study(
         (1 ∓ :data:`NEAR_SPREAD`) × it are run first, at once, and seed the search's bracket; the
         search is the same, it only starts there (a boundary outside them is still found).
     """
-    import os
-
     t0 = time.perf_counter()
     spec = problem.case.dlcc
     runs: dict[str, SimulationResult] = {}
@@ -150,12 +149,12 @@ def run_study(
     def one(m: float) -> SimulationResult:
         return simulator(problem, m) if simulator is not None else simulate(problem, m, control=control)
 
-    n_threads = workers or os.cpu_count() or 1
-
     def many(payloads: list[float]) -> list[SimulationResult]:
         if simulate_many is not None:
             return simulate_many(problem, payloads)
-        return thread_map(one, payloads, n_threads)
+        if simulator is None:
+            return simulate_batch(problem, payloads, control=control, workers=workers)
+        return thread_map(one, payloads, workers or os.cpu_count() or 1)
 
     def sim_all(labelled: list[tuple[str, float]]) -> list[SimulationResult]:
         """Run independent payloads at once; report them in order, from this thread."""

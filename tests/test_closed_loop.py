@@ -134,7 +134,7 @@ def test_rigid_feedforward_torque_is_rigid_inverse_dynamics():
     plant = p.arm_with_payload(0.5)
     law = control_law(p, plant, 0.5)
     for i in range(0, len(p.t_s), 60):
-        ref = np.concatenate([p.base_ref[i], p.joint_ref[i].ravel()])
+        ref = p.reference_rows(i + 1)[i]
         tau = rigid_feedforward(ref, law, plant.arrays)
         r, b = p.joint_ref[i], p.base_ref[i]
         np.testing.assert_allclose(tau, _rigid_two_link_torque(0.96, 0.96, 1.2, 1.2, 0.5, r[0], r[1], r[2], b[4:6]),
@@ -196,3 +196,17 @@ def test_internal_dynamics_are_bounded_undamped_and_decay_with_damping():
     assert abs(free.max_real_eigenvalue_per_s) < 1e-3 * 2 * np.pi * free.max_frequency_hz
     assert damped.max_real_eigenvalue_per_s < -0.1
     assert damped.growth_ratio < free.growth_ratio
+
+
+def test_a_batch_of_runs_is_the_runs_one_by_one_in_order():
+    """Threads change nothing: the same results, bit for bit, in the payloads' order."""
+    from dlcc.simulation import simulate_batch
+
+    p = reduced_problem("case1", duration_s=0.1)
+    payloads = [0.9, 0.0, 0.5]
+    batch = simulate_batch(p, payloads, workers=2)
+    for m, r in zip(payloads, batch, strict=True):
+        one = simulate(p, m)
+        assert r.payload_kg == m
+        np.testing.assert_array_equal(r.q, one.q)
+        np.testing.assert_array_equal(r.torque_nm, one.torque_nm)

@@ -86,3 +86,18 @@ def test_reference_interpolation_matches_the_analytic_reference():
                               [base[4], base[5], *ref[2]]])
             worst = np.maximum(worst, np.abs(out - exact).max(axis=1))
     assert worst[0] < 1e-12 and worst[1] < 1e-10 and worst[2] < 1e-7
+
+
+def test_reference_rows_are_the_kernels_reference_at_the_output_samples():
+    """One layout: the Python rows and the compiled interpolation agree on the grid (the samples are its nodes)."""
+    from dlcc.integrator import reference_at
+
+    p = reduced_problem("case1", duration_s=0.3)
+    rows = p.reference_rows()
+    assert rows.shape == (len(p.t_s), 6 + 3 * p.arm.n_links)
+    for seg in p.segments:
+        inside = (p.t_s > seg.t_start_s) & (p.t_s < seg.t_end_s)
+        out = np.empty((int(inside.sum()), rows.shape[1]))
+        reference_at(p.t_s[inside], seg, out)
+        np.testing.assert_allclose(out, rows[inside], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(p.reference_rows(5), rows[:5])
