@@ -379,6 +379,37 @@ def planar_path(spec: Any, default_duration_s: float) -> P.PlanarPath:
     raise TypeError(f"not a planar path spec: {spec!r}")
 
 
+def with_overrides(case: Case, n_elements: int | None = None, component_cutoff_hz: float | None = None) -> Case:
+    """The case with every link's element count and the component-mode cut-off replaced, re-validated by the schema.
+
+    ``None`` keeps the case's value; a cut-off of ``inf`` means the full mesh (the field unset). A bad value is one
+    :class:`CaseFileError` naming the field it lands in (``links.0.n_elements``, ``simulation.component_cutoff_hz``).
+    """
+    if n_elements is None and component_cutoff_hz is None:
+        return case
+    data = case.model_dump(mode="json", exclude_none=True)
+    if n_elements is not None:
+        for link in data["links"]:
+            link["n_elements"] = n_elements
+    if component_cutoff_hz is not None:
+        if math.isinf(component_cutoff_hz) and component_cutoff_hz > 0:
+            data["simulation"].pop("component_cutoff_hz", None)
+        else:
+            data["simulation"]["component_cutoff_hz"] = component_cutoff_hz
+    try:
+        return Case.model_validate(data)
+    except ValidationError as err:
+        problems = []
+        for e in err.errors(include_url=False):  # one line per field, not per link
+            line = f"{_loc(e['loc'])}: {e['msg'].removeprefix('Value error, ')} (got {e.get('input')!r})"
+            line = re.sub(r"^links\[\d+\]", "links[*]", line)
+            if line not in problems:
+                problems.append(line)
+        asked = ", ".join(f"{k} = {v!r}" for k, v in (("n_elements", n_elements),
+                                                        ("component_cutoff_hz", component_cutoff_hz)) if v is not None)
+        raise CaseFileError(f"{case.name} with {asked}: " + "; ".join(problems)) from None
+
+
 def with_controller(case: Case, case_text: str, controller: str) -> tuple[Case, str]:
     """The case with controller ``controller`` at its default gains in place of its ``[control]`` table.
 

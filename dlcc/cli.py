@@ -225,17 +225,16 @@ def console_main() -> None:
 def _validate(args: argparse.Namespace) -> int:
     import json
 
+    from dlcc.case import with_overrides
     from dlcc.runlog import LogStatus, RunLog
     from mujoco_sim import settings_for
     from mujoco_sim.mjcf import build_mjcf
     from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, plot_validation, run_validation, summary_table
 
     t0 = time.perf_counter()
-    _check_cutoff(args.cutoff)
-    if not 1 <= args.elements <= 64:
-        raise DlccError(f"--elements must be between 1 and 64, got {args.elements}")
     cutoff_hz = ANALYTIC_CUTOFF_HZ if args.cutoff is None else args.cutoff
     case, text = _load_case(args.case, args.controller)
+    with_overrides(case, args.elements, cutoff_hz)  # bad --elements or --cutoff: one message naming the field
     if args.segments is not None and not 3 <= args.segments <= 200:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
     settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep)
@@ -351,18 +350,12 @@ def _load_case(case: str, controller: str | None = None):
 
 
 def _load(case: str, elements: int | None, controller: str | None = None, cutoff_hz: float | None = None):
+    """The problem of a case with ``--controller``, ``--elements`` and ``--cutoff`` applied (checked by the schema)."""
+    from dlcc.case import with_overrides
     from dlcc.problem import build_problem
 
-    if elements is not None and not 1 <= elements <= 64:
-        raise DlccError(f"--elements must be between 1 and 64, got {elements}")
-    _check_cutoff(cutoff_hz)
     c, text = _load_case(case, controller)
-    return build_problem(c, text, n_elements=elements, component_cutoff_hz=cutoff_hz)
-
-
-def _check_cutoff(cutoff_hz: float | None) -> None:
-    if cutoff_hz is not None and not cutoff_hz > 0.0:  # also refuses nan
-        raise DlccError(f"--cutoff must be a positive frequency in Hz (or inf), got {cutoff_hz}")
+    return build_problem(with_overrides(c, elements, cutoff_hz), text)
 
 
 def _controllers(args: argparse.Namespace) -> int:

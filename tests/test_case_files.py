@@ -89,3 +89,18 @@ def test_files_that_are_not_a_case_are_named(tmp_path):
     big.write_text("# " + "x" * 1_000_000)
     with pytest.raises(CaseFileError, match="more than a case file can be"):
         load_case(big)
+
+
+def test_overrides_are_checked_by_the_schema_and_name_the_field():
+    from dlcc.case import load_case, with_overrides
+
+    case, _ = load_case("case1")
+    assert with_overrides(case) is case
+    eight = with_overrides(case, n_elements=8, component_cutoff_hz=1000.0)
+    assert [lk.n_elements for lk in eight.links] == [8, 8] and eight.simulation.component_cutoff_hz == 1000.0
+    assert with_overrides(eight, component_cutoff_hz=float("inf")).simulation.component_cutoff_hz is None
+    with pytest.raises(CaseFileError, match=r"^case1 with n_elements = 65: links\[\*\]\.n_elements: .*less than or "
+                                            r"equal to 64 \(got 65\)$"):
+        with_overrides(case, n_elements=65)
+    with pytest.raises(CaseFileError, match=r"simulation\.component_cutoff_hz: Input should be a finite number"):
+        with_overrides(case, component_cutoff_hz=float("nan"))

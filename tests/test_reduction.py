@@ -225,4 +225,5 @@ def test_cli_reduced_run_is_logged_and_resimulated_exactly(tmp_path):
     assert "theta 0 rad, flexural 0, torque 0 N·m, tip 0 m" in proc.stdout
     bad = dlcc("run", "case1", "--cutoff", "-5", "--out", tmp_path / "bad")
     assert bad.returncode == 2
-    assert bad.stderr.strip() == "dlcc: error: --cutoff must be a positive frequency in Hz (or inf), got -5.0"
+    assert bad.stderr.strip() == ("dlcc: error: case1 with component_cutoff_hz = -5.0: simulation.component_cutoff_hz: "
+                                  "Input should be greater than 0 (got -5.0)")
