@@ -242,15 +242,14 @@ def _validate(args: argparse.Namespace) -> int:
     mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
     logs = {}
     if not args.no_log:
+        from dlcc.app import log_settings
         from dlcc.problem import build_problem
 
-        arm = build_problem(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz).arm
-        sim = case.simulation
-        model = {"n_elements_override": args.elements, "component_cutoff_hz_override": cutoff_hz}
-        logs["analytic"] = RunLog(out / "analytic.mcap", "analytic", case.name, text, arm,
-                                  {"integrator": "Dormand-Prince 5(4)", "rtol": sim.rtol, "atol": sim.atol, **model})
-        logs["mujoco"] = RunLog(out / "mujoco.mcap", "mujoco", case.name, text, arm,
-                                {"integrator": "MuJoCo discrete (Newton)", **model,
+        problem = build_problem(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz)
+        analytic = log_settings(problem, args.elements, cutoff_hz)  # what `dlcc run` records, and replay reads
+        logs["analytic"] = RunLog(out / "analytic.mcap", "analytic", case.name, text, problem.arm, analytic)
+        logs["mujoco"] = RunLog(out / "mujoco.mcap", "mujoco", case.name, text, problem.arm,
+                                {**analytic, "integrator": "MuJoCo discrete (Newton)",
                                  **{f"mujoco.{k}": v for k, v in settings.__dict__.items()}})
         logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml", mjcf_text.encode())
 
