@@ -85,9 +85,12 @@ def convergence(control: str, out: Path) -> None:
     print(f"wrote {save_figure(fig, out / 'mujoco_convergence.png')}")
 
 
-#: (link model, segments per link, time step [s]) of the accuracy/cost table; None = the case's value.
-TABLE_SETTINGS = [("flex", None, 2e-5), ("hinge_chain", 10, 5e-5), ("hinge_chain", 10, 2e-5),
-                  ("hinge_chain", 20, 2e-5), ("hinge_chain", 10, 1e-5), ("hinge_chain", 20, 1e-5)]
+#: (link model, integrator, segments per link, time step [s]) of the accuracy/cost table.
+TABLE_SETTINGS = [("flex", "discrete", 10, 2e-5),
+                  ("hinge_chain", "discrete", 10, 1e-5), ("hinge_chain", "discrete", 20, 1e-5),
+                  ("hinge_chain", "implicitfast", 6, 5e-5), ("hinge_chain", "implicitfast", 8, 2.5e-5),
+                  ("hinge_chain", "implicitfast", 10, 2.5e-5), ("hinge_chain", "implicitfast", 10, 1e-5),
+                  ("hinge_chain", "implicitfast", 20, 5e-6)]
 
 
 def table(cases: list[str]) -> None:
@@ -95,19 +98,20 @@ def table(cases: list[str]) -> None:
     analytic closed loop of ``dlcc validate`` (the ideal closed loop, joint servos along θ_d)."""
     from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS, Comparison
 
-    print("| case | payload | link model | segments | h [s] | peak deviation | deviation NRMSE | torque NRMSE | "
-          "wall / simulated s |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| case | payload | link model | integrator | segments | h [s] | peak deviation | deviation NRMSE | "
+          "torque NRMSE | wall / simulated s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in cases:
         case, text = load_case(name)
         problem = build_problem(case, text, n_elements=ANALYTIC_ELEMENTS, component_cutoff_hz=ANALYTIC_CUTOFF_HZ)
         for m in (0.0, case.dlcc.initial_payload_kg):
             a = simulate(problem, m)
-            for link_model, segments, h in TABLE_SETTINGS:
-                s = settings_for(case, segments_per_link=segments, timestep_s=h, link_model=link_model)
+            for link_model, integrator, segments, h in TABLE_SETTINGS:
+                s = settings_for(case, segments_per_link=segments, timestep_s=h, link_model=link_model,
+                                 integrator=integrator)
                 r = simulate_mujoco(problem, m, s, control="joint_servo")
                 met = Comparison("x", m, a, r).metrics()
-                print(f"| {name} | {m:g} kg | {link_model} | {s.segments_per_link} | {h:g} | "
+                print(f"| {name} | {m:g} kg | {link_model} | {integrator} | {s.segments_per_link} | {h:g} | "
                       f"{met['peak_deviation_rel']:+.1%} | {met['deviation_nrmse']:.3f} | "
                       f"{max(met['torque_nrmse']):.3f} | {r.extras['wall_time_per_sim_s']:.2f} s |", flush=True)
 

@@ -201,16 +201,19 @@ class SimulationSpec(_Strict):
 class MujocoSpec(_Strict):
     """Resolution of the MuJoCo cross-check (:mod:`mujoco_sim`), chosen by ``benchmarks/bench_mujoco.py --table``.
 
-    The hinge chain at 10 segments and h = 1e-5 s keeps every joint-servo comparison of the three cases
-    within 5 % in peak deviation and 0.050 in deviation NRMSE (the flex rod at h = 2e-5 s, the earlier
-    default, misses 5 % on three of them through the integrator's damping) at 1/7 of the flex rod's
-    cost (docs/mujoco.md, "Link models")."""
+    ``integrator`` and ``timestep_s`` default by link model (:data:`mujoco_sim.LINK_MODEL_DEFAULTS`): the
+    hinge chain under ``implicitfast`` at h = 2.5e-5 s, which keeps every joint-servo comparison of the
+    three cases within 2 % in peak deviation and 0.05 in deviation NRMSE at under 0.5 s of wall time per
+    simulated second (``discrete`` at 1e-5 s was within 4.2 % at twice the cost, through its numerical
+    damping); the flex rod under ``discrete`` (MuJoCo integrates flex elasticity implicitly only
+    there) at 2e-5 s (docs/mujoco.md, "Link models")."""
 
     link_model: Literal["flex", "hinge_chain"] = "hinge_chain"
     segments_per_link: Annotated[int, Field(ge=3, le=200)] = 10
-    timestep_s: Positive = 1e-5
+    timestep_s: Positive | None = None
     control_period_s: Positive = 5e-4
     constraint_timeconst_s: Positive = 1e-5
+    integrator: Literal["discrete", "implicitfast"] | None = None
 
 
 class BaseSpec(_Strict):

@@ -114,7 +114,7 @@ def _parser() -> argparse.ArgumentParser:
     _controller_option(sweep)
     sweep.add_argument("--no-plots", action="store_true", help="do not write figures")
     val = sub.add_parser(
-        "validate", help="cross-check the analytic model against MuJoCo (flex rods, slider base)",
+        "validate", help="cross-check the analytic model against MuJoCo (flexible links, slider base)",
         description="Measure the first clamped frequency of every link (Euler-Bernoulli, finite elements, MuJoCo rod); "
                     "run the analytic DLCC study; at the no-load, initial-load and exact-DLCC payloads run MuJoCo "
                     "under the same controller (closed loop) and with the analytic torques replayed (open loop); "
@@ -124,6 +124,10 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-validate)")
     val.add_argument("--segments", type=int, default=None, metavar="N", help="MuJoCo rod segments per link")
     val.add_argument("--timestep", type=float, default=None, metavar="S", help="MuJoCo time step [s]")
+    val.add_argument("--link-model", choices=("hinge_chain", "flex"), default=None,
+                     help="MuJoCo link: rigid segments joined by hinge springs, or a 1D flex rod (default: the case's)")
+    val.add_argument("--integrator", choices=("implicitfast", "discrete"), default=None,
+                     help="MuJoCo integrator (default: the case's; docs/mujoco.md)")
     val.add_argument("--elements", type=int, default=8, metavar="N",
                      help="analytic elements per link (default 8; with the default --cutoff, converged)")
     _cutoff_option(val, "1000 Hz: two modes per link on the shipped cases, within 0.03 %% of the full 8-element "
@@ -229,6 +233,7 @@ def _validate(args: argparse.Namespace) -> int:
     from dlcc.runlog import LogStatus, RunLog
     from mujoco_sim import settings_for
     from mujoco_sim.mjcf import build_mjcf
+    from mujoco_sim.model import check_case_stability
     from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, plot_validation, run_validation, summary_table
 
     t0 = time.perf_counter()
@@ -237,9 +242,11 @@ def _validate(args: argparse.Namespace) -> int:
     with_overrides(case, args.elements, cutoff_hz)  # bad --elements or --cutoff: one message naming the field
     if args.segments is not None and not 3 <= args.segments <= 200:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
-    settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep)
+    settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep,
+                            link_model=args.link_model, integrator=args.integrator)
     out = output_folder(args.out or Path("out") / f"{case.name}-validate")
     mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
+    check_case_stability(case, settings)  # and a step too long for the integrator
     logs = {}
     if not args.no_log:
         from dlcc.app import log_settings

@@ -12,10 +12,20 @@ from dlcc.case import Case
 from dlcc.errors import DlccError
 from mujoco_sim.mjcf import MujocoSettings
 
+#: Integrator and time step [s] of each link model, and of the hinge chain under either integrator, where the case's
+#: ``[mujoco]`` table does not set them (docs/mujoco.md, "Link models, defaults and speed").
+LINK_MODEL_DEFAULTS = {"hinge_chain": "implicitfast", "flex": "discrete"}
+TIMESTEP_DEFAULTS_S = {("hinge_chain", "implicitfast"): 2.5e-5, ("hinge_chain", "discrete"): 1e-5,
+                       ("flex", "discrete"): 2e-5}
+
 
 def settings_for(case: Case, segments_per_link: int | None = None, timestep_s: float | None = None,
-                 control_period_s: float | None = None, link_model: str | None = None) -> MujocoSettings:
+                 control_period_s: float | None = None, link_model: str | None = None,
+                 integrator: str | None = None) -> MujocoSettings:
     """MuJoCo settings of a case (its ``[mujoco]`` table), optionally overridden.
+
+    An integrator or time step that neither the arguments nor the case set is the link model's
+    default (:data:`LINK_MODEL_DEFAULTS`, :data:`TIMESTEP_DEFAULTS_S`).
 
     Raises
     ------
@@ -25,12 +35,19 @@ def settings_for(case: Case, segments_per_link: int | None = None, timestep_s: f
     from mujoco_sim.mjcf import check_settings
 
     spec = case.mujoco
+    def first(*values):
+        return next((v for v in values if v is not None), None)
+
+    link_model = first(link_model, spec.link_model)
+    integrator = first(integrator, spec.integrator, LINK_MODEL_DEFAULTS.get(link_model, "discrete"))
+    timestep_s = first(timestep_s, spec.timestep_s, TIMESTEP_DEFAULTS_S.get((link_model, integrator), 1e-5))
     settings = MujocoSettings(
         segments_per_link=spec.segments_per_link if segments_per_link is None else segments_per_link,
-        timestep_s=spec.timestep_s if timestep_s is None else timestep_s,
+        timestep_s=timestep_s,
         control_period_s=spec.control_period_s if control_period_s is None else control_period_s,
         constraint_timeconst_s=spec.constraint_timeconst_s,
-        link_model=spec.link_model if link_model is None else link_model,
+        link_model=link_model,
+        integrator=integrator,
     )
     check_settings(settings)
     if abs(case.simulation.output_step_s / settings.control_period_s

@@ -64,6 +64,11 @@ class MujocoSettings:
         ``solref`` time constant of the inextensibility (edge equality) constraints [s].
     base_armature_kg : float
         Armature of the base slides [kg], see :mod:`mujoco_sim.simulate`.
+    integrator : str
+        MuJoCo integrator: ``"discrete"`` (implicit in position and velocity: unconditionally stable,
+        damps a mode of frequency ω by about ωh/2) or ``"implicitfast"`` (explicit in position,
+        implicit in velocity: no such damping, stable only while the model's fastest mode has
+        ω h < 2; the hinge chain only, see :func:`mujoco_sim.model.fastest_mode_rad_s`).
     """
 
     segments_per_link: int = 10
@@ -72,6 +77,7 @@ class MujocoSettings:
     constraint_timeconst_s: float = 1e-5
     base_armature_kg: float = 1e4
     link_model: str = "flex"
+    integrator: str = "discrete"
 
 
 #: Natural frequency of the base drive's tracking loop [rad/s] (see :func:`base_drive_mass_kg`).
@@ -79,6 +85,9 @@ BASE_DRIVE_OMEGA = 2 * np.pi * 50.0
 
 #: MuJoCo link models (``[mujoco] link_model``).
 LINK_MODELS = ("flex", "hinge_chain")
+
+#: MuJoCo integrators (``[mujoco] integrator``).
+INTEGRATORS = ("discrete", "implicitfast")
 
 
 def rod_radius_m(area_moment_m4: float) -> float:
@@ -118,6 +127,11 @@ def check_settings(settings: MujocoSettings) -> None:
     """Raise a :class:`DlccError` naming the value if the settings cannot make a model."""
     if settings.link_model not in LINK_MODELS:
         raise DlccError(f"mujoco.link_model must be one of {', '.join(LINK_MODELS)}, got {settings.link_model!r}")
+    if settings.integrator not in INTEGRATORS:
+        raise DlccError(f"mujoco.integrator must be one of {', '.join(INTEGRATORS)}, got {settings.integrator!r}")
+    if settings.integrator != "discrete" and settings.link_model == "flex":
+        raise DlccError(f"mujoco.integrator = {settings.integrator!r} needs mujoco.link_model = 'hinge_chain': "
+                        "MuJoCo integrates flex elasticity implicitly only under 'discrete'")
     if settings.segments_per_link < 3:
         raise DlccError(f"mujoco.segments_per_link must be at least 3, got {settings.segments_per_link}")
     for name in ("timestep_s", "control_period_s", "constraint_timeconst_s", "base_armature_kg"):
@@ -134,7 +148,7 @@ def _document(name: str, settings: MujocoSettings) -> tuple[ET.Element, ET.Eleme
     """Root, worldbody, deformable, equality and actuator elements of an empty model."""
     root = ET.Element("mujoco", model=name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    opt = ET.SubElement(root, "option", timestep=_fmt(settings.timestep_s), integrator="discrete",
+    opt = ET.SubElement(root, "option", timestep=_fmt(settings.timestep_s), integrator=settings.integrator,
                         solver="Newton", gravity="0 0 0", tolerance="1e-10", iterations="50")
     ET.SubElement(opt, "flag", contact="disable", gravity="disable")
     return (root, ET.SubElement(root, "worldbody"), ET.SubElement(root, "deformable"),

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from dlcc.case import Case
+from dlcc.errors import DlccError
 from fem_model.arm import ArmModel
 from fem_model.beam import deflection_along
 from mujoco_sim.mjcf import MujocoSettings, base_drive_mass_kg, build_mjcf
@@ -50,22 +51,26 @@ class LinkAddresses:
 
     def shape_data(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rod data of the fit and its rate: lateral displacement at x = (k − ½) h, k = 1..n, at the tip,
-        and h × tip slope, in the link frame [m], shape (n + 2,) each."""
+        and h × tip slope, in the link frame [m], shape (..., n + 2) each for ``qpos``, ``qvel`` of shape
+        (..., nq), (..., nv) (one state or many)."""
         hh = self.half_segment_m
+        zero = np.zeros(qpos.shape[:-1] + (1,))
         if self.chain_qpos.size:  # exact planar kinematics of the chain
-            psi = np.cumsum(qpos[self.chain_qpos])
-            psi_d = np.cumsum(qvel[self.chain_dof])
+            psi = np.cumsum(qpos[..., self.chain_qpos], axis=-1)
+            psi_d = np.cumsum(qvel[..., self.chain_dof], axis=-1)
             step, step_d = 2 * hh * np.sin(psi), 2 * hh * np.cos(psi) * psi_d
-            y = np.concatenate([[0.0], np.cumsum(step[:-1])])
-            y_d = np.concatenate([[0.0], np.cumsum(step_d[:-1])])
-            tip, tip_d = y[-1] + 0.5 * step[-1], y_d[-1] + 0.5 * step_d[-1]
-            return (np.concatenate([y, [tip, 2 * hh * psi[-1]]]),
-                    np.concatenate([y_d, [tip_d, 2 * hh * psi_d[-1]]]))
-        tx, ty, tr = qpos[self.tip_qpos]
-        _, vy, vr = qvel[self.tip_dof]
+            y = np.concatenate([zero, np.cumsum(step[..., :-1], axis=-1)], axis=-1)
+            y_d = np.concatenate([zero, np.cumsum(step_d[..., :-1], axis=-1)], axis=-1)
+            tip, tip_d = y[..., -1:] + 0.5 * step[..., -1:], y_d[..., -1:] + 0.5 * step_d[..., -1:]
+            return (np.concatenate([y, tip, 2 * hh * psi[..., -1:]], axis=-1),
+                    np.concatenate([y_d, tip_d, 2 * hh * psi_d[..., -1:]], axis=-1))
+        ty, tr = qpos[..., self.tip_qpos[1]], qpos[..., self.tip_qpos[2]]
+        vy, vr = qvel[..., self.tip_dof[1]], qvel[..., self.tip_dof[2]]
         c, s = np.cos(tr), np.sin(tr)
-        data = np.concatenate([[0.0], qpos[self.vertex_y_qpos], [ty - hh * s, ty, 2.0 * hh * tr]])
-        rate = np.concatenate([[0.0], qvel[self.vertex_y_dof], [vy - hh * c * vr, vy, 2.0 * hh * vr]])
+        data = np.concatenate([zero, qpos[..., self.vertex_y_qpos],
+                               np.stack([ty - hh * s, ty, 2.0 * hh * tr], axis=-1)], axis=-1)
+        rate = np.concatenate([zero, qvel[..., self.vertex_y_dof],
+                               np.stack([vy - hh * c * vr, vy, 2.0 * hh * vr], axis=-1)], axis=-1)
         return data, rate
 
 
@@ -135,6 +140,73 @@ def _addr(model: mujoco.MjModel, joint: str) -> tuple[int, int]:
     return int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
 
 
+def _linear_terms(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint-space inertia M at ``qpos0`` and the diagonal position stiffness K and damping D [SI] of the joint
+    springs and dampers and of the affine joint actuators (servos and the base drive), shapes (nv, nv), (nv,), (nv,)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    stiffness, damping = np.zeros(model.nv), model.dof_damping.copy()
+    for j in range(model.njnt):
+        if int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            stiffness[model.jnt_dofadr[j]] += model.jnt_stiffness[j]
+    for a in range(model.nu):
+        if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT) and int(model.actuator_biastype[a]) != 0:
+            dof, gear2 = model.jnt_dofadr[model.actuator_trnid[a, 0]], model.actuator_gear[a, 0] ** 2
+            stiffness[dof] -= model.actuator_biasprm[a, 1] * gear2
+            damping[dof] -= model.actuator_biasprm[a, 2] * gear2
+    return mass, stiffness, damping
+
+
+def implicitfast_spectral_radius(model: mujoco.MjModel, timestep_s: float) -> float:
+    """Spectral radius of ``implicitfast``'s step map linearized about ``qpos0`` (stable if ≤ 1).
+
+    With M̂ = M + h D the step is v⁺ = v + h M̂⁻¹ (−K q − D v), q⁺ = q + h v⁺ (velocity implicit,
+    position explicit); K and D from :func:`_linear_terms`, Coriolis terms (zero at rest) left out.
+    """
+    mass, stiffness, damping = _linear_terms(model)
+    h, n = timestep_s, model.nv
+    inv = np.linalg.inv(mass + h * np.diag(damping))
+    dv_dq, dv_dv = -h * inv * stiffness, np.eye(n) - h * inv * damping
+    step = np.block([[np.eye(n) + h * dv_dq, h * dv_dv], [dv_dq, dv_dv]])
+    return float(np.abs(np.linalg.eigvals(step)).max())
+
+
+def implicitfast_step_limit_s(model: mujoco.MjModel) -> float:
+    """Longest time step [s] at which ``implicitfast`` is stable on ``model`` (bisection on the spectral radius)."""
+    lo, hi = 1e-9, 1e-2
+    for _ in range(40):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if implicitfast_spectral_radius(model, mid) <= 1.0 + 1e-12 else (lo, mid)
+    return lo
+
+
+def check_explicit_stability(model: mujoco.MjModel, settings: MujocoSettings, what: str) -> None:
+    """Raise a :class:`DlccError` if ``implicitfast`` is unstable on ``model`` at ``settings.timestep_s``."""
+    if implicitfast_spectral_radius(model, settings.timestep_s) > 1.0 + 1e-12:
+        limit_s = implicitfast_step_limit_s(model)
+        period = settings.control_period_s
+        longest = period / np.ceil(period / limit_s - 1e-9)
+        raise DlccError(
+            f"mujoco.timestep_s = {settings.timestep_s:g} s is beyond the stability limit of mujoco.integrator = "
+            f"'implicitfast' for {what} at {settings.segments_per_link} segments per link: its linearized step "
+            f"grows without bound above h = {limit_s:.3g} s. Use timestep_s = {longest:.3g} s (the longest "
+            f"stable step that divides the control period {period:g} s), fewer segments, or integrator = "
+            "'discrete'")
+
+
+def check_case_stability(case: Case, settings: MujocoSettings, payload_kg: float = 0.0) -> None:
+    """Raise a :class:`DlccError` if ``settings`` make an unstable model of ``case`` (``implicitfast`` only).
+
+    For a command to fail before it starts; every compiled arm is checked again by :func:`build_mujoco_arm`.
+    A heavier payload lowers the chain's fastest mode, so the no-load arm is the one to check.
+    """
+    if settings.integrator == "implicitfast":
+        model = mujoco.MjModel.from_xml_string(build_mjcf(case, payload_kg, settings))
+        check_explicit_stability(model, settings, f"case {case.name!r} at {payload_kg:g} kg")
+
+
 def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
                      settings: MujocoSettings | None = None,
                      joint_servo: tuple[float, float] | None = None) -> MujocoArm:
@@ -153,6 +225,8 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
     settings = settings or MujocoSettings()
     xml = build_mjcf(case, payload_kg, settings, joint_servo)
     model = mujoco.MjModel.from_xml_string(xml)
+    if settings.integrator == "implicitfast":
+        check_explicit_stability(model, settings, f"case {case.name!r} at {payload_kg:g} kg")
     n = settings.segments_per_link
     base = [_addr(model, "base_x"), _addr(model, "base_y")]
     act = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a): a for a in range(model.nu)}
@@ -185,15 +259,16 @@ def build_mujoco_arm(case: Case, arm: ArmModel, payload_kg: float,
 
 def analytic_state(marm: MujocoArm, arm: ArmModel, qpos: np.ndarray, qvel: np.ndarray,
                    q: np.ndarray, qd: np.ndarray) -> None:
-    """Fill the analytic q, q̇ (shape (n_q,)) from a MuJoCo state (see the module docstring)."""
-    q[0:2] = qpos[marm.base_qpos]
-    qd[0:2] = qvel[marm.base_dof]
+    """Fill the analytic q, q̇ (shape (..., n_q)) from MuJoCo states ``qpos``, ``qvel`` (shape (..., nq), (..., nv)):
+    one state or many (see the module docstring)."""
+    q[..., 0:2] = qpos[..., marm.base_qpos]
+    qd[..., 0:2] = qvel[..., marm.base_dof]
     for i, la in enumerate(marm.links):
         ti = arm.theta_index[i]
-        q[ti] = qpos[la.hinge_qpos]
-        qd[ti] = qvel[la.hinge_dof]
+        q[..., ti] = qpos[..., la.hinge_qpos]
+        qd[..., ti] = qvel[..., la.hinge_dof]
         data, rate = la.shape_data(qpos, qvel)
         sl = arm.link_flex_slice(i)
-        q[sl] = la.fit @ data
-        qd[sl] = la.fit @ rate
+        q[..., sl] = data @ la.fit.T
+        qd[..., sl] = rate @ la.fit.T
 

@@ -57,7 +57,7 @@ def cantilever_tip_deflection(link: LinkSpecModel, settings: MujocoSettings, for
     The static state is reached by running with heavy joint damping (the result does not depend
     on the damping or the time step) until the tip speed is below 1e-12 m/s.
     """
-    settings = replace(settings, timestep_s=1e-4, control_period_s=1e-4)
+    settings = replace(settings, timestep_s=1e-4, control_period_s=1e-4, integrator="discrete")  # stable at any h
     model = mujoco.MjModel.from_xml_string(cantilever_mjcf(link, settings))
     model.dof_damping[:] = 5.0
     data = mujoco.MjData(model)

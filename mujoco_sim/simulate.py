@@ -181,7 +181,8 @@ def simulate_mujoco(
         On the problem's output grid (its step must be a multiple of the control period), in the
         analytic coordinates; ``engine`` is ``"mujoco"`` and ``extras`` holds
         ``base_tracking_error_m`` (peak), ``joint_tracking_error_rad`` (peak, servo mode), ``steps``,
-        ``control_period_s``, ``timestep_s``, ``segments_per_link``, ``link_model`` and ``wall_time_per_sim_s``.
+        ``control_period_s``, ``timestep_s``, ``segments_per_link``, ``link_model``, ``integrator`` and
+        ``wall_time_per_sim_s``.
     """
     start = time.perf_counter()
     plan = _plan(problem, payload_kg, settings, control, torque_source, controller_payload_kg, duration_s, marm)
@@ -249,7 +250,7 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
                         + (f": {note}" if note else ""))
     t_ctrl = np.arange(n_ctrl + 1) * period
     t_mid = np.minimum(t_ctrl + 0.5 * period, problem.duration_s)
-    mid_ref = reference_rows(problem, t_mid)
+    mid_ref = interpolated_reference_rows(problem, t_mid)
     held = replay_at = None
     if control == "torque_replay":
         src_t, src_tau = torque_source.t_s, torque_source.torque_nm
@@ -260,7 +261,8 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
     elif drive is not None:
         held = _drive_setpoints(arm, law, t_mid, mid_ref)
     return _Plan(problem, arm, marm, settings, control, law, drive, float(payload_kg), ctrl_kg, substeps,
-                 int(round(every)), t_ctrl, reference_rows(problem, t_ctrl), mid_ref, held, replay_at, note, failure)
+                 int(round(every)), t_ctrl, interpolated_reference_rows(problem, t_ctrl), mid_ref, held, replay_at,
+                 note, failure)
 
 
 def _drive_setpoints(arm: ArmModel, law: ControlLaw, t_s: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -289,10 +291,15 @@ def _initial_state(plan: _Plan, d: mujoco.MjData) -> None:
     mujoco.mj_forward(plan.marm.model, d)
 
 
-def _base_command(plan: _Plan, rows: np.ndarray) -> np.ndarray:
-    """Base actuator ctrl M (ẍ_ref + 2 ω ẋ_ref + ω² x_ref) for reference rows, shape (k, 2)."""
+def _base_command(plan: _Plan, rows: np.ndarray, position_rows: np.ndarray | None = None) -> np.ndarray:
+    """Base actuator ctrl M (ẍ_ref + 2 ω ẋ_ref + ω² x_ref) for reference rows, shape (k, 2).
+
+    ``position_rows`` (default ``rows``) give x_ref when the drive's position feedback acts at other
+    instants than its rate feedback (``implicitfast``, see :func:`_open_loop_controls`).
+    """
     w = BASE_DRIVE_OMEGA
-    return plan.marm.base_drive_mass_kg * (rows[:, 4:6] + 2 * w * rows[:, 2:4] + w * w * rows[:, 0:2])
+    x_ref = (rows if position_rows is None else position_rows)[:, 0:2]
+    return plan.marm.base_drive_mass_kg * (rows[:, 4:6] + 2 * w * rows[:, 2:4] + w * w * x_ref)
 
 
 def _arm_momentum(plan: _Plan, d: mujoco.MjData) -> np.ndarray:
@@ -316,17 +323,20 @@ def _new_trace(plan: _Plan) -> _Trace:
     return _Trace(np.zeros((k, n)), np.zeros((k, n)), np.zeros((k, nj)), np.zeros((k, 2)), np.zeros((k, 2)))
 
 
-def _deflection_failure(plan: _Plan, q: np.ndarray, j: int) -> str:
-    """'' or the message of a link tip beyond the divergence threshold at control instant j."""
+def _first_deflection_failure(plan: _Plan, q: np.ndarray, first_index: int = 0) -> tuple[int | None, str]:
+    """First row j of ``q`` (shape (k, n_q), control instants ``first_index`` + 0..k-1) with a link tip beyond the
+    divergence threshold, and its message; ``(None, '')`` if there is none."""
     arm = plan.arm
     limits = plan.problem.case.simulation.divergence_deflection_fraction * np.array([s.length_m for s in arm.links])
-    tips = np.array([q[arm.link_flex_slice(i).stop - 2] for i in range(arm.n_links)])
-    ratio = np.abs(tips) / limits
-    if not np.all(np.isfinite(ratio)) or ratio.max() > 1.0:
-        i = int(np.argmax(np.nan_to_num(ratio, nan=np.inf)))
-        return (f"the MuJoCo arm diverged at t = {plan.t_ctrl[j]:.4g} s: link {i + 1} tip deflection "
-                f"{tips[i]:.4g} m exceeds {limits[i]:.4g} m")
-    return ""
+    tips = q[:, [arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]]
+    ratio = np.nan_to_num(np.abs(tips) / limits, nan=np.inf)
+    bad = np.nonzero(ratio.max(axis=1) > 1.0)[0]
+    if not len(bad):
+        return None, ""
+    j = int(bad[0])
+    i = int(np.argmax(ratio[j]))
+    return j, (f"the MuJoCo arm diverged at t = {plan.t_ctrl[first_index + j]:.4g} s: link {i + 1} tip deflection "
+               f"{tips[j, i]:.4g} m exceeds {limits[i]:.4g} m")
 
 
 def _step_loop(plan: _Plan) -> _Trace:
@@ -340,8 +350,8 @@ def _step_loop(plan: _Plan) -> _Trace:
     q, qd = tr.q, tr.qd
     for j in range(plan.n_ctrl + 1):
         analytic_state(marm, arm, d.qpos, d.qvel, q[j], qd[j])
-        failure = _deflection_failure(plan, q[j], j)
-        if failure:
+        failed, failure = _first_deflection_failure(plan, q[j:j + 1], j)
+        if failed is not None:
             tr.status, tr.message = RunStatus.DIVERGED, failure
             break
         tau = control_torque(law, plan.t_ctrl[j], plan.ref[j], q[j], qd[j], model)
@@ -374,13 +384,16 @@ def _open_loop_controls(plan: _Plan) -> np.ndarray:
     """Actuator controls of every step of an open-loop run, shape (n_ctrl · substeps, nu)."""
     marm, nj = plan.marm, plan.arm.n_links
     n_steps = plan.n_ctrl * plan.substeps
-    t_end = (np.arange(n_steps) + 1) * plan.settings.timestep_s  # the discrete integrator applies forces there
-    fine = interpolated_reference_rows(plan.problem, np.minimum(t_end, plan.problem.duration_s))
+    t_end = (np.arange(n_steps) + 1) * plan.settings.timestep_s
+    # rate set-points at the end of each step (both integrators are implicit in velocity); position set-points
+    # there too under `discrete` (implicit in position), at the start of the step under `implicitfast`
+    rates = interpolated_reference_rows(plan.problem, np.minimum(t_end, plan.problem.duration_s))
+    positions = rates if plan.settings.integrator == "discrete" else np.vstack([plan.ref[:1], rates[:-1]])
     ctrl = np.zeros((n_steps, marm.model.nu))
-    ctrl[:, marm.base_actuators] = _base_command(plan, fine)
+    ctrl[:, marm.base_actuators] = _base_command(plan, rates, positions)
     if plan.control == "joint_servo":
         kp, kv = JOINT_SERVO
-        ctrl[:, marm.joint_actuators] = kp * fine[:, 6:6 + nj] + kv * fine[:, 6 + nj:6 + 2 * nj]
+        ctrl[:, marm.joint_actuators] = kp * positions[:, 6:6 + nj] + kv * rates[:, 6 + nj:6 + 2 * nj]
     else:  # torque replay, or a drive law's set-points (held over each control period)
         ctrl[:, marm.joint_actuators] = np.repeat(plan.held[:-1], plan.substeps, axis=0)
     return ctrl
@@ -409,44 +422,62 @@ def _traces_of_rollouts(plans: list[_Plan], threads: int = 1) -> list[_Trace]:
 
 
 def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _Trace:
-    """Map a rollout's states at the control instants to the analytic coordinates, as :func:`_step_loop` records."""
+    """Map a rollout's states at the control instants to the analytic coordinates, as :func:`_step_loop` records.
+
+    ``initial`` is the full physics state at t = 0 and ``states[k]`` the one after step k + 1.
+    """
     m, marm, arm = plan.marm.model, plan.marm, plan.arm
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     d = mujoco.MjData(m)
     n_steps = plan.n_ctrl * plan.substeps
-    all_states = np.vstack([initial[None, :], states[:n_steps]])
     # A step that MuJoCo rejects (non-finite or huge state or control) ends the rollout: its last state is copied
     # into the remaining rows and the time stops, and its warning counters are not kept. Cut there.
     h = plan.settings.timestep_s
-    advanced = np.abs(np.diff(all_states[:, 0]) - h) <= 1e-6 * h
-    finite = np.all(np.isfinite(all_states[:, 1:1 + m.nq + m.nv]), axis=1)
-    good = np.concatenate([[True], advanced]) & finite
-    valid = len(all_states) if good.all() else int(np.argmin(good))
+    times = np.concatenate([initial[:1], states[:n_steps, 0]])
+    good = np.concatenate([[True], np.abs(np.diff(times) - h) <= 1e-6 * h])
+    good[1:] &= np.all(np.isfinite(states[:n_steps, 1:1 + m.nq + m.nv]), axis=1)
+    valid = len(good) if good.all() else int(np.argmin(good))  # the states after 0..valid-1 steps are sound
+
+    def after(steps: np.ndarray) -> np.ndarray:  # the states after `steps` steps, shape (len(steps), state size)
+        return np.where((steps == 0)[:, None], initial[None, :], states[np.maximum(steps - 1, 0)])
+
     tr = _new_trace(plan)
-    nj, th = arm.n_links, arm.theta_index
-    momentum = None
-    for j in range(plan.n_ctrl + 1):
-        row = j * plan.substeps
-        if row >= valid:
-            tr.status = RunStatus.DIVERGED
-            tr.message = (f"MuJoCo stopped the run between t = {plan.t_ctrl[j - 1]:.4g} and {plan.t_ctrl[j]:.4g} s: "
-                          "a non-finite or huge state or control")
-            break
-        mujoco.mj_setState(m, d, all_states[row], spec)
-        analytic_state(marm, arm, d.qpos, d.qvel, tr.q[j], tr.qd[j])
-        failure = _deflection_failure(plan, tr.q[j], j)
-        if failure:
-            tr.status, tr.message = RunStatus.DIVERGED, failure
-            break
-        tr.reached = j
-        if plan.control == "joint_servo":
-            # the discrete integrator applies the servo force at the end of each step, i.e. at this state
-            r, (kp, kv) = plan.ref[j], JOINT_SERVO
-            tr.tau[j] = kp * (r[6:6 + nj] - tr.q[j, th]) + kv * (r[6 + nj:6 + 2 * nj] - tr.qd[j, th])
-        elif plan.control == "closed_loop":  # the drive law at this instant on this state
-            tr.tau[j] = control_torque(plan.law, plan.t_ctrl[j], plan.ref[j], tr.q[j], tr.qd[j], arm.arrays)
+    rows = np.arange(plan.n_ctrl + 1) * plan.substeps
+    n_ok = int(np.searchsorted(rows, valid))  # control instants whose state is sound
+    snapshot = after(rows[:n_ok])
+    analytic_state(marm, arm, snapshot[:, 1:1 + m.nq], snapshot[:, 1 + m.nq:1 + m.nq + m.nv], tr.q[:n_ok],
+                   tr.qd[:n_ok])
+    failed, failure = _first_deflection_failure(plan, tr.q[:n_ok])
+    if failed is not None:
+        n_ok = failed
+        tr.status, tr.message = RunStatus.DIVERGED, failure
+    elif n_ok <= plan.n_ctrl:
+        tr.status = RunStatus.DIVERGED
+        tr.message = (f"MuJoCo stopped the run between t = {plan.t_ctrl[n_ok - 1]:.4g} and "
+                      f"{plan.t_ctrl[n_ok]:.4g} s: a non-finite or huge state or control")
+    tr.reached = max(n_ok - 1, 0)
+    ok, nj, th = slice(0, n_ok), arm.n_links, arm.theta_index
+    if plan.control == "joint_servo":
+        # the servo torque of the step that ends at each instant: θ̇ at its end under both integrators, θ at its end
+        # under `discrete` (implicit in position) but at its start under `implicitfast` (explicit in position),
+        # each against the set-points of _open_loop_controls
+        kp, kv = JOINT_SERVO
+        if plan.settings.integrator == "discrete":
+            position_error = plan.ref[ok, 6:6 + nj] - tr.q[ok][:, th]
         else:
-            tr.tau[j] = plan.replay_at[j]
+            hinges = 1 + np.array([la.hinge_qpos for la in marm.links])
+            before = after(np.maximum(rows[ok] - 1, 0))[:, hinges]
+            t_before = np.maximum(plan.t_ctrl[ok] - h, 0.0)
+            position_error = interpolated_reference_rows(plan.problem, t_before)[:, 6:6 + nj] - before
+        tr.tau[ok] = kp * position_error + kv * (plan.ref[ok, 6 + nj:6 + 2 * nj] - tr.qd[ok][:, th])
+    elif plan.control == "closed_loop":  # the drive law at each instant on its state
+        for j in range(n_ok):
+            tr.tau[j] = control_torque(plan.law, plan.t_ctrl[j], plan.ref[j], tr.q[j], tr.qd[j], arm.arrays)
+    else:
+        tr.tau[ok] = plan.replay_at[ok]
+    momentum = None
+    for j in range(n_ok):
+        mujoco.mj_setState(m, d, snapshot[j], spec)
         previous, momentum = momentum, _arm_momentum(plan, d)  # also leaves the kinematics of this state
         if previous is not None:
             tr.base_force[j - 1] = (momentum - previous) / plan.period
@@ -493,7 +524,8 @@ def _result(plan: _Plan, tr: _Trace, wall: float) -> SimulationResult:
         engine="mujoco",
         extras={"base_tracking_error_m": base_err, "joint_tracking_error_rad": joint_err, "steps": steps,
                 "control_period_s": plan.period, "timestep_s": s.timestep_s, "segments_per_link": s.segments_per_link,
-                "link_model": s.link_model, "wall_time_per_sim_s": wall / simulated if simulated > 0 else None})
+                "link_model": s.link_model,
+                "integrator": s.integrator, "wall_time_per_sim_s": wall / simulated if simulated > 0 else None})
 
 
 #: MuJoCo warnings that mean the state was reset or a control was dropped: the run is no longer valid.

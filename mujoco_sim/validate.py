@@ -126,8 +126,8 @@ class ValidationResult:
             "analytic_component_modes": [lk.component_modes for lk in self.problem.arm.links],
             "analytic_component_cutoff_hz": self.problem.component_cutoff_hz,
             "case_elements_per_link": [lk.n_elements for lk in self.case.links],
-            "mujoco": {"segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
-                       "control_period_s": s.control_period_s, "integrator": "discrete (Newton)",
+            "mujoco": {"link_model": s.link_model, "segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
+                       "control_period_s": s.control_period_s, "integrator": s.integrator,
                        "constraint_timeconst_s": s.constraint_timeconst_s, "base_armature_kg": s.base_armature_kg},
             "targets": TARGETS,
             "first_clamped_frequency_hz": self.frequencies,
@@ -368,7 +368,8 @@ def summary_table(res: dict) -> str:
            "--cutoff to change)")
     lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link{reduced}{why}, "
              f"MuJoCo "
-             f"{res['mujoco']['segments_per_link']} segments/link, h = {res['mujoco']['timestep_s']:g} s, "
+             f"{res['mujoco'].get('link_model', 'flex')}, {res['mujoco']['segments_per_link']} segments/link, "
+             f"{res['mujoco']['integrator'].split(' ')[0]} h = {res['mujoco']['timestep_s']:g} s, "
              f"control every {res['mujoco']['control_period_s']:g} s", "",
              "first clamped frequency [Hz]   Euler-Bernoulli   analytic FE        MuJoCo rod"]
     for f in res["first_clamped_frequency_hz"]:

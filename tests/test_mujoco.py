@@ -16,6 +16,7 @@ from dlcc.simulation import simulate
 from fem_model.modes import euler_bernoulli_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import build_mjcf
+from mujoco_sim.model import implicitfast_step_limit_s
 from mujoco_sim.rod import cantilever_frequency_hz, cantilever_tip_deflection
 from mujoco_sim.simulate import simulate_mujoco
 
@@ -75,7 +76,9 @@ def test_generated_model_mass_lengths_and_names(case1, link_model):
     assert data.site_xpos[model.site("end_effector").id][0] == pytest.approx(
         case.links[0].length_m + case.links[1].length_m)
     assert model.nflex == (2 if link_model == "flex" else 0)
-    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+    # each link model under its default integrator: MuJoCo integrates flex elasticity implicitly only under `discrete`
+    expected_integrator = "mjINT_DISCRETE" if link_model == "flex" else "mjINT_IMPLICITFAST"
+    assert model.opt.integrator == getattr(mujoco.mjtIntegrator, expected_integrator)
     if link_model == "hinge_chain":  # EI / h springs, one per segment
         ei, h = case.links[0].youngs_modulus_pa * case.links[0].area_moment_m4, case.links[0].length_m / 10
         assert model.jnt_stiffness[model.joint("link1_h1").id] == pytest.approx(ei / h, rel=1e-12)
@@ -119,21 +122,25 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("link_model", ["flex", "hinge_chain"])
-def test_ideal_closed_loop_agrees_with_the_analytic_closed_loop(case1, link_model):
+@pytest.mark.parametrize(("link_model", "integrator"),
+                         [("flex", "discrete"), ("hinge_chain", "discrete"), ("hinge_chain", "implicitfast")])
+def test_ideal_closed_loop_agrees_with_the_analytic_closed_loop(case1, link_model, integrator):
     """Joint servos along θ_d on MuJoCo vs the analytic closed loop (θ ≡ θ_d there), case 1, first 0.5 s.
 
     Issue-3 targets: deviation NRMSE ≤ 0.10, peak within 5 %. Measured for the flex rods at the defaults
     (10 segments, h = 2e-5 s) over the whole 2 s: NRMSE 0.018, peak −3.8 %, torque NRMSE 0.025 / 0.040; the
     torque bound here (0.10) is 2.5× that. Joint tracking error of the servo ≤ 2e-5 rad (measured 1e-5).
     The hinge chain at the same resolution must meet the same targets (it maps to the analytic
-    coordinates by its exact planar kinematics).
+    coordinates by its exact planar kinematics), under either integrator at its default step. The torque
+    bound also checks that the servo torque is reconstructed as each integrator applies it: read from the
+    end-of-step position under `implicitfast`, which is explicit in position, it was off by NRMSE 2.1.
     """
     case, text = case1
     problem = build_problem(case, text, n_elements=2)
     a = simulate(problem, 0.5)
-    r = simulate_mujoco(problem, 0.5, settings_for(case, link_model=link_model), control="joint_servo",
-                        duration_s=0.5)
+    settings = settings_for(case, link_model=link_model, integrator=integrator)
+    r = simulate_mujoco(problem, 0.5, settings, control="joint_servo", duration_s=0.5)
+    assert r.extras["integrator"] == integrator
     assert r.completed
     k = len(r.t_s)
     da, dm = a.deviation_m[:k], r.deviation_m
@@ -178,6 +185,40 @@ def test_bad_mujoco_settings_are_one_message(tmp_path):
     assert "mujoco.control_period_s" in proc.stderr and "3e-05" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "v" / "mujoco.mcap").exists()
+
+
+def test_implicitfast_step_limit_predicts_where_mujoco_blows_up(case1):
+    """The linearized step map's limit (:func:`implicitfast_step_limit_s`) against MuJoCo itself.
+
+    Case 1's hinge chain at 10 segments, no servo: from small random link velocities, 4000 steps at 3 %
+    below the predicted limit stay bounded (the energy only redistributes, measured growth 1.8×), 3 %
+    above it MuJoCo flags an unstable acceleration. The limit is ω_max-bound (2.77e-5 s here).
+    """
+    case = case1[0]
+    model = mujoco.MjModel.from_xml_string(build_mjcf(case, 0.0, settings_for(case)))
+    limit = implicitfast_step_limit_s(model)
+    assert 2.0e-5 < limit < 3.5e-5
+    for factor, stable in ((0.97, True), (1.03, False)):
+        model.opt.timestep = factor * limit
+        data = mujoco.MjData(model)
+        data.qvel[3:] = 1e-3 * np.random.default_rng(0).standard_normal(model.nv - 3)
+        start = np.abs(data.qvel).max()
+        mujoco.mj_step(model, data, 4000)
+        blew_up = data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+        assert blew_up != stable
+        if stable:
+            assert np.abs(data.qvel).max() < 10 * start
+
+
+def test_a_step_beyond_the_stability_limit_is_one_message(case1, tmp_path):
+    """implicitfast at h = 5e-5 s on case 1 (limit 2.8e-5 s): a DlccError naming the field, the value and the
+    limit, from the Python API and before `dlcc validate` writes anything."""
+    case, text = case1
+    problem = build_problem(case, text, n_elements=1)
+    with pytest.raises(DlccError, match=r"mujoco\.timestep_s = 5e-05 s .*implicitfast.* 2\.7\de-05 s"):
+        simulate_mujoco(problem, 0.0, settings_for(case, timestep_s=5e-5), control="joint_servo")
+    assert main(["validate", "case1", "--timestep", "5e-5", "--out", str(tmp_path / "v")]) == 2
+    assert not (tmp_path / "v").exists() or not any((tmp_path / "v").iterdir())
 
 
 @pytest.mark.slow
