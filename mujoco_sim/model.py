@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import mujoco
+import numba
 import numpy as np
 
 from dlcc.case import Case
@@ -28,6 +29,28 @@ from dlcc.errors import DlccError
 from fem_model.arm import ArmModel
 from fem_model.beam import deflection_along
 from mujoco_sim.mjcf import MujocoSettings, base_drive_mass_kg, build_mjcf
+
+
+@numba.njit(cache=True, nogil=True)
+def _chain_shape_data(qpos: np.ndarray, qvel: np.ndarray, chain_qpos: np.ndarray, chain_dof: np.ndarray,
+                      half_segment_m: float, data: np.ndarray, rate: np.ndarray) -> None:
+    """:meth:`LinkAddresses.shape_data` of a hinge chain for one state, into ``data`` and ``rate`` (shape (n + 2,)).
+
+    The chain's exact planar kinematics: hinge k turns the rest of the link by its angle, so the piece after
+    hinge k points at ψ_k = Σ_{i≤k} φ_i, and hinge k + 1 sits 2 (h/2) sin ψ_k further out laterally.
+    """
+    n = chain_qpos.size
+    psi = psi_d = y = y_d = 0.0
+    for k in range(n):
+        psi += qpos[chain_qpos[k]]
+        psi_d += qvel[chain_dof[k]]
+        data[k], rate[k] = y, y_d
+        step, step_d = 2.0 * half_segment_m * np.sin(psi), 2.0 * half_segment_m * np.cos(psi) * psi_d
+        if k < n - 1:
+            y, y_d = y + step, y_d + step_d
+        else:  # the half piece at the tip
+            data[n], rate[n] = y + 0.5 * step, y_d + 0.5 * step_d
+    data[n + 1], rate[n + 1] = 2.0 * half_segment_m * psi, 2.0 * half_segment_m * psi_d
 
 
 @dataclass(frozen=True)
@@ -54,6 +77,11 @@ class LinkAddresses:
         and h × tip slope, in the link frame [m], shape (..., n + 2) each for ``qpos``, ``qvel`` of shape
         (..., nq), (..., nv) (one state or many)."""
         hh = self.half_segment_m
+        if self.chain_qpos.size and qpos.ndim == 1:  # one state: compiled (the closed loop maps one per period)
+            n = self.chain_qpos.size
+            data, rate = np.empty(n + 2), np.empty(n + 2)
+            _chain_shape_data(qpos, qvel, self.chain_qpos, self.chain_dof, hh, data, rate)
+            return data, rate
         zero = np.zeros(qpos.shape[:-1] + (1,))
         if self.chain_qpos.size:  # exact planar kinematics of the chain
             psi = np.cumsum(qpos[..., self.chain_qpos], axis=-1)

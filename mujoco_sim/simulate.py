@@ -116,6 +116,8 @@ class _Plan:
     replay_at: np.ndarray | None  # (n_ctrl + 1, N) torque reported at each instant (torque replay)
     note: str
     failure: str  # why the run must end at its last control instant although it completed ('' if it need not)
+    tip_columns: np.ndarray  # (N,) column of each link's tip deflection in q
+    tip_limits_m: np.ndarray  # (N,) divergence threshold of each link's tip deflection [m]
 
     @property
     def n_ctrl(self) -> int:
@@ -262,7 +264,8 @@ def _plan(problem: Problem, payload_kg: float, settings: MujocoSettings | None, 
         held = _drive_setpoints(arm, law, t_mid, mid_ref)
     return _Plan(problem, arm, marm, settings, control, law, drive, float(payload_kg), ctrl_kg, substeps,
                  int(round(every)), t_ctrl, interpolated_reference_rows(problem, t_ctrl), mid_ref, held, replay_at,
-                 note, failure)
+                 note, failure, np.array([arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]),
+                 problem.case.simulation.divergence_deflection_fraction * np.array([lk.length_m for lk in arm.links]))
 
 
 def _drive_setpoints(arm: ArmModel, law: ControlLaw, t_s: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -325,22 +328,23 @@ def _new_trace(plan: _Plan) -> _Trace:
 
 def _first_deflection_failure(plan: _Plan, q: np.ndarray, first_index: int = 0) -> tuple[int | None, str]:
     """First row j of ``q`` (shape (k, n_q), control instants ``first_index`` + 0..k-1) with a link tip beyond the
-    divergence threshold, and its message; ``(None, '')`` if there is none."""
-    arm = plan.arm
-    limits = plan.problem.case.simulation.divergence_deflection_fraction * np.array([s.length_m for s in arm.links])
-    tips = q[:, [arm.link_flex_slice(i).stop - 2 for i in range(arm.n_links)]]
-    ratio = np.nan_to_num(np.abs(tips) / limits, nan=np.inf)
-    bad = np.nonzero(ratio.max(axis=1) > 1.0)[0]
-    if not len(bad):
+    divergence threshold (or not finite), and its message; ``(None, '')`` if there is none."""
+    tips = q[:, plan.tip_columns]
+    within = np.abs(tips) <= plan.tip_limits_m  # False for NaN
+    if within.all():
         return None, ""
-    j = int(bad[0])
-    i = int(np.argmax(ratio[j]))
+    j = int(np.argmin(within.all(axis=1)))
+    i = int(np.argmin(within[j]))
     return j, (f"the MuJoCo arm diverged at t = {plan.t_ctrl[first_index + j]:.4g} s: link {i + 1} tip deflection "
-               f"{tips[j, i]:.4g} m exceeds {limits[i]:.4g} m")
+               f"{tips[j, i]:.4g} m exceeds {plan.tip_limits_m[i]:.4g} m")
 
 
 def _step_loop(plan: _Plan) -> _Trace:
-    """The closed loop: map the state, evaluate the law, hold it for one control period (module docstring)."""
+    """The closed loop: map the state, evaluate the law, hold it for one control period (module docstring).
+
+    Only what the law needs happens between the steps; the base force and the tip position come from the
+    recorded states afterwards (:func:`_record_kinematics`), as for a rollout.
+    """
     m, marm, arm, law = plan.marm.model, plan.marm, plan.arm, plan.law
     d = mujoco.MjData(m)
     _initial_state(plan, d)
@@ -348,11 +352,15 @@ def _step_loop(plan: _Plan) -> _Trace:
     model = arm.arrays  # the controller's model; its payload is law.payload
     base_cmd = _base_command(plan, plan.mid_ref)
     q, qd = tr.q, tr.qd
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    snapshot = np.empty((plan.n_ctrl + 1, mujoco.mj_stateSize(m, spec)))
+    recorded = 0
     for j in range(plan.n_ctrl + 1):
+        mujoco.mj_getState(m, d, snapshot[j], spec)
+        recorded = j + 1
         analytic_state(marm, arm, d.qpos, d.qvel, q[j], qd[j])
-        failed, failure = _first_deflection_failure(plan, q[j:j + 1], j)
-        if failed is not None:
-            tr.status, tr.message = RunStatus.DIVERGED, failure
+        if not (np.abs(q[j, plan.tip_columns]) <= plan.tip_limits_m).all():  # diverged (or not finite)
+            tr.status, tr.message = RunStatus.DIVERGED, _first_deflection_failure(plan, q[j:j + 1], j)[1]
             break
         tau = control_torque(law, plan.t_ctrl[j], plan.ref[j], q[j], qd[j], model)
         if not np.all(np.isfinite(tau)):
@@ -362,9 +370,6 @@ def _step_loop(plan: _Plan) -> _Trace:
             break
         tr.tau[j] = tau
         tr.reached = j
-        p0 = _arm_momentum(plan, d)  # also leaves the kinematics of this state
-        if j % plan.every == 0:
-            tr.tip[j] = d.site_xpos[marm.end_effector_site][:2]
         if j == plan.n_ctrl:
             break
         d.ctrl[marm.base_actuators] = base_cmd[j]
@@ -376,8 +381,24 @@ def _step_loop(plan: _Plan) -> _Trace:
             tr.message = (f"the MuJoCo simulation diverged between t = {plan.t_ctrl[j]:.4g} and "
                           f"{plan.t_ctrl[j + 1]:.4g} s: {bad}")
             break
-        tr.base_force[j] = (_arm_momentum(plan, d) - p0) / plan.period
+    _record_kinematics(plan, snapshot[:recorded], tr)
     return tr
+
+
+def _record_kinematics(plan: _Plan, snapshot: np.ndarray, tr: _Trace) -> None:
+    """Base force over each period and end-effector position at the output instants, from the full physics states
+    ``snapshot`` at control instants 0, 1, … (shape (k, state size))."""
+    m = plan.marm.model
+    d = mujoco.MjData(m)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    momentum = None
+    for j, state in enumerate(snapshot):
+        mujoco.mj_setState(m, d, state, spec)
+        previous, momentum = momentum, _arm_momentum(plan, d)  # also leaves the kinematics of this state
+        if previous is not None:
+            tr.base_force[j - 1] = (momentum - previous) / plan.period
+        if j % plan.every == 0:
+            tr.tip[j] = d.site_xpos[plan.marm.end_effector_site][:2]
 
 
 def _open_loop_controls(plan: _Plan) -> np.ndarray:
@@ -427,8 +448,6 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
     ``initial`` is the full physics state at t = 0 and ``states[k]`` the one after step k + 1.
     """
     m, marm, arm = plan.marm.model, plan.marm, plan.arm
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    d = mujoco.MjData(m)
     n_steps = plan.n_ctrl * plan.substeps
     # A step that MuJoCo rejects (non-finite or huge state or control) ends the rollout: its last state is copied
     # into the remaining rows and the time stops, and its warning counters are not kept. Cut there.
@@ -475,14 +494,7 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
             tr.tau[j] = control_torque(plan.law, plan.t_ctrl[j], plan.ref[j], tr.q[j], tr.qd[j], arm.arrays)
     else:
         tr.tau[ok] = plan.replay_at[ok]
-    momentum = None
-    for j in range(n_ok):
-        mujoco.mj_setState(m, d, snapshot[j], spec)
-        previous, momentum = momentum, _arm_momentum(plan, d)  # also leaves the kinematics of this state
-        if previous is not None:
-            tr.base_force[j - 1] = (momentum - previous) / plan.period
-        if j % plan.every == 0:
-            tr.tip[j] = d.site_xpos[marm.end_effector_site][:2]
+    _record_kinematics(plan, snapshot[:n_ok], tr)
     return tr
 
 
