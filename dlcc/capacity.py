@@ -23,11 +23,12 @@ Departures from the paper, on purpose:
 
 The exact DLCC is the largest payload m* such that every payload in [0, m*]
 keeps every joint torque within U± and the deviation within R_p at every output
-instant of its closed-loop simulation. It is found by bracketing and Brent's
-method on a continuous margin, then checked at ``search_scan_points`` lighter
-payloads: undamped ringing makes feasibility non-monotone in the payload (a
-heavier payload can be feasible again), and a designer needs every lighter
-payload to work too.
+instant of its closed-loop simulation. Undamped ringing makes feasibility
+non-monotone in the payload (a heavier payload can be feasible again), and a
+designer needs every lighter payload to work too, so it is found by a scan
+upward from zero at a stated resolution, then Brent's method on a continuous
+margin at the scan's first failure (:func:`exact_capacity`); heavier payloads
+found feasible again are reported, never taken.
 """
 
 from __future__ import annotations
@@ -202,20 +203,6 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
         binding=binding, margin=margin)
 
 
-def _next_trial(evals: list[tuple[float, float]], lo: float, fallback: float, tol: float) -> float:
-    """Payload to try above the feasible ``lo``: the margin's secant root through the two largest
-    feasible payloads, pushed 2 % past it so that it most likely brackets (at most 4 lo);
-    else ``fallback``."""
-    feas = sorted((m, g) for m, g in evals if g >= 0.0)
-    if len(feas) >= 2:
-        (m1, g1), (m2, g2) = feas[-2], feas[-1]
-        if m2 > m1 and g2 < g1:
-            root = m2 + g2 * (m2 - m1) / (g1 - g2)
-            if root > lo:
-                return min(max(root * 1.02, lo + 2.0 * tol), 4.0 * max(lo, tol))
-    return fallback
-
-
 class SearchStatus(StrEnum):
     """How the exact search ended (a ``str``: compares equal to, and serializes as, its value)."""
 
@@ -252,9 +239,9 @@ class ExactCapacity:
         The payloads above the first failure that were evaluated and found feasible (sorted): reported,
         never taken as the capacity.
     scan_resolution_kg : float
-        Spacing of the final scan of lighter payloads, capacity / (search_scan_points + 1): every scanned
-        payload in [0, capacity] is feasible, and an infeasible gap narrower than this can be missed
-        (nan when there was no scan).
+        Largest gap between the payloads verified feasible in [0, capacity] (zero included), at most
+        capacity / (search_scan_points + 1): an infeasible window narrower than this can be missed (nan
+        when ``search_scan_points`` is 0).
     """
 
     status: SearchStatus
@@ -277,14 +264,33 @@ def exact_capacity(
     run: Callable[[float], SimulationResult] | None = None,
     known: dict[float, SimulationResult] | None = None,
     run_batch: Callable[[list[float]], list[SimulationResult]] | None = None,
+    batch_size: int | None = None,
 ) -> ExactCapacity:
-    """Largest payload whose closed-loop run satisfies both constraints at every instant.
+    """Largest payload m such that every payload in [0, m] satisfies both constraints at every instant.
+
+    A scan first, then a bisection at its first failure (module docstring):
+
+    1. **Scan** the grid k Δ, k = 1, 2, … with Δ = ``guess_kg`` / (``search_scan_points`` + 1), upward (the
+       grid up to the guess in one batch, then ``batch_size`` points at a time), until a payload fails or
+       ``max_kg`` is reached; beyond the guess the grid is geometric (ratio 1 + 1 / (``search_scan_points`` + 1)),
+       so that the spacing stays payload / (``search_scan_points`` + 1) and a guess far too low costs a few
+       batches. Below
+       the first failure f the scan is refined (at f / (``search_scan_points`` + 1)) until no gap between
+       evaluated payloads is wider than that (a guess far too high).
+    2. **Bisect** (Brent's method on the margin) between the lowest failure and the heaviest feasible payload
+       below it, to ``tolerance_kg``. A failure found below a boundary always moves the boundary down.
+    3. **Resolution**: if the payloads verified in [0, m] are farther apart than m / (``search_scan_points`` + 1)
+       (a guess far above the capacity), scan [0, m] at that spacing too, and bisect again below a failure.
+
+    The result depends on the case (and ``guess_kg``, ``known``) only, never on where a root finder went:
+    ``known`` runs and every evaluation can only lower the capacity. Heavier payloads found feasible again are
+    reported in ``feasible_above_kg``.
 
     Parameters
     ----------
     problem : Problem
     guess_kg : float
-        Starting estimate (for example the paper-method value); only speeds up bracketing.
+        Expected capacity (for example the paper-method value): sets the scan's spacing.
     tolerance_kg : float, optional
         Final bracket width; default ``case.dlcc.search_tolerance_kg``.
     max_kg : float, optional
@@ -292,65 +298,93 @@ def exact_capacity(
     progress : callable, optional
         Called as ``progress(payload_kg, margin)`` after each simulation.
     run : callable, optional
-        ``run(payload_kg) -> SimulationResult``; default :func:`dlcc.simulation.simulate`.
+        ``run(payload_kg) -> SimulationResult`` for the bisection; default :func:`dlcc.simulation.simulate`.
     known : dict of payload_kg to SimulationResult, optional
-        Runs already made (no-load, initial load, verification): they seed the bracket.
+        Runs already made (no-load, initial load, verification): they count as evaluated payloads.
     run_batch : callable, optional
-        ``run_batch(payloads_kg) -> list of SimulationResult`` for the scan of lighter payloads,
-        which are independent of each other (default: ``run`` one after the other). All of them
-        are then run, where the sequential scan would stop at the first infeasible one: the capacity
-        is the same, but more payloads are recorded, so ``non_monotone`` can be found where the
-        sequential scan would not have looked.
+        ``run_batch(payloads_kg) -> list of SimulationResult`` for the scans, whose payloads are independent
+        of each other (default: ``run`` one after the other).
+    batch_size : int, optional
+        Payloads per batch of the scan above the guess (default ``search_scan_points`` + 1): the workers
+        ``run_batch`` has.
     """
     tol = tolerance_kg or problem.case.dlcc.search_tolerance_kg
     scan = problem.case.dlcc.search_scan_points
     limit = max_kg or problem.case.dlcc.search_max_kg
     bound = problem.case.dlcc.accuracy_bound_m
     runner = run or (lambda m: simulate(problem, m))
+    batch_runner = run_batch or (lambda ms: [runner(m) for m in ms])
     evals: list[tuple[float, float]] = []
     last: dict[float, Verification] = {}
+
+    def record(m: float, result: SimulationResult) -> float:
+        v = verify(result, bound)
+        evals.append((m, v.margin))
+        last[m] = v
+        return v.margin
 
     def margin(m: float) -> float:
         for m_done, g in evals:  # brentq re-evaluates the bracket ends
             if m_done == m:
                 return g
-        v = verify(runner(m), bound)
-        evals.append((m, v.margin))
-        last[m] = v
+        g = record(m, runner(m))
         if progress is not None:
-            progress(m, v.margin)
-        return v.margin
+            progress(m, g)
+        return g
+
+    def evaluate(payloads: list[float]) -> None:
+        new = [m for m in payloads if min(abs(m - e) for e, _ in evals) > 0.5 * tol]
+        for m, result in zip(new, batch_runner(new) if len(new) > 1 else [runner(m) for m in new], strict=True):
+            g = record(m, result)
+            if progress is not None:
+                progress(m, g)
+
+    def lowest_failure() -> float | None:
+        return min((m for m, g in evals if g < 0.0), default=None)
 
     for m, result in sorted((known or {}).items()):  # runs the study already made
-        v = verify(result, bound)
-        evals.append((m, v.margin))
-        last[m] = v
+        record(m, result)
     n_known = len(evals)
     if margin(0.0) < 0.0:
         return ExactCapacity(SearchStatus.INFEASIBLE_WITHOUT_LOAD, 0.0, 0.0, last[0.0].binding, evals,
                              len(evals) - n_known)
-    lo = max(m for m, g in evals if g >= 0.0)
-    above = [m for m, g in evals if g < 0.0 and m > lo]
-    if above:
-        hi = min(above)
-    else:
-        hi = _next_trial(evals, lo, max(float(guess_kg), lo, 4.0 * tol) * 1.25, tol)
-        while True:
-            if hi > limit:
-                hi = limit
-            if margin(hi) < 0.0:
-                break
-            lo = hi
-            if hi >= limit:
-                return ExactCapacity(SearchStatus.NOT_BRACKETED, lo, float("inf"), last[lo].binding, evals,
-                                     len(evals) - n_known)
-            hi = _next_trial(evals, lo, 2.0 * lo, tol)
+    # 1. the scan, upward from zero, until the first failure
+    points_per_batch = scan + 1
+    step = max(float(guess_kg), 4.0 * tol) / points_per_batch
+    top, scanned = 0.0, 0
+    while True:
+        bad = lowest_failure()
+        grid, width = [], points_per_batch if scanned == 0 else (batch_size or points_per_batch)
+        while len(grid) < width and top < limit:
+            # uniform up to the guess, then geometric: the spacing stays payload / (scan + 1)
+            top = min(top + (step if scanned < points_per_batch else top / points_per_batch), limit)
+            grid.append(top)
+            scanned += 1
+        evaluate([m for m in grid if bad is None or m < bad])  # nothing above a known failure is needed
+        if lowest_failure() is not None:
+            break
+        if top >= limit:
+            lo = max(m for m, _ in evals)
+            return ExactCapacity(SearchStatus.NOT_BRACKETED, lo, float("inf"), last[lo].binding, evals,
+                                 len(evals) - n_known)
+
     def first_boundary() -> tuple[float, float]:
         """Lowest infeasible payload evaluated, and the largest feasible one below it."""
-        bad = min(m for m, g in evals if g < 0.0)
+        bad = lowest_failure()
         return max(m for m, g in evals if g >= 0.0 and m < bad), bad
 
+    def coarsest_gap(upto: float) -> float:
+        """Largest gap between the payloads evaluated in [0, upto] (zero included)."""
+        below = sorted({0.0, *(m for m, _ in evals if m <= upto)})
+        return float(max(np.diff(below), default=0.0))
+
     while True:
+        # the scan refined below its first failure until its spacing is at most failure / (scan + 1)
+        lo, hi = first_boundary()
+        while scan > 0 and coarsest_gap(hi) > hi / points_per_batch * (1.0 + 1e-9):
+            evaluate([float(m) for m in np.linspace(0.0, hi, points_per_batch + 1)[1:-1]])
+            lo, hi = first_boundary()
+        # 2. the bisection at the first failure
         lo, hi = first_boundary()
         if hi - lo > tol:
             brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
@@ -361,21 +395,14 @@ def exact_capacity(
                 lo = mid
             else:
                 hi = mid
-        # Feasibility need not be monotone in the payload (the ringing's phase moves with it):
-        # check lighter payloads too, and restart below the first infeasible one found.
-        trial = [float(m) for m in np.linspace(0.0, lo, scan + 2)[1:-1]
-                 if min(abs(m - e) for e, _ in evals) > tol]
-        if run_batch is not None and len(trial) > 1:
-            for m, result in zip(trial, run_batch(trial), strict=True):
-                v = verify(result, bound)
-                evals.append((m, v.margin))
-                last[m] = v
-                if progress is not None:
-                    progress(m, v.margin)
-        if all(margin(m) >= 0.0 for m in trial):
+        # 3. every payload in [0, lo] checked at the stated resolution
+        if scan == 0 or coarsest_gap(lo) <= lo / points_per_batch * (1.0 + 1e-9):
+            break
+        evaluate([float(m) for m in np.linspace(0.0, lo, points_per_batch + 1)[1:-1]])
+        if first_boundary() == (lo, hi):
             break
     lo, hi = first_boundary()
     above = tuple(sorted(m for m, g in evals if g >= 0.0 and m > hi))
-    resolution = lo / (scan + 1) if scan > 0 else float("nan")
+    resolution = coarsest_gap(lo) if scan > 0 else float("nan")
     return ExactCapacity(SearchStatus.FOUND, lo, hi, last[hi].binding, evals, len(evals) - n_known, bool(above), above,
                          resolution)

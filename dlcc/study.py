@@ -90,8 +90,9 @@ class StudyResult:
     internal: InternalDynamics | None = None
 
 
-#: Simulations of the exact search besides its scan of lighter payloads, typical of the shipped cases (one or
-#: two to bracket, four or five of the root finder). Only the progress bar's estimate depends on it.
+#: Simulations of the exact search besides the search_scan_points of its scan up to the guess, typical of the
+#: shipped cases (one or two of the scan beyond the guess, four or five of the root finder). Only the progress
+#: bar's estimate depends on it.
 TYPICAL_SEARCH_STEPS = 6
 
 
@@ -139,8 +140,9 @@ def run_study(
         releases the GIL, so the analytic runs of a batch use every core.
     exact_near_kg : float, optional
         Where the exact DLCC is expected (MuJoCo: the analytic one). The payloads
-        (1 ∓ :data:`NEAR_SPREAD`) × it are run first, at once, and seed the search's bracket; the
-        search is the same, it only starts there (a boundary outside them is still found).
+        (1 ∓ :data:`NEAR_SPREAD`) × it are run first, at once, and the search's scan is spaced from it
+        (default: from the paper method's (1 + C) m_e); the search is the same, and a boundary below
+        or above them is still found.
     """
     t0 = time.perf_counter()
     spec = problem.case.dlcc
@@ -189,8 +191,9 @@ def run_study(
         if exact_near_kg is not None and exact_near_kg > 0.0 and feasible_without_load:  # else the answer is 0 kg
             near = [exact_near_kg * (1.0 - NEAR_SPREAD), exact_near_kg * (1.0 + NEAR_SPREAD)]
             known.update(zip(near, run_exact_batch(near), strict=True))
-        found = exact_capacity(problem, max(coeffs.dlcc_additional_kg, spec.initial_payload_kg),
-                               run=lambda m: run_exact_batch([m])[0], known=known, run_batch=run_exact_batch)
+        guess = exact_near_kg if exact_near_kg else max(coeffs.dlcc_additional_kg, spec.initial_payload_kg)
+        found = exact_capacity(problem, guess, run=lambda m: run_exact_batch([m])[0], known=known,
+                               run_batch=run_exact_batch, batch_size=workers or os.cpu_count() or 1)
         if found.status != SearchStatus.INFEASIBLE_WITHOUT_LOAD:
             runs[RunLabel.EXACT_DLCC] = searched.get(found.payload_kg) or known[found.payload_kg]
     loaded = runs[initial]

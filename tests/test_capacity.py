@@ -75,7 +75,8 @@ def test_exact_search_finds_a_known_capacity_to_tolerance():
     found = exact_capacity(p, guess_kg=0.5, tolerance_kg=1e-3, run=runner)
     assert found.status == "found"
     assert found.payload_kg <= 2.345 < found.upper_kg and found.upper_kg - found.payload_kg <= 1e-3
-    assert len(found.evaluations) < 20
+    # the scan from zero (15 payloads from a guess 4.7× too low) and about 9 of the root finder
+    assert len(found.evaluations) < 30
 
 
 def test_exact_search_stops_at_the_first_boundary_when_feasibility_is_not_monotone():
@@ -94,7 +95,31 @@ def test_exact_search_stops_at_the_first_boundary_when_feasibility_is_not_monoto
     assert found.non_monotone
     assert found.feasible_above_kg and all(3.2 < m <= 5.0 for m in found.feasible_above_kg)
     assert 4.0 in found.feasible_above_kg  # the known feasible point beyond the gap is reported, not taken
-    assert found.scan_resolution_kg == pytest.approx(found.payload_kg / 5)
+    assert 0.0 < found.scan_resolution_kg <= found.payload_kg / 5 + 1e-12
+
+
+@pytest.mark.parametrize("guess_kg", [0.3, 1.0, 3.0, 12.0])
+def test_exact_search_finds_an_infeasible_window_below_the_boundary_from_any_guess(guess_kg):
+    """Feasible on [0, 0.75), infeasible on [0.75, 1.1], feasible again up to 2 (ringing can do this).
+
+    The capacity is 0.75 kg whatever the guess that spaces the scan: the scan runs upward from zero and
+    the resolution stated is never coarser than capacity / (search_scan_points + 1), so a window this wide
+    (0.35 kg, against a resolution ≤ 0.15 kg) cannot be missed; the heavier feasible payloads are reported."""
+    p = reduced_problem("case1", duration_s=0.2)
+
+    def runner(m):
+        usage = 0.5 * m if m < 0.75 else (1.5 if m <= 1.1 else (0.45 * m if m <= 2.0 else 2.0))
+        return _run(m, [0.0, 0.0], [[usage, 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    found = exact_capacity(p, guess_kg=guess_kg, tolerance_kg=1e-3, run=runner, known={0.0: runner(0.0)},
+                           run_batch=lambda ms: [runner(m) for m in ms], batch_size=2)
+    assert found.status == "found"
+    assert found.payload_kg < 0.75 <= found.upper_kg and found.upper_kg - found.payload_kg <= 1e-3
+    assert found.scan_resolution_kg <= found.payload_kg / 5 + 1e-12
+    assert all(m < found.payload_kg or m >= 0.75 for m, g in found.evaluations if g < 0.0)
+    if found.non_monotone:
+        assert all(1.1 < m <= 2.0 for m in found.feasible_above_kg)
+    assert len(found.evaluations) < 40
 
 
 @pytest.mark.slow
