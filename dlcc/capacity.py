@@ -45,6 +45,11 @@ from dlcc.problem import Problem
 from dlcc.simulation import RunStatus, SimulationResult, simulate
 
 
+def _number(value: float | str | None) -> float:
+    """A float from JSON, where ±inf and NaN are the strings "inf", "-inf", "nan" (None: NaN)."""
+    return float("nan") if value is None else float(value)
+
+
 @dataclass(frozen=True)
 class Binding:
     """Where the capacity is decided."""
@@ -52,6 +57,17 @@ class Binding:
     constraint: str  # "torque" | "accuracy"
     joint: int | None  # 1-based joint, None for accuracy
     time_s: float
+
+    def to_dict(self) -> dict:
+        return {"constraint": self.constraint, "joint": self.joint, "time_s": self.time_s}
+
+    @classmethod
+    def from_dict(cls, data: dict | None) -> Binding | None:
+        """The inverse of :meth:`to_dict` (None for None)."""
+        if data is None:
+            return None
+        joint = data.get("joint")
+        return cls(str(data["constraint"]), None if joint is None else int(joint), _number(data["time_s"]))
 
 
 @dataclass(frozen=True)
@@ -176,6 +192,27 @@ class Verification:
     binding: Binding | None
     margin: float
 
+    def to_dict(self) -> dict:
+        """Plain values (``binding`` a dict); :func:`dlcc.report.plain_json` makes ±inf/NaN JSON-safe."""
+        return {"payload_kg": self.payload_kg, "status": self.status, "peak_deviation_m": self.peak_deviation_m,
+                "accuracy_bound_m": self.accuracy_bound_m, "peak_torque_usage": list(self.peak_torque_usage),
+                "peak_torque_nm": list(self.peak_torque_nm), "feasible": self.feasible,
+                "binding": None if self.binding is None else self.binding.to_dict(), "margin": self.margin}
+
+    @classmethod
+    def from_dict(cls, data: dict | None) -> Verification | None:
+        """The inverse of :meth:`to_dict`, also of its JSON form (None for None)."""
+        if data is None:
+            return None
+        try:
+            status = RunStatus(data["status"])
+        except ValueError:
+            status = RunStatus.UNKNOWN
+        return cls(_number(data["payload_kg"]), status, _number(data["peak_deviation_m"]),
+                   _number(data["accuracy_bound_m"]), [_number(v) for v in data["peak_torque_usage"]],
+                   [_number(v) for v in data["peak_torque_nm"]], bool(data["feasible"]),
+                   Binding.from_dict(data.get("binding")), _number(data["margin"]))
+
 
 def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
     """Check a run against both constraints at every output instant.
@@ -253,6 +290,26 @@ class ExactCapacity:
     non_monotone: bool = False
     feasible_above_kg: tuple[float, ...] = ()
     scan_resolution_kg: float = float("nan")
+
+    def to_dict(self) -> dict:
+        """The ``exact`` entry of ``result.json`` (plain values; ±inf/NaN as floats)."""
+        return {"status": self.status, "payload_kg": self.payload_kg, "upper_kg": self.upper_kg,
+                "binding": None if self.binding is None else self.binding.to_dict(),
+                "simulations": self.simulations, "non_monotone": self.non_monotone,
+                "feasible_above_kg": list(self.feasible_above_kg), "scan_resolution_kg": self.scan_resolution_kg,
+                "evaluations": [{"payload_kg": m, "margin": g} for m, g in self.evaluations]}
+
+    @classmethod
+    def from_dict(cls, data: dict | None) -> ExactCapacity | None:
+        """The inverse of :meth:`to_dict`, also of its JSON form (None for None)."""
+        if data is None:
+            return None
+        return cls(SearchStatus(data["status"]), _number(data["payload_kg"]), _number(data["upper_kg"]),
+                   Binding.from_dict(data.get("binding")),
+                   [(_number(e["payload_kg"]), _number(e["margin"])) for e in data.get("evaluations", [])],
+                   int(data.get("simulations", 0)), bool(data.get("non_monotone", False)),
+                   tuple(_number(m) for m in data.get("feasible_above_kg", [])),
+                   _number(data.get("scan_resolution_kg")))
 
 
 def exact_capacity(

@@ -19,11 +19,12 @@ import orjson
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from dlcc.capacity import Binding, LoadCoefficients
+from dlcc.capacity import Binding, ExactCapacity, LoadCoefficients, Verification
 from dlcc.case import parse_case
 from dlcc.errors import DlccError
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import RunStatus, SimulationResult, TorqueSource, simulate
+from dlcc.study import StudyResult, StudyStatus
 
 #: ``rerun(log, problem, payload_kg, run metadata) -> SimulationResult`` of one engine's logged run.
 Resimulator = Callable[["LogContents", Problem, float, dict], SimulationResult]
@@ -211,14 +212,13 @@ def coefficients_from_log(log: LogContents) -> LoadCoefficients | None:
     acc = np.array([inf(m["accuracy"]) for m in ch.messages], dtype=float)
     tor = np.array([[inf(v) for v in m["torque"]] for m in ch.messages], dtype=float)
     comb = np.array([inf(m["combined"]) for m in ch.messages], dtype=float)
-    b = summary["binding"]
     return LoadCoefficients(
         t_s=np.array(ch.log_time_ns) / 1e9, accuracy=acc, torque=tor, torque_as_printed=tor, combined=comb,
         coefficient=float(summary["load_coefficient"]),
         coefficient_as_printed=float(summary["load_coefficient_eq16_as_printed"]),
         accuracy_denominator_m=float(summary["accuracy_denominator_m"]),
         accuracy_unbounded=bool(summary["accuracy_unbounded_by_method"]),
-        binding=Binding(b["constraint"], b["joint"], float(b["time_s"])),
+        binding=Binding.from_dict(summary["binding"]),
         initial_payload_kg=float(summary["initial_payload_kg"]))
 
 
@@ -259,20 +259,36 @@ def describe(log: LogContents, formatters: Mapping[str, Callable[[dict], str]] |
     return "\n".join(lines)
 
 
-def replot(log: LogContents, out_dir: Path) -> list[Path]:
-    """Regenerate the study figures from the log (no simulation)."""
-    from dlcc.plots import plot_study
-    from dlcc.study import StudyResult, StudyStatus
+def study_from_log(log: LogContents) -> StudyResult:
+    """The study a ``dlcc run`` log records: its runs and coefficients, and from the recorded summary its
+    status, verifications, exact search and timings (:meth:`Verification.from_dict`,
+    :meth:`ExactCapacity.from_dict`). A truncated log gives what it holds: status ``unknown`` and no
+    verification or search when the summary is missing.
 
+    Raises
+    ------
+    DlccError
+        If the log holds no complete run.
+    """
     problem = problem_from_log(log)
     runs = {label: result_from_log(log, label, problem) for label in log.runs()}
     if not runs:
-        raise DlccError(f"the log {str(log.path)!r} holds no complete run to plot "
+        raise DlccError(f"the log {str(log.path)!r} holds no complete run "
                         f"({log.error or 'status ' + log.status})")
-    # a study read back from its log: the runs and coefficients, no verification, no search
-    status = _member(StudyStatus, (log.summary or {}).get("status"), StudyStatus.UNKNOWN)
-    study = StudyResult(status, problem, runs, coefficients_from_log(log), None, None, None, {})
-    return plot_study(study, out_dir)
+    summary = log.summary if log.summary and "load_coefficient" in log.summary else {}
+    status = _member(StudyStatus, summary.get("status"), StudyStatus.UNKNOWN)
+    return StudyResult(status, problem, runs, coefficients_from_log(log),
+                       Verification.from_dict(summary.get("verification")),
+                       Verification.from_dict(summary.get("verification_additional")),
+                       ExactCapacity.from_dict(summary.get("exact")),
+                       {k: float(v) for k, v in summary.get("timing_s", {}).items()})
+
+
+def replot(log: LogContents, out_dir: Path) -> list[Path]:
+    """Regenerate the study figures from the log (no simulation)."""
+    from dlcc.plots import plot_study
+
+    return plot_study(study_from_log(log), out_dir)
 
 
 def resimulate(log: LogContents, resimulators: Mapping[str, Resimulator] | None = None

@@ -33,6 +33,10 @@ def plain_json(obj):
     return obj
 
 
+def _to_dict(result) -> dict | None:
+    return None if result is None else result.to_dict()
+
+
 def result_dict(study: StudyResult) -> dict:
     """The content of ``result.json``."""
     c = study.coefficients
@@ -59,9 +63,9 @@ def result_dict(study: StudyResult) -> dict:
         },
         "accuracy_denominator_m": c.accuracy_denominator_m,
         "accuracy_unbounded_by_method": c.accuracy_unbounded,
-        "binding": plain_json(c.binding),
-        "verification": plain_json(study.verification),
-        "verification_additional": plain_json(study.verification_additional),
+        "binding": c.binding.to_dict(),
+        "verification": _to_dict(study.verification),
+        "verification_additional": _to_dict(study.verification_additional),
         "exact_dlcc_kg": None,
         "exact": None,
         "exact_over_paper_method": None,
@@ -80,11 +84,7 @@ def result_dict(study: StudyResult) -> dict:
     if study.exact is not None:
         e = study.exact
         out["exact_dlcc_kg"] = e.payload_kg if e.status != "infeasible_without_load" else 0.0
-        out["exact"] = {"status": e.status, "payload_kg": e.payload_kg, "upper_kg": e.upper_kg,
-                        "binding": plain_json(e.binding), "simulations": e.simulations,
-                        "non_monotone": e.non_monotone, "feasible_above_kg": list(e.feasible_above_kg),
-                        "scan_resolution_kg": e.scan_resolution_kg,
-                        "evaluations": [{"payload_kg": m, "margin": g} for m, g in e.evaluations]}
+        out["exact"] = e.to_dict()
         if c.dlcc_as_printed_kg > 0:
             out["exact_over_paper_method"] = {
                 "vs_dlcc_kg": e.payload_kg / c.dlcc_as_printed_kg,

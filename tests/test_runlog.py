@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import tomllib
 
 import jsonschema
 import numpy as np
@@ -66,6 +67,37 @@ def test_round_trip_keeps_every_signal_bit_for_bit(logged):
     assert log.attachments["case1.toml"].decode().startswith("# embedded")
     assert log.metadata["versions"]["mcap"] and log.summary["case"] == "case1"
     assert len(log.channels["/analytic/dlcc/coefficients"].messages) == len(study.coefficients.t_s)
+
+
+def test_the_study_read_back_from_its_log_is_the_study(tmp_path):
+    """A study with its exact search, logged by `dlcc run`'s own function and read back: verification, exact
+    search (evaluations, resolution, binding) and status are the study's, through to_dict / from_dict and
+    the JSON of the log's summary; so are the runs, bit for bit."""
+    import math
+
+    from dlcc.app import open_run_log, study_with_log
+    from dlcc.case import parse_case
+    from dlcc.problem import build_problem
+    from dlcc.replay import study_from_log
+
+    text = _case_text(None)  # the log embeds the case, which replay rebuilds the model from
+    p = build_problem(parse_case(tomllib.loads(text)), text)
+    log = open_run_log(p, tmp_path / "run.mcap", log_step_s=0.0)  # every output sample
+    study = study_with_log(p, log, exact=True)
+    log.wait()
+    back = study_from_log(read_log(tmp_path / "run.mcap"))
+    assert back.status == study.status and back.exact is not None
+    for mine, theirs in ((study.verification, back.verification), (study.exact, back.exact),
+                         (study.verification_additional, back.verification_additional)):
+        a, b = mine.to_dict(), theirs.to_dict()
+        assert a.keys() == b.keys()
+        for key in a:
+            same = (a[key] == b[key] or (isinstance(a[key], float) and math.isnan(a[key]) and math.isnan(b[key])))
+            assert same, key
+    assert back.exact.evaluations == study.exact.evaluations and back.exact.payload_kg == study.exact.payload_kg
+    assert set(back.runs) == set(study.runs)
+    np.testing.assert_array_equal(back.runs["initial_load"].torque_nm, study.runs["initial_load"].torque_nm)
+    assert back.coefficients.coefficient == study.coefficients.coefficient
 
 
 def test_thinned_log_keeps_every_kth_sample(logged):
