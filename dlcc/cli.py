@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import sys
@@ -227,75 +226,33 @@ def console_main() -> None:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    import json
-
-    from dlcc.case import with_overrides
-    from dlcc.runlog import LogStatus, RunLog
+    from dlcc.progress import SimulationProgress
     from mujoco_sim import settings_for
-    from mujoco_sim.mjcf import build_mjcf
-    from mujoco_sim.model import check_case_stability
-    from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, plot_validation, run_validation, summary_table
+    from mujoco_sim.app import validate
+    from mujoco_sim.validate import expected_validation_runs, plot_validation, summary_table
 
     t0 = time.perf_counter()
-    cutoff_hz = ANALYTIC_CUTOFF_HZ if args.cutoff is None else args.cutoff
     case, text = _load_case(args.case, args.controller)
-    with_overrides(case, args.elements, cutoff_hz)  # bad --elements or --cutoff: one message naming the field
     if args.segments is not None and not 3 <= args.segments <= 200:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
     settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep,
                             link_model=args.link_model, integrator=args.integrator)
     out = output_folder(args.out or Path("out") / f"{case.name}-validate")
-    mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
-    check_case_stability(case, settings)  # and a step too long for the integrator
-    logs = {}
-    if not args.no_log:
-        from dlcc.app import log_settings
-        from dlcc.problem import build_problem
-
-        problem = build_problem(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz)
-        analytic = log_settings(problem, args.elements, cutoff_hz)  # what `dlcc run` records, and replay reads
-        logs["analytic"] = RunLog(out / "analytic.mcap", "analytic", case.name, text, problem.arm, analytic)
-        logs["mujoco"] = RunLog(out / "mujoco.mcap", "mujoco", case.name, text, problem.arm,
-                                {**analytic, "integrator": "MuJoCo discrete (Newton)",
-                                 **{f"mujoco.{k}": v for k, v in settings.__dict__.items()}})
-        logs["mujoco"].add_attachment(f"{case.name}.xml", "application/xml", mjcf_text.encode())
-
-    logged: set[int] = set()
-    from dlcc.progress import SimulationProgress
-    from mujoco_sim.validate import expected_validation_runs
-
     # k of about N runs (the searches decide N), and a line on stderr per run
     bar = SimulationProgress(f"{case.name} validate", expected_validation_runs(
         case, exact=not args.no_exact, mujoco_dlcc=not args.no_mujoco_dlcc), lines=True)
-
-    def progress(label: str, r) -> None:
-        bar(label, r)
-        if logs and "_search_" not in label and id(r) not in logged:  # a reused run is logged once
-            logged.add(id(r))
-            logs[r.engine].add_run(label, r)
-
-    with contextlib.ExitStack() as stack:  # each log closed as failed or interrupted if validation raises
-        for log in logs.values():
-            stack.enter_context(log)
-        with bar:
-            v = run_validation(case, text, n_elements=args.elements, component_cutoff_hz=cutoff_hz,
-                               settings=settings, exact=not args.no_exact, mujoco_dlcc=not args.no_mujoco_dlcc,
-                               on_simulation=progress)
-        res = v.to_dict()
-        path = out / "validation.json"
-        write_text_atomic(path, json.dumps(res, indent=2, default=float) + "\n")
-        for log in logs.values():  # they finish writing while the summary and the figures are made
-            log.close(LogStatus.COMPLETED, summary=res, wait=False)
+    with bar:
+        run = validate(case, text, out, args.elements, args.cutoff, settings, exact=not args.no_exact,
+                       mujoco_dlcc=not args.no_mujoco_dlcc, logs=not args.no_log, on_simulation=bar)
     try:
-        print(summary_table(res))
-        print(f"wrote {path}")
+        print(summary_table(run.result))
+        print(f"wrote {run.path}")
         if not args.no_plots:
-            files = plot_validation(v, out)
+            files = plot_validation(run.validation, out)
             print(f"wrote {len(files)} figures to {out}/")
     finally:  # also on Ctrl-C in the figures: the process must not end while a log is being finished
-        for log in logs.values():
-            log.wait()
-    for log in logs.values():
+        run.wait()
+    for log in run.logs:
         print(f"wrote the run log {log.path}")
     print(f"{time.perf_counter() - t0:.1f} s in all")
     return 0
