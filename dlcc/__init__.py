@@ -40,8 +40,8 @@ _API = {
     "verify": "dlcc.capacity",
     "compare": "dlcc.comparison",
     "result_dict": "dlcc.report",
-    "RunLog": "dlcc.runlog",
-    "read_log": "dlcc.replay",
+    "RunLog": "dlcc.log.writer",
+    "read_log": "dlcc.log.reader",
     "DlccError": "dlcc.errors",
     "CaseFileError": "dlcc.errors",
     "ModelError": "dlcc.errors",
@@ -96,9 +96,9 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     from dlcc.case import Case, load_case, parse_case, with_controller
     from dlcc.comparison import compare
     from dlcc.errors import CaseFileError, DlccError, ModelError, SimulationDivergedError
+    from dlcc.log.reader import read_log
+    from dlcc.log.writer import RunLog
     from dlcc.problem import Problem, build_problem
-    from dlcc.replay import read_log
     from dlcc.report import result_dict
-    from dlcc.runlog import RunLog
     from dlcc.simulation import SimulationResult, simulate, simulate_batch
     from dlcc.study import StudyResult, run_study

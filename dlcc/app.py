@@ -10,9 +10,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from dlcc.errors import DlccError
+from dlcc.log.writer import LOG_STEP_S, LogStatus, RunLog
 from dlcc.problem import Problem
 from dlcc.report import result_dict, write_result
-from dlcc.runlog import LOG_STEP_S, LogStatus, RunLog
 from dlcc.simulation import SimulationResult
 from dlcc.study import EXACT_SEARCH_PREFIX, RunLabel, StudyResult, run_study
 
@@ -48,8 +48,8 @@ def study_with_log(
     """Run the DLCC study of ``problem`` with every run written to ``log`` as it finishes.
 
     The log is closed as the study ends: ``completed`` with the study's summary, or ``interrupted``
-    (Ctrl-C) or ``failed`` with the error (:meth:`dlcc.runlog.RunLog.__exit__`); it finishes
-    writing in the background (:meth:`~dlcc.runlog.RunLog.wait` before reading it).
+    (Ctrl-C) or ``failed`` with the error (:meth:`dlcc.log.writer.RunLog.__exit__`); it finishes
+    writing in the background (:meth:`~dlcc.log.writer.RunLog.wait` before reading it).
 
     Parameters
     ----------

@@ -376,7 +376,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from dlcc.replay import describe, overlay, read_log, replot
+    from dlcc.log.reader import read_log
+    from dlcc.log.replay import describe, overlay, replot
     from mujoco_sim.replay import SUMMARY_FORMATTERS, resimulate  # analytic runs, and MuJoCo ones on MuJoCo
 
     if len(args.logs) > 2:
@@ -408,7 +409,8 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from dlcc.replay import export_csv, export_parquet, read_log, scene_channels
+    from dlcc.log.export import export_csv, export_parquet, scene_channels
+    from dlcc.log.reader import read_log
 
     targets = [(fmt, folder, fn) for fmt, folder, fn in (("CSV", args.csv, export_csv),
                                                           ("Parquet", args.parquet, export_parquet)) if folder]

@@ -18,7 +18,7 @@ magnitude. So the loop runs in numba:
   time where the reference acceleration jumps, and integration restarts there.
 
 Both loops release the GIL (``nogil``), so a run log can be encoded in another
-thread while the next simulation runs (:mod:`dlcc.runlog`).
+thread while the next simulation runs (:mod:`dlcc.log.writer`).
 """
 
 from __future__ import annotations

@@ -70,7 +70,7 @@ class StudyResult:
         (None only in a study read back from a truncated log.)
     verification : Verification or None
         At the eq.-19-as-printed payload (the paper's section 5-1 check); None in a study read back
-        from its run log (:func:`dlcc.replay.replot`), which keeps runs and coefficients only.
+        from its run log (:func:`dlcc.log.replay.replot`), which keeps runs and coefficients only.
     verification_additional : Verification or None
         At the (1 + C) m_e payload (None as above).
     exact : ExactCapacity or None

@@ -1,7 +1,7 @@
 """Application layer of the MuJoCo cross-check: ``dlcc validate`` as a function that returns its result.
 
 :func:`validate` runs :func:`mujoco_sim.validate.run_validation` with the run logs of both engines
-(``with`` each :class:`dlcc.runlog.RunLog`, so a failure or Ctrl-C closes them as failed or interrupted) and
+(``with`` each :class:`dlcc.log.writer.RunLog`, so a failure or Ctrl-C closes them as failed or interrupted) and
 writes ``validation.json``; the command line parses, shows progress and prints. Python users and
 benchmarks call it the same way.
 """
@@ -17,8 +17,8 @@ from pathlib import Path
 from dlcc.app import log_settings
 from dlcc.case import Case, with_overrides
 from dlcc.files import write_text_atomic
+from dlcc.log.writer import LogStatus, RunLog
 from dlcc.problem import build_problem
-from dlcc.runlog import LogStatus, RunLog
 from dlcc.simulation import SimulationResult
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import MujocoSettings, build_mjcf

@@ -1,8 +1,8 @@
-"""Replaying MuJoCo runs from a run log: the engine-specific half of :mod:`dlcc.replay`.
+"""Replaying MuJoCo runs from a run log: the engine-specific half of :mod:`dlcc.log`.
 
-:mod:`dlcc.replay` reads logs of any source and re-runs analytic runs itself; the runs a log records
+:mod:`dlcc.log` reads logs of any source and re-runs analytic runs itself; the runs a log records
 as ``mujoco`` are re-run here, with the MuJoCo settings and torque source the log recorded, and a
-``dlcc validate`` summary is formatted here too. :func:`resimulate` is :func:`dlcc.replay.resimulate`
+``dlcc validate`` summary is formatted here too. :func:`resimulate` is :func:`dlcc.log.replay.resimulate`
 with this engine plugged in.
 """
 
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from dataclasses import fields
 
+from dlcc.log.reader import LogContents
+from dlcc.log.replay import resimulate as resimulate_any
 from dlcc.problem import Problem
-from dlcc.replay import LogContents
-from dlcc.replay import resimulate as resimulate_any
 from dlcc.simulation import SimulationResult, simulate
 from mujoco_sim.mjcf import MujocoSettings
 from mujoco_sim.simulate import simulate_mujoco
@@ -38,7 +38,7 @@ def resimulate_run(log: LogContents, problem: Problem, payload_kg: float, meta: 
     return simulate_mujoco(problem, payload_kg, logged_settings(log), control=control, torque_source=source)
 
 
-#: Engine name → re-runner, for :func:`dlcc.replay.resimulate`.
+#: Engine name → re-runner, for :func:`dlcc.log.replay.resimulate`.
 RESIMULATORS = {"mujoco": resimulate_run}
 
 #: The summary a ``dlcc validate`` log records, recognised by a key only it has → its formatter.
@@ -46,5 +46,5 @@ SUMMARY_FORMATTERS = {"first_clamped_frequency_hz": summary_table}
 
 
 def resimulate(log: LogContents) -> dict[str, dict[str, float]]:
-    """:func:`dlcc.replay.resimulate` with MuJoCo runs re-run on MuJoCo."""
+    """:func:`dlcc.log.replay.resimulate` with MuJoCo runs re-run on MuJoCo."""
     return resimulate_any(log, RESIMULATORS)

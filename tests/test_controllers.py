@@ -148,7 +148,8 @@ def test_run_with_controller_option_records_it(tmp_path, capsys):
     assert res["controller"]["gains"]["stiffness_nm_rad"][0] > 0
     assert res["dlcc_kg"] > 0
     # the log embeds the case with the replaced [control] table: resimulation reproduces every run
-    from dlcc.replay import read_log, resimulate
+    from dlcc.log.reader import read_log
+    from dlcc.log.replay import resimulate
 
     diffs = resimulate(read_log(out / "run.mcap"))
     assert diffs and all(d["theta_rad"] == 0.0 and d["torque_nm"] == 0.0 for d in diffs.values())

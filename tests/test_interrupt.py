@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from dlcc.replay import read_log
+from dlcc.log.reader import read_log
 
 #: Seconds allowed between Ctrl-C and the process's exit: the issue's "about a second", with room for a
 #: loaded CI machine (the measured figure is 0.02-0.03 s).

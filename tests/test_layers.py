@@ -16,7 +16,7 @@ CORE = ["dlcc/case.py", "dlcc/problem.py", "dlcc/control.py", "dlcc/integrator.p
         "dlcc/capacity.py", "dlcc/study.py", "dlcc/internal.py", "dlcc/parallel.py", "dlcc/files.py",
         *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "dlcc" / "controllers").glob("*.py"))]
 #: The only modules that read or write MCAP.
-LOG_MODULES = {"dlcc/runlog.py", "dlcc/replay.py"}
+LOG_MODULES = {f"dlcc/log/{m}.py" for m in ("__init__", "writer", "reader", "replay", "export")}
 #: Application modules, allowed to combine both engines.
 APPLICATIONS = {"dlcc/cli.py", "dlcc/reproduce.py"}
 

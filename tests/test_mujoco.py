@@ -243,15 +243,15 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
     assert {"analytic", "mujoco_joint_servo", "mujoco_closed_loop"} <= set(res["dlcc"])
     assert (out / "validation_initial_load.png").stat().st_size > 10_000
 
-    from dlcc.replay import read_log
+    from dlcc.log.reader import read_log
 
     log = read_log(out / "mujoco.mcap")
     assert log.error is None and log.status == "completed"
     assert any(t.startswith("/mujoco/initial_load/") for t in log.channels)
     assert any(t.startswith("/mujoco/torque_replay_initial_load/") for t in log.channels)
     # MuJoCo runs re-run on MuJoCo from the log alone, identically (deterministic engine, same settings)
-    from dlcc.replay import describe
-    from dlcc.replay import resimulate as resimulate_analytic_only
+    from dlcc.log.replay import describe
+    from dlcc.log.replay import resimulate as resimulate_analytic_only
     from mujoco_sim.replay import SUMMARY_FORMATTERS, resimulate
 
     with pytest.raises(DlccError, match="ran on 'mujoco': re-running it needs that engine's resimulator"):

@@ -11,18 +11,11 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from dlcc.replay import (
-    channel_table,
-    export_csv,
-    export_parquet,
-    read_log,
-    replot,
-    resimulate,
-    result_from_log,
-    scene_channels,
-)
+from dlcc.log.export import channel_table, export_csv, export_parquet, scene_channels
+from dlcc.log.reader import read_log, result_from_log
+from dlcc.log.replay import replot, resimulate
+from dlcc.log.writer import RunLog
 from dlcc.report import result_dict
-from dlcc.runlog import RunLog
 from dlcc.study import run_study
 from tests.cases import reduced_problem
 
@@ -77,8 +70,8 @@ def test_the_study_read_back_from_its_log_is_the_study(tmp_path):
 
     from dlcc.app import open_run_log, study_with_log
     from dlcc.case import parse_case
+    from dlcc.log.reader import study_from_log
     from dlcc.problem import build_problem
-    from dlcc.replay import study_from_log
 
     text = _case_text(None)  # the log embeds the case, which replay rebuilds the model from
     p = build_problem(parse_case(tomllib.loads(text)), text)
@@ -245,8 +238,8 @@ def test_cli_failed_run_still_leaves_a_finished_log(tmp_path):
 def test_drawn_links_of_a_reduced_arm_are_those_of_its_full_mesh():
     """The log draws a reduced link through its basis: the same points as the full mesh at the mapped state."""
     from dlcc.case import load_case
+    from dlcc.log.writer import link_points_batch
     from dlcc.problem import build_problem
-    from dlcc.runlog import link_points_batch
     from fem_model.shapes import link_points
 
     case, text = load_case("case1")
@@ -270,7 +263,7 @@ def test_drawn_links_of_a_reduced_arm_are_those_of_its_full_mesh():
 def test_a_log_closed_in_its_block_keeps_that_status_and_finishes_in_the_background(tmp_path):
     """``close(wait=False)`` inside ``with RunLog``: leaving the block does not rewrite the status; an error after
     the close propagates and leaves the completed log as it was."""
-    from dlcc.runlog import LogStatus
+    from dlcc.log.writer import LogStatus
 
     p = reduced_problem("case1", duration_s=0.05)
     path = tmp_path / "run.mcap"
@@ -285,7 +278,7 @@ def test_a_log_closed_in_its_block_keeps_that_status_and_finishes_in_the_backgro
 
 def test_batched_link_points_match_the_shapes_module():
     """The log's vectorized deformed-link points equal fem_model.shapes.link_points state by state."""
-    from dlcc.runlog import link_points_batch
+    from dlcc.log.writer import link_points_batch
     from fem_model.shapes import link_points
     from tests.cases import reduced_problem
 
