@@ -20,14 +20,14 @@ from dlcc.files import write_text_atomic
 from dlcc.problem import Problem
 from dlcc.report import REPORT_POINTER, plain_json, result_dict
 from dlcc.simulation import SimulationResult
-from dlcc.study import StudyResult, run_study
+from dlcc.study import RunLabel, StudyResult, run_study
 
 OPEN_LOOP = "rigid_feedforward"
 
 
 def _summary(study: StudyResult) -> dict:
     r = result_dict(study)
-    loaded = study.runs["initial_load"]
+    loaded = study.runs[RunLabel.INITIAL_LOAD]
     return {
         "control": loaded.control, "status": r["status"], "load_coefficient": r["load_coefficient"],
         "dlcc_kg": r["dlcc_kg"], "dlcc_additional_kg": r["dlcc_additional_kg"], "binding": r["binding"],
@@ -76,10 +76,10 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
     write_text_atomic(files[0], json.dumps(result, indent=2) + "\n")
     pairs = [("closed loop", "tab:blue", closed), ("open loop (rigid feed-forward)", "tab:red", opened)]
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    r0 = closed.runs["initial_load"]
+    r0 = closed.runs[RunLabel.INITIAL_LOAD]
     ax.plot(*r0.desired_tip_m.T, "k-", lw=2.5, alpha=0.35, label="desired")
     for name, color, s in pairs:
-        ax.plot(*s.runs["initial_load"].tip_m.T, color=color, lw=1, label=f"{name}, initial load")
+        ax.plot(*s.runs[RunLabel.INITIAL_LOAD].tip_m.T, color=color, lw=1, label=f"{name}, initial load")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -88,7 +88,7 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
     files.append(save_figure(fig, out_dir / "compare_path.png"))
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for name, color, s in pairs:
-        for key, style in (("initial_load", "-"), ("exact_dlcc", "--")):
+        for key, style in ((RunLabel.INITIAL_LOAD, "-"), (RunLabel.EXACT_DLCC, "--")):
             r = s.runs.get(key)
             if r is not None and r.completed:
                 ax.plot(r.t_s, r.deviation_norm_m * 1e3, color=color, ls=style, lw=1,
@@ -102,7 +102,7 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
     for j in range(closed.problem.arm.n_links):
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         for name, color, s in pairs:
-            r = s.runs["initial_load"]
+            r = s.runs[RunLabel.INITIAL_LOAD]
             ax.plot(r.t_s, r.torque_nm[:, j], color=color, lw=1, label=f"{name}, initial load")
         ax.plot(r0.t_s, r0.upper_bound_nm[:, j], "k--", lw=0.8, label="U± (closed loop)")
         ax.plot(r0.t_s, r0.lower_bound_nm[:, j], "k--", lw=0.8)

@@ -10,13 +10,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dlcc.study import StudyResult  # noqa: E402
+from dlcc.study import RunLabel, StudyResult  # noqa: E402
 from fem_model.shapes import link_points  # noqa: E402
 
-_STYLE = {"no_load": ("no load", "tab:gray", "-"),
-          "initial_load": ("initial load", "tab:blue", "-"),
-          "paper_dlcc": ("paper DLCC (C m_e)", "tab:orange", "--"),
-          "exact_dlcc": ("exact DLCC", "tab:red", "-")}
+_STYLE = {RunLabel.NO_LOAD: ("no load", "tab:gray", "-"),
+          RunLabel.INITIAL_LOAD: ("initial load", "tab:blue", "-"),
+          RunLabel.PAPER_DLCC: ("paper DLCC (C m_e)", "tab:orange", "--"),
+          RunLabel.EXACT_DLCC: ("exact DLCC", "tab:red", "-")}
 
 
 def _title(study: StudyResult) -> str:
@@ -29,9 +29,9 @@ def _label(study: StudyResult, key: str) -> str:
     return f"{_STYLE[key][0]}, {study.runs[key].payload_kg:.3f} kg"
 
 
-def _reference_run(study: StudyResult, prefer: str = "initial_load"):
+def _reference_run(study: StudyResult, prefer: str = RunLabel.INITIAL_LOAD):
     """The run whose desired path and bounds a figure draws (any run when that one is missing)."""
-    return study.runs.get(prefer) or study.runs.get("initial_load") or next(iter(study.runs.values()))
+    return study.runs.get(prefer) or study.runs.get(RunLabel.INITIAL_LOAD) or next(iter(study.runs.values()))
 
 
 def _runs(study: StudyResult, keys: tuple[str, ...]):
@@ -83,7 +83,7 @@ def _path(study: StudyResult, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     r0 = _reference_run(study)
     ax.plot(*r0.desired_tip_m.T, "k-", lw=2.5, alpha=0.35, label="desired")
-    for k, r in _runs(study, ("initial_load", "exact_dlcc", "paper_dlcc")):
+    for k, r in _runs(study, (RunLabel.INITIAL_LOAD, RunLabel.EXACT_DLCC, RunLabel.PAPER_DLCC)):
         ax.plot(*r.tip_m.T, color=_STYLE[k][1], ls=_STYLE[k][2], lw=1, label=_label(study, k))
     base = study.problem.base_ref
     ax.plot(base[:, 0], base[:, 1], ":", color="tab:green", label="base")
@@ -116,7 +116,7 @@ def draw_arm(ax, study: StudyResult, run) -> None:
 def _deviation(study: StudyResult, out: Path) -> Path:
     """Fig. 12: deviation from the desired path, with the accuracy bound."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for k, r in _runs(study, ("no_load", "initial_load", "paper_dlcc", "exact_dlcc")):
+    for k, r in _runs(study, (RunLabel.NO_LOAD, RunLabel.INITIAL_LOAD, RunLabel.PAPER_DLCC, RunLabel.EXACT_DLCC)):
         ax.plot(r.t_s, r.deviation_norm_m * 1e3, color=_STYLE[k][1], ls=_STYLE[k][2], lw=1,
                 label=_label(study, k))
     ax.axhline(study.problem.case.dlcc.accuracy_bound_m * 1e3, color="k", ls="--", lw=1,
@@ -131,10 +131,10 @@ def _deviation(study: StudyResult, out: Path) -> Path:
 def _torque(study: StudyResult, out: Path, j: int) -> Path:
     """Figs. 5, 6, 13, 14, 17, 18, 21: joint torque with its bounds."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for k, r in _runs(study, ("no_load", "initial_load", "paper_dlcc", "exact_dlcc")):
+    for k, r in _runs(study, (RunLabel.NO_LOAD, RunLabel.INITIAL_LOAD, RunLabel.PAPER_DLCC, RunLabel.EXACT_DLCC)):
         ax.plot(r.t_s, r.torque_nm[:, j], color=_STYLE[k][1], ls=_STYLE[k][2], lw=1,
                 label=_label(study, k))
-    ref = _reference_run(study, prefer="exact_dlcc")
+    ref = _reference_run(study, prefer=RunLabel.EXACT_DLCC)
     ax.plot(ref.t_s, ref.upper_bound_nm[:, j], "k--", lw=0.8, label="U⁺, U⁻ (eq. 14)")
     ax.plot(ref.t_s, ref.lower_bound_nm[:, j], "k--", lw=0.8)
     ax.set_xlabel("t [s]")
@@ -152,7 +152,7 @@ def _joints(study: StudyResult, out: Path) -> Path:
     for j in range(n):
         ax = axes[j, 0]
         ax.plot(study.problem.t_s, np.degrees(ref[:, 0, j]), "k-", lw=2.5, alpha=0.35, label="desired θ_d")
-        for k, r in _runs(study, ("initial_load", "exact_dlcc")):
+        for k, r in _runs(study, (RunLabel.INITIAL_LOAD, RunLabel.EXACT_DLCC)):
             ax.plot(r.t_s, np.degrees(r.q[:, study.problem.arm.theta_index[j]]), color=_STYLE[k][1],
                     ls=_STYLE[k][2], lw=1, label=_label(study, k))
         ax.set_ylabel(f"θ{j + 1} [deg]")
@@ -168,7 +168,7 @@ def _flexural(study: StudyResult, out: Path) -> Path:
     fig, axes = plt.subplots(arm.n_links, 2, figsize=(8.0, 2.6 * arm.n_links), squeeze=False)
     for i in range(arm.n_links):
         s = arm.link_flex_slice(i)
-        for k, r in _runs(study, ("initial_load", "exact_dlcc")):
+        for k, r in _runs(study, (RunLabel.INITIAL_LOAD, RunLabel.EXACT_DLCC)):
             axes[i, 0].plot(r.t_s, r.q[:, s.stop - 2] * 1e3, color=_STYLE[k][1], lw=0.8,
                             label=_label(study, k))
             axes[i, 1].plot(r.t_s, r.q[:, s.stop - 1] * 1e3, color=_STYLE[k][1], lw=0.8)

@@ -29,6 +29,7 @@ import numpy as np
 
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
+from dlcc.study import RunLabel
 
 #: Columns of the result table after the varied fields.
 RESULT_COLUMNS = [
@@ -177,7 +178,7 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
         row.update(status="failed", message=str(err).replace("\n", " "))
     else:
         c = study.coefficients
-        loaded = study.runs["initial_load"]
+        loaded = study.runs[RunLabel.INITIAL_LOAD]
         row.update(status=study.status, message="", load_coefficient=c.coefficient, dlcc_kg=c.dlcc_as_printed_kg,
                    dlcc_additional_kg=c.dlcc_additional_kg, binding_constraint=c.binding.constraint,
                    binding_joint=c.binding.joint, binding_time_s=c.binding.time_s,

@@ -26,7 +26,7 @@ from dlcc.controllers import BY_NAME
 from dlcc.errors import DlccError
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import SimulationResult, simulate
-from dlcc.study import StudyResult, run_study
+from dlcc.study import RunLabel, StudyResult, run_study
 from mujoco_sim.simulate import simulate_mujoco
 from mujoco_sim.validate import Comparison, mujoco_simulator
 
@@ -130,7 +130,7 @@ def controller_study(case: Case, case_text: str, plant_elements: int = 4, mujoco
         if mujoco:
             r = simulate_mujoco(problem, m)
             known[m] = r
-            mj = Comparison("initial_load", m, own, r).metrics()
+            mj = Comparison(RunLabel.INITIAL_LOAD, m, own, r).metrics()
             note(f"{case.name} {name}: MuJoCo run {r.status}")
         study = run_study(problem, exact=exact)
         mj_dlcc = None

@@ -42,7 +42,7 @@ from dlcc.parallel import thread_pool
 from dlcc.problem import Problem, build_problem
 from dlcc.report import controller_dict
 from dlcc.simulation import SimulationResult, simulate
-from dlcc.study import StudyResult, expected_simulations, run_study
+from dlcc.study import RunLabel, StudyResult, expected_simulations, run_study
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import MujocoSettings
@@ -259,7 +259,7 @@ def run_validation(case: Case, case_text: str, n_elements: int = ANALYTIC_ELEMEN
     t_freq = time.perf_counter()
     m_e = case.dlcc.initial_payload_kg
     sims = {key: mujoco_simulator(settings, key) for key in DLCC_MODES}
-    first = {"no_load": 0.0, "initial_load": m_e}
+    first = {RunLabel.NO_LOAD: 0.0, RunLabel.INITIAL_LOAD: m_e}
     with thread_pool(2) as pool:
         # MuJoCo work that needs nothing more from the analytic study than it has run so far goes beside it
         # (the integrator and the rollouts release the GIL): the comparisons and the paper-method runs at once,
@@ -278,12 +278,12 @@ def run_validation(case: Case, case_text: str, n_elements: int = ANALYTIC_ELEMEN
                                                    dict(done))
 
         study = run_study(problem, exact=exact, on_simulation=on_analytic)
-        if "exact_dlcc" in study.runs:
-            note("exact_dlcc", study.runs["exact_dlcc"])
+        if RunLabel.EXACT_DLCC in study.runs:
+            note(RunLabel.EXACT_DLCC, study.runs[RunLabel.EXACT_DLCC])
         t_analytic = time.perf_counter()
         payloads = dict(first)
         if study.exact is not None and study.exact.payload_kg > 0.0:
-            payloads["exact_dlcc"] = study.exact.payload_kg
+            payloads[RunLabel.EXACT_DLCC] = study.exact.payload_kg
         analytic = {label: study.runs.get(label) or simulate(problem, m) for label, m in payloads.items()}
         late = {label: m for label, m in payloads.items() if label not in first}
         late_replay = pool.submit(_comparison_runs, problem, settings, late, ("torque_replay",), analytic)
@@ -335,10 +335,10 @@ def _early_mujoco_runs(problem: Problem, settings: MujocoSettings, m_e: float,
                        sims: dict[str, Callable]) -> dict[str, dict[str, SimulationResult]]:
     """What MuJoCo can run before the analytic study ends: the comparisons at no load and at ``m_e``, then the
     paper-method part of each DLCC procedure in ``sims`` (its runs stay in the simulator's ``known``)."""
-    runs = _comparison_runs(problem, settings, {"no_load": 0.0, "initial_load": m_e}, ("joint_servo", "closed_loop"),
-                            {})
+    runs = _comparison_runs(problem, settings, {RunLabel.NO_LOAD: 0.0, RunLabel.INITIAL_LOAD: m_e},
+                            ("joint_servo", "closed_loop"), {})
     for key, sim in sims.items():
-        sim.known.update({0.0: runs[key]["no_load"], m_e: runs[key]["initial_load"]})
+        sim.known.update({0.0: runs[key][RunLabel.NO_LOAD], m_e: runs[key][RunLabel.INITIAL_LOAD]})
         try:
             run_study(problem, exact=False, simulator=sim, simulate_many=sim.many)
         except DlccError:  # reported when the procedure runs in full (_mujoco_study)

@@ -15,6 +15,7 @@ from dlcc.readings.outcomes import (
     binding_matches,
     positive,
 )
+from dlcc.study import RunLabel
 
 
 def motor_speed_line(study: Any) -> str:
@@ -25,7 +26,7 @@ def motor_speed_line(study: Any) -> str:
     """
     import numpy as np
 
-    run = study.runs["no_load"]
+    run = study.runs[RunLabel.NO_LOAD]
     if not run.completed:
         return ""
     rates = np.abs(run.qd[:, study.problem.arm.theta_index]).max(axis=0)
