@@ -277,8 +277,8 @@ class ExactCapacity:
         never taken as the capacity.
     scan_resolution_kg : float
         Largest gap between the payloads verified feasible in [0, capacity] (zero included), at most
-        capacity / (search_scan_points + 1): an infeasible window narrower than this can be missed (nan
-        when ``search_scan_points`` is 0).
+        capacity / (search_scan_points + 1) + tolerance: an infeasible window narrower than this can be
+        missed (nan when ``search_scan_points`` is 0).
     """
 
     status: SearchStatus
@@ -337,7 +337,8 @@ def exact_capacity(
     2. **Bisect** (Brent's method on the margin) between the lowest failure and the heaviest feasible payload
        below it, to ``tolerance_kg``. A failure found below a boundary always moves the boundary down.
     3. **Resolution**: if the payloads verified in [0, m] are farther apart than m / (``search_scan_points`` + 1)
-       (a guess far above the capacity), scan [0, m] at that spacing too, and bisect again below a failure.
+       plus the tolerance (a guess far above the capacity), scan [0, m] at that spacing too, and bisect again
+       below a failure.
 
     The result depends on the case (and ``guess_kg``, ``known``) only, never on where a root finder went:
     ``known`` runs and every evaluation can only lower the capacity. Heavier payloads found feasible again are
@@ -389,12 +390,14 @@ def exact_capacity(
             progress(m, g)
         return g
 
-    def evaluate(payloads: list[float]) -> None:
+    def evaluate(payloads: list[float]) -> int:
+        """Simulate the payloads not within tol / 2 of one already evaluated; how many were new."""
         new = [m for m in payloads if min(abs(m - e) for e, _ in evals) > 0.5 * tol]
         for m, result in zip(new, batch_runner(new) if len(new) > 1 else [runner(m) for m in new], strict=True):
             g = record(m, result)
             if progress is not None:
                 progress(m, g)
+        return len(new)
 
     def lowest_failure() -> float | None:
         return min((m for m, g in evals if g < 0.0), default=None)
@@ -407,7 +410,8 @@ def exact_capacity(
                              len(evals) - n_known)
     # 1. the scan, upward from zero, until the first failure
     points_per_batch = scan + 1
-    step = max(float(guess_kg), 4.0 * tol) / points_per_batch
+    guess = float(guess_kg) if np.isfinite(guess_kg) and guess_kg > 0.0 else 4.0 * tol
+    step = min(max(guess, 4.0 * tol), limit) / points_per_batch
     top, scanned = 0.0, 0
     while True:
         bad = lowest_failure()
@@ -421,7 +425,7 @@ def exact_capacity(
         if lowest_failure() is not None:
             break
         if top >= limit:
-            lo = max(m for m, _ in evals)
+            lo = max(m for m, _ in evals if m <= limit)
             return ExactCapacity(SearchStatus.NOT_BRACKETED, lo, float("inf"), last[lo].binding, evals,
                                  len(evals) - n_known)
 
@@ -435,11 +439,17 @@ def exact_capacity(
         below = sorted({0.0, *(m for m, _ in evals if m <= upto)})
         return float(max(np.diff(below), default=0.0))
 
+    def too_coarse(upto: float) -> bool:
+        """A gap in [0, upto] wider than upto / (scan + 1), beyond the tolerance (a grid point within tol / 2 of
+        a payload already evaluated is not run again, so a gap can exceed the spacing by up to tol)."""
+        return scan > 0 and coarsest_gap(upto) > upto / points_per_batch + tol
+
     while True:
         # the scan refined below its first failure until its spacing is at most failure / (scan + 1)
         lo, hi = first_boundary()
-        while scan > 0 and coarsest_gap(hi) > hi / points_per_batch * (1.0 + 1e-9):
-            evaluate([float(m) for m in np.linspace(0.0, hi, points_per_batch + 1)[1:-1]])
+        while too_coarse(hi):
+            if not evaluate([float(m) for m in np.linspace(0.0, hi, points_per_batch + 1)[1:-1]]):
+                break  # every grid point is within tol / 2 of a payload evaluated: as fine as it gets
             lo, hi = first_boundary()
         # 2. the bisection at the first failure
         lo, hi = first_boundary()
@@ -453,10 +463,10 @@ def exact_capacity(
             else:
                 hi = mid
         # 3. every payload in [0, lo] checked at the stated resolution
-        if scan == 0 or coarsest_gap(lo) <= lo / points_per_batch * (1.0 + 1e-9):
+        if not too_coarse(lo):
             break
-        evaluate([float(m) for m in np.linspace(0.0, lo, points_per_batch + 1)[1:-1]])
-        if first_boundary() == (lo, hi):
+        if not evaluate([float(m) for m in np.linspace(0.0, lo, points_per_batch + 1)[1:-1]]) \
+                or first_boundary() == (lo, hi):
             break
     lo, hi = first_boundary()
     above = tuple(sorted(m for m, g in evals if g >= 0.0 and m > hi))

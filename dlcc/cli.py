@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from dlcc.errors import DlccError
-from dlcc.files import write_text_atomic
+from dlcc.files import output_folder, write_text_atomic
 from dlcc.parallel import was_interrupted
 
 DEFAULT_CASE = "case1"
@@ -237,7 +237,7 @@ def _validate(args: argparse.Namespace) -> int:
         raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
     settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep,
                             link_model=args.link_model, integrator=args.integrator)
-    out = output_folder(args.out or Path("out") / f"{case.name}-validate")
+    out = args.out or Path("out") / f"{case.name}-validate"  # made by validate once the settings are checked
     # k of about N runs (the searches decide N), and a line on stderr per run
     bar = SimulationProgress(f"{case.name} validate", expected_validation_runs(
         case, exact=not args.no_exact, mujoco_dlcc=not args.no_mujoco_dlcc), lines=True)
@@ -282,26 +282,6 @@ def _mjcf(args: argparse.Namespace) -> int:
         write_text_atomic(path, build_mjcf(case, case.dlcc.initial_payload_kg, settings_for(case)))
         print(f"wrote {path}")
     return 0
-
-
-def output_folder(path: Path) -> Path:
-    """Create the output folder ``path`` (and its parents) before any work, or fail with one clear message.
-
-    Raises
-    ------
-    DlccError
-        If ``path`` is a file, cannot be created, or cannot be written into.
-    """
-    if path.exists() and not path.is_dir():
-        raise DlccError(f"output folder {str(path)!r} is a file, not a folder: choose another --out")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / ".dlcc-write-check"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as err:
-        raise DlccError(f"cannot write into the output folder {str(path)!r}: {err.strerror}") from None
-    return path
 
 
 def _load_case(case: str, controller: str | None = None):

@@ -1,10 +1,12 @@
-"""Result files written whole or not at all."""
+"""Output folders checked before any work, and result files written whole or not at all."""
 
 from __future__ import annotations
 
 import os
 import tempfile
 from pathlib import Path
+
+from dlcc.errors import DlccError
 
 
 def _read_umask() -> int:
@@ -33,4 +35,24 @@ def write_text_atomic(path: Path, text: str) -> Path:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return path
+
+
+def output_folder(path: Path) -> Path:
+    """Create the output folder ``path`` (and its parents) before any work, or fail with one clear message.
+
+    Raises
+    ------
+    DlccError
+        If ``path`` is a file, cannot be created, or cannot be written into.
+    """
+    if path.exists() and not path.is_dir():
+        raise DlccError(f"output folder {str(path)!r} is a file, not a folder: choose another --out")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".dlcc-write-check"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise DlccError(f"cannot write into the output folder {str(path)!r}: {err.strerror}") from None
     return path

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from dlcc.app import log_settings
 from dlcc.case import Case, with_overrides
-from dlcc.files import write_text_atomic
+from dlcc.files import output_folder, write_text_atomic
 from dlcc.log.writer import LogStatus, RunLog
 from dlcc.problem import build_problem
 from dlcc.simulation import SimulationResult
@@ -60,7 +60,8 @@ def validate(case: Case, case_text: str, out: Path, n_elements: int = ANALYTIC_E
     ``logs`` is False) and ``out/validation.json``.
 
     Bad overrides or MuJoCo settings (including a step beyond ``implicitfast``'s stability limit) raise a
-    :class:`dlcc.errors.DlccError` before any file is written. ``on_simulation(label, result)`` is called
+    :class:`dlcc.errors.DlccError` before any file or folder is made; ``out`` is created then
+    (:func:`dlcc.files.output_folder`). ``on_simulation(label, result)`` is called
     after every simulation of either engine (progress). Figures: :func:`mujoco_sim.validate.plot_validation`.
     """
     cutoff_hz = ANALYTIC_CUTOFF_HZ if component_cutoff_hz is None else component_cutoff_hz
@@ -68,6 +69,7 @@ def validate(case: Case, case_text: str, out: Path, n_elements: int = ANALYTIC_E
     settings = settings or settings_for(case)
     mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
     check_case_stability(case, settings)  # and a step too long for the integrator
+    out = output_folder(out)  # only then the folder
     run_logs: dict[str, RunLog] = {}
     if logs:
         problem = build_problem(case, case_text, n_elements=n_elements, component_cutoff_hz=cutoff_hz)

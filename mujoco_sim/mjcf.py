@@ -68,7 +68,7 @@ class MujocoSettings:
         MuJoCo integrator: ``"discrete"`` (implicit in position and velocity: unconditionally stable,
         damps a mode of frequency ω by about ωh/2) or ``"implicitfast"`` (explicit in position,
         implicit in velocity: no such damping, stable only while the model's fastest mode has
-        ω h < 2; the hinge chain only, see :func:`mujoco_sim.model.fastest_mode_rad_s`).
+        ω h < 2; the hinge chain only, see :func:`mujoco_sim.model.implicitfast_step_limit_s`).
     """
 
     segments_per_link: int = 10

@@ -79,8 +79,10 @@ def interpolated_reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray
 
     The quintic Hermite interpolation of the analytic integrator (error ~1e-10 at the 0.5 ms sample
     spacing, tested there): evaluating the inverse kinematics at every MuJoCo step would cost more
-    than the steps. An instant on a breakpoint belongs to the segment that ends there.
+    than the steps. An instant on a breakpoint belongs to the segment that ends there; instants are clamped to
+    [0, duration] (a control instant computed as k × period can exceed the duration by a rounding error).
     """
+    t_s = np.clip(np.asarray(t_s, dtype=float), 0.0, problem.duration_s)
     rows = np.empty((len(t_s), 6 + 3 * problem.arm.n_links))
     done = np.zeros(len(t_s), dtype=bool)
     for k, seg in enumerate(problem.segments):
@@ -91,6 +93,8 @@ def interpolated_reference_rows(problem: Problem, t_s: np.ndarray) -> np.ndarray
             reference_at(t_s[idx], seg, out)
             rows[idx] = out
             done[idx] = True
+    if not done.all():  # the segments cover [0, duration]: never hand back uninitialised rows
+        raise DlccError(f"no reference segment holds t = {t_s[~done][0]!r} s (path of {problem.duration_s} s)")
     return rows
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -117,9 +119,53 @@ def test_exact_search_finds_an_infeasible_window_below_the_boundary_from_any_gue
     assert found.payload_kg < 0.75 <= found.upper_kg and found.upper_kg - found.payload_kg <= 1e-3
     assert found.scan_resolution_kg <= found.payload_kg / 5 + 1e-12
     assert all(m < found.payload_kg or m >= 0.75 for m, g in found.evaluations if g < 0.0)
-    if found.non_monotone:
-        assert all(1.1 < m <= 2.0 for m in found.feasible_above_kg)
+    assert found.non_monotone == bool(found.feasible_above_kg)
+    assert all(1.1 < m <= 2.0 for m in found.feasible_above_kg)
+    if guess_kg >= 3.0:  # its scan steps over the window into the feasible-again region, which is reported
+        assert found.non_monotone
     assert len(found.evaluations) < 40
+
+
+def test_exact_search_ends_when_a_known_payload_sits_just_off_its_grid():
+    """The study's own runs as known payloads: m_e = 0.5 kg and C = 1.499 put (1 + C) m_e = 1.2495 kg, the guess,
+    within tol / 2 of a grid point, which is then never run again. The refinement once waited for that point for
+    ever; it must end, at the capacity (1.1 kg here), in a bounded number of simulations."""
+    p = reduced_problem("case1", duration_s=0.2)
+    count = {"n": 0}
+
+    def runner(m):
+        count["n"] += 1
+        assert count["n"] < 200, "the search does not end"
+        return _run(m, [0.0, 0.0], [[m / 1.1, 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    known = {m: runner(m) for m in (0.0, 0.5, 0.7495, 1.2495)}
+    # the old loop spun without simulating anything (measured now: 0.1 s)
+    found = _ending(lambda: exact_capacity(p, guess_kg=1.2495, tolerance_kg=1e-3, run=runner, known=known))
+    assert found.status == "found" and found.payload_kg <= 1.1 < found.upper_kg <= 1.1 + 1e-3
+    assert found.scan_resolution_kg <= found.payload_kg / 5 + 1e-3
+
+
+@pytest.mark.parametrize("guess_kg", [float("nan"), 0.0, -1.0])
+def test_exact_search_survives_a_guess_that_is_not_a_payload(guess_kg):
+    """A NaN or non-positive guess (the paper method's (1 + C) m_e can be either) still finds the capacity."""
+    p = reduced_problem("case1", duration_s=0.2)
+
+    def runner(m):
+        return _run(m, [0.0, 0.0], [[m / 0.3, 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    found = _ending(lambda: exact_capacity(p, guess_kg=guess_kg, tolerance_kg=1e-3, run=runner))
+    assert found.status == "found" and found.payload_kg <= 0.3 < found.upper_kg
+
+
+def _ending(search, seconds: float = 20.0):
+    """``search()`` in a thread that must end within ``seconds`` (a search that loops for ever fails the test
+    instead of hanging the suite); its result."""
+    out = {}
+    thread = threading.Thread(target=lambda: out.update(found=search()), daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert not thread.is_alive(), "the search does not end"
+    return out["found"]
 
 
 @pytest.mark.slow

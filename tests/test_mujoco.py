@@ -218,7 +218,23 @@ def test_a_step_beyond_the_stability_limit_is_one_message(case1, tmp_path):
     with pytest.raises(DlccError, match=r"mujoco\.timestep_s = 5e-05 s .*implicitfast.* 2\.7\de-05 s"):
         simulate_mujoco(problem, 0.0, settings_for(case, timestep_s=5e-5), control="joint_servo")
     assert main(["validate", "case1", "--timestep", "5e-5", "--out", str(tmp_path / "v")]) == 2
-    assert not (tmp_path / "v").exists() or not any((tmp_path / "v").iterdir())
+    assert not (tmp_path / "v").exists()
+    assert main(["validate", "case1", "--elements", "0", "--out", str(tmp_path / "w")]) == 2
+    assert not (tmp_path / "w").exists()
+
+
+def test_reference_at_control_instants_a_rounding_error_past_the_end_is_the_last_one():
+    """k × period can exceed the path's duration by a rounding error (0.7 s at 0.5 ms: 0.7000000000000001 s). Such
+    an instant is the end of the path, never a row left uninitialised (it once held 1e-284 or NaN)."""
+    from mujoco_sim.simulate import interpolated_reference_rows, reference_rows
+    from tests.cases import reduced_problem
+
+    p = reduced_problem("case1", duration_s=0.7)
+    t = np.arange(1401) * 5e-4
+    assert t[-1] > p.duration_s
+    rows = interpolated_reference_rows(p, t)
+    assert np.all(np.isfinite(rows))
+    np.testing.assert_allclose(rows[-1], reference_rows(p, np.array([p.duration_s]))[0], rtol=0, atol=1e-9)
 
 
 @pytest.mark.slow
