@@ -175,7 +175,7 @@ class DlccSpec(_Strict):
     payload_gyration_radius_m: NonNegative = 0.0
     search_tolerance_kg: Positive = 1e-3
     search_max_kg: Positive = 1000.0
-    # lighter payloads checked below the capacity; sees infeasible gaps wider than capacity / (N + 1)
+    # points of the exact search's scan below the capacity: it sees infeasible windows wider than capacity / (N + 1)
     search_scan_points: Annotated[int, Field(ge=0, le=100)] = 4
 
 

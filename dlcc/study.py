@@ -133,7 +133,7 @@ def run_study(
         :func:`dlcc.simulation.simulate` (the MuJoCo cross-check runs the same procedure on MuJoCo).
     simulate_many : callable, optional
         ``simulate_many(problem, payloads_kg) -> list of SimulationResult`` for independent runs at
-        once (the no-load and loaded runs, the two verifications, the exact search's scan of lighter
+        once (the no-load and loaded runs, the two verifications, the exact search's scans of
         payloads); default: ``simulator`` (or the analytic model) in ``workers`` threads.
     workers : int, optional
         Threads of the default ``simulate_many`` (default: the CPU count). The compiled integrator
