@@ -74,10 +74,13 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
         ti = th_idx[i]
         fi = fl_idx[i]
         k = nf[i]
+        # q = [x0, y0, θ1, δ1, θ2, δ2, ...]: until link i adds its own flexure, its frame moves with the coordinates
+        # up to θ_i only, so jo, jphi, a0 and a1 are zero beyond na and the loops below skip those zeros
+        na = ti + 1
         phi += q[ti]
         jphi[ti] += 1.0
         phid = 0.0
-        for c in range(n):
+        for c in range(na):
             phid += jphi[c] * qd[c]
         length = scal[i, 0]
         m = scal[i, 1]
@@ -87,15 +90,15 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
         hub_i = scal[i, 5]
         # hub at joint i: point mass at O_i; rotary inertia turning with φ_i
         if hub_m != 0.0 or hub_i != 0.0:
-            for r in range(n):
-                for c in range(n):
+            for r in range(na):
+                for c in range(na):
                     mass[r, c] += hub_m * (jo[0, r] * jo[0, c] + jo[1, r] * jo[1, c]) \
                         + hub_i * jphi[r] * jphi[c]
                 bias[r] += hub_m * (jo[0, r] * co0 + jo[1, r] * co1)
         cs = np.cos(phi)
         sn = np.sin(phi)
         # Jacobian and bias acceleration of O_i in the link frame (Rᵀ J_O, Rᵀ c_O)
-        for c in range(n):
+        for c in range(na):
             a0[c] = cs * jo[0, c] + sn * jo[1, c]
             a1[c] = -sn * jo[0, c] + cs * jo[1, c]
         ct0 = cs * co0 + sn * co1
@@ -122,15 +125,15 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
         sv0 = -ad
         sv1 = s1
         rot = jr + dmd
-        for r in range(n):
-            for c in range(n):
+        for r in range(na):
+            for c in range(na):
                 mass[r, c] += m * (a0[r] * a0[c] + a1[r] * a1[c]) \
                     + (a0[r] * sv0 + a1[r] * sv1) * jphi[c] \
                     + jphi[r] * (sv0 * a0[c] + sv1 * a1[c]) \
                     + rot * jphi[r] * jphi[c]
         for j in range(k):
             cj = fi + j
-            for r in range(n):
+            for r in range(na):
                 val = a1[r] * a[i, j] + jphi[r] * b[i, j]
                 mass[r, cj] += val
                 mass[cj, r] += val
@@ -140,7 +143,7 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
         g0 = m * ct0 - phid * phid * s1 - 2.0 * phid * add
         g1 = m * ct1 - phid * phid * ad
         gphi = sv0 * ct0 + sv1 * ct1 + 2.0 * phid * dmdd
-        for r in range(n):
+        for r in range(na):
             bias[r] += a0[r] * g0 + a1[r] * g1 + jphi[r] * gphi
         for j in range(k):
             mdj = 0.0
@@ -152,7 +155,7 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
         # propagate to the tip of link i = origin of joint i+1
         rsp0 = -cs * vl - sn * length  # R S p_L
         rsp1 = -sn * vl + cs * length
-        for c in range(n):
+        for c in range(na):
             jo[0, c] += rsp0 * jphi[c]
             jo[1, c] += rsp1 * jphi[c]
         for j in range(k):
