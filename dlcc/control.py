@@ -43,12 +43,21 @@ class Work(NamedTuple):
     bias: np.ndarray
     jac: np.ndarray
     ee: np.ndarray
+    #: scratch of the kernels, so that a right-hand side allocates only what it returns: the dynamics
+    #: kernel's link frame (3, n), and a residual (n), a matrix block (n, n), a right-hand side (n) and the
+    #: new input ν (n) of the solves (their leading parts)
+    frame: np.ndarray
+    resid: np.ndarray
+    block: np.ndarray
+    rhs: np.ndarray
+    nu: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
 def make_work(n):
     """Fresh :class:`Work` for an arm of n generalized coordinates."""
-    return Work(np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)), np.empty(4))
+    return Work(np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)), np.empty(4),
+                np.empty((3, n)), np.empty(n), np.empty((n, n)), np.empty(n), np.empty(n))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -84,7 +93,7 @@ def spd_solve(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
+def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work):
     """Torque of eq. 9 and the resulting accelerations q̈ (θ̈ = ν, q̈_f of eq. 12).
 
     Parameters
@@ -100,6 +109,8 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
     fl_all : ndarray of int, shape (nf,)
     qdd : ndarray, shape (n,)
         Output accelerations; base entries set to ``base_acc``.
+    work : Work
+        Scratch (``resid``, ``block``, ``rhs``; ``nu`` may be ``work.nu``).
 
     Returns
     -------
@@ -108,11 +119,11 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
     """
     n_j = th_idx.shape[0]
     n_f = fl_all.shape[0]
-    r = np.empty(mass.shape[0])
+    r = work.resid
     for i in range(mass.shape[0]):
         r[i] = -bias[i] - mass[i, 0] * base_acc[0] - mass[i, 1] * base_acc[1]
-    aff = np.empty((n_f, n_f))
-    rhs = np.empty(n_f)
+    aff = work.block[:n_f, :n_f]
+    rhs = work.rhs[:n_f]
     for i in range(n_f):
         fi = fl_all[i]
         acc = r[fi]
@@ -142,12 +153,13 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd):
 
 
 @njit(cache=True, error_model="numpy")
-def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd):
-    """Forward dynamics of the unprescribed coordinates under joint torques ``tau`` (eq. 5)."""
+def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd, work):
+    """Forward dynamics of the unprescribed coordinates under joint torques ``tau`` (eq. 5); ``work``: scratch
+    (``block``, ``rhs``)."""
     n = mass.shape[0]
     nu_ = n - 2
-    a = np.empty((nu_, nu_))
-    rhs = np.empty(nu_)
+    a = work.block[:nu_, :nu_]
+    rhs = work.rhs[:nu_]
     for i in range(nu_):
         rhs[i] = -bias[i + 2] - mass[i + 2, 0] * base_acc[0] - mass[i + 2, 1] * base_acc[1]
         for j in range(nu_):
@@ -190,7 +202,7 @@ def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, th
     bias = np.empty(n)
     jac = np.empty((2, n))
     ee = np.empty(4)
-    dynamics_kernel(q, qd, arm, law.payload, mass, bias, jac, ee)
+    dynamics_kernel(q, qd, arm, law.payload, mass, bias, jac, ee, np.empty((3, n)))
     tau = np.empty(n_j)
     for j in range(n_j):
         tj = th_idx[j]
@@ -274,23 +286,18 @@ def control_torque(law, t, t_ref, q, qd, arm):
     """
     if law.kind != FEEDBACK_LINEARIZATION:
         return measured_state_torque(law, t, t_ref, q, qd, arm)
-    n = q.shape[0]
     th_idx = arm.theta_index
     n_j = th_idx.shape[0]
-    mass = np.empty((n, n))
-    bias = np.empty(n)
-    jac = np.empty((2, n))
-    ee = np.empty(4)
-    qdd = np.empty(n)
-    dynamics_kernel(q, qd, arm, law.payload, mass, bias, jac, ee)
-    return feedback_linearization(mass, bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j), th_idx,
-                                  arm.flexural_index, qdd)
+    work = make_work(q.shape[0])  # once per control period (not in a right-hand side)
+    dynamics_kernel(q, qd, arm, law.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
+    return feedback_linearization(work.mass, work.bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j, work.nu),
+                                  th_idx, arm.flexural_index, work.qdd, work)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _nu(law, t_ref, q, qd, th_idx, n_j):
-    """New input ν of eq. 10 (kd = λ1, kp = λ2)."""
-    nu = np.empty(n_j)
+def _nu(law, t_ref, q, qd, th_idx, n_j, out):
+    """New input ν of eq. 10 (kd = λ1, kp = λ2), into the leading part of ``out``; returns that part."""
+    nu = out[:n_j]
     for j in range(n_j):
         ti = th_idx[j]
         nu[j] = t_ref[6 + 2 * n_j + j] - law.kd[j] * (qd[ti] - t_ref[6 + n_j + j]) \
@@ -335,13 +342,13 @@ def closed_loop_step(t, t_ref, y, law, arm, payload, work):
         q[i + 2] = y[i]
         qd[i + 2] = y[m_u + i]
     base_acc = t_ref[4:6]
-    dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee)
+    dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
     if law.kind == FEEDBACK_LINEARIZATION and law.matched:
-        tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j), th_idx,
-                                     arm.flexural_index, qdd)
+        tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j, work.nu), th_idx,
+                                     arm.flexural_index, qdd, work)
     else:
         tau = control_torque(law, t, t_ref, q, qd, arm)
-        plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd)
+        plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd, work)
     dy = np.empty(2 * m_u)
     for i in range(m_u):
         dy[i] = qd[i + 2]
@@ -399,8 +406,8 @@ def system_step(mode, t, t_ref, y, law, arm, work):
     for i in range(m_u):
         q[i + 2] = y[off + i]
         qd[i + 2] = y[off + m_u + i]
-    dynamics_kernel(q, qd, arm, arm.payload, work.mass, work.bias, work.jac, work.ee)
-    plant_acceleration(work.mass, work.bias, t_ref[4:6], tau, arm.theta_index, qdd)
+    dynamics_kernel(q, qd, arm, arm.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
+    plant_acceleration(work.mass, work.bias, t_ref[4:6], tau, arm.theta_index, qdd, work)
     for i in range(m_u):
         dy[off + i] = qd[i + 2]
         dy[off + m_u + i] = qdd[i + 2]

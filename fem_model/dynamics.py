@@ -30,7 +30,7 @@ from fem_model.arm import ArmModel
 
 
 @njit(cache=True, error_model="numpy")
-def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
+def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame):
     """Fill M, the bias b = h + C q̇ + K q, the end-effector Jacobian and position.
 
     Parameters
@@ -50,6 +50,9 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
         Output end-effector Jacobian J, so that Ṗ = J q̇ (eq. 2).
     ee_out : ndarray, shape (4,)
         Output [Px, Py, cx, cy]: tip position [m] and P̈ − J q̈ [m/s²].
+    frame : ndarray, shape (3, n)
+        Scratch (overwritten): ∂φ/∂q and the link frame's Jacobian rows, kept outside so that the
+        right-hand side allocates nothing (an allocation costs about 80 ns here, a third of the kernel).
     """
     scal, a, b, tip, slope = arm.link_scalars, arm.shape_a, arm.shape_b, arm.tip_shape, arm.slope_shape
     mff, kff, cff = arm.mass_ff, arm.stiffness_ff, arm.damping_ff
@@ -66,9 +69,10 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out):
     co1 = 0.0
     ox = q[0]
     oy = q[1]
-    jphi = np.zeros(n)
-    a0 = np.zeros(n)
-    a1 = np.zeros(n)
+    jphi, a0, a1 = frame[0], frame[1], frame[2]
+    jphi[:] = 0.0
+    a0[:] = 0.0
+    a1[:] = 0.0
     phi = 0.0
     for i in range(n_links):
         ti = th_idx[i]
@@ -213,7 +217,7 @@ def evaluate(
     bias = np.empty(n)
     jac = np.empty((2, n))
     ee = np.empty(4)
-    dynamics_kernel(q, qd, model.arrays, model.arrays.payload, mass, bias, jac, ee)
+    dynamics_kernel(q, qd, model.arrays, model.arrays.payload, mass, bias, jac, ee, np.empty((3, n)))
     return mass, bias, jac, ee
 
 
