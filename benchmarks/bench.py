@@ -5,6 +5,7 @@
     python benchmarks/bench.py --reduction     # component-mode reduction against the full 8-element model
     python benchmarks/bench.py --clamped-free  # why not the lowest clamped-free modes instead
     python benchmarks/bench.py --models case1 --controller joint_pd   # one run: full 4 elements vs reduced 8
+    python benchmarks/bench.py --kernels      # cost of one dynamics-kernel call and one right-hand side, and a run
 """
 
 from __future__ import annotations
@@ -169,6 +170,51 @@ def clamped_free_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> 
                   f"{run.wall_time_s:.2f} |", flush=True)
 
 
+def kernel_costs(calls: int = 100_000) -> None:
+    """Nanoseconds per dynamics-kernel call and per closed-loop right-hand side (case 1 at m_e, in a compiled
+    loop), and one closed-loop run (best of 3), for 1 element, 8 reduced below 1000 Hz and 4 full."""
+    from functools import partial
+
+    import numpy as np
+    from numba import njit
+
+    from dlcc.control import make_work, system_step
+    from dlcc.controllers import control_law
+    from fem_model.dynamics import dynamics_kernel
+
+    @njit
+    def kernel_loop(q, qd, arm, work, reps):
+        for _ in range(reps):
+            dynamics_kernel(q, qd, arm, arm.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
+
+    @njit
+    def rhs_loop(t, ref, y, law, arm, work, reps):
+        total = 0.0
+        for _ in range(reps):
+            dy, _tau = system_step(0, t, ref, y, law, arm, work)
+            total += dy[0]
+        return total
+
+    case, text = load_case("case1")
+    m_e = case.dlcc.initial_payload_kg
+    for elements, cutoff in ((1, None), (8, 1000.0), (4, None)):
+        problem = build_problem(case, text, n_elements=elements, component_cutoff_hz=cutoff)
+        arm = problem.arm_with_payload(m_e)
+        work = make_work(arm.n_q)
+        q = np.random.default_rng(0).normal(size=arm.n_q) * 0.01
+        y = np.concatenate([q[2:], q[2:]])
+        law, ref = control_law(problem, arm, m_e), problem.reference_rows(10)[5].copy()
+        kernel_loop(q, q, arm.arrays, work, 10)
+        rhs_loop(0.1, ref, y, law, arm.arrays, work, 10)
+        t_kernel, _ = _time(partial(kernel_loop, q, q, arm.arrays, work, calls), 3)
+        t_rhs, _ = _time(partial(rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
+        simulate(problem, m_e)
+        t_run, _ = _time(partial(simulate, problem, m_e), 3)
+        label = f"{elements} element(s)" + (f", cut-off {cutoff:g} Hz" if cutoff else ", full")
+        print(f"case1 {label} (n = {arm.n_q}): kernel {t_kernel / calls * 1e9:.0f} ns, right-hand side "
+              f"{t_rhs / calls * 1e9:.0f} ns, one run {t_run:.3f} s", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--convergence", action="store_true")
@@ -176,8 +222,11 @@ if __name__ == "__main__":
     ap.add_argument("--clamped-free", action="store_true")
     ap.add_argument("--models", metavar="CASE", default=None)
     ap.add_argument("--controller", default=None)
+    ap.add_argument("--kernels", action="store_true")
     args = ap.parse_args()
-    if args.models:
+    if args.kernels:
+        kernel_costs()
+    elif args.models:
         model_costs(args.models, args.controller)
     elif args.clamped_free:
         clamped_free_table()

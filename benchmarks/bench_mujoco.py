@@ -4,6 +4,7 @@
                                                                    # analytic model with 1 element per link
     python benchmarks/bench_mujoco.py --convergence [--out DIR]   # case 1: segments, time step, elements
     python benchmarks/bench_mujoco.py --table [--cases ...]       # link model x segments x time step, every case
+    python benchmarks/bench_mujoco.py --loop-overhead             # Python of the measured-state closed loop
 
 Each line runs MuJoCo on the initially loaded case with joint servos along θ_d (the ideal closed loop,
 ``--control joint_servo``, default) or with the analytic closed-loop torques replayed
@@ -116,6 +117,39 @@ def table(cases: list[str]) -> None:
                       f"{max(met['torque_nrmse']):.3f} | {r.extras['wall_time_per_sim_s']:.2f} s |", flush=True)
 
 
+def loop_overhead(duration_s: float = 0.4) -> None:
+    """Wall time of the paper's controller on MuJoCo (the Python step loop, case 1 at no load, the 8-element model
+    reduced below 1000 Hz as controller) against the time spent inside ``mujoco.mj_step`` itself, best of 5."""
+    import mujoco
+
+    from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS
+
+    case, text = load_case("case1")
+    problem = build_problem(case, text, n_elements=ANALYTIC_ELEMENTS, component_cutoff_hz=ANALYTIC_CUTOFF_HZ)
+    settings = settings_for(case)
+    simulate_mujoco(problem, 0.0, settings, duration_s=0.05)  # compile and warm up
+    step, inside = mujoco.mj_step, [0.0]
+
+    def timed_step(m, d, n=1):
+        t = time.perf_counter()
+        step(m, d, n)
+        inside[0] += time.perf_counter() - t
+
+    mujoco.mj_step = timed_step
+    try:
+        runs = []
+        for _ in range(5):
+            inside[0] = 0.0
+            t = time.perf_counter()
+            r = simulate_mujoco(problem, 0.0, settings, duration_s=duration_s)
+            runs.append((time.perf_counter() - t, inside[0]))
+    finally:
+        mujoco.mj_step = step
+    wall, stepping = min(runs)
+    print(f"case1 closed loop ({r.status}, {duration_s:g} s, h = {settings.timestep_s:g} s, {settings.integrator}): "
+          f"{wall:.4f} s in all, {stepping:.4f} s in mj_step: Python {wall / stepping - 1:+.1%} over the steps")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--convergence", action="store_true")
@@ -123,7 +157,11 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("docs/figures"))
     ap.add_argument("--table", action="store_true", help="accuracy/cost table of the MuJoCo link models")
     ap.add_argument("--cases", nargs="+", default=["case1", "case2", "case3"])
+    ap.add_argument("--loop-overhead", action="store_true", help="Python of the measured-state closed loop")
     args = ap.parse_args()
+    if args.loop_overhead:
+        loop_overhead()
+        return
     if args.table:
         table(args.cases)
         return
