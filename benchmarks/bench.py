@@ -47,19 +47,41 @@ def timings() -> None:
               f"with {n_sims} simulations")
 
 
+def _with_integration(case, method: str, rtol: float, atol: float):
+    return case.model_copy(update={"simulation": case.simulation.model_copy(
+        update={"method": method, "rtol": rtol, "atol": atol})})
+
+
+#: (method, rtol, atol) of the tolerance study; atol is in metres and m/s (and rad, rad/s) of the state
+TOLERANCES = [("dopri5", 1e-6, 1e-8), ("dopri5", 1e-7, 1e-9), ("dopri5", 1e-8, 1e-10),
+              ("dop853", 1e-5, 1e-7), ("dop853", 1e-6, 1e-8), ("dop853", 1e-7, 1e-9), ("dop853", 1e-8, 1e-10)]
+
+
 def convergence() -> None:
+    """Tolerance study of both integrators against DOP853 at rtol 1e-12, then the element-count study."""
+    import numpy as np
+
+    for name in ("case1", "case2"):
+        case, text = load_case(name)
+        m_e = case.dlcc.initial_payload_kg
+        print(f"tolerance study, {name}, closed loop at m_e = {m_e} kg, against dop853 at rtol 1e-12, atol 1e-14:")
+        ref = None
+        for method, rtol, atol in [("dop853", 1e-12, 1e-14), *TOLERANCES]:
+            p = build_problem(_with_integration(case, method, rtol, atol), text)
+            r = simulate(p, m_e)  # also compiles
+            best = _time(lambda p=p, m=m_e: simulate(p, m), 3)[0] if ref is not None else r.wall_time_s
+            c = run_study(p, exact=False).coefficients.coefficient
+            peak_tau = np.abs(r.torque_nm).max(axis=0)
+            if ref is None:
+                ref = (c, r, peak_tau)
+                print(f"  reference: C = {c:.6f}, peak deviation {r.peak_deviation_m:.9f} m, {r.n_rhs} evaluations")
+                continue
+            print(f"  {method} rtol {rtol:.0e} atol {atol:.0e}: {best:.3f} s, {r.n_rhs} evaluations, "
+                  f"C {(c - ref[0]) / abs(ref[0]):+.1e}, peak deviation "
+                  f"{(r.peak_deviation_m - ref[1].peak_deviation_m) / ref[1].peak_deviation_m:+.1e}, peak torques "
+                  f"{np.max(np.abs(peak_tau - ref[2]) / ref[2]):.1e} (relative), max |Δτ| "
+                  f"{np.abs(r.torque_nm - ref[1].torque_nm).max():.1e} N·m", flush=True)
     case, text = load_case("case1")
-    problem = build_problem(case, text)
-    print("tolerance study, case 1, payload 0.5 kg (reference rtol 1e-11):")
-    ref = None
-    for rtol in (1e-11, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5):
-        sim = case.simulation.model_copy(update={"rtol": rtol, "atol": rtol * 1e-2})
-        p = dataclasses.replace(problem, case=case.model_copy(update={"simulation": sim}))
-        r = simulate(p, 0.5)
-        ref = ref or r
-        print(f"  rtol {rtol:.0e}: {r.wall_time_s:.3f} s, peak deviation {r.peak_deviation_m:.9f} m, "
-              f"max |Δτ| {abs(r.torque_nm - ref.torque_nm).max():.2e} N·m, peak usage "
-              f"{r.torque_usage.max(axis=0).round(7).tolist()}")
     print("element-count study, case 1 (exact DLCC and peak deviation at 0.5 kg):")
     for ne in (1, 2, 4):
         p = build_problem(case, text, n_elements=ne)
@@ -178,7 +200,7 @@ def kernel_costs(calls: int = 100_000) -> None:
     import numpy as np
     from numba import njit
 
-    from dlcc.control import make_work, system_step
+    from dlcc.control import make_work, system_rate
     from dlcc.controllers import control_law
     from fem_model.dynamics import dynamics_kernel
 
@@ -190,8 +212,9 @@ def kernel_costs(calls: int = 100_000) -> None:
     @njit
     def rhs_loop(t, ref, y, law, arm, work, reps):
         total = 0.0
+        dy = np.empty(y.shape[0])
         for _ in range(reps):
-            dy, _tau = system_step(0, t, ref, y, law, arm, work)
+            system_rate(0, t, ref, y, law, arm, work, dy)  # as the integrator's stages call it
             total += dy[0]
         return total
 

@@ -38,7 +38,6 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
-from scipy.optimize import brentq
 
 from dlcc.errors import SimulationDivergedError
 from dlcc.problem import Problem
@@ -454,6 +453,8 @@ def exact_capacity(
         # 2. the bisection at the first failure
         lo, hi = first_boundary()
         if hi - lo > tol:
+            from scipy.optimize import brentq  # here: `dlcc run --no-exact` never imports scipy
+
             brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
             lo, hi = first_boundary()
         while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin

@@ -188,8 +188,10 @@ class SimulationSpec(_Strict):
     case 2 (8.179 vs 8.192 converged) and its binding instant jumps between two near-equal minima."""
 
     output_step_s: Positive = 5e-4
-    rtol: Positive = 1e-7
-    atol: Positive = 1e-9
+    #: the compiled integrator (dlcc.integrator): "dop853" (Dormand-Prince 8(5,3)) or "dopri5" (5(4))
+    method: Literal["dopri5", "dop853"] = "dop853"
+    rtol: Positive = 1e-6
+    atol: Positive = 1e-8
     divergence_deflection_fraction: Positive = 0.1
     #: Reduce each link to its fixed-interface modes below this frequency [Hz] plus its tip displacement and
     #: slope (Craig-Bampton, fem_model.reduction); unset: every finite-element coordinate. With 8 elements per

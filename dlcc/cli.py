@@ -182,10 +182,10 @@ _SIMULATING = {"run", "compare", "report", "sweep", "validate", "controllers"}
 
 def _announce_compilation() -> None:
     """One line on stderr when the compiled kernels are not cached yet (first run, or after an upgrade)."""
-    from dlcc.integrator import integrate
+    from dlcc.integrator import dop853  # the default method's kernel
     from fem_model.kernel_cache import is_compiled
 
-    if not is_compiled(integrate):
+    if not is_compiled(dop853):
         print("dlcc: compiling the numerical kernels (first run only, about 20 s)", file=sys.stderr, flush=True)
 
 

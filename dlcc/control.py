@@ -32,8 +32,8 @@ from fem_model.dynamics import dynamics_kernel
 class Work(NamedTuple):
     """Scratch arrays of one evaluation of the arm (the data of a model/data split), n coordinates.
 
-    After :func:`closed_loop_step` or :func:`system_step` they hold the plant's q, q̇, q̈, M, bias,
-    end-effector Jacobian and [Px, Py, cx, cy] at that instant.
+    After :func:`closed_loop_rate` or :func:`system_rate` they hold the plant's q, q̇, q̈, M, bias,
+    end-effector Jacobian, [Px, Py, cx, cy] and the joint torques (``tau[:N]``) at that instant.
     """
 
     q: np.ndarray
@@ -51,13 +51,15 @@ class Work(NamedTuple):
     block: np.ndarray
     rhs: np.ndarray
     nu: np.ndarray
+    #: joint torques τ of the last evaluation [N·m] (leading N entries)
+    tau: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
 def make_work(n):
     """Fresh :class:`Work` for an arm of n generalized coordinates."""
     return Work(np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)), np.empty(4),
-                np.empty((3, n)), np.empty(n), np.empty((n, n)), np.empty(n), np.empty(n))
+                np.empty((3, n)), np.empty(n), np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -93,7 +95,7 @@ def spd_solve(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work):
+def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work, tau):
     """Torque of eq. 9 and the resulting accelerations q̈ (θ̈ = ν, q̈_f of eq. 12).
 
     Parameters
@@ -111,11 +113,8 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work):
         Output accelerations; base entries set to ``base_acc``.
     work : Work
         Scratch (``resid``, ``block``, ``rhs``; ``nu`` may be ``work.nu``).
-
-    Returns
-    -------
-    ndarray, shape (N,)
-        Joint torques τ [N·m].
+    tau : ndarray, shape (N,)
+        Output joint torques τ [N·m] (may be the leading part of ``work.tau``).
     """
     n_j = th_idx.shape[0]
     n_f = fl_all.shape[0]
@@ -134,7 +133,6 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work):
             aff[i, j] = mass[fi, fl_all[j]]
     spd_solve(aff, rhs)
     qdd_f = rhs
-    tau = np.empty(n_j)
     for j in range(n_j):
         tj = th_idx[j]
         acc = -r[tj]
@@ -149,7 +147,6 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work):
         qdd[th_idx[j]] = nu[j]
     for i in range(n_f):
         qdd[fl_all[i]] = qdd_f[i]
-    return tau
 
 
 @njit(cache=True, error_model="numpy")
@@ -290,8 +287,10 @@ def control_torque(law, t, t_ref, q, qd, arm):
     n_j = th_idx.shape[0]
     work = make_work(q.shape[0])  # once per control period (not in a right-hand side)
     dynamics_kernel(q, qd, arm, law.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
-    return feedback_linearization(work.mass, work.bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j, work.nu),
-                                  th_idx, arm.flexural_index, work.qdd, work)
+    tau = np.empty(n_j)
+    feedback_linearization(work.mass, work.bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j, work.nu),
+                           th_idx, arm.flexural_index, work.qdd, work, tau)
+    return tau
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -305,9 +304,9 @@ def _nu(law, t_ref, q, qd, th_idx, n_j, out):
     return nu
 
 
-@njit(cache=True, error_model="numpy", inline="always")  # inlined into system_step: no extra call in the RK stages
-def closed_loop_step(t, t_ref, y, law, arm, payload, work):
-    """State derivative of the closed loop at one instant; also leaves τ, q, q̇, q̈ and the tip.
+@njit(cache=True, error_model="numpy", inline="always")  # inlined into system_rate: no extra call in the RK stages
+def closed_loop_rate(t, t_ref, y, law, arm, payload, work, dy):
+    """State derivative of the closed loop at one instant, into ``dy``; also leaves τ, q, q̇, q̈ and the tip.
 
     Parameters
     ----------
@@ -322,12 +321,9 @@ def closed_loop_step(t, t_ref, y, law, arm, payload, work):
     arm : ArmArrays
         The plant, carrying ``payload`` (``arm.payload``, or a nominal arm's).
     work : Work
-        Scratch arrays, left holding the plant's state at t (outputs).
-
-    Returns
-    -------
+        Scratch arrays, left holding the plant's state at t and the torque in ``work.tau[:N]`` (outputs).
     dy : ndarray, shape (2 (n − 2),)
-    tau : ndarray, shape (N,)
+        Output: the state derivative [q̇', q̈'].
     """
     q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
     th_idx = arm.theta_index
@@ -343,20 +339,27 @@ def closed_loop_step(t, t_ref, y, law, arm, payload, work):
         qd[i + 2] = y[m_u + i]
     base_acc = t_ref[4:6]
     dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
+    tau = work.tau[:n_j]
     if law.kind == FEEDBACK_LINEARIZATION and law.matched:
-        tau = feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j, work.nu), th_idx,
-                                     arm.flexural_index, qdd, work)
+        feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j, work.nu), th_idx,
+                               arm.flexural_index, qdd, work, tau)
     else:
-        tau = control_torque(law, t, t_ref, q, qd, arm)
+        tau[:] = control_torque(law, t, t_ref, q, qd, arm)
         plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd, work)
-    dy = np.empty(2 * m_u)
     for i in range(m_u):
         dy[i] = qd[i + 2]
         dy[m_u + i] = qdd[i + 2]
-    return dy, tau
 
 
-#: How the joint torques are produced (``mode`` of :func:`system_step`).
+@njit(cache=True, error_model="numpy")
+def closed_loop_step(t, t_ref, y, law, arm, payload, work):
+    """:func:`closed_loop_rate` into fresh arrays: returns (dy, τ), shapes (2 (n − 2),) and (N,)."""
+    dy = np.empty(y.shape[0])
+    closed_loop_rate(t, t_ref, y, law, arm, payload, work, dy)
+    return dy, work.tau[:arm.theta_index.shape[0]].copy()
+
+
+#: How the joint torques are produced (``mode`` of :func:`system_rate`).
 MODES = {"closed_loop": 0, "rigid_feedforward": 1, "fe_feedforward": 2}
 
 
@@ -373,35 +376,33 @@ def rigid_feedforward(t_ref, law, arm):
 
 
 @njit(cache=True, error_model="numpy")
-def system_step(mode, t, t_ref, y, law, arm, work):
-    """State derivative of the arm under one of the torque sources of :data:`MODES`.
+def system_rate(mode, t, t_ref, y, law, arm, work, dy):
+    """State derivative of the arm under one of the torque sources of :data:`MODES`, into ``dy``.
 
-    * 0, closed loop: :func:`closed_loop_step` under ``law``.
+    * 0, closed loop: :func:`closed_loop_rate` under ``law``.
     * 1, rigid feed-forward: τ(t) from :func:`rigid_feedforward`, no feedback.
     * 2, finite-element feed-forward: the state is [y_nominal, y_plant]; a nominal arm carrying
       ``law.payload`` runs the closed loop under ``law`` (feedback linearization: its torque is the
       FE inverse dynamics of the desired joint motion) and that torque drives the plant open loop.
 
-    Returns
-    -------
-    dy : ndarray
-    tau : ndarray, shape (N,)
-        Torque applied to the plant; the work arrays hold the plant's q, q̇, q̈, tip.
+    Allocates nothing in mode 0 (the integrator's stages write straight into their rows). Afterwards
+    ``work.tau[:N]`` is the torque applied to the plant and the work arrays hold the plant's q, q̇, q̈
+    and tip.
     """
     if mode == 0:
-        return closed_loop_step(t, t_ref, y, law, arm, arm.payload, work)
+        closed_loop_rate(t, t_ref, y, law, arm, arm.payload, work, dy)
+        return
     q, qd, qdd = work.q, work.qd, work.qdd
     n = q.shape[0]
     m_u = n - 2
+    n_j = arm.theta_index.shape[0]
     off = 0
     if mode == 1:
-        tau = rigid_feedforward(t_ref, law, arm)
-        dy = np.empty(2 * m_u)
+        work.tau[:n_j] = rigid_feedforward(t_ref, law, arm)
     else:
-        dy_nom, tau = closed_loop_step(t, t_ref, y[: 2 * m_u], law, arm, law.payload, work)
-        dy = np.empty(4 * m_u)
-        dy[: 2 * m_u] = dy_nom
+        closed_loop_rate(t, t_ref, y[: 2 * m_u], law, arm, law.payload, work, dy[: 2 * m_u])
         off = 2 * m_u
+    tau = work.tau[:n_j]
     q[0], q[1], qd[0], qd[1] = t_ref[0], t_ref[1], t_ref[2], t_ref[3]
     for i in range(m_u):
         q[i + 2] = y[off + i]
@@ -411,4 +412,18 @@ def system_step(mode, t, t_ref, y, law, arm, work):
     for i in range(m_u):
         dy[off + i] = qd[i + 2]
         dy[off + m_u + i] = qdd[i + 2]
-    return dy, tau
+
+
+@njit(cache=True, error_model="numpy")
+def system_step(mode, t, t_ref, y, law, arm, work):
+    """:func:`system_rate` into fresh arrays, for callers outside the integrator.
+
+    Returns
+    -------
+    dy : ndarray, shape (len(y),)
+    tau : ndarray, shape (N,)
+        Torque applied to the plant; the work arrays hold the plant's q, q̇, q̈, tip.
+    """
+    dy = np.empty(y.shape[0])
+    system_rate(mode, t, t_ref, y, law, arm, work, dy)
+    return dy, work.tau[:arm.theta_index.shape[0]].copy()

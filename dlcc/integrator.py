@@ -5,12 +5,22 @@ stage; for this problem (tens of thousands of stages per run, each a few
 microseconds of compiled work) that overhead dominated by an order of
 magnitude. So the loop runs in numba:
 
-* the Dormand–Prince 5(4) pair with its 4th-order dense output (the tableau
-  of scipy's ``RK45``, Hairer–Nørsett–Wanner §II.4) and the PI step-size
-  control of Hairer–Wanner's DOPRI5 code (β = 0.04, no growth right after a
-  rejected step), which keeps the step steady where stability, not accuracy,
-  limits it (12 % fewer evaluations at 4 elements per link); checked against
-  scipy's DOP853 in the tests;
+* two embedded Runge–Kutta pairs (``[simulation] method``), both checked
+  against scipy's DOP853 in the tests:
+
+  - ``dop853`` (the default), Dormand–Prince 8(5,3) with its 7th-order dense
+    output (Hairer's DOP853, Hairer–Nørsett–Wanner §II.5 and §II.10;
+    :mod:`dlcc.dop853_tableau`). At the same accuracy of C, the peak
+    deviation and the peak torques it needs 22–39 % fewer right-hand sides
+    than DOPRI5 on the shipped cases, at one element per link and on the
+    reduced 8-element model (``benchmarks/bench.py --convergence``,
+    docs/speed.md);
+  - ``dopri5``, the Dormand–Prince 5(4) pair with its 4th-order dense output
+    (the tableau of scipy's ``RK45``, §II.4) and the PI step-size control of
+    Hairer–Wanner's DOPRI5 code (β = 0.04, no growth right after a rejected
+    step), which keeps the step steady where stability, not accuracy, limits
+    it (12 % fewer evaluations at 4 elements per link);
+
 * the reference (base motion and θ_d) between its samples by quintic Hermite
   interpolation of (f, ḟ, f̈) sampled from the analytic paths. Its error is
   O(h⁶) in f and O(h⁴) in f̈ — about 1e-10 relative at the 0.5 ms default
@@ -28,7 +38,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from dlcc.control import make_work, system_step
+from dlcc import dop853_tableau as _dop853
+from dlcc.control import make_work, system_rate
 
 
 class StepControl(NamedTuple):
@@ -89,6 +100,12 @@ _P = np.array([
 
 #: integrate() status codes
 STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS = 0, 1, 2, 3
+
+#: the names a case file gives an integration method (``[simulation] method``)
+METHOD_NAMES = ("dop853", "dopri5")
+#: what a run log records as the integrator of each method
+METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
+                 "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, 7th-order dense output"}
 
 
 @njit(cache=True, error_model="numpy")
@@ -173,7 +190,7 @@ def reference_at(times, segment, rows):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
+def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     """Integrate the arm under torque source ``mode`` from ``segment.t_start_s`` to ``t_end`` with DOPRI5.
 
     Parameters
@@ -217,7 +234,7 @@ def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     t_start = segment.t_start_s
     t = t_start
     reference_row(t, segment, interp, t_ref)
-    f, _ = system_step(mode, t, t_ref, y, law, arm, work)
+    system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
     n_rhs = 1
     span = t_end - t_start
     h = min(1e-4, span)
@@ -236,7 +253,6 @@ def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             return STATUS_STEP_TOO_SMALL, i_out, t, y, n_rhs
         if t + h > t_end:
             h = t_end - t
-        k_st[0] = f
         for s in range(1, 6):
             for c in range(ny):
                 acc = 0.0
@@ -244,7 +260,7 @@ def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
                     acc += _A[s, r] * k_st[r, c]
                 y_tmp[c] = y[c] + h * acc
             reference_row(t + _C[s] * h, segment, interp, t_ref)
-            k_st[s], _ = system_step(mode, t + _C[s] * h, t_ref, y_tmp, law, arm, work)
+            system_rate(mode, t + _C[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
         for c in range(ny):
             acc = 0.0
             for r in range(6):
@@ -252,8 +268,7 @@ def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         reference_row(t_new, segment, interp, t_ref)
-        f_new, _ = system_step(mode, t_new, t_ref, y_new, law, arm, work)
-        k_st[6] = f_new
+        system_rate(mode, t_new, t_ref, y_new, law, arm, work, k_st[6])
         n_rhs += 6
         err = 0.0
         finite = True
@@ -280,7 +295,7 @@ def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
                 i_out += 1
             t = t_new
             y[:] = y_new
-            f = f_new
+            k_st[0] = k_st[6]  # first same as last
             steps += 1
             for li in range(tip_state_idx.shape[0]):
                 if abs(y[tip_state_idx[li]]) > tip_limit_m[li]:
@@ -299,6 +314,138 @@ def integrate(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
+def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
+    """Integrate the arm as :func:`dopri5` does, with Dormand–Prince's 8(5,3) pair (Hairer's DOP853).
+
+    12 stages per step plus the FSAL one; the local error is Hairer's blend of the 5th- and 3rd-order
+    estimators (as scipy's ``DOP853``), the step factor 0.9 err^(−1/8) within [0.2, 10] and no growth
+    right after a rejected step. The output times inside an accepted step come from the 7th-order
+    dense output, which costs three more evaluations on the steps that hold an output time.
+    Parameters and returns: :func:`dopri5`.
+    """
+    a_tab, b_tab, c_tab, e3_tab, e5_tab, d_tab = _dop853.A, _dop853.B, _dop853.C, _dop853.E3, _dop853.E5, _dop853.D
+    n_st, n_ext = _dop853.N_STAGES, _dop853.N_STAGES_EXTENDED
+    rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
+    tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
+    n_j = arm.theta_index.shape[0]
+    work = make_work(2 + n_j + arm.flexural_index.shape[0])
+    ny = y0.shape[0]
+    interp = np.empty((3, 2 + n_j))
+    t_ref = np.empty(6 + 3 * n_j)
+    k_st = np.empty((n_ext, ny))  # rows 0..11 the stages, 12 the FSAL rate at the step's end, 13..15 dense output
+    dense = np.empty((7, ny))
+    y = y0.copy()
+    t_start = segment.t_start_s
+    t = t_start
+    reference_row(t, segment, interp, t_ref)
+    system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])
+    n_rhs = 1
+    h = min(1e-4, t_end - t_start)
+    h_min = 1e-14 * max(1.0, abs(t_end))
+    i_out = 0
+    m_out = t_out.shape[0]
+    y_new = np.empty(ny)
+    y_tmp = np.empty(ny)
+    steps = 0
+    rejected_last = False
+    while t < t_end:
+        if steps >= max_steps:
+            return STATUS_TOO_MANY_STEPS, i_out, t, y, n_rhs
+        if h < h_min:
+            return STATUS_STEP_TOO_SMALL, i_out, t, y, n_rhs
+        if t + h > t_end:
+            h = t_end - t
+        for s in range(1, n_st):
+            _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
+            reference_row(t + c_tab[s] * h, segment, interp, t_ref)
+            system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
+        for c in range(ny):
+            acc = 0.0
+            for r in range(n_st):
+                acc += b_tab[r] * k_st[r, c]
+            y_new[c] = y[c] + h * acc
+        t_new = t + h if t + h < t_end else t_end
+        reference_row(t_new, segment, interp, t_ref)
+        system_rate(mode, t_new, t_ref, y_new, law, arm, work, k_st[n_st])
+        n_rhs += n_st
+        err5 = 0.0
+        err3 = 0.0
+        finite = True
+        for c in range(ny):
+            e5 = 0.0
+            e3 = 0.0
+            for r in range(n_st + 1):
+                e5 += e5_tab[r] * k_st[r, c]
+                e3 += e3_tab[r] * k_st[r, c]
+            sc = atol + rtol * max(abs(y[c]), abs(y_new[c]))
+            err5 += (e5 / sc) ** 2
+            err3 += (e3 / sc) ** 2
+            if not np.isfinite(y_new[c]):
+                finite = False
+        if not finite:
+            err = np.inf
+        elif err5 == 0.0 and err3 == 0.0:
+            err = 0.0
+        else:
+            err = h * err5 / np.sqrt((err5 + 0.01 * err3) * ny)
+        if err <= 1.0:
+            if i_out < m_out and t_out[i_out] <= t_new:
+                for s in range(n_st + 1, n_ext):  # the dense output's three extra stages
+                    _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
+                    reference_row(t + c_tab[s] * h, segment, interp, t_ref)
+                    system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
+                n_rhs += n_ext - n_st - 1
+                for c in range(ny):
+                    dy = y_new[c] - y[c]
+                    dense[0, c] = dy
+                    dense[1, c] = h * k_st[0, c] - dy
+                    dense[2, c] = 2.0 * dy - h * (k_st[n_st, c] + k_st[0, c])
+                    for i in range(4):
+                        acc = 0.0
+                        for r in range(n_ext):
+                            acc += d_tab[i, r] * k_st[r, c]
+                        dense[3 + i, c] = h * acc
+                while i_out < m_out and t_out[i_out] <= t_new:
+                    x = (t_out[i_out] - t) / h
+                    for c in range(ny):
+                        v = dense[6, c] * x
+                        v = (v + dense[5, c]) * (1.0 - x)
+                        v = (v + dense[4, c]) * x
+                        v = (v + dense[3, c]) * (1.0 - x)
+                        v = (v + dense[2, c]) * x
+                        v = (v + dense[1, c]) * (1.0 - x)
+                        v = (v + dense[0, c]) * x
+                        y_out[i_out, c] = y[c] + v
+                    i_out += 1
+            t = t_new
+            y[:] = y_new
+            k_st[0] = k_st[n_st]  # first same as last
+            steps += 1
+            for li in range(tip_state_idx.shape[0]):
+                if abs(y[tip_state_idx[li]]) > tip_limit_m[li]:
+                    return STATUS_DIVERGED, i_out, t, y, n_rhs
+            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.125)
+            if rejected_last:
+                factor = min(factor, 1.0)
+            rejected_last = False
+            h *= max(0.2, factor)
+        else:
+            h *= max(0.2, 0.9 * err ** -0.125) if np.isfinite(err) else 0.2
+            rejected_last = True
+    return STATUS_DONE, i_out, t, y, n_rhs
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stage_state(y, h, a_row, k_st, s, out):
+    """out = y + h Σ_{r < s} a_row[r] k_st[r]: the state at which stage s is evaluated."""
+    for c in range(y.shape[0]):
+        acc = 0.0
+        for r in range(s):
+            acc += a_row[r] * k_st[r, c]
+        out[c] = y[c] + h * acc
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
 def closed_loop_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, out):
     """Fill ``out`` (:class:`Outputs`): τ, q, q̇, q̈, tip position and base force at each output sample.
 
@@ -307,8 +454,11 @@ def closed_loop_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, ou
     """
     n = out.q.shape[1]
     work = make_work(n)
+    dy = np.empty(states.shape[1])
+    n_j = arm.theta_index.shape[0]
     for i in range(states.shape[0]):
-        _, tau = system_step(mode, times[i], t_ref_rows[i], states[i], law, arm, work)
+        system_rate(mode, times[i], t_ref_rows[i], states[i], law, arm, work, dy)
+        tau = work.tau[:n_j]
         out.q[i] = work.q
         out.qd[i] = work.qd
         out.qdd[i] = work.qdd
@@ -320,3 +470,7 @@ def closed_loop_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, ou
             for c in range(n):
                 acc += work.mass[r, c] * work.qdd[c]
             out.force[i, r] = acc
+
+
+#: the integrator kernel of each method name; each is compiled on its first use only
+INTEGRATORS = {"dop853": dop853, "dopri5": dopri5}

@@ -2,7 +2,8 @@
 
 :func:`simulate` integrates the closed loop of :mod:`dlcc.control` from the
 desired initial state (joints on the reference, links undeformed and at rest)
-with the compiled Dormand–Prince 5(4) integrator of :mod:`dlcc.integrator`.
+with a compiled embedded Runge–Kutta integrator of :mod:`dlcc.integrator` (Dormand–Prince 8(5,3) by
+default, ``[simulation] method``).
 An explicit method is chosen on purpose: the clamped link modes are undamped
 unless the case adds damping, and an implicit stiff solver would damp that
 ringing numerically. The integration restarts at every time where the
@@ -27,6 +28,7 @@ from dlcc.control import MODES
 from dlcc.controllers import ControlLaw, control_law, feedback_linearization, feedforward_failure, own_model_run
 from dlcc.controllers.law import JOINT_PD, without_table
 from dlcc.integrator import (
+    INTEGRATORS,
     STATUS_DIVERGED,
     STATUS_DONE,
     STATUS_STEP_TOO_SMALL,
@@ -34,7 +36,6 @@ from dlcc.integrator import (
     Outputs,
     StepControl,
     closed_loop_outputs,
-    integrate,
 )
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
@@ -208,6 +209,7 @@ def simulate(
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
     options = StepControl(sim.rtol, sim.atol, MAX_STEPS, tip_idx, limits)
+    integrate = INTEGRATORS[sim.method]
     t_grid = problem.t_s
     states = np.zeros((len(t_grid), copies * n_u))
     th = plant.theta_index - 2

@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import eigh
-from scipy.optimize import brentq
 
 from fem_model.arm import ArmModel
 from fem_model.dynamics import mass_matrix
@@ -20,6 +18,8 @@ def locked_joint_frequencies_hz(model: ArmModel, q: np.ndarray) -> np.ndarray:
     idx = model.flexural_index
     mff = mass_matrix(model, q)[np.ix_(idx, idx)]
     kff = model.stiffness_matrix()[np.ix_(idx, idx)]
+    from scipy.linalg import eigh  # here, not at import: `dlcc run` on a one-element arm never needs scipy
+
     w2 = eigh(kff, mff, eigvals_only=True)
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
 
@@ -27,6 +27,8 @@ def locked_joint_frequencies_hz(model: ArmModel, q: np.ndarray) -> np.ndarray:
 def link_frequencies_hz(model: ArmModel, i: int) -> np.ndarray:
     """Finite-element clamped–free frequencies [Hz] of link ``i`` alone."""
     g = model.integrals[i]
+    from scipy.linalg import eigh
+
     w2 = eigh(g.stiffness_matrix, g.mass_matrix, eigvals_only=True)
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
 
@@ -45,6 +47,8 @@ def clamped_free_beta_l(
     which reduces to 1 + cos x cosh x = 0 (x = 1.8751, 4.6941, 7.8548, ...) without them.
     ω = (βL)² √(EI / (ρA L⁴)).
     """
+    from scipy.optimize import brentq  # here, not at import (see locked_joint_frequencies_hz)
+
     mu, eta = tip_mass_ratio, tip_inertia_ratio
 
     def f(x: float) -> float:

@@ -28,7 +28,6 @@ the basis is square and the model is the full finite-element model in other coor
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import eigh, solve
 
 from fem_model.beam import LinkIntegrals, link_integrals
 
@@ -60,6 +59,8 @@ def craig_bampton_basis(integrals: LinkIntegrals, n_modes: int) -> np.ndarray:
     if n_interior == 0:
         return basis
     ii, ib = slice(0, n_interior), slice(n_interior, nf)
+    from scipy.linalg import eigh, solve  # here, not at import: a run without reduction never needs scipy
+
     basis[ii, n_modes:] = -solve(k[ii, ii], k[ii, ib], assume_a="pos")
     if n_modes:
         _, phi = eigh(k[ii, ii], m[ii, ii], subset_by_index=[0, n_modes - 1])
@@ -73,6 +74,8 @@ def fixed_interface_frequencies_hz(integrals: LinkIntegrals) -> np.ndarray:
     n_interior = m.shape[0] - 2
     if n_interior == 0:
         return np.zeros(0)
+    from scipy.linalg import eigh
+
     w2 = eigh(k[:n_interior, :n_interior], m[:n_interior, :n_interior], eigvals_only=True)
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * np.pi)
 

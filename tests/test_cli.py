@@ -144,3 +144,17 @@ def test_the_path_figure_draws_the_simulated_arm():
     ends = np.array([[ln.get_xdata()[-1], ln.get_ydata()[-1]] for ln in links[1::2]])
     np.testing.assert_allclose(ends, run.tip_m[rows], atol=1e-9)
     plt.close(fig)
+
+
+def test_figures_drawn_on_forked_workers_are_those_drawn_here(tmp_path):
+    """plot_study draws on forked processes by default; the files are the serial ones, byte for byte."""
+    from dlcc.plots import plot_study
+    from dlcc.study import run_study
+    from tests.cases import reduced_problem
+
+    study = run_study(reduced_problem("case1", duration_s=0.2), exact=False)
+    serial = plot_study(study, tmp_path / "serial", workers=1)
+    forked = plot_study(study, tmp_path / "forked", workers=2)
+    assert [f.name for f in forked] == [f.name for f in serial] and len(serial) == 7
+    for a, b in zip(serial, forked, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name

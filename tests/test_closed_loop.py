@@ -23,8 +23,9 @@ def test_joint_angles_follow_the_reference_exactly(case1_problem):
     assert run.peak_deviation_m > 1e-3  # the links do flex: the tip leaves the path
 
 
-def test_compiled_integrator_agrees_with_scipy_dop853():
-    p = reduced_problem("case1", duration_s=0.3, simulation={"rtol": 1e-9, "atol": 1e-11})
+@pytest.mark.parametrize("method", ["dop853", "dopri5"])
+def test_compiled_integrator_agrees_with_scipy_dop853(method):
+    p = reduced_problem("case1", duration_s=0.3, simulation={"method": method, "rtol": 1e-9, "atol": 1e-11})
     run = simulate(p, 0.5)
     plant = p.arm_with_payload(0.5)
     n = plant.n_q
@@ -41,9 +42,13 @@ def test_compiled_integrator_agrees_with_scipy_dop853():
 
     sol = solve_ivp(rhs, (0, 0.3), np.concatenate([run.q[0, 2:], run.qd[0, 2:]]),
                     method="DOP853", t_eval=p.t_s, rtol=1e-11, atol=1e-13)
-    # DOPRI5 at rtol 1e-9 vs scipy's DOP853 at 1e-11: the states agree to the looser tolerance
+    # either method at rtol 1e-9 vs scipy's DOP853 at 1e-11: the states agree to the looser tolerance
+    # (q ~ 1 rad and 1e-2 m; on the output grid, so the dense output is checked too)
     np.testing.assert_allclose(run.q[:, 2:], sol.y[: n - 2].T, atol=1e-9)
     np.testing.assert_allclose(run.qd[:, 2:], sol.y[n - 2:].T, atol=1e-6)
+    if method == "dop853":  # same tableau, error norm and step control as scipy's: its evaluation count
+        same = solve_ivp(rhs, (0, 0.3), sol.y[:, 0], method="DOP853", t_eval=p.t_s, rtol=1e-9, atol=1e-11)
+        assert abs(run.n_rhs - same.nfev) < 0.01 * same.nfev  # 21325 vs 21338: only the first step differs
 
 
 def _rigid_two_link_torque(m1, m2, l1, l2, payload, th, thd, thdd, base_acc):
@@ -171,7 +176,8 @@ def test_fe_feedforward_at_the_nominal_payload_is_the_closed_loop():
     np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-5)
     heavy = simulate(p, 0.8, controller_payload_kg=0.5, control="fe_feedforward")
     # the same torque history to integration accuracy (the nominal arm rides in another ODE with its
-    # own steps; at rtol 1e-7 torques carry errors up to 1.1e-3 N·m, see benchmarks/bench.py --convergence)
+    # own steps; at the default tolerances torques carry errors up to about 1e-3 N·m, see
+    # benchmarks/bench.py --convergence)
     np.testing.assert_allclose(heavy.torque_nm, closed.torque_nm, atol=2e-3)
     assert np.abs(heavy.q[:, p.arm.theta_index] - p.joint_ref[:, 0]).max() > 1e-3
 
@@ -210,3 +216,14 @@ def test_a_batch_of_runs_is_the_runs_one_by_one_in_order():
         assert r.payload_kg == m
         np.testing.assert_array_equal(r.q, one.q)
         np.testing.assert_array_equal(r.torque_nm, one.torque_nm)
+
+
+def test_dop853_tableau_is_scipys():
+    """The coefficients the compiled DOP853 uses are scipy's (Hairer's), to the last bit."""
+    from scipy.integrate._ivp import dop853_coefficients as scipy_tableau
+
+    from dlcc import dop853_tableau
+
+    for name in ("C", "A", "B", "E3", "E5", "D"):
+        np.testing.assert_array_equal(getattr(dop853_tableau, name), getattr(scipy_tableau, name), err_msg=name)
+    assert (dop853_tableau.N_STAGES, dop853_tableau.N_STAGES_EXTENDED) == (12, 16)

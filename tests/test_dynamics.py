@@ -144,7 +144,7 @@ def test_kernel_cache_is_stamped_with_every_kernel_file(tmp_path):
     with_njit = {p for p in sources if any(line.startswith("@njit") for line in p.read_text().splitlines())}
     assert with_njit <= set(KERNEL_FILES)
     # the locator of a cached kernel is the package's, whose stamp covers every kernel file
-    locator = integrator.integrate._cache._impl.locator
+    locator = integrator.dop853._cache._impl.locator
     assert type(locator).__name__ == "PackageInTreeCacheLocator"
     assert locator.get_source_stamp() == package_stamp()
     # and the stamp moves with any one file

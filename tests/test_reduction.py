@@ -172,7 +172,7 @@ def test_damping_of_a_reduced_link_gives_its_modes_the_full_models_ratios():
 @pytest.mark.slow
 def test_reduced_closed_loop_run_matches_the_full_mesh():
     """Case 1 at 4 elements: two modes per link give the full mesh's peak deviation and torques within 0.02 %
-    (measured 0.002 %; the 0.2 % tolerance of the issue is for 8 elements, docs/speed.md) at a fifth of the cost."""
+    (measured 0.002 %; the 0.2 % tolerance of the issue is for 8 elements, docs/speed.md) at half the cost."""
     case, text = load_case("case1")
     full = build_problem(case, text, n_elements=4)
     red = build_problem(case, text, n_elements=4, component_cutoff_hz=1000.0)
@@ -180,7 +180,7 @@ def test_reduced_closed_loop_run_matches_the_full_mesh():
     assert a.completed and b.completed
     assert b.peak_deviation_m == pytest.approx(a.peak_deviation_m, rel=2e-4)
     np.testing.assert_allclose(np.abs(b.torque_nm).max(axis=0), np.abs(a.torque_nm).max(axis=0), rtol=2e-4)
-    assert b.n_rhs < 0.5 * a.n_rhs
+    assert b.n_rhs < 0.6 * a.n_rhs  # DOP853: 210577 against 415501 evaluations (DOPRI5: 344851 against 901705)
     np.testing.assert_allclose(b.tip_m, a.tip_m, atol=2e-5)  # the whole tip path, not just its peak
 
 

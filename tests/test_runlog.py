@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from dlcc.app import log_settings
 from dlcc.log.export import channel_table, export_csv, export_parquet, scene_channels
 from dlcc.log.reader import read_log, result_from_log
 from dlcc.log.replay import replot, resimulate
@@ -28,7 +29,7 @@ def logged(tmp_path_factory):
     paths = {}
     for step in (0.0, 1e-3):
         path = tmp_path_factory.mktemp("log") / "run.mcap"
-        with RunLog(path, "analytic", p.name, "# embedded\n" + _case_text(p), p.arm, {"rtol": 1e-7},
+        with RunLog(path, "analytic", p.name, "# embedded\n" + _case_text(p), p.arm, log_settings(p),
                     log_step_s=step) as log:
             for label, run in study.runs.items():
                 log.add_run(label, run)
@@ -130,6 +131,23 @@ def test_figures_from_the_log_alone_and_resimulation(logged, tmp_path):
     assert set(diffs) == set(log.runs())
     for d in diffs.values():  # same machine, same versions: identical
         assert d["torque_nm"] == 0.0 and d["tip_m"] == 0.0 and d["samples_compared"] == d["samples_logged"]
+
+
+def test_replay_rebuilds_the_integrator_the_log_records():
+    """A log names its method and tolerances; one written before the method was recorded ran DOPRI5."""
+    from dlcc.case import SimulationSpec
+    from dlcc.log.reader import logged_integration
+
+    default = SimulationSpec()
+    assert (default.method, default.rtol, default.atol) == ("dop853", 1e-6, 1e-8)
+    now = logged_integration(default, {"integrator": "Dormand-Prince 8(5,3) (DOP853), compiled", "method": "dop853",
+                                       "rtol": "1e-06", "atol": "1e-08"})
+    assert now == default
+    old = logged_integration(default, {"integrator": "Dormand-Prince 5(4), compiled, dense output",
+                                       "rtol": "1e-07", "atol": "1e-09"})
+    assert (old.method, old.rtol, old.atol) == ("dopri5", 1e-7, 1e-9)
+    mujoco = logged_integration(default, {"integrator": "MuJoCo implicitfast", "rtol": "bad"})
+    assert mujoco == default
 
 
 def test_truncated_and_corrupted_logs_are_read_as_far_as_intact(logged, tmp_path):

@@ -17,8 +17,9 @@ from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from dlcc.capacity import Binding, ExactCapacity, LoadCoefficients, Verification
-from dlcc.case import parse_case
+from dlcc.case import SimulationSpec, parse_case
 from dlcc.errors import DlccError
+from dlcc.integrator import METHOD_LABELS
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import RunStatus, SimulationResult, TorqueSource
 from dlcc.study import StudyResult, StudyStatus
@@ -146,10 +147,33 @@ def problem_from_log(log: LogContents) -> Problem:
 
     case = parse_case(tomllib.loads(case_meta["toml"]), f"embedded in {log.path}")
     settings = log.metadata.get("settings", {})
+    case = case.model_copy(update={"simulation": logged_integration(case.simulation, settings)})
     n_el = settings.get("n_elements_override")
     cutoff = settings.get("component_cutoff_hz_override")  # absent in logs written before the reduction existed
     return build_problem(case, case_meta["toml"], n_elements=int(n_el) if n_el not in (None, "", "None") else None,
                          component_cutoff_hz=float(cutoff) if cutoff not in (None, "", "None") else None)
+
+
+def logged_integration(sim: SimulationSpec, settings: dict) -> SimulationSpec:
+    """The case's integration settings with the method and tolerances the log says the runs used.
+
+    A log written before ``method`` was recorded names its integrator only: "Dormand-Prince 5(4)" is
+    ``dopri5``, the one integrator of that time. So a replay resimulates what ran, not today's default.
+    """
+    update: dict = {}
+    method = settings.get("method")
+    if method is None and str(settings.get("integrator", "")).startswith("Dormand-Prince 5(4)"):
+        method = "dopri5"
+    if method in METHOD_LABELS:
+        update["method"] = method
+    for key in ("rtol", "atol"):  # metadata values are strings
+        try:
+            value = float(settings.get(key, "nan"))
+        except ValueError:
+            continue
+        if value > 0:
+            update[key] = value
+    return sim.model_copy(update=update) if update else sim
 
 
 def result_from_log(log: LogContents, label: str, problem: Problem) -> SimulationResult:
