@@ -443,6 +443,45 @@ def exact_capacity(
         a payload already evaluated is not run again, so a gap can exceed the spacing by up to tol)."""
         return scan > 0 and coarsest_gap(upto) > upto / points_per_batch + tol
 
+    width = (batch_size or 1) if run_batch is not None else 1
+
+    def bracket_in_batches() -> None:
+        """Shrink the first boundary's bracket to ``tol`` with ``width`` payloads per batch (instead of Brent).
+
+        A batch spreads its payloads over ±δ around the regula-falsi root of the bracket's margins. δ starts
+        at a tenth of the bracket, shrinks fivefold after a batch that bracketed the root (the root of a
+        narrower bracket is predicted better) and is never below 0.45 tol, so that the last batch closes the
+        bracket. After a batch that missed, the next runs the predicted root and the bracket's midpoint,
+        which at least halves it. As with Brent, only the signs of the margins decide the capacity: the
+        spread sets the cost only (2–3 batches on the shipped cases, where Brent takes 5–7 evaluations one
+        after the other).
+        """
+        fraction, missed = 0.1, False
+        edge = 0.5 * tol * 1.01  # evaluate() skips payloads within tol / 2 of one already evaluated
+        while True:
+            lo, hi = first_boundary()
+            span = hi - lo
+            if span <= tol:
+                return
+            g_lo, g_hi = margin(lo), margin(hi)  # both evaluated already: read back, not run
+            root = lo + span * g_lo / (g_lo - g_hi) if g_lo > g_hi else 0.5 * (lo + hi)
+            half = max(0.45 * tol, fraction * span)
+            if missed:
+                points = [root, 0.5 * (lo + hi)] + list(np.linspace(lo, hi, width)[1:-1])[: width - 2]
+            else:
+                points = list(np.linspace(root - half, root + half, width))
+            points = [float(m) for m in np.clip(points, lo + edge, hi - edge)]
+            if span <= 2.0 * edge or not evaluate(sorted(set(points))):
+                margin(0.5 * (lo + hi))  # nothing new to run there: one bisection step
+                continue
+            new_lo, new_hi = first_boundary()
+            if missed:
+                missed = False
+            elif new_hi - new_lo <= 2.0 * half * (1.0 + 1e-9):
+                fraction = max(0.2 * fraction, 1e-3)
+            else:
+                missed = True
+
     while True:
         # the scan refined below its first failure until its spacing is at most failure / (scan + 1)
         lo, hi = first_boundary()
@@ -452,11 +491,13 @@ def exact_capacity(
             lo, hi = first_boundary()
         # 2. the bisection at the first failure
         lo, hi = first_boundary()
-        if hi - lo > tol:
+        if hi - lo > tol and width >= 2:
+            bracket_in_batches()
+        elif hi - lo > tol:
             from scipy.optimize import brentq  # here: `dlcc run --no-exact` never imports scipy
 
             brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
-            lo, hi = first_boundary()
+        lo, hi = first_boundary()
         while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin
             mid = 0.5 * (lo + hi)
             if margin(mid) >= 0.0:

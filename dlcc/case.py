@@ -182,10 +182,15 @@ class DlccSpec(_Strict):
 class SimulationSpec(_Strict):
     """Integration settings, chosen by the tolerance study of ``benchmarks/bench.py --convergence``.
 
-    Against rtol 1e-11, case 1 at rtol 1e-7 has torque errors ≤ 1.1e-3 N·m, peak torque usage within
-    1e-7 and peak deviation within 1e-9 m. rtol 1e-6 would be 30 % faster and still fine for the exact
-    DLCC, but the paper method's C, a ratio of small torque differences τ_e, then moves by 0.15 % on
-    case 2 (8.179 vs 8.192 converged) and its binding instant jumps between two near-equal minima."""
+    Against DOP853 at rtol 1e-12, the default (DOP853 at rtol 1e-6, atol 1e-8) puts C within 2.1e-5 (case 1)
+    and 1.8e-4 (case 2) and the peak deviation and peak torques within 1e-4 relative, with torque errors
+    ≤ 9e-4 N·m: the accuracy DOPRI5 has at rtol 1e-7 (2.0e-5, 8.1e-5, ≤ 9e-4 N·m), with 22–29 % fewer
+    right-hand sides (81,613 vs 115,657 on case 1; 105,807 vs 135,999 on case 2). DOP853 at rtol 1e-5 would
+    save another 30–60 %, but C then moves by 5e-4 and torques by up to 1.8e-2 N·m: C, a ratio of small torque
+    differences τ_e, is the sensitive output. Case 3's C (−8583 converged: the load barely changes the
+    torque that binds) is 5.6 % off at the default and was 9 % off under DOPRI5 at rtol 1e-7; it needs rtol
+    1e-8 for 0.2 %. Its sign, and so its DLCC (0 kg: the arm exceeds a bound even without load), is the same at every
+    tolerance."""
 
     output_step_s: Positive = 5e-4
     #: the compiled integrator (dlcc.integrator): "dop853" (Dormand-Prince 8(5,3)) or "dopri5" (5(4))

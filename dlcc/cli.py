@@ -326,6 +326,7 @@ def _fmt_gain(v) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     from dlcc.app import open_run_log, study_with_log
+    from dlcc.figure_workers import FigureWorkers
     from dlcc.progress import SimulationProgress
     from dlcc.report import result_dict, summary_table
     from dlcc.study import StudyStatus, expected_simulations
@@ -333,22 +334,23 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     problem = _load(args.case, args.elements, args.controller, args.cutoff)
     out = output_folder(args.out or Path("out") / problem.name)
-    log = None if args.no_log else open_run_log(problem, out / "run.mcap", args.elements, args.cutoff, args.log_step)
-    with SimulationProgress(f"{problem.name} run", expected_simulations(problem.case, not args.no_exact)) as bar:
-        # the log finishes writing while the summary and the figures are made
-        study = study_with_log(problem, log, exact=not args.no_exact, log_search=args.log_search,
-                               on_simulation=bar, result_dir=out)
-    try:
-        print(summary_table(result_dict(study)))
-        print(f"wrote {out / 'result.json'}")
-        if not args.no_plots:
-            from dlcc.plots import plot_study
-
-            files = plot_study(study, out)
-            print(f"wrote {len(files)} figures to {out}/")
-    finally:  # also on Ctrl-C in the figures: the process must not end while the log is being finished
-        if log is not None:
-            log.wait()
+    # forked before any thread starts; they load matplotlib while the study runs
+    with FigureWorkers(1 if args.no_plots else None) as figures:
+        log = None if args.no_log else open_run_log(problem, out / "run.mcap", args.elements, args.cutoff,
+                                                    args.log_step)
+        with SimulationProgress(f"{problem.name} run", expected_simulations(problem.case, not args.no_exact)) as bar:
+            # the log finishes writing while the summary and the figures are made
+            study = study_with_log(problem, log, exact=not args.no_exact, log_search=args.log_search,
+                                   on_simulation=bar, result_dir=out)
+        try:
+            print(summary_table(result_dict(study)))
+            print(f"wrote {out / 'result.json'}")
+            if not args.no_plots:
+                files = figures.draw(study, out)
+                print(f"wrote {len(files)} figures to {out}/")
+        finally:  # also on Ctrl-C in the figures: the process must not end while the log is being finished
+            if log is not None:
+                log.wait()
     if log is not None:
         print(f"wrote the run log {log.path}")
     print(f"{time.perf_counter() - t0:.1f} s in all")

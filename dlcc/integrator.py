@@ -108,7 +108,7 @@ METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
                  "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, 7th-order dense output"}
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def hermite5(t, t_nodes, f0, f1, f2, out):
     """Quintic Hermite interpolation of samples (f, ḟ, f̈) at ``t``.
 
@@ -161,7 +161,7 @@ def hermite5(t, t_nodes, f0, f1, f2, out):
         out[2, j] = (a0 * e0 + a1 * e1 + a2 * e2 + c0 * e3 + c1 * e4 + c2 * e5) / (h * h)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def reference_row(t, segment, interp, t_ref):
     """Fill t_ref = [base x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at time t from a :class:`dlcc.problem.ReferenceSegment`.
 

@@ -71,19 +71,15 @@ def _call_indexed(job: tuple[Callable[..., Any], int, tuple]) -> tuple[int, Any]
     return index, fn(*args)
 
 
-def process_map_unordered(fn: Callable[..., R], arguments: list[tuple], workers: int,
-                          start_method: str | None = None) -> Iterator[tuple[int, R]]:
+def process_map_unordered(fn: Callable[..., R], arguments: list[tuple], workers: int) -> Iterator[tuple[int, R]]:
     """Yield ``(i, fn(*arguments[i]))`` as each call finishes, on up to ``workers`` processes.
 
     Workers ignore SIGINT; when the caller stops iterating (an interrupt, an error, or
-    ``close()``) they are terminated at once rather than left to finish their tasks. They are
-    forked where the platform can (``start_method`` forces one).
+    ``close()``) they are terminated at once rather than left to finish their tasks.
     """
     if not arguments:
         return
-    if start_method is None:
-        start_method = "fork" if "fork" in mp.get_all_start_methods() else None
-    ctx = mp.get_context(start_method)
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
     jobs: Iterable = ((fn, i, args) for i, args in enumerate(arguments))
     pool = ctx.Pool(processes=min(workers, len(arguments)), initializer=_ignore_interrupts)
     try:

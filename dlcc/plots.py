@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
 from collections.abc import Callable
-from contextlib import closing
 from functools import partial
 from pathlib import Path
 
@@ -15,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dlcc.parallel import process_map_unordered  # noqa: E402
+from dlcc.figure_workers import FigureWorkers  # noqa: E402
 from dlcc.study import RunLabel, StudyResult  # noqa: E402
 from fem_model.shapes import link_points  # noqa: E402
 
@@ -51,51 +48,21 @@ def plot_study(study: StudyResult, out_dir: Path, workers: int | None = None) ->
     """Write all figures of a study into ``out_dir``; returns the files written.
 
     Works on partial studies too (a replayed truncated log): figures whose data is
-    missing are skipped. The figures are drawn on ``workers`` processes (default: one per core, at
-    most one per figure): matplotlib holds the GIL, and drawing is most of what ``dlcc run`` spends
-    outside its simulations. The workers are forked, so they read the study instead of receiving a
-    copy; where fork does not exist the figures are drawn here, one after the other.
+    missing are skipped. The figures are drawn on ``workers`` processes (default: one per core;
+    :class:`dlcc.figure_workers.FigureWorkers`, which ``dlcc run`` starts before its study).
     """
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if not study.runs:
-        return []
-    drawers = _figure_drawers(study)
-    workers = min(workers or os.cpu_count() or 1, len(drawers))
-    if workers <= 1 or "fork" not in mp.get_all_start_methods():
-        files = [draw(study, out_dir) for draw in drawers]
-        plt.close("all")
-        return files
-    global _FORKED_STUDY
-    _FORKED_STUDY = study
-    try:
-        with closing(process_map_unordered(_draw_forked, [(i, out_dir) for i in range(len(drawers))],
-                                           workers, start_method="fork")) as done:
-            files = dict(done)
-    finally:
-        _FORKED_STUDY = None
-    return [files[i] for i in range(len(drawers))]
+    with FigureWorkers(workers) as figures:
+        return figures.draw(study, out_dir)
 
 
-#: The study a forked figure worker draws (set in the parent just before the fork, never pickled).
-_FORKED_STUDY: StudyResult | None = None
-
-
-def _figure_drawers(study: StudyResult) -> list[Callable[[StudyResult, Path], Path]]:
-    """The figures of a study, each a function (study, folder) -> file."""
+def figure_drawers(study: StudyResult) -> list[Callable[[StudyResult, Path], Path]]:
+    """The figures of a study, in order, each a function (study, folder) -> file."""
     drawers: list[Callable[[StudyResult, Path], Path]] = [_path, _deviation, _flexural]
     if study.coefficients is not None:
         drawers.append(_coefficients)
     drawers += [partial(_torque, j=j) for j in range(study.problem.arm.n_links)]
     drawers.append(_joints)
     return drawers
-
-
-def _draw_forked(index: int, out_dir: Path) -> Path:
-    """In a forked worker: draw figure ``index`` of :data:`_FORKED_STUDY`."""
-    study = _FORKED_STUDY
-    if study is None:
-        raise RuntimeError("the figure workers must be forked from plot_study")
-    return _figure_drawers(study)[index](study, out_dir)
 
 
 def save_figure(fig, path: Path) -> Path:

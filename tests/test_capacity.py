@@ -192,3 +192,44 @@ def test_exact_search_started_near_a_guess_finds_the_same_capacity(factor):
     tol = p.case.dlcc.search_tolerance_kg
     assert plain.exact.status == seeded.exact.status == "found"
     assert abs(seeded.exact.payload_kg - plain.exact.payload_kg) <= tol
+
+
+@pytest.mark.parametrize("shape", ["linear", "curved", "cliff"])
+def test_exact_search_in_batches_needs_fewer_rounds_than_brent_for_the_same_capacity(shape):
+    """With two workers the bracket is shrunk two payloads at a time around the regula-falsi root: the same
+    capacity as Brent's one-at-a-time search (within the tolerance), in fewer rounds. "cliff": the margin
+    jumps to −1 above the capacity (a run that diverges), where interpolation predicts nothing."""
+    p = reduced_problem("case1", duration_s=0.2)
+    capacity = 1.2345
+
+    def usage(m):
+        if shape == "linear":
+            return m / capacity
+        if shape == "curved":
+            return 0.3 * m / capacity + 0.7 * (m / capacity) ** 3
+        return 0.5 * m / capacity if m <= capacity else 2.0
+
+    def runner(m):
+        return _run(m, [0.0, 0.0], [[usage(m), 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    def search(batch_size):
+        rounds = {"n": 0}
+
+        def one(m):
+            rounds["n"] += 1
+            return runner(m)
+
+        def batch(ms):
+            rounds["n"] += 1
+            return [runner(m) for m in ms]
+
+        found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=one, run_batch=batch,
+                                               batch_size=batch_size))
+        return found, rounds["n"]
+
+    serial, serial_rounds = search(1)
+    paired, paired_rounds = search(2)
+    for found in (serial, paired):
+        assert found.status == "found"
+        assert found.payload_kg <= capacity < found.upper_kg and found.upper_kg - found.payload_kg <= 1e-3
+    assert paired_rounds < serial_rounds
