@@ -26,9 +26,10 @@ keeps every joint torque within U± and the deviation within R_p at every output
 instant of its closed-loop simulation. Undamped ringing makes feasibility
 non-monotone in the payload (a heavier payload can be feasible again), and a
 designer needs every lighter payload to work too, so it is found by a scan
-upward from zero at a stated resolution, then Brent's method on a continuous
-margin at the scan's first failure (:func:`exact_capacity`); heavier payloads
-found feasible again are reported, never taken.
+upward from zero at a stated resolution, then a bracketing search on a
+continuous margin at the scan's first failure, two payloads at a time around
+its interpolated root (:func:`exact_capacity`); heavier payloads found feasible
+again are reported, never taken.
 """
 
 from __future__ import annotations
@@ -311,6 +312,11 @@ class ExactCapacity:
                    _number(data.get("scan_resolution_kg")))
 
 
+#: Payloads per round of the exact search's bisection phase. Fixed, not the worker count, so that the
+#: capacity found is the same on every machine; with two cores or more a round costs one simulation time.
+BRACKET_BATCH = 2
+
+
 def exact_capacity(
     problem: Problem,
     guess_kg: float,
@@ -333,8 +339,10 @@ def exact_capacity(
        batches. Below
        the first failure f the scan is refined (at f / (``search_scan_points`` + 1)) until no gap between
        evaluated payloads is wider than that (a guess far too high).
-    2. **Bisect** (Brent's method on the margin) between the lowest failure and the heaviest feasible payload
-       below it, to ``tolerance_kg``. A failure found below a boundary always moves the boundary down.
+    2. **Bisect** between the lowest failure and the heaviest feasible payload below it, :data:`BRACKET_BATCH`
+       payloads per round placed around the regula-falsi root of the margin, to ``tolerance_kg``. A failure
+       found below a boundary always moves the boundary down. The capacity does not depend on ``batch_size``
+       (the machine's cores): that only sets how many payloads of the scan run at once.
     3. **Resolution**: if the payloads verified in [0, m] are farther apart than m / (``search_scan_points`` + 1)
        plus the tolerance (a guess far above the capacity), scan [0, m] at that spacing too, and bisect again
        below a failure.
@@ -381,7 +389,7 @@ def exact_capacity(
         return v.margin
 
     def margin(m: float) -> float:
-        for m_done, g in evals:  # brentq re-evaluates the bracket ends
+        for m_done, g in evals:  # the bracket's ends are read back, not run again
             if m_done == m:
                 return g
         g = record(m, runner(m))
@@ -443,18 +451,17 @@ def exact_capacity(
         a payload already evaluated is not run again, so a gap can exceed the spacing by up to tol)."""
         return scan > 0 and coarsest_gap(upto) > upto / points_per_batch + tol
 
-    width = (batch_size or 1) if run_batch is not None else 1
+    width = BRACKET_BATCH
 
     def bracket_in_batches() -> None:
-        """Shrink the first boundary's bracket to ``tol`` with ``width`` payloads per batch (instead of Brent).
+        """Shrink the first boundary's bracket to ``tol``, :data:`BRACKET_BATCH` payloads per batch.
 
         A batch spreads its payloads over ±δ around the regula-falsi root of the bracket's margins. δ starts
         at a tenth of the bracket, shrinks fivefold after a batch that bracketed the root (the root of a
         narrower bracket is predicted better) and is never below 0.45 tol, so that the last batch closes the
         bracket. After a batch that missed, the next runs the predicted root and the bracket's midpoint,
-        which at least halves it. As with Brent, only the signs of the margins decide the capacity: the
-        spread sets the cost only (2–3 batches on the shipped cases, where Brent takes 5–7 evaluations one
-        after the other).
+        which at least halves it. Only the signs of the margins decide the capacity: the spread sets the cost
+        (3–4 batches on the shipped cases, where Brent's method took 5–7 evaluations one after the other).
         """
         fraction, missed = 0.1, False
         edge = 0.5 * tol * 1.01  # evaluate() skips payloads within tol / 2 of one already evaluated
@@ -490,20 +497,8 @@ def exact_capacity(
                 break  # every grid point is within tol / 2 of a payload evaluated: as fine as it gets
             lo, hi = first_boundary()
         # 2. the bisection at the first failure
+        bracket_in_batches()
         lo, hi = first_boundary()
-        if hi - lo > tol and width >= 2:
-            bracket_in_batches()
-        elif hi - lo > tol:
-            from scipy.optimize import brentq  # here: `dlcc run --no-exact` never imports scipy
-
-            brentq(margin, lo, hi, xtol=tol / 2.0, rtol=4 * np.finfo(float).eps)
-        lo, hi = first_boundary()
-        while hi - lo > tol:  # brentq's bracket can stop wider than tol on a kinked margin
-            mid = 0.5 * (lo + hi)
-            if margin(mid) >= 0.0:
-                lo = mid
-            else:
-                hi = mid
         # 3. every payload in [0, lo] checked at the stated resolution
         if not too_coarse(lo):
             break

@@ -195,10 +195,14 @@ def test_exact_search_started_near_a_guess_finds_the_same_capacity(factor):
 
 
 @pytest.mark.parametrize("shape", ["linear", "curved", "cliff"])
-def test_exact_search_in_batches_needs_fewer_rounds_than_brent_for_the_same_capacity(shape):
-    """With two workers the bracket is shrunk two payloads at a time around the regula-falsi root: the same
-    capacity as Brent's one-at-a-time search (within the tolerance), in fewer rounds. "cliff": the margin
-    jumps to −1 above the capacity (a run that diverges), where interpolation predicts nothing."""
+def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(shape):
+    """The bisection phase runs two payloads per round around the regula-falsi root. The capacity must not depend
+    on the machine: one worker (the pairs run one after the other) or two give the same capacity. Smooth
+    margins close the bracket in at most 4 rounds (Brent's method, one payload at a time, took 3–7 evaluations
+    here); "cliff": the margin jumps to −1 above the capacity (a run that diverges), where interpolation predicts
+    nothing and the midpoints must finish the job."""
+    from scipy.optimize import brentq
+
     p = reduced_problem("case1", duration_s=0.2)
     capacity = 1.2345
 
@@ -213,23 +217,34 @@ def test_exact_search_in_batches_needs_fewer_rounds_than_brent_for_the_same_capa
         return _run(m, [0.0, 0.0], [[usage(m), 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
 
     def search(batch_size):
-        rounds = {"n": 0}
-
-        def one(m):
-            rounds["n"] += 1
-            return runner(m)
+        batches = []
 
         def batch(ms):
-            rounds["n"] += 1
+            batches.append(list(ms))
             return [runner(m) for m in ms]
 
-        found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=one, run_batch=batch,
-                                               batch_size=batch_size))
-        return found, rounds["n"]
+        found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=lambda m: batch([m])[0],
+                                               run_batch=batch, batch_size=batch_size))
+        return found, batches
 
-    serial, serial_rounds = search(1)
-    paired, paired_rounds = search(2)
-    for found in (serial, paired):
-        assert found.status == "found"
-        assert found.payload_kg <= capacity < found.upper_kg and found.upper_kg - found.payload_kg <= 1e-3
-    assert paired_rounds < serial_rounds
+    one, batches_one = search(1)
+    two, batches_two = search(2)
+    assert (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg)  # the same payloads were run
+    assert one.status == "found"
+    assert one.payload_kg <= capacity < one.upper_kg and one.upper_kg - one.payload_kg <= 1e-3
+    scan_end = next(i for i, b in enumerate(batches_two) if any(m > capacity for m in b)) + 1
+    rounds = len(batches_two) - scan_end
+    if shape != "cliff":
+        assert rounds <= 4, batches_two
+        brent = {"n": 0}
+
+        def margin(m):
+            brent["n"] += 1
+            return verify(runner(m), 1.0).margin
+
+        lo, hi = max(m for b in batches_two[:scan_end] for m in b if m <= capacity), min(
+            m for b in batches_two[:scan_end] for m in b if m > capacity)
+        brentq(margin, lo, hi, xtol=5e-4)
+        assert rounds <= brent["n"]
+    else:
+        assert rounds <= 12, batches_two  # bisection from a 0.2 kg bracket to 1e-3 kg: 8 halvings
