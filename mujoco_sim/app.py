@@ -23,7 +23,13 @@ from dlcc.simulation import SimulationResult
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import MujocoSettings, build_mjcf
 from mujoco_sim.model import check_case_stability
-from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS, ValidationResult, run_validation
+from mujoco_sim.validate import (
+    ANALYTIC_CUTOFF_HZ,
+    ANALYTIC_ELEMENTS,
+    ValidationResult,
+    run_validation,
+    validation_case,
+)
 
 
 @dataclass
@@ -65,6 +71,7 @@ def validate(case: Case, case_text: str, out: Path, n_elements: int = ANALYTIC_E
     after every simulation of either engine (progress). Figures: :func:`mujoco_sim.validate.plot_validation`.
     """
     cutoff_hz = ANALYTIC_CUTOFF_HZ if component_cutoff_hz is None else component_cutoff_hz
+    case = validation_case(case)  # the analytic tolerances of a validation, which its log records
     with_overrides(case, n_elements, cutoff_hz)  # a bad element count or cut-off: one message naming the field
     settings = settings or settings_for(case)
     mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log

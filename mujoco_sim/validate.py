@@ -125,6 +125,9 @@ class ValidationResult:
             "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
             "analytic_component_modes": [lk.component_modes for lk in self.problem.arm.links],
             "analytic_component_cutoff_hz": self.problem.component_cutoff_hz,
+            "analytic_integration": {"method": self.problem.case.simulation.method,
+                                     "rtol": self.problem.case.simulation.rtol,
+                                     "atol": self.problem.case.simulation.atol},
             "case_elements_per_link": [lk.n_elements for lk in self.case.links],
             "mujoco": {"link_model": s.link_model, "segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
                        "control_period_s": s.control_period_s, "integrator": s.integrator,
@@ -214,6 +217,20 @@ def expected_validation_runs(case: Case, exact: bool = True, mujoco_dlcc: bool =
 ANALYTIC_ELEMENTS = 8
 ANALYTIC_CUTOFF_HZ = 1000.0
 
+#: Integration tolerances of the analytic side of a validation, unless the case file sets its own. The torque
+#: replay drives MuJoCo open loop with the analytic torques, whose error integrates into the joint angles: at the
+#: default rtol 1e-6 (atol 1e-8) case 2's no-load replay drifted to +80 % of its 0.12 mm peak deviation, at rtol
+#: 1e-7 (atol 1e-9) it is +1.2 %, as under DOPRI5 at 1e-7. The closed-loop comparisons do not need it.
+ANALYTIC_RTOL = 1e-7
+ANALYTIC_ATOL = 1e-9
+
+
+def validation_case(case: Case) -> Case:
+    """``case`` with :data:`ANALYTIC_RTOL` and :data:`ANALYTIC_ATOL` where its file does not set tolerances."""
+    sim = case.simulation
+    update = {k: v for k, v in (("rtol", ANALYTIC_RTOL), ("atol", ANALYTIC_ATOL)) if k not in sim.model_fields_set}
+    return case.model_copy(update={"simulation": sim.model_copy(update=update)}) if update else case
+
 
 def run_validation(case: Case, case_text: str, n_elements: int = ANALYTIC_ELEMENTS,
                    settings: MujocoSettings | None = None,
@@ -245,6 +262,7 @@ def run_validation(case: Case, case_text: str, n_elements: int = ANALYTIC_ELEMEN
         from several threads (MuJoCo runs overlap the analytic study), one call at a time.
     """
     t0 = time.perf_counter()
+    case = validation_case(case)
     settings = settings or settings_for(case)
     cutoff_hz = ANALYTIC_CUTOFF_HZ if component_cutoff_hz is None else component_cutoff_hz
     problem = build_problem(case, case_text, n_elements=n_elements, component_cutoff_hz=cutoff_hz)
@@ -366,8 +384,10 @@ def summary_table(res: dict) -> str:
     why = ("" if own is None or own == res["analytic_elements_per_link"] else
            f" (converged, against the independent engine; the case and `dlcc run` use {own}: --elements and "
            "--cutoff to change)")
-    lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link{reduced}{why}, "
-             f"MuJoCo "
+    integration = res.get("analytic_integration")
+    tolerances = "" if not integration else f" ({integration['method']} at rtol {integration['rtol']:g})"
+    lines = [f"validation of {res['case']}: analytic {res['analytic_elements_per_link']} elements/link{reduced}{why}"
+             f"{tolerances}, MuJoCo "
              f"{res['mujoco'].get('link_model', 'flex')}, {res['mujoco']['segments_per_link']} segments/link, "
              f"{res['mujoco']['integrator'].split(' ')[0]} h = {res['mujoco']['timestep_s']:g} s, "
              f"control every {res['mujoco']['control_period_s']:g} s", "",

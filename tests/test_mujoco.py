@@ -340,3 +340,19 @@ def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
     assert m["mujoco_status"] == "diverged"
     same = Comparison("initial_load", 0.5, analytic, result(11, "mujoco")).metrics()
     assert same["peak_deviation_rel"] == 0.0 and same["deviation_nrmse"] == 0.0
+
+
+def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them():
+    """The torque replay drives MuJoCo open loop with the analytic torques: validate integrates the analytic side at
+    rtol 1e-7 / atol 1e-9 (case 2's no-load replay drifted to +80 % at the default 1e-6, +1.2 % at 1e-7), but a
+    case file's own tolerances are its author's choice and are kept."""
+    from dlcc.case import parse_case
+    from mujoco_sim.validate import ANALYTIC_ATOL, ANALYTIC_RTOL, validation_case
+    from tests.cases import case_dict
+
+    plain = validation_case(load_case("case2")[0]).simulation
+    assert (plain.method, plain.rtol, plain.atol) == ("dop853", ANALYTIC_RTOL, ANALYTIC_ATOL) == ("dop853", 1e-7, 1e-9)
+    data = case_dict("case2")
+    data["simulation"] = {"rtol": 1e-5}
+    own = validation_case(parse_case(data)).simulation
+    assert (own.rtol, own.atol) == (1e-5, ANALYTIC_ATOL)
