@@ -224,11 +224,8 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     """
     rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
-    n_j = arm.theta_index.shape[0]
-    work = make_work(2 + n_j + arm.flexural_index.shape[0])
     ny = y0.shape[0]
-    interp = np.empty((3, 2 + n_j))
-    t_ref = np.empty(6 + 3 * n_j)
+    work, interp, t_ref, y_new, y_tmp = _step_scratch(arm, ny)
     k_st = np.empty((7, ny))
     y = y0.copy()
     t_start = segment.t_start_s
@@ -241,24 +238,17 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     h_min = 1e-14 * max(1.0, abs(t_end))
     i_out = 0
     m_out = t_out.shape[0]
-    y_new = np.empty(ny)
-    y_tmp = np.empty(ny)
     steps = 0
     err_old = 1e-4  # previous accepted error norm (PI step control)
     rejected_last = False
     while t < t_end:
-        if steps >= max_steps:
-            return STATUS_TOO_MANY_STEPS, i_out, t, y, n_rhs
-        if h < h_min:
-            return STATUS_STEP_TOO_SMALL, i_out, t, y, n_rhs
+        stop = _step_guard(steps, max_steps, h, h_min)
+        if stop >= 0:
+            return stop, i_out, t, y, n_rhs
         if t + h > t_end:
             h = t_end - t
         for s in range(1, 6):
-            for c in range(ny):
-                acc = 0.0
-                for r in range(s):
-                    acc += _A[s, r] * k_st[r, c]
-                y_tmp[c] = y[c] + h * acc
+            _stage_state(y, h, _A[s], k_st, s, y_tmp)
             reference_row(t + _C[s] * h, segment, interp, t_ref)
             system_rate(mode, t + _C[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
         for c in range(ny):
@@ -297,9 +287,8 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             y[:] = y_new
             k_st[0] = k_st[6]  # first same as last
             steps += 1
-            for li in range(tip_state_idx.shape[0]):
-                if abs(y[tip_state_idx[li]]) > tip_limit_m[li]:
-                    return STATUS_DIVERGED, i_out, t, y, n_rhs
+            if _beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+                return STATUS_DIVERGED, i_out, t, y, n_rhs
             # PI step control (Hairer-Wanner's DOPRI5, beta = 0.04): smooth at the stability boundary
             factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.17 * err_old ** 0.04)
             if rejected_last:
@@ -327,11 +316,8 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     n_st, n_ext = _dop853.N_STAGES, _dop853.N_STAGES_EXTENDED
     rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
-    n_j = arm.theta_index.shape[0]
-    work = make_work(2 + n_j + arm.flexural_index.shape[0])
     ny = y0.shape[0]
-    interp = np.empty((3, 2 + n_j))
-    t_ref = np.empty(6 + 3 * n_j)
+    work, interp, t_ref, y_new, y_tmp = _step_scratch(arm, ny)
     k_st = np.empty((n_ext, ny))  # rows 0..11 the stages, 12 the FSAL rate at the step's end, 13..15 dense output
     dense = np.empty((7, ny))
     y = y0.copy()
@@ -344,15 +330,12 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     h_min = 1e-14 * max(1.0, abs(t_end))
     i_out = 0
     m_out = t_out.shape[0]
-    y_new = np.empty(ny)
-    y_tmp = np.empty(ny)
     steps = 0
     rejected_last = False
     while t < t_end:
-        if steps >= max_steps:
-            return STATUS_TOO_MANY_STEPS, i_out, t, y, n_rhs
-        if h < h_min:
-            return STATUS_STEP_TOO_SMALL, i_out, t, y, n_rhs
+        stop = _step_guard(steps, max_steps, h, h_min)
+        if stop >= 0:
+            return stop, i_out, t, y, n_rhs
         if t + h > t_end:
             h = t_end - t
         for s in range(1, n_st):
@@ -421,9 +404,8 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             y[:] = y_new
             k_st[0] = k_st[n_st]  # first same as last
             steps += 1
-            for li in range(tip_state_idx.shape[0]):
-                if abs(y[tip_state_idx[li]]) > tip_limit_m[li]:
-                    return STATUS_DIVERGED, i_out, t, y, n_rhs
+            if _beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+                return STATUS_DIVERGED, i_out, t, y, n_rhs
             factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.125)
             if rejected_last:
                 factor = min(factor, 1.0)
@@ -433,6 +415,34 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             h *= max(0.2, 0.9 * err ** -0.125) if np.isfinite(err) else 0.2
             rejected_last = True
     return STATUS_DONE, i_out, t, y, n_rhs
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _step_scratch(arm, ny):
+    """Scratch of an integrator: the arm's :class:`dlcc.control.Work`, the reference interpolation's rows
+    (3, 2 + N) and row (6 + 3 N), and two states (ny) for the step's result and a stage's argument."""
+    n_j = arm.theta_index.shape[0]
+    return (make_work(2 + n_j + arm.flexural_index.shape[0]), np.empty((3, 2 + n_j)), np.empty(6 + 3 * n_j),
+            np.empty(ny), np.empty(ny))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _step_guard(steps, max_steps, h, h_min):
+    """The status that stops a run before its next step (too many steps, a vanished step), else −1."""
+    if steps >= max_steps:
+        return STATUS_TOO_MANY_STEPS
+    if h < h_min:
+        return STATUS_STEP_TOO_SMALL
+    return -1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+    """A link tip deflected beyond its divergence threshold (the state positions ``tip_state_idx``)."""
+    for li in range(tip_state_idx.shape[0]):
+        if abs(y[tip_state_idx[li]]) > tip_limit_m[li]:
+            return True
+    return False
 
 
 @njit(cache=True, error_model="numpy", inline="always")
