@@ -340,7 +340,7 @@ def exact_capacity(
        the first failure f the scan is refined (at f / (``search_scan_points`` + 1)) until no gap between
        evaluated payloads is wider than that (a guess far too high).
     2. **Bisect** between the lowest failure and the heaviest feasible payload below it, :data:`BRACKET_BATCH`
-       payloads per round placed around the regula-falsi root of the margin, to ``tolerance_kg``. A failure
+       payloads per round placed around the interpolated root of the margin, to ``tolerance_kg``. A failure
        found below a boundary always moves the boundary down. The capacity does not depend on ``batch_size``
        (the machine's cores): that only sets how many payloads of the scan run at once.
     3. **Resolution**: if the payloads verified in [0, m] are farther apart than m / (``search_scan_points`` + 1)
@@ -453,15 +453,32 @@ def exact_capacity(
 
     width = BRACKET_BATCH
 
+    def predicted_root(lo: float, hi: float) -> float:
+        """Where the margin crosses zero in [lo, hi]: inverse quadratic interpolation through the bracket's ends
+        and the nearest payload evaluated beyond them, else regula falsi, else the midpoint."""
+        g_lo, g_hi = margin(lo), margin(hi)  # both evaluated already: read back, not run
+        if not g_lo > g_hi:
+            return 0.5 * (lo + hi)
+        secant = lo + (hi - lo) * g_lo / (g_lo - g_hi)
+        others = [(abs(m - 0.5 * (lo + hi)), m, g) for m, g in evals if m != lo and m != hi and (m < lo or m > hi)]
+        if not others:
+            return secant
+        _, m3, g3 = min(others)
+        pts = ((lo, g_lo), (hi, g_hi), (m3, g3))
+        if len({g for _, g in pts}) < 3:
+            return secant
+        root = sum(m * np.prod([gj / (gj - g) for mj, gj in pts if mj != m]) for m, g in pts)
+        return float(root) if lo < root < hi else secant
+
     def bracket_in_batches() -> None:
         """Shrink the first boundary's bracket to ``tol``, :data:`BRACKET_BATCH` payloads per batch.
 
-        A batch spreads its payloads over ±δ around the regula-falsi root of the bracket's margins. δ starts
+        A batch spreads its payloads over ±δ around the predicted root (``predicted_root``). δ starts
         at a tenth of the bracket, shrinks fivefold after a batch that bracketed the root (the root of a
         narrower bracket is predicted better) and is never below 0.45 tol, so that the last batch closes the
         bracket. After a batch that missed, the next runs the predicted root and the bracket's midpoint,
         which at least halves it. Only the signs of the margins decide the capacity: the spread sets the cost
-        (3–4 batches on the shipped cases, where Brent's method took 5–7 evaluations one after the other).
+        (2–4 batches on the shipped cases, where Brent's method took 5–6 evaluations one after the other).
         """
         fraction, missed = 0.1, False
         edge = 0.5 * tol * 1.01  # evaluate() skips payloads within tol / 2 of one already evaluated
@@ -470,8 +487,7 @@ def exact_capacity(
             span = hi - lo
             if span <= tol:
                 return
-            g_lo, g_hi = margin(lo), margin(hi)  # both evaluated already: read back, not run
-            root = lo + span * g_lo / (g_lo - g_hi) if g_lo > g_hi else 0.5 * (lo + hi)
+            root = predicted_root(lo, hi)
             half = max(0.45 * tol, fraction * span)
             if missed:
                 points = [root, 0.5 * (lo + hi)] + list(np.linspace(lo, hi, width)[1:-1])[: width - 2]
