@@ -218,7 +218,8 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
     """Check a run against both constraints at every output instant.
 
     The margin is min(1 − peak deviation / R_p, min_i (1 − peak torque usage_i)),
-    ≥ 0 exactly when the run is feasible; a diverged run has margin −1.
+    ≥ 0 exactly when the run is feasible; a diverged run has margin −1, and so has a completed run with a
+    non-finite deviation or torque usage (a NaN would otherwise compare as neither feasible nor not).
     """
     if not run.completed:
         return Verification(run.payload_kg, run.status, float("nan"), accuracy_bound_m, [], [], False,
@@ -228,6 +229,8 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
     acc_margin = 1.0 - dev.max() / accuracy_bound_m
     joint_margin = 1.0 - usage.max(axis=0)
     margin = float(min(acc_margin, joint_margin.min()))
+    if not (np.isfinite(acc_margin) and np.all(np.isfinite(joint_margin))):
+        margin = -1.0
     if joint_margin.min() <= acc_margin:
         i = int(np.argmin(joint_margin))
         binding = Binding("torque", i + 1, float(run.t_s[np.argmax(usage[:, i])]))
@@ -451,7 +454,7 @@ def exact_capacity(
         a payload already evaluated is not run again, so a gap can exceed the spacing by up to tol)."""
         return scan > 0 and coarsest_gap(upto) > upto / points_per_batch + tol
 
-    width = BRACKET_BATCH
+    pair = BRACKET_BATCH
 
     def predicted_root(lo: float, hi: float) -> float:
         """Where the margin crosses zero in [lo, hi]: inverse quadratic interpolation through the bracket's ends
@@ -490,12 +493,15 @@ def exact_capacity(
             root = predicted_root(lo, hi)
             half = max(0.45 * tol, fraction * span)
             if missed:
-                points = [root, 0.5 * (lo + hi)] + list(np.linspace(lo, hi, width)[1:-1])[: width - 2]
+                points = [root, 0.5 * (lo + hi)] + list(np.linspace(lo, hi, pair)[1:-1])[: pair - 2]
             else:
-                points = list(np.linspace(root - half, root + half, width))
+                points = list(np.linspace(root - half, root + half, pair))
             points = [float(m) for m in np.clip(points, lo + edge, hi - edge)]
             if span <= 2.0 * edge or not evaluate(sorted(set(points))):
-                margin(0.5 * (lo + hi))  # nothing new to run there: one bisection step
+                mid = 0.5 * (lo + hi)  # nothing new to run there: one bisection step, which moves an end
+                g = margin(mid)
+                if first_boundary() == (lo, hi):  # cannot happen with finite margins (verify() makes them so)
+                    raise RuntimeError(f"exact search: the margin at {mid} kg is {g}, which moves no bracket end")
                 continue
             new_lo, new_hi = first_boundary()
             if missed:

@@ -184,7 +184,7 @@ class SimulationSpec(_Strict):
 
     Against DOP853 at rtol 1e-12, the default (DOP853 at rtol 1e-6, atol 1e-8) puts C within 2.1e-5 (case 1)
     and 1.8e-4 (case 2) and the peak deviation and peak torques within 1e-4 relative, with torque errors
-    ≤ 9e-4 N·m: the accuracy DOPRI5 has at rtol 1e-7 (2.0e-5, 8.1e-5, ≤ 9e-4 N·m), with 22–29 % fewer
+    ≤ 9e-4 N·m: within a factor 2.3 of DOPRI5 at rtol 1e-7 (2.0e-5, 8.1e-5, ≤ 9e-4 N·m), with 22–29 % fewer
     right-hand sides (81,613 vs 115,657 on case 1; 105,807 vs 135,999 on case 2). DOP853 at rtol 1e-5 would
     save another 30–60 %, but C then moves by 5e-4 and torques by up to 1.8e-2 N·m: C, a ratio of small torque
     differences τ_e, is the sensitive output. Case 3's C (−8583 converged: the load barely changes the
@@ -200,8 +200,8 @@ class SimulationSpec(_Strict):
     divergence_deflection_fraction: Positive = 0.1
     #: Reduce each link to its fixed-interface modes below this frequency [Hz] plus its tip displacement and
     #: slope (Craig-Bampton, fem_model.reduction); unset: every finite-element coordinate. With 8 elements per
-    #: link, 1000 Hz (two modes per link on the shipped cases) is within 0.03 % of the full 8-element model in
-    #: peak deviation and peak torques at 1/50 of its cost (docs/speed.md).
+    #: link, 1000 Hz (two modes per link on the shipped cases) is within 0.07 % of the full 8-element model in
+    #: peak deviation and peak torques at 1/100 to 1/230 of its cost (docs/speed.md).
     component_cutoff_hz: Positive | None = None
 
 

@@ -25,9 +25,24 @@ MAX_FIGURE_WORKERS = 7
 
 
 def _load_plotting() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle; import matplotlib now, not at the first figure."""
+    """Worker initializer: Ctrl-C is the parent's to handle; import matplotlib now, not at the first figure.
+
+    An import that fails here is left to fail again in the first task, where the pool reports it to the
+    caller (an initializer that raises would have the pool fork failing workers for ever).
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import dlcc.plots  # noqa: F401
+    try:
+        import dlcc.plots  # noqa: F401
+    except Exception:  # noqa: BLE001 - reported by the task, see above
+        pass
+
+
+def _cores() -> int:
+    """CPUs this process may run on (its affinity, which containers narrow), else the CPU count."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def _draw_share(study: StudyResult, share: int, shares: int, out_dir: Path) -> list[tuple[int, Path]]:
@@ -49,11 +64,19 @@ class FigureWorkers:
     """
 
     def __init__(self, workers: int | None = None) -> None:
-        n = min(workers or os.cpu_count() or 1, MAX_FIGURE_WORKERS)
+        n = min(workers or _cores(), MAX_FIGURE_WORKERS)
         self._pool = None
         if n > 1 and "fork" in mp.get_all_start_methods():
-            self._pool = mp.get_context("fork").Pool(processes=n, initializer=_load_plotting)
-        self._workers = n
+            try:
+                self._pool = mp.get_context("fork").Pool(processes=n, initializer=_load_plotting)
+            except OSError:  # no processes to be had (limits): the figures are drawn here
+                self._pool = None
+        self._workers = n if self._pool is not None else 1
+
+    @property
+    def parallel(self) -> bool:
+        """Whether the figures are drawn by worker processes (else in the calling process)."""
+        return self._pool is not None
 
     def draw(self, study: StudyResult, out_dir: Path) -> list[Path]:
         """Write every figure of ``study`` into ``out_dir`` (:func:`dlcc.plots.plot_study`); the files, in order."""

@@ -43,7 +43,7 @@ from dlcc.control import make_work, system_rate
 
 
 class StepControl(NamedTuple):
-    """Options of :func:`integrate`: local error tolerances, a step cap and the divergence check.
+    """Options of the integrators (:func:`dopri5`, :func:`dop853`): error tolerances, a step cap, the divergence check.
 
     Attributes
     ----------
@@ -98,11 +98,10 @@ _P = np.array([
     [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
 ])
 
-#: integrate() status codes
-STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS = 0, 1, 2, 3
+#: status codes of the integrators (:func:`dopri5`, :func:`dop853`); STATUS_NOT_FINITE: the dense output
+#: between two finite states was not (its extra stages blew up)
+STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS, STATUS_NOT_FINITE = 0, 1, 2, 3, 4
 
-#: the names a case file gives an integration method (``[simulation] method``)
-METHOD_NAMES = ("dop853", "dopri5")
 #: what a run log records as the integrator of each method
 METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
                  "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, 7th-order dense output"}
@@ -306,10 +305,11 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
 def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     """Integrate the arm as :func:`dopri5` does, with Dormand–Prince's 8(5,3) pair (Hairer's DOP853).
 
-    12 stages per step plus the FSAL one; the local error is Hairer's blend of the 5th- and 3rd-order
-    estimators (as scipy's ``DOP853``), the step factor 0.9 err^(−1/8) within [0.2, 10] and no growth
-    right after a rejected step. The output times inside an accepted step come from the 7th-order
-    dense output, which costs three more evaluations on the steps that hold an output time.
+    12 evaluations per step (11 stages and the FSAL rate at the step's end); the local error is
+    Hairer's blend of the 5th- and 3rd-order estimators (as scipy's ``DOP853``), the step factor
+    0.9 err^(−1/8) within [0.2, 10] and no growth right after a rejected step. The output times inside
+    an accepted step come from the 7th-order dense output, which costs three more evaluations on the
+    steps that hold an output time (a non-finite one ends the run with STATUS_NOT_FINITE).
     Parameters and returns: :func:`dopri5`.
     """
     a_tab, b_tab, c_tab, e3_tab, e5_tab, d_tab = _dop853.A, _dop853.B, _dop853.C, _dop853.E3, _dop853.E5, _dop853.D
@@ -399,6 +399,8 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
                         v = (v + dense[1, c]) * (1.0 - x)
                         v = (v + dense[0, c]) * x
                         y_out[i_out, c] = y[c] + v
+                        if not np.isfinite(v):
+                            return STATUS_NOT_FINITE, i_out, t, y, n_rhs
                     i_out += 1
             t = t_new
             y[:] = y_new

@@ -48,7 +48,7 @@ def plot_study(study: StudyResult, out_dir: Path, workers: int | None = None) ->
     """Write all figures of a study into ``out_dir``; returns the files written.
 
     Works on partial studies too (a replayed truncated log): figures whose data is
-    missing are skipped. The figures are drawn on ``workers`` processes (default: one per core;
+    missing are skipped. The figures are drawn on ``workers`` processes (default: one per core, at most 7;
     :class:`dlcc.figure_workers.FigureWorkers`, which ``dlcc run`` starts before its study).
     """
     with FigureWorkers(workers) as figures:

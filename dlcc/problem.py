@@ -28,7 +28,7 @@ from fem_model.reduction import modes_below
 
 
 class ReferenceSegment(NamedTuple):
-    """Reference samples on [t_start, t_end] for :func:`dlcc.integrator.integrate` (a named tuple: the
+    """Reference samples on [t_start, t_end] for the integrators of :mod:`dlcc.integrator` (a named tuple: the
     compiled kernels take it as one argument).
 
     Attributes

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dlcc.case import Case
+from dlcc.case import Case, SimulationSpec
 from dlcc.controllers import runs_in_drive
 from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
@@ -226,9 +226,13 @@ ANALYTIC_ATOL = 1e-9
 
 
 def validation_case(case: Case) -> Case:
-    """``case`` with :data:`ANALYTIC_RTOL` and :data:`ANALYTIC_ATOL` where its file does not set tolerances."""
-    sim = case.simulation
-    update = {k: v for k, v in (("rtol", ANALYTIC_RTOL), ("atol", ANALYTIC_ATOL)) if k not in sim.model_fields_set}
+    """``case`` with :data:`ANALYTIC_RTOL` and :data:`ANALYTIC_ATOL` in place of the default tolerances.
+
+    A tolerance the case sets to anything but the default is its author's choice and is kept (compared by value,
+    so that a case rebuilt from a dump, where every field looks set, is treated the same)."""
+    sim, default = case.simulation, SimulationSpec()
+    update = {k: v for k, v in (("rtol", ANALYTIC_RTOL), ("atol", ANALYTIC_ATOL))
+              if getattr(sim, k) == getattr(default, k)}
     return case.model_copy(update={"simulation": sim.model_copy(update=update)}) if update else case
 
 

@@ -198,9 +198,10 @@ def test_exact_search_started_near_a_guess_finds_the_same_capacity(factor):
 def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(shape):
     """The bisection phase runs two payloads per round around the regula-falsi root. The capacity must not depend
     on the machine: one worker (the pairs run one after the other) or two give the same capacity. Smooth
-    margins close the bracket in at most 4 rounds (Brent's method, one payload at a time, took 3–7 evaluations
-    here); "cliff": the margin jumps to −1 above the capacity (a run that diverges), where interpolation predicts
-    nothing and the midpoints must finish the job."""
+    margins close the bracket in at most 4 rounds, on a curved one no more rounds than Brent's method (one payload
+    at a time) takes evaluations; on a linear one Brent's secant step is exact and needs one. "cliff": the margin
+    jumps to −1 above the capacity (a run that diverges), where interpolation predicts nothing and the midpoints
+    must finish the job."""
     from scipy.optimize import brentq
 
     p = reduced_problem("case1", duration_s=0.2)
@@ -236,6 +237,7 @@ def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(s
     rounds = len(batches_two) - scan_end
     if shape != "cliff":
         assert rounds <= 4, batches_two
+    if shape == "curved":  # as many rounds (wall time on two cores) as Brent takes evaluations one by one
         brent = {"n": 0}
 
         def margin(m):
@@ -245,6 +247,24 @@ def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(s
         lo, hi = max(m for b in batches_two[:scan_end] for m in b if m <= capacity), min(
             m for b in batches_two[:scan_end] for m in b if m > capacity)
         brentq(margin, lo, hi, xtol=5e-4)
-        assert rounds <= brent["n"]
-    else:
+        assert rounds <= brent["n"] - 2  # brentq's first two evaluations are the bracket's ends, already known
+    if shape == "cliff":
         assert rounds <= 12, batches_two  # bisection from a 0.2 kg bracket to 1e-3 kg: 8 halvings
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the 0/0 made on purpose
+def test_a_run_with_a_non_finite_margin_counts_as_infeasible_and_the_search_ends():
+    """A completed run whose torque usage is NaN (U± = 0 gives 0/0) must not pass as feasible, nor leave the
+    bisection waiting for a margin that moves no bracket end (that once spun for ever)."""
+    p = reduced_problem("case1", duration_s=0.2)
+    bad = _run(1.3, [0.0, 0.0], [[0.0, 0.0], [0.0, 0.0]], k1=0.0, k2=0.0)
+    v = verify(bad, 1.0)
+    assert not v.feasible and v.margin == -1.0
+
+    def runner(m):
+        if 1.2 < m < 1.4:  # a window of non-finite margins just above the boundary
+            return _run(m, [0.0, 0.0], [[0.0, 0.0], [0.0, 0.0]], k1=0.0, k2=0.0)
+        return _run(m, [0.0, 0.0], [[m / 1.25, 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=runner))
+    assert found.status == "found" and found.payload_kg <= 1.2 < found.upper_kg <= 1.2 + 1e-3

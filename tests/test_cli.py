@@ -148,13 +148,16 @@ def test_the_path_figure_draws_the_simulated_arm():
 
 def test_figures_drawn_on_forked_workers_are_those_drawn_here(tmp_path):
     """plot_study draws on forked processes by default; the files are the serial ones, byte for byte."""
+    from dlcc.figure_workers import FigureWorkers
     from dlcc.plots import plot_study
     from dlcc.study import run_study
     from tests.cases import reduced_problem
 
     study = run_study(reduced_problem("case1", duration_s=0.2), exact=False)
     serial = plot_study(study, tmp_path / "serial", workers=1)
-    forked = plot_study(study, tmp_path / "forked", workers=2)
+    with FigureWorkers(2) as workers:
+        assert workers.parallel  # forked workers on this platform, not a silent fallback
+        forked = workers.draw(study, tmp_path / "forked")
     assert [f.name for f in forked] == [f.name for f in serial] and len(serial) == 7
     for a, b in zip(serial, forked, strict=True):
         assert a.read_bytes() == b.read_bytes(), a.name

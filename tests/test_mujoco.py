@@ -344,8 +344,8 @@ def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
 
 def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them():
     """The torque replay drives MuJoCo open loop with the analytic torques: validate integrates the analytic side at
-    rtol 1e-7 / atol 1e-9 (case 2's no-load replay drifted to +80 % at the default 1e-6, +1.2 % at 1e-7), but a
-    case file's own tolerances are its author's choice and are kept."""
+    rtol 1e-7 / atol 1e-9 (case 2's no-load replay drifted to +80 % at the default 1e-6, +1.2 % at 1e-7), but
+    tolerances other than the defaults are the case author's choice and are kept."""
     from dlcc.case import parse_case
     from mujoco_sim.validate import ANALYTIC_ATOL, ANALYTIC_RTOL, validation_case
     from tests.cases import case_dict
@@ -356,3 +356,6 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     data["simulation"] = {"rtol": 1e-5}
     own = validation_case(parse_case(data)).simulation
     assert (own.rtol, own.atol) == (1e-5, ANALYTIC_ATOL)
+    # a case rebuilt from a dump (every field looks set, as in `--controller` on a changed case) is the same
+    dumped = parse_case(load_case("case2")[0].model_dump(mode="json", exclude_none=True))
+    assert validation_case(dumped).simulation.rtol == ANALYTIC_RTOL

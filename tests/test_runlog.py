@@ -134,20 +134,24 @@ def test_figures_from_the_log_alone_and_resimulation(logged, tmp_path):
 
 
 def test_replay_rebuilds_the_integrator_the_log_records():
-    """A log names its method and tolerances; one written before the method was recorded ran DOPRI5."""
+    """A log names its method and tolerances; one written before the method was recorded ran DOPRI5 (a MuJoCo log
+    of that time too: its ``integrator`` names MuJoCo's, its analytic torques came from DOPRI5)."""
     from dlcc.case import SimulationSpec
     from dlcc.log.reader import logged_integration
 
     default = SimulationSpec()
     assert (default.method, default.rtol, default.atol) == ("dop853", 1e-6, 1e-8)
-    now = logged_integration(default, {"integrator": "Dormand-Prince 8(5,3) (DOP853), compiled", "method": "dop853",
-                                       "rtol": "1e-06", "atol": "1e-08"})
-    assert now == default
+    tight = logged_integration(default, {"integrator": "Dormand-Prince 8(5,3) (DOP853), compiled", "method": "dop853",
+                                         "rtol": "1e-07", "atol": "1e-09"})
+    assert (tight.method, tight.rtol, tight.atol) == ("dop853", 1e-7, 1e-9)
     old = logged_integration(default, {"integrator": "Dormand-Prince 5(4), compiled, dense output",
                                        "rtol": "1e-07", "atol": "1e-09"})
     assert (old.method, old.rtol, old.atol) == ("dopri5", 1e-7, 1e-9)
-    mujoco = logged_integration(default, {"integrator": "MuJoCo implicitfast", "rtol": "bad"})
-    assert mujoco == default
+    old_mujoco = logged_integration(default, {"integrator": "MuJoCo implicitfast", "rtol": "1e-07", "atol": "1e-09",
+                                              "mujoco.timestep_s": "2.5e-05"})
+    assert (old_mujoco.method, old_mujoco.rtol, old_mujoco.atol) == ("dopri5", 1e-7, 1e-9)
+    odd = logged_integration(default, {"method": "dop853", "rtol": "inf", "atol": "-1"})
+    assert (odd.rtol, odd.atol) == (default.rtol, default.atol)
 
 
 def test_truncated_and_corrupted_logs_are_read_as_far_as_intact(logged, tmp_path):

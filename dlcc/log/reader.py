@@ -7,6 +7,7 @@ corrupted file yields everything before the damage plus a message saying where r
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -157,21 +158,18 @@ def problem_from_log(log: LogContents) -> Problem:
 def logged_integration(sim: SimulationSpec, settings: dict) -> SimulationSpec:
     """The case's integration settings with the method and tolerances the log says the runs used.
 
-    A log written before ``method`` was recorded names its integrator only: "Dormand-Prince 5(4)" is
-    ``dopri5``, the one integrator of that time. So a replay resimulates what ran, not today's default.
+    Every log written before ``method`` was recorded ran DOPRI5 (the one integrator of that time), analytic and
+    MuJoCo logs alike (a MuJoCo log's ``integrator`` names MuJoCo's, its analytic torque source ran DOPRI5). So
+    a replay resimulates what ran, not today's default.
     """
-    update: dict = {}
-    method = settings.get("method")
-    if method is None and str(settings.get("integrator", "")).startswith("Dormand-Prince 5(4)"):
-        method = "dopri5"
-    if method in METHOD_LABELS:
-        update["method"] = method
+    method = settings.get("method", "dopri5")
+    update: dict = {"method": method} if method in METHOD_LABELS else {}
     for key in ("rtol", "atol"):  # metadata values are strings
         try:
             value = float(settings.get(key, "nan"))
-        except ValueError:
+        except (TypeError, ValueError):
             continue
-        if value > 0:
+        if math.isfinite(value) and value > 0:
             update[key] = value
     return sim.model_copy(update=update) if update else sim
 
