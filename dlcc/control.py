@@ -427,3 +427,29 @@ def system_step(mode, t, t_ref, y, law, arm, work):
     dy = np.empty(y.shape[0])
     system_rate(mode, t, t_ref, y, law, arm, work, dy)
     return dy, work.tau[:arm.theta_index.shape[0]].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def flexural_jacobian(mode, t, t_ref, y, law, arm, work, fl_state, out):
+    """Central-difference Jacobian of the flexural rates with respect to the flexural states, into ``out``.
+
+    ``out[:, k]`` = ∂(dy[fl_state]) / ∂y[fl_state[k]] of :func:`system_rate` at (t, y), with the step
+    1e-7 max(1, |y_k|) (:func:`dlcc.internal.internal_dynamics`). Shapes: ``fl_state`` (m,), ``out`` (m, m).
+    """
+    m = fl_state.shape[0]
+    ny = y.shape[0]
+    yp = np.empty(ny)
+    ym = np.empty(ny)
+    dp = np.empty(ny)
+    dm = np.empty(ny)
+    for k in range(m):
+        col = fl_state[k]
+        h = 1e-7 * max(1.0, abs(y[col]))
+        yp[:] = y
+        ym[:] = y
+        yp[col] += h
+        ym[col] -= h
+        system_rate(mode, t, t_ref, yp, law, arm, work, dp)
+        system_rate(mode, t, t_ref, ym, law, arm, work, dm)
+        for r in range(m):
+            out[r, k] = (dp[fl_state[r]] - dm[fl_state[r]]) / (2 * h)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dlcc.control import MODES, make_work, system_step
+from dlcc.control import MODES, flexural_jacobian, make_work
 from dlcc.problem import Problem
 from dlcc.simulation import SimulationResult, run_law
 
@@ -65,14 +65,7 @@ def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 
         ref = rows[i]
         y = np.concatenate([run.q[i, 2:], run.qd[i, 2:]])
         jac = np.empty((2 * nf, 2 * nf))
-        for k, col in enumerate(fl_state):
-            h = 1e-7 * max(1.0, abs(y[col]))
-            yp, ym = y.copy(), y.copy()
-            yp[col] += h
-            ym[col] -= h
-            dp = system_step(mode, float(run.t_s[i]), ref, yp, law, plant.arrays, work)[0]
-            dm = system_step(mode, float(run.t_s[i]), ref, ym, law, plant.arrays, work)[0]
-            jac[:, k] = (dp[fl_state] - dm[fl_state]) / (2 * h)
+        flexural_jacobian(mode, float(run.t_s[i]), ref, y, law, plant.arrays, work, fl_state, jac)
         eig = np.linalg.eigvals(jac)
         if eig.real.max() > worst:
             worst, t_worst = float(eig.real.max()), float(run.t_s[i])
