@@ -409,6 +409,27 @@ def exact_capacity(
                 progress(m, g)
         return len(new)
 
+    one_at_a_time = run_batch is None or (batch_size or 1) <= 1
+
+    def evaluate_upward(payloads: list[float]) -> int:
+        """Simulate the new payloads in increasing order up to the first failure; how many were kept.
+
+        Payloads above a failure cannot move the first boundary, so one at a time they are not run; in a
+        batch they run at once and their results are dropped. Either way the evaluations, and so the
+        capacity, are the same.
+        """
+        new = sorted(m for m in payloads if min(abs(m - e) for e, _ in evals) > 0.5 * tol)
+        results = batch_runner(new) if len(new) > 1 and not one_at_a_time else None
+        kept = 0
+        for i, m in enumerate(new):
+            g = record(m, results[i] if results is not None else runner(m))
+            kept += 1
+            if progress is not None:
+                progress(m, g)
+            if g < 0.0:
+                break
+        return kept
+
     def lowest_failure() -> float | None:
         return min((m for m, g in evals if g < 0.0), default=None)
 
@@ -480,8 +501,10 @@ def exact_capacity(
         at a tenth of the bracket, shrinks fivefold after a batch that bracketed the root (the root of a
         narrower bracket is predicted better) and is never below 0.45 tol, so that the last batch closes the
         bracket. After a batch that missed, the next runs the predicted root and the bracket's midpoint,
-        which at least halves it. Only the signs of the margins decide the capacity: the spread sets the cost
-        (2–4 batches on the shipped cases, where Brent's method took 5–6 evaluations one after the other).
+        which at least halves it. A batch's payloads count up to its first failure (``evaluate_upward``), so
+        the evaluations do not depend on the cores. Only the signs of the margins decide the capacity: the
+        spread sets the cost (2–4 batches on the shipped cases, where Brent's method took 5–6 evaluations one
+        after the other).
         """
         fraction, missed = 0.1, False
         edge = 0.5 * tol * 1.01  # evaluate() skips payloads within tol / 2 of one already evaluated
@@ -497,7 +520,7 @@ def exact_capacity(
             else:
                 points = list(np.linspace(root - half, root + half, pair))
             points = [float(m) for m in np.clip(points, lo + edge, hi - edge)]
-            if span <= 2.0 * edge or not evaluate(sorted(set(points))):
+            if span <= 2.0 * edge or not evaluate_upward(points):
                 mid = 0.5 * (lo + hi)  # nothing new to run there: one bisection step, which moves an end
                 g = margin(mid)
                 if first_boundary() == (lo, hi):  # cannot happen with finite margins (verify() makes them so)
