@@ -336,7 +336,7 @@ def exact_capacity(
     A scan first, then a bisection at its first failure (module docstring):
 
     1. **Scan** the grid k Δ, k = 1, 2, … with Δ = ``guess_kg`` / (``search_scan_points`` + 1), upward (the
-       grid up to the guess in one batch, then ``batch_size`` points at a time), until a payload fails or
+       grid up to the guess in one batch, then :data:`BRACKET_BATCH` points at a time), until a payload fails or
        ``max_kg`` is reached; beyond the guess the grid is geometric (ratio 1 + 1 / (``search_scan_points`` + 1)),
        so that the spacing stays payload / (``search_scan_points`` + 1) and a guess far too low costs a few
        batches. Below
@@ -344,8 +344,8 @@ def exact_capacity(
        evaluated payloads is wider than that (a guess far too high).
     2. **Bisect** between the lowest failure and the heaviest feasible payload below it, :data:`BRACKET_BATCH`
        payloads per round placed around the interpolated root of the margin, to ``tolerance_kg``. A failure
-       found below a boundary always moves the boundary down. The capacity does not depend on ``batch_size``
-       (the machine's cores): that only sets how many payloads of the scan run at once.
+       found below a boundary always moves the boundary down. Neither the evaluations nor the capacity
+       depend on ``batch_size`` (the machine's cores): it only sets whether a batch runs at once.
     3. **Resolution**: if the payloads verified in [0, m] are farther apart than m / (``search_scan_points`` + 1)
        plus the tolerance (a guess far above the capacity), scan [0, m] at that spacing too, and bisect again
        below a failure.
@@ -373,8 +373,9 @@ def exact_capacity(
         ``run_batch(payloads_kg) -> list of SimulationResult`` for the scans, whose payloads are independent
         of each other (default: ``run`` one after the other).
     batch_size : int, optional
-        Payloads per batch of the scan above the guess (default ``search_scan_points`` + 1): the workers
-        ``run_batch`` has.
+        The workers ``run_batch`` has: with 2 or more the batches of :data:`BRACKET_BATCH` payloads run at once
+        (their payloads above a failure are then dropped), with 1 (or no ``run_batch``) one at a time up to
+        the first failure. Default: at once when ``run_batch`` is given.
     """
     tol = tolerance_kg or problem.case.dlcc.search_tolerance_kg
     scan = problem.case.dlcc.search_scan_points
@@ -409,7 +410,7 @@ def exact_capacity(
                 progress(m, g)
         return len(new)
 
-    one_at_a_time = run_batch is None or (batch_size or 1) <= 1
+    one_at_a_time = run_batch is None or (batch_size is not None and batch_size <= 1)
 
     def evaluate_upward(payloads: list[float]) -> int:
         """Simulate the new payloads in increasing order up to the first failure; how many were kept.
@@ -446,13 +447,20 @@ def exact_capacity(
     top, scanned = 0.0, 0
     while True:
         bad = lowest_failure()
-        grid, width = [], points_per_batch if scanned == 0 else (batch_size or points_per_batch)
+        first = scanned == 0
+        grid, width = [], points_per_batch if first else BRACKET_BATCH
         while len(grid) < width and top < limit:
             # uniform up to the guess, then geometric: the spacing stays payload / (scan + 1)
             top = min(top + (step if scanned < points_per_batch else top / points_per_batch), limit)
             grid.append(top)
             scanned += 1
-        evaluate([m for m in grid if bad is None or m < bad])  # nothing above a known failure is needed
+        todo = [m for m in grid if bad is None or m < bad]  # nothing above a known failure is needed
+        # the grid up to the guess in full (payloads feasible again above a failure are reported), beyond it
+        # BRACKET_BATCH at a time up to the first failure: the same evaluations on every machine
+        if first:
+            evaluate(todo)
+        else:
+            evaluate_upward(todo)
         if lowest_failure() is not None:
             break
         if top >= limit:

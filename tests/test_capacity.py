@@ -230,7 +230,7 @@ def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(s
 
     one, batches_one = search(1)
     two, batches_two = search(2)
-    assert (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg)  # the same payloads were run
+    assert one.evaluations == two.evaluations and (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg)
     assert one.status == "found"
     assert one.payload_kg <= capacity < one.upper_kg and one.upper_kg - one.payload_kg <= 1e-3
     scan_end = next(i for i, b in enumerate(batches_two) if any(m > capacity for m in b)) + 1
