@@ -14,14 +14,15 @@ from dlcc.integrator import METHOD_LABELS
 from dlcc.log.writer import LOG_STEP_S, LogStatus, RunLog
 from dlcc.problem import Problem
 from dlcc.report import result_dict, write_result
-from dlcc.simulation import SimulationResult
+from dlcc.simulation import SimulationResult, integration_method
 from dlcc.study import EXACT_SEARCH_PREFIX, RunLabel, StudyResult, run_study
 
 
 def log_settings(problem: Problem, elements: int | None = None, cutoff_hz: float | None = None) -> dict:
     """The integrator and model settings a run log records (and replay rebuilds the model from)."""
     sim = problem.case.simulation
-    return {"integrator": METHOD_LABELS[sim.method], "method": sim.method, "rtol": sim.rtol,
+    method = integration_method(problem.case)
+    return {"integrator": METHOD_LABELS[method], "method": method, "rtol": sim.rtol,
             "atol": sim.atol, "output_step_s": sim.output_step_s,
             "divergence_deflection_fraction": sim.divergence_deflection_fraction,
             "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links],

@@ -182,8 +182,8 @@ class DlccSpec(_Strict):
 class SimulationSpec(_Strict):
     """Integration settings, chosen by the tolerance study of ``benchmarks/bench.py --convergence``.
 
-    Against DOP853 at rtol 1e-12, the default (DOP853 at rtol 1e-6, atol 1e-8) puts C within 2.1e-5 (case 1)
-    and 1.8e-4 (case 2) and the peak deviation and peak torques within 1e-4 relative, with torque errors
+    Against DOP853 at rtol 1e-12, the default (rtol 1e-6, atol 1e-8; DOP853 under the paper's law) puts C within
+    2.1e-5 (case 1) and 1.8e-4 (case 2) and the peak deviation and peak torques within 1e-4 relative, with torque errors
     ≤ 9e-4 N·m: within a factor 2.3 of DOPRI5 at rtol 1e-7 (2.0e-5, 8.1e-5, ≤ 9e-4 N·m), with 22–29 % fewer
     right-hand sides (81,613 vs 115,657 on case 1; 105,807 vs 135,999 on case 2). DOP853 at rtol 1e-5 would
     save another 30–60 %, but C then moves by 5e-4 and torques by up to 1.8e-2 N·m: C, a ratio of small torque
@@ -193,8 +193,10 @@ class SimulationSpec(_Strict):
     tolerance."""
 
     output_step_s: Positive = 5e-4
-    #: the compiled integrator (dlcc.integrator): "dop853" (Dormand-Prince 8(5,3)) or "dopri5" (5(4))
-    method: Literal["dopri5", "dop853"] = "dop853"
+    #: the compiled integrator (dlcc.integrator): "dop853" (Dormand-Prince 8(5,3)), "dopri5" (5(4)), or "auto":
+    #: the controller's choice (its module's METHOD: DOP853 for the paper's law, DOPRI5 for joint_pd, whose stiff
+    #: joint gain makes the step stability-bound)
+    method: Literal["auto", "dopri5", "dop853"] = "auto"
     rtol: Positive = 1e-6
     atol: Positive = 1e-8
     divergence_deflection_fraction: Positive = 0.1

@@ -25,7 +25,14 @@ from enum import StrEnum
 import numpy as np
 
 from dlcc.control import MODES
-from dlcc.controllers import ControlLaw, control_law, feedback_linearization, feedforward_failure, own_model_run
+from dlcc.controllers import (
+    ControlLaw,
+    control_law,
+    feedback_linearization,
+    feedforward_failure,
+    module_of,
+    own_model_run,
+)
 from dlcc.controllers.law import JOINT_PD, without_table
 from dlcc.integrator import (
     INTEGRATORS,
@@ -210,7 +217,7 @@ def simulate(
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
     options = StepControl(sim.rtol, sim.atol, MAX_STEPS, tip_idx, limits)
-    integrate = INTEGRATORS[sim.method]
+    integrate = INTEGRATORS[integration_method(problem.case)]
     t_grid = problem.t_s
     states = np.zeros((len(t_grid), copies * n_u))
     th = plant.theta_index - 2
@@ -241,6 +248,13 @@ def simulate(
     return SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
         **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=TorqueSource(control))
+
+
+def integration_method(case) -> str:
+    """The integrator a case's closed loop runs with: ``[simulation] method``, or under ``"auto"`` (the default)
+    its controller's (``METHOD`` of its module in :mod:`dlcc.controllers`)."""
+    method = case.simulation.method
+    return module_of(case.control.type).METHOD if method == "auto" else method
 
 
 def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "closed_loop",

@@ -41,7 +41,7 @@ from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
 from dlcc.problem import Problem, build_problem
 from dlcc.report import controller_dict
-from dlcc.simulation import SimulationResult, simulate
+from dlcc.simulation import SimulationResult, integration_method, simulate
 from dlcc.study import RunLabel, StudyResult, expected_simulations, run_study
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
@@ -125,7 +125,7 @@ class ValidationResult:
             "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
             "analytic_component_modes": [lk.component_modes for lk in self.problem.arm.links],
             "analytic_component_cutoff_hz": self.problem.component_cutoff_hz,
-            "analytic_integration": {"method": self.problem.case.simulation.method,
+            "analytic_integration": {"method": integration_method(self.problem.case),
                                      "rtol": self.problem.case.simulation.rtol,
                                      "atol": self.problem.case.simulation.atol},
             "case_elements_per_link": [lk.n_elements for lk in self.case.links],

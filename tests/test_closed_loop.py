@@ -227,3 +227,21 @@ def test_dop853_tableau_is_scipys():
     for name in ("C", "A", "B", "E3", "E5", "D"):
         np.testing.assert_array_equal(getattr(dop853_tableau, name), getattr(scipy_tableau, name), err_msg=name)
     assert (dop853_tableau.N_STAGES, dop853_tableau.N_STAGES_EXTENDED) == (12, 16)
+
+
+def test_auto_method_is_the_controllers_choice():
+    """``method = "auto"`` (the default) integrates the paper's law with DOP853 (accuracy-bound) and joint_pd
+    with DOPRI5 (its stiff joint gain makes the step stability-bound, where DOPRI5 needs fewer evaluations);
+    a method the case names is kept; the run log records the method that ran."""
+    from dlcc.app import log_settings
+    from dlcc.case import load_case, with_controller
+    from dlcc.problem import build_problem
+    from dlcc.simulation import integration_method
+
+    case, text = load_case("case1")
+    assert case.simulation.method == "auto" and integration_method(case) == "dop853"
+    pd_case, pd_text = with_controller(case, text, "joint_pd")
+    assert integration_method(pd_case) == "dopri5"
+    assert log_settings(build_problem(pd_case, pd_text))["method"] == "dopri5"
+    named = pd_case.model_copy(update={"simulation": pd_case.simulation.model_copy(update={"method": "dop853"})})
+    assert integration_method(named) == "dop853"

@@ -351,7 +351,7 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     from tests.cases import case_dict
 
     plain = validation_case(load_case("case2")[0]).simulation
-    assert (plain.method, plain.rtol, plain.atol) == ("dop853", ANALYTIC_RTOL, ANALYTIC_ATOL) == ("dop853", 1e-7, 1e-9)
+    assert (plain.method, plain.rtol, plain.atol) == ("auto", ANALYTIC_RTOL, ANALYTIC_ATOL) == ("auto", 1e-7, 1e-9)
     data = case_dict("case2")
     data["simulation"] = {"rtol": 1e-5}
     own = validation_case(parse_case(data)).simulation

@@ -140,7 +140,7 @@ def test_replay_rebuilds_the_integrator_the_log_records():
     from dlcc.log.reader import logged_integration
 
     default = SimulationSpec()
-    assert (default.method, default.rtol, default.atol) == ("dop853", 1e-6, 1e-8)
+    assert (default.method, default.rtol, default.atol) == ("auto", 1e-6, 1e-8)
     tight = logged_integration(default, {"integrator": "Dormand-Prince 8(5,3) (DOP853), compiled", "method": "dop853",
                                          "rtol": "1e-07", "atol": "1e-09"})
     assert (tight.method, tight.rtol, tight.atol) == ("dop853", 1e-7, 1e-9)

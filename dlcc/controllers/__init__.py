@@ -4,6 +4,8 @@ A controller module provides
 
 * ``NAME``, the ``type`` of its ``[control]`` table, and ``KIND``, its compiled law
   (:mod:`dlcc.controllers.law`);
+* ``METHOD``, the integrator (``"dop853"`` or ``"dopri5"``) its closed loop runs with under
+  ``[simulation] method = "auto"`` (:func:`dlcc.simulation.integration_method`);
 * ``Spec``, the pydantic model of that table (defaults derived from the arm where a gain has no
   natural default);
 * ``gains(problem, spec) -> dict``, the numbers it will use (for listings, logs and reports);

@@ -44,6 +44,9 @@ if TYPE_CHECKING:
 
 NAME = "fe_feedforward_pd"
 KIND = FE_FEEDFORWARD_PD  # its compiled law (dlcc.controllers.law)
+#: integration method under ``[simulation] method = "auto"``: DOP853 (one run of case 1 at 4 elements: 1.13 s,
+#: DOPRI5 3.2 s; docs/speed.md)
+METHOD = "dop853"
 
 
 class Spec(joint_pd.Spec):

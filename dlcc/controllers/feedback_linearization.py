@@ -27,6 +27,9 @@ if TYPE_CHECKING:
 
 NAME = "feedback_linearization"
 KIND = FEEDBACK_LINEARIZATION  # its compiled law (dlcc.controllers.law)
+#: integration method under ``[simulation] method = "auto"``: the matched loop is accuracy-bound (the undamped
+#: link modes must be resolved), where DOP853 needs 22–39 % fewer evaluations than DOPRI5 (docs/speed.md)
+METHOD = "dop853"
 
 
 class Spec(ControllerSpec):

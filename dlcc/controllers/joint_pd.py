@@ -38,6 +38,11 @@ if TYPE_CHECKING:
 
 NAME = "joint_pd"
 KIND = JOINT_PD  # its compiled law (dlcc.controllers.law)
+#: integration method under ``[simulation] method = "auto"``: DOPRI5. The stiff collocated derivative gain puts a
+#: fast real eigenvalue in the loop, so the step is bound by stability on the negative real axis, where DOPRI5
+#: with its PI step control takes 30–50 % fewer evaluations per run than DOP853 (case 2 at 4 elements: 26.8 s
+#: against 52.0 s; docs/speed.md)
+METHOD = "dopri5"
 
 
 class Spec(ControllerSpec):
