@@ -21,8 +21,8 @@ from dlcc.study import EXACT_SEARCH_PREFIX, RunLabel, StudyResult, run_study
 def log_settings(problem: Problem, elements: int | None = None, cutoff_hz: float | None = None) -> dict:
     """The integrator and model settings a run log records (and replay rebuilds the model from)."""
     sim = problem.case.simulation
-    method = integration_method(problem.case)
-    return {"integrator": METHOD_LABELS[method], "method": method, "rtol": sim.rtol,
+    closed = integration_method(problem.case)  # "method" is the setting, which replay resolves the same way
+    return {"integrator": METHOD_LABELS[closed], "method": sim.method, "closed_loop_method": closed, "rtol": sim.rtol,
             "atol": sim.atol, "output_step_s": sim.output_step_s,
             "divergence_deflection_fraction": sim.divergence_deflection_fraction,
             "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links],

@@ -217,7 +217,7 @@ def simulate(
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
     options = StepControl(sim.rtol, sim.atol, MAX_STEPS, tip_idx, limits)
-    integrate = INTEGRATORS[integration_method(problem.case)]
+    integrate = INTEGRATORS[integration_method(problem.case, control)]
     t_grid = problem.t_s
     states = np.zeros((len(t_grid), copies * n_u))
     th = plant.theta_index - 2
@@ -250,11 +250,14 @@ def simulate(
         **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=TorqueSource(control))
 
 
-def integration_method(case) -> str:
-    """The integrator a case's closed loop runs with: ``[simulation] method``, or under ``"auto"`` (the default)
-    its controller's (``METHOD`` of its module in :mod:`dlcc.controllers`)."""
+def integration_method(case, control: str = "closed_loop") -> str:
+    """The integrator a run of ``case`` under torque source ``control`` uses: ``[simulation] method``, or under
+    ``"auto"`` (the default) the controller's for the closed loop (``METHOD`` of its module in
+    :mod:`dlcc.controllers`) and DOP853 for the open-loop sources, which no controller's gain makes stiff."""
     method = case.simulation.method
-    return module_of(case.control.type).METHOD if method == "auto" else method
+    if method != "auto":
+        return method
+    return module_of(case.control.type).METHOD if control == "closed_loop" else "dop853"
 
 
 def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "closed_loop",

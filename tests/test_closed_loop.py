@@ -231,8 +231,9 @@ def test_dop853_tableau_is_scipys():
 
 def test_auto_method_is_the_controllers_choice():
     """``method = "auto"`` (the default) integrates the paper's law with DOP853 (accuracy-bound) and joint_pd
-    with DOPRI5 (its stiff joint gain makes the step stability-bound, where DOPRI5 needs fewer evaluations);
-    a method the case names is kept; the run log records the method that ran."""
+    with DOPRI5 (its stiff joint gain makes the step stability-bound, where DOPRI5 needs fewer evaluations), the
+    open-loop sources with DOP853 whatever the controller; a method the case names is kept; the run log records
+    the setting and the closed loop's method."""
     from dlcc.app import log_settings
     from dlcc.case import load_case, with_controller
     from dlcc.problem import build_problem
@@ -242,6 +243,8 @@ def test_auto_method_is_the_controllers_choice():
     assert case.simulation.method == "auto" and integration_method(case) == "dop853"
     pd_case, pd_text = with_controller(case, text, "joint_pd")
     assert integration_method(pd_case) == "dopri5"
-    assert log_settings(build_problem(pd_case, pd_text))["method"] == "dopri5"
+    logged = log_settings(build_problem(pd_case, pd_text))
+    assert (logged["method"], logged["closed_loop_method"]) == ("auto", "dopri5") and "5(4)" in logged["integrator"]
+    assert integration_method(pd_case, "rigid_feedforward") == "dop853"  # an open loop: no stiff gain
     named = pd_case.model_copy(update={"simulation": pd_case.simulation.model_copy(update={"method": "dop853"})})
     assert integration_method(named) == "dop853"

@@ -150,6 +150,7 @@ def test_replay_rebuilds_the_integrator_the_log_records():
     old_mujoco = logged_integration(default, {"integrator": "MuJoCo implicitfast", "rtol": "1e-07", "atol": "1e-09",
                                               "mujoco.timestep_s": "2.5e-05"})
     assert (old_mujoco.method, old_mujoco.rtol, old_mujoco.atol) == ("dopri5", 1e-7, 1e-9)
+    assert logged_integration(default, {"method": "auto", "rtol": "1e-06"}).method == "auto"
     odd = logged_integration(default, {"method": "dop853", "rtol": "inf", "atol": "-1"})
     assert (odd.rtol, odd.atol) == (default.rtol, default.atol)
 

@@ -163,7 +163,7 @@ def logged_integration(sim: SimulationSpec, settings: dict) -> SimulationSpec:
     a replay resimulates what ran, not today's default.
     """
     method = settings.get("method", "dopri5")
-    update: dict = {"method": method} if method in METHOD_LABELS else {}
+    update: dict = {"method": method} if method in METHOD_LABELS or method == "auto" else {}
     for key in ("rtol", "atol"):  # metadata values are strings
         try:
             value = float(settings.get(key, "nan"))
