@@ -315,8 +315,9 @@ class ExactCapacity:
                    _number(data.get("scan_resolution_kg")))
 
 
-#: Payloads per round of the exact search's bisection phase. Fixed, not the worker count, so that the
-#: capacity found is the same on every machine; with two cores or more a round costs one simulation time.
+#: Payloads per round of the exact search beyond its first batch: the scan above the guess, and the bisection's
+#: pairs (``bracket_in_batches``). Fixed, not the worker count, so that the evaluations are the same on every
+#: machine; with two cores or more a round costs one simulation time.
 BRACKET_BATCH = 2
 
 
@@ -419,7 +420,10 @@ def exact_capacity(
         batch they run at once and their results are dropped. Either way the evaluations, and so the
         capacity, are the same.
         """
-        new = sorted(m for m in payloads if min(abs(m - e) for e, _ in evals) > 0.5 * tol)
+        new: list[float] = []
+        for m in sorted(payloads):  # none within tol / 2 of one evaluated, and no payload twice in a batch
+            if min(abs(m - e) for e, _ in evals) > 0.5 * tol and all(abs(m - n) > 1e-3 * tol for n in new):
+                new.append(m)
         results = batch_runner(new) if len(new) > 1 and not one_at_a_time else None
         kept = 0
         for i, m in enumerate(new):
@@ -483,8 +487,6 @@ def exact_capacity(
         a payload already evaluated is not run again, so a gap can exceed the spacing by up to tol)."""
         return scan > 0 and coarsest_gap(upto) > upto / points_per_batch + tol
 
-    pair = BRACKET_BATCH
-
     def predicted_root(lo: float, hi: float) -> float:
         """Where the margin crosses zero in [lo, hi]: inverse quadratic interpolation through the bracket's ends
         and the nearest payload evaluated beyond them, else regula falsi, else the midpoint."""
@@ -503,7 +505,7 @@ def exact_capacity(
         return float(root) if lo < root < hi else secant
 
     def bracket_in_batches() -> None:
-        """Shrink the first boundary's bracket to ``tol``, :data:`BRACKET_BATCH` payloads per batch.
+        """Shrink the first boundary's bracket to ``tol``, two payloads (:data:`BRACKET_BATCH`) per batch.
 
         A batch spreads its payloads over ±δ around the predicted root (``predicted_root``). δ starts
         at a tenth of the bracket, shrinks fivefold after a batch that bracketed the root (the root of a
@@ -523,10 +525,7 @@ def exact_capacity(
                 return
             root = predicted_root(lo, hi)
             half = max(0.45 * tol, fraction * span)
-            if missed:
-                points = [root, 0.5 * (lo + hi)] + list(np.linspace(lo, hi, pair)[1:-1])[: pair - 2]
-            else:
-                points = list(np.linspace(root - half, root + half, pair))
+            points = [root, 0.5 * (lo + hi)] if missed else [root - half, root + half]
             points = [float(m) for m in np.clip(points, lo + edge, hi - edge)]
             if span <= 2.0 * edge or not evaluate_upward(points):
                 mid = 0.5 * (lo + hi)  # nothing new to run there: one bisection step, which moves an end
