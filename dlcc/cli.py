@@ -180,12 +180,17 @@ def _controller_option(parser: argparse.ArgumentParser) -> None:
 _SIMULATING = {"run", "compare", "report", "sweep", "validate", "controllers"}
 
 
-def _announce_compilation() -> None:
-    """One line on stderr when the compiled kernels are not cached yet (first run, or after an upgrade)."""
-    from dlcc.integrator import dop853  # the default method's kernel
+_COMPILATION_ANNOUNCED: list[bool] = []  # the notice is given once per process
+
+
+def _announce_compilation(method: str = "dop853") -> None:
+    """One line on stderr when the kernel of integration ``method`` is not cached yet (first run, after an upgrade,
+    or a case whose controller runs with the other method); ``dop853`` is the paper's law's."""
+    from dlcc.integrator import INTEGRATORS
     from fem_model.kernel_cache import is_compiled
 
-    if not is_compiled(dop853):
+    if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method]):
+        _COMPILATION_ANNOUNCED.append(True)
         print("dlcc: compiling the numerical kernels (first run only, about 20 s)", file=sys.stderr, flush=True)
 
 
@@ -289,7 +294,11 @@ def _load_case(case: str, controller: str | None = None):
     from dlcc.case import load_case, with_controller
 
     c, text = load_case(case)
-    return with_controller(c, text, controller) if controller else (c, text)
+    c, text = with_controller(c, text, controller) if controller else (c, text)
+    from dlcc.simulation import integration_method
+
+    _announce_compilation(integration_method(c))  # joint_pd's DOPRI5 compiles on its own first use
+    return c, text
 
 
 def _load(case: str, elements: int | None, controller: str | None = None, cutoff_hz: float | None = None):

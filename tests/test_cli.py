@@ -71,11 +71,20 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
         main(["--version"])
     assert err.value.code == 0 and capsys.readouterr().out.strip() == f"dlcc {__version__}"
     monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: True)  # a warm cache: no notice
+    monkeypatch.setattr("dlcc.cli._COMPILATION_ANNOUNCED", [])
     assert main(["controllers", "--json"]) == 0
     assert "compiling" not in capsys.readouterr().err
+    from dlcc import cli
+    from dlcc.integrator import dop853
+
+    monkeypatch.setattr(cli, "_COMPILATION_ANNOUNCED", [])  # not given yet in this process
     monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: False)  # as on a fresh install
     assert main(["controllers", "--json"]) == 0
-    assert "compiling the numerical kernels (first run only" in capsys.readouterr().err
+    assert capsys.readouterr().err.count("compiling the numerical kernels (first run only") == 1  # once
+    monkeypatch.setattr(cli, "_COMPILATION_ANNOUNCED", [])
+    monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: dispatcher is dop853)  # only the paper's kernel
+    cli._load_case("case1", "joint_pd")  # joint_pd runs with DOPRI5, which is not compiled yet
+    assert "compiling the numerical kernels" in capsys.readouterr().err
 
 
 def test_input_and_output_problems_are_one_message_before_any_run(tmp_path, capsys, monkeypatch):
