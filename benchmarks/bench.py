@@ -210,6 +210,15 @@ def kernel_costs(calls: int = 100_000) -> None:
             dynamics_kernel(q, qd, arm, arm.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
 
     @njit
+    def wrapped(q, qd, arm, work):
+        dynamics_kernel(q, qd, arm, arm.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
+
+    @njit
+    def wrapped_loop(q, qd, arm, work, reps):  # the same kernel behind one more compiled call taking the structures
+        for _ in range(reps):
+            wrapped(q, qd, arm, work)
+
+    @njit
     def rhs_loop(t, ref, y, law, arm, work, reps):
         total = 0.0
         dy = np.empty(y.shape[0])
@@ -228,13 +237,16 @@ def kernel_costs(calls: int = 100_000) -> None:
         y = np.concatenate([q[2:], q[2:]])
         law, ref = control_law(problem, arm, m_e), problem.reference_rows(10)[5].copy()
         kernel_loop(q, q, arm.arrays, work, 10)
+        wrapped_loop(q, q, arm.arrays, work, 10)
         rhs_loop(0.1, ref, y, law, arm.arrays, work, 10)
         t_kernel, _ = _time(partial(kernel_loop, q, q, arm.arrays, work, calls), 3)
+        t_wrapped, _ = _time(partial(wrapped_loop, q, q, arm.arrays, work, calls), 3)
         t_rhs, _ = _time(partial(rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
         simulate(problem, m_e)
         t_run, _ = _time(partial(simulate, problem, m_e), 3)
         label = f"{elements} element(s)" + (f", cut-off {cutoff:g} Hz" if cutoff else ", full")
-        print(f"case1 {label} (n = {arm.n_q}): kernel {t_kernel / calls * 1e9:.0f} ns, right-hand side "
+        print(f"case1 {label} (n = {arm.n_q}): kernel {t_kernel / calls * 1e9:.0f} ns (behind one more call "
+              f"{t_wrapped / calls * 1e9:.0f} ns), right-hand side "
               f"{t_rhs / calls * 1e9:.0f} ns, one run {t_run:.3f} s", flush=True)
 
 
