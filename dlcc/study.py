@@ -158,9 +158,19 @@ def run_study(
             return simulate_batch(problem, payloads, control=control, workers=workers)
         return thread_map(one, payloads, workers or os.cpu_count() or 1)
 
+    made: dict[float, SimulationResult] = {}  # payload -> its run: a payload asked again is not run again
+
     def sim_all(labelled: list[tuple[str, float]]) -> list[SimulationResult]:
-        """Run independent payloads at once; report them in order, from this thread."""
-        out = many([max(m, 0.0) for _, m in labelled])
+        """Run independent payloads at once; report them in order, from this thread.
+
+        A payload already run (a negative C clips both verifications to the no-load run's 0 kg) reuses its
+        run, which is reported again under the new label: the simulation is deterministic.
+        """
+        payloads = [max(m, 0.0) for _, m in labelled]
+        new = list(dict.fromkeys(m for m in payloads if m not in made))
+        if new:
+            made.update(zip(new, many(new), strict=True))
+        out = [made[m] for m in payloads]
         for (label, _), r in zip(labelled, out, strict=True):
             if on_simulation is not None:
                 on_simulation(label, r)

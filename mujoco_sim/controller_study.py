@@ -4,9 +4,10 @@ For one case and each registered controller (:mod:`dlcc.controllers`) at its def
 :func:`controller_study` measures, at the case's initial load,
 
 * the run on the controller's own 1-element model (the case's mesh);
-* the analytic arm with ``plant_elements`` per link as the plant and the controller from the case's
-  problem (feedback linearization needs a model as fine as the plant: not run, see
-  ``benchmarks/spillover.py``);
+* the analytic arm with ``plant_elements`` per link, reduced below ``plant_cutoff_hz``, as the plant and the
+  controller from the case's problem (feedback linearization needs a model as fine as the plant: not run, see
+  ``benchmarks/spillover.py``); the default, 8 elements below 1000 Hz, is the reference model of ``dlcc validate``,
+  within 0.07 % of the full 8-element model (``docs/speed.md``) and 5–7 times cheaper than the full 4-element one;
 * the controller's payload off by −20 % and +20 %;
 * the same law on MuJoCo's measured state, compared with the analytic closed loop;
 
@@ -16,14 +17,18 @@ and the DLCC (paper method and exact search) of the analytic model and of MuJoCo
 
 from __future__ import annotations
 
+import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
 from dlcc.case import Case, with_controller
 from dlcc.controllers import BY_NAME
 from dlcc.errors import DlccError
+from dlcc.parallel import thread_map
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import SimulationResult, simulate
 from dlcc.study import RunLabel, StudyResult, run_study
@@ -108,9 +113,19 @@ class ControllerRow:
         return None if not a or m is None else (m - a) / a
 
 
-def controller_study(case: Case, case_text: str, plant_elements: int = 4, mujoco: bool = True,
-                     mujoco_dlcc: bool = True, exact: bool = True,
-                     progress: Callable[[str], None] | None = None) -> list[ControllerRow]:
+#: The finer plant of the robustness runs: elements per link and component-mode cut-off [Hz] (``inf``: full mesh).
+PLANT_ELEMENTS = 8
+PLANT_CUTOFF_HZ = 1000.0
+
+
+def plant_label(plant_elements: int, plant_cutoff_hz: float) -> str:
+    """The finer plant in a table heading: "8 el. < 1000 Hz", or "4 el." for a full mesh."""
+    return f"{plant_elements} el." + (f" < {plant_cutoff_hz:g} Hz" if math.isfinite(plant_cutoff_hz) else "")
+
+
+def controller_study(case: Case, case_text: str, plant_elements: int = PLANT_ELEMENTS,
+                     plant_cutoff_hz: float = PLANT_CUTOFF_HZ, mujoco: bool = True, mujoco_dlcc: bool = True,
+                     exact: bool = True, progress: Callable[[str], None] | None = None) -> list[ControllerRow]:
     """Run every controller on ``case`` (module docstring); ``progress(message)`` after each step."""
     note = progress or (lambda message: None)
     rows = []
@@ -118,13 +133,17 @@ def controller_study(case: Case, case_text: str, plant_elements: int = 4, mujoco
         c, text = with_controller(case, case_text, name)
         problem = build_problem(c, text)
         m = c.dlcc.initial_payload_kg
-        own = simulate(problem, m)
-        finer = None
+        # the analytic runs are independent: at once, on threads (the compiled integrator releases the GIL)
+        jobs: list[Callable[[], SimulationResult]] = [partial(simulate, problem, m)]
+        jobs += [partial(simulate, problem, m, controller_payload_kg=(1 + e) * m) for e in PAYLOAD_ERRORS]
+        fine = None
         if name != "feedback_linearization":
-            fine = build_problem(c, text, n_elements=plant_elements)
-            finer = RunSummary.of(problem, simulate(problem, m, arm=fine.arm_with_payload(m)), fine.arm.theta_index)
-        wrong = {e: RunSummary.of(problem, simulate(problem, m, controller_payload_kg=(1 + e) * m))
-                 for e in PAYLOAD_ERRORS}
+            fine = build_problem(c, text, n_elements=plant_elements, component_cutoff_hz=plant_cutoff_hz)
+            jobs.insert(0, partial(simulate, problem, m, arm=fine.arm_with_payload(m)))  # the longest first
+        runs = thread_map(lambda job: job(), jobs, os.cpu_count() or 1)
+        finer = None if fine is None else RunSummary.of(problem, runs.pop(0), fine.arm.theta_index)
+        own = runs[0]
+        wrong = {e: RunSummary.of(problem, r) for e, r in zip(PAYLOAD_ERRORS, runs[1:], strict=True)}
         note(f"{case.name} {name}: analytic runs")
         mj, known = None, {}
         if mujoco:
@@ -149,16 +168,20 @@ def controller_study(case: Case, case_text: str, plant_elements: int = 4, mujoco
     return rows
 
 
-def controller_markdown(rows: list[ControllerRow], plant_elements: int = 4,
-                        open_loop_exact_kg: dict[str, float | None] | None = None) -> list[str]:
+def controller_markdown(rows: list[ControllerRow], plant_elements: int = PLANT_ELEMENTS,
+                        open_loop_exact_kg: dict[str, float | None] | None = None,
+                        plant_cutoff_hz: float = PLANT_CUTOFF_HZ) -> list[str]:
     """The report's tables: robustness and MuJoCo agreement, then the DLCC on both engines."""
-    md = [f"Peak tip deviation / peak joint error at the case's initial load. *Plant {plant_elements} el.*: the "
-          f"analytic arm with {plant_elements} elements per link as the plant, the controller from the case's "
-          "1-element problem. *Payload ±20 %*: the controller's payload off. *MuJoCo*: the same law on MuJoCo "
+    plant = plant_label(plant_elements, plant_cutoff_hz)
+    reduced = (f", reduced to its fixed-interface modes below {plant_cutoff_hz:g} Hz (docs/speed.md: 8 elements "
+               "below 1000 Hz are within 0.07 % of the full 8-element model)") if math.isfinite(plant_cutoff_hz) else ""
+    md = [f"Peak tip deviation / peak joint error at the case's initial load. *Plant {plant}*: the "
+          f"analytic arm with {plant_elements} elements per link{reduced} as the plant, the controller from the "
+          "case's 1-element problem. *Payload ±20 %*: the controller's payload off. *MuJoCo*: the same law on MuJoCo "
           "(a joint PD in the drive on MuJoCo's joint state with its feed-forward set-point held over each 0.5 ms "
           "period; the paper's law on the measured state every 0.5 ms), peak-deviation difference and deviation "
           "NRMSE against the analytic closed loop (targets 5 % and 0.10).", "",
-          f"| case | controller | own model | plant {plant_elements} el. | payload −20 % | payload +20 % | MuJoCo |",
+          f"| case | controller | own model | plant {plant} | payload −20 % | payload +20 % | MuJoCo |",
           "|---|---|---|---|---|---|---|"]
     for r in rows:
         finer = "not run: needs a model as fine as the plant" if r.finer_plant is None else r.finer_plant.cell()

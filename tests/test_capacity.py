@@ -268,3 +268,22 @@ def test_a_run_with_a_non_finite_margin_counts_as_infeasible_and_the_search_ends
 
     found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=runner))
     assert found.status == "found" and found.payload_kg <= 1.2 < found.upper_kg <= 1.2 + 1e-3
+
+
+def test_a_study_whose_load_coefficient_is_negative_does_not_run_the_no_load_case_again():
+    """C < 0 clips both verification payloads to 0 kg: the no-load run is reused, not simulated again (half
+    the cost of the designs infeasible without load in a reading search). The reuse is exact: the simulation is
+    deterministic, so a second run at 0 kg would give the same result."""
+    from dlcc.simulation import simulate
+    from dlcc.study import RunLabel, run_study
+
+    p = reduced_problem("case3", duration_s=0.3)  # the motors cannot follow case 3's path: C < 0 at once
+    payloads: list[float] = []
+    study = run_study(p, exact=True, simulator=lambda problem, m: payloads.append(m) or simulate(problem, m),
+                      workers=1)
+    assert study.coefficients.coefficient < 0.0 and study.status == "infeasible_without_load"
+    assert sorted(payloads) == [0.0, p.case.dlcc.initial_payload_kg]  # the exact search reads 0 kg back too
+    assert study.runs[RunLabel.PAPER_DLCC] is study.runs[RunLabel.NO_LOAD]
+    assert study.runs[RunLabel.PAPER_DLCC_ADDITIONAL] is study.runs[RunLabel.NO_LOAD]
+    again = simulate(p, 0.0)
+    np.testing.assert_array_equal(again.torque_nm, study.runs[RunLabel.NO_LOAD].torque_nm)
