@@ -200,7 +200,7 @@ def kernel_costs(calls: int = 100_000) -> None:
     import numpy as np
     from numba import njit
 
-    from dlcc.control import make_work, system_rate
+    from dlcc.control import linearized_rate, make_work, system_rate
     from dlcc.controllers import control_law
     from fem_model.dynamics import dynamics_kernel
 
@@ -222,8 +222,18 @@ def kernel_costs(calls: int = 100_000) -> None:
     def rhs_loop(t, ref, y, law, arm, work, reps):
         total = 0.0
         dy = np.empty(y.shape[0])
+        payload = arm.payload
         for _ in range(reps):
-            system_rate(0, t, ref, y, law, arm, work, dy)  # as the integrator's stages call it
+            linearized_rate(t, ref, y, law, arm, payload, work, dy)  # as the integrator's stages call it
+            total += dy[0]
+        return total
+
+    @njit
+    def generic_rhs_loop(t, ref, y, law, arm, work, reps):
+        total = 0.0
+        dy = np.empty(y.shape[0])
+        for _ in range(reps):
+            system_rate(0, t, ref, y, law, arm, work, dy)  # the generic entry (other controllers, open loop)
             total += dy[0]
         return total
 
@@ -239,15 +249,18 @@ def kernel_costs(calls: int = 100_000) -> None:
         kernel_loop(q, q, arm.arrays, work, 10)
         wrapped_loop(q, q, arm.arrays, work, 10)
         rhs_loop(0.1, ref, y, law, arm.arrays, work, 10)
+        generic_rhs_loop(0.1, ref, y, law, arm.arrays, work, 10)
         t_kernel, _ = _time(partial(kernel_loop, q, q, arm.arrays, work, calls), 3)
         t_wrapped, _ = _time(partial(wrapped_loop, q, q, arm.arrays, work, calls), 3)
         t_rhs, _ = _time(partial(rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
+        t_generic, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
         simulate(problem, m_e)
         t_run, _ = _time(partial(simulate, problem, m_e), 3)
         label = f"{elements} element(s)" + (f", cut-off {cutoff:g} Hz" if cutoff else ", full")
         print(f"case1 {label} (n = {arm.n_q}): kernel {t_kernel / calls * 1e9:.0f} ns (behind one more call "
               f"{t_wrapped / calls * 1e9:.0f} ns), right-hand side "
-              f"{t_rhs / calls * 1e9:.0f} ns, one run {t_run:.3f} s", flush=True)
+              f"{t_rhs / calls * 1e9:.0f} ns (through system_rate {t_generic / calls * 1e9:.0f} ns), "
+              f"one run {t_run:.3f} s", flush=True)
 
 
 if __name__ == "__main__":

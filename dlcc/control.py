@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from dlcc.controllers.law import FE_FEEDFORWARD_PD, FEEDBACK_LINEARIZATION
-from fem_model.dynamics import dynamics_kernel
+from fem_model.dynamics import dynamics_kernel, dynamics_kernel_inline
 
 
 class Work(NamedTuple):
@@ -94,7 +94,7 @@ def spd_solve(a, b):
         b[i] = v / a[i, i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")  # inlined: see dynamics_kernel_inline
 def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work, tau):
     """Torque of eq. 9 and the resulting accelerations q̈ (θ̈ = ν, q̈_f of eq. 12).
 
@@ -304,6 +304,56 @@ def _nu(law, t_ref, q, qd, th_idx, n_j, out):
     return nu
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _load_state(t_ref, y, q, qd):
+    """The plant's q and q̇: the base from the reference row, the rest from the state y (arrays, not ``work``:
+    an inlined function that takes a structure brings its reference counting back)."""
+    m_u = q.shape[0] - 2
+    q[0] = t_ref[0]
+    q[1] = t_ref[1]
+    qd[0] = t_ref[2]
+    qd[1] = t_ref[3]
+    for i in range(m_u):
+        q[i + 2] = y[i]
+        qd[i + 2] = y[m_u + i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _store_rate(qd, qdd, dy):
+    """The state derivative [q̇', q̈'] of the unprescribed coordinates into ``dy``."""
+    m_u = qd.shape[0] - 2
+    for i in range(m_u):
+        dy[i] = qd[i + 2]
+        dy[m_u + i] = qdd[i + 2]
+
+
+@njit(cache=True, error_model="numpy")
+def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
+    """:func:`closed_loop_rate` under the paper's law on its own model (``law.matched``), calling nothing.
+
+    The dynamics kernel and eq. 9 are inlined, so that numba drops the reference counting of the
+    structures' arrays (:func:`fem_model.dynamics.dynamics_kernel_inline`): 0.52 µs per right-hand side
+    at one element per link against 0.96 µs through :func:`system_rate` (``benchmarks/bench.py
+    --kernels``), with bit-identical results (tested). The integrators call it directly at their stages
+    when ``is_linearized``. Parameters: :func:`closed_loop_rate`.
+    """
+    q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
+    _load_state(t_ref, y, q, qd)
+    dynamics_kernel_inline(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
+    th_idx = arm.theta_index
+    n_j = th_idx.shape[0]
+    feedback_linearization(mass, bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j, work.nu), th_idx,
+                           arm.flexural_index, qdd, work, work.tau[:n_j])
+    _store_rate(qd, qdd, dy)
+
+
+@njit(cache=True, error_model="numpy")
+def is_linearized(mode, law):
+    """True when :func:`system_rate` in ``mode`` is :func:`linearized_rate` (the closed loop under the
+    paper's law on its own model), which the integrators then call directly."""
+    return mode == 0 and law.kind == FEEDBACK_LINEARIZATION and law.matched  # 0: MODES["closed_loop"]
+
+
 @njit(cache=True, error_model="numpy", inline="always")  # inlined into system_rate: no extra call in the RK stages
 def closed_loop_rate(t, t_ref, y, law, arm, payload, work, dy):
     """State derivative of the closed loop at one instant, into ``dy``; also leaves τ, q, q̇, q̈ and the tip.
@@ -325,30 +375,16 @@ def closed_loop_rate(t, t_ref, y, law, arm, payload, work, dy):
     dy : ndarray, shape (2 (n − 2),)
         Output: the state derivative [q̇', q̈'].
     """
-    q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
-    th_idx = arm.theta_index
-    n = q.shape[0]
-    m_u = n - 2
-    n_j = th_idx.shape[0]
-    q[0] = t_ref[0]
-    q[1] = t_ref[1]
-    qd[0] = t_ref[2]
-    qd[1] = t_ref[3]
-    for i in range(m_u):
-        q[i + 2] = y[i]
-        qd[i + 2] = y[m_u + i]
-    base_acc = t_ref[4:6]
-    dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
-    tau = work.tau[:n_j]
     if law.kind == FEEDBACK_LINEARIZATION and law.matched:
-        feedback_linearization(mass, bias, base_acc, _nu(law, t_ref, q, qd, th_idx, n_j, work.nu), th_idx,
-                               arm.flexural_index, qdd, work, tau)
-    else:
-        tau[:] = control_torque(law, t, t_ref, q, qd, arm)
-        plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd, work)
-    for i in range(m_u):
-        dy[i] = qd[i + 2]
-        dy[m_u + i] = qdd[i + 2]
+        linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
+        return
+    _load_state(t_ref, y, work.q, work.qd)
+    dynamics_kernel(work.q, work.qd, arm, payload, work.mass, work.bias, work.jac, work.ee, work.frame)
+    n_j = arm.theta_index.shape[0]
+    tau = work.tau[:n_j]
+    tau[:] = control_torque(law, t, t_ref, work.q, work.qd, arm)
+    plant_acceleration(work.mass, work.bias, t_ref[4:6], tau, arm.theta_index, work.qdd, work)
+    _store_rate(work.qd, work.qdd, dy)
 
 
 @njit(cache=True, error_model="numpy")

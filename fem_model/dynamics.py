@@ -29,9 +29,16 @@ from numba import njit
 from fem_model.arm import ArmModel
 
 
-@njit(cache=True, error_model="numpy")
-def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame):
-    """Fill M, the bias b = h + C q̇ + K q, the end-effector Jacobian and position.
+@njit(cache=True, error_model="numpy", inline="always")
+def dynamics_kernel_inline(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame):
+    """Fill M, the bias b = h + C q̇ + K q, the end-effector Jacobian and position (inlined where it is called).
+
+    :func:`dynamics_kernel` is the same kernel as a function of its own. This inlined form is for the
+    closed loop's right-hand side (:func:`dlcc.control.linearized_rate`): a compiled function that calls
+    another one with the model's structures keeps the reference counting of every array in them (numba
+    cannot prove the callee leaves them alone), about 90 atomic operations per right-hand side, 45 % of
+    its time (measured: ``benchmarks/bench.py --kernels``, docs/speed.md); a function that calls nothing
+    has them removed.
 
     Parameters
     ----------
@@ -186,6 +193,12 @@ def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame):
     ee_out[2] = co0
     ee_out[3] = co1
 
+
+
+@njit(cache=True, error_model="numpy")
+def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame):
+    """Fill M, the bias b = h + C q̇ + K q, the end-effector Jacobian and position (:func:`dynamics_kernel_inline`)."""
+    dynamics_kernel_inline(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame)
 
 def evaluate(
     model: ArmModel, q: np.ndarray, qd: np.ndarray

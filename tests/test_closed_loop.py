@@ -124,6 +124,38 @@ def test_mismatched_controller_equals_nominal_when_payloads_match():
     assert err > 1e-5 and c.completed
 
 
+@pytest.mark.parametrize("name, elements, cutoff", [("case1", 1, None), ("case2", 8, 1000.0)])
+def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque(name, elements, cutoff):
+    """The integrators' fast right-hand side (``linearized_rate``: eq. 9 by the Schur complement, calling nothing)
+    against the generic path: its torque, recomputed by ``control_torque`` and applied to the plant by forward
+    dynamics (a Cholesky solve of the whole M), gives the same accelerations, and θ̈ = ν. Different algebra,
+    so to rounding: 1e-9 relative."""
+    from dlcc.control import is_linearized, linearized_rate, make_work
+    from dlcc.problem import build_problem
+
+    problem = build_problem(reduced_problem(name, 0.3).case, n_elements=elements, component_cutoff_hz=cutoff)
+    m = problem.case.dlcc.initial_payload_kg
+    arm = problem.arm_with_payload(m)
+    law = control_law(problem, arm, m)
+    assert law.matched and is_linearized(0, law) and not is_linearized(0, law._replace(matched=False))
+    n_u = arm.n_q - 2
+    rng = np.random.default_rng(3)
+    for row in problem.reference_rows(7)[1:]:
+        y = 1e-3 * rng.normal(size=2 * n_u)
+        work = make_work(arm.n_q)
+        fast = np.empty(2 * n_u)
+        linearized_rate(0.1, row, y, law, arm.arrays, arm.arrays.payload, work, fast)
+        tau_fast = work.tau[:arm.n_links].copy()
+        generic, tau = closed_loop_step(0.1, row, y, law._replace(matched=False), arm.arrays, arm.arrays.payload,
+                                        make_work(arm.n_q))
+        np.testing.assert_allclose(tau, tau_fast, rtol=1e-9, atol=1e-9 * np.abs(tau).max())
+        np.testing.assert_allclose(generic, fast, rtol=1e-9, atol=1e-9 * np.abs(generic).max())
+        th = arm.theta_index - 2  # the joints' places in the state
+        th_d, thd_d, thdd_d = np.split(row[6:], 3)
+        nu = thdd_d - law.kd * (y[n_u + th] - thd_d) - law.kp * (y[th] - th_d)  # eq. 10
+        np.testing.assert_allclose(fast[n_u + th], nu, rtol=1e-12, atol=1e-12)
+
+
 def test_base_force_is_the_arm_reaction_plus_base_mass():
     p = reduced_problem("case1", duration_s=0.3)
     heavy = dataclasses.replace(p, arm=dataclasses.replace(p.arm, base_mass_kg=10.0))
