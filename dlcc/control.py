@@ -63,14 +63,14 @@ def make_work(n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def spd_solve(a, b):
-    """Solve a x = b for a small symmetric positive definite ``a`` by Cholesky, in place.
+def spd_solve(a, b, n):
+    """Solve a x = b for the leading n × n block of a small symmetric positive definite ``a`` by Cholesky, in place.
 
-    ``a`` is overwritten by its factor and ``b`` by x. For the 2–20 unknowns here this is several
+    That block of ``a`` is overwritten by its factor and ``b[:n]`` by x (without slices, which would bring
+    reference counting into :func:`linearized_rate`). For the 2–20 unknowns here this is several
     times cheaper inside the compiled loop than a LAPACK call with its copies; M (and so every
     diagonal block of it) is positive definite, tested along the paths.
     """
-    n = a.shape[0]
     for j in range(n):
         d = a[j, j]
         for k in range(j):
@@ -95,7 +95,7 @@ def spd_solve(a, b):
 
 
 @njit(cache=True, error_model="numpy", inline="always")  # inlined: see dynamics_kernel_inline
-def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work, tau):
+def feedback_linearization(mass, bias, base_acc_x, base_acc_y, nu, th_idx, fl_all, qdd, work, tau):
     """Torque of eq. 9 and the resulting accelerations q̈ (θ̈ = ν, q̈_f of eq. 12).
 
     Parameters
@@ -103,26 +103,28 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work, 
     mass : ndarray, shape (n, n)
     bias : ndarray, shape (n,)
         h + C q̇ + K q.
-    base_acc : ndarray, shape (2,)
+    base_acc_x, base_acc_y : float
         Prescribed base acceleration [m/s²].
-    nu : ndarray, shape (N,)
-        New input ν of eq. 10 [rad/s²].
+    nu : ndarray, shape (≥ N,)
+        New input ν of eq. 10 [rad/s²] (leading N entries).
     th_idx : ndarray of int, shape (N,)
     fl_all : ndarray of int, shape (nf,)
     qdd : ndarray, shape (n,)
-        Output accelerations; base entries set to ``base_acc``.
+        Output accelerations; base entries set to the base acceleration.
     work : Work
         Scratch (``resid``, ``block``, ``rhs``; ``nu`` may be ``work.nu``).
-    tau : ndarray, shape (N,)
-        Output joint torques τ [N·m] (may be the leading part of ``work.tau``).
+    tau : ndarray, shape (≥ N,)
+        Output joint torques τ [N·m] (leading N entries; may be ``work.tau``).
+
+    It takes no slice (a view needs reference counting, :func:`linearized_rate`).
     """
     n_j = th_idx.shape[0]
     n_f = fl_all.shape[0]
     r = work.resid
     for i in range(mass.shape[0]):
-        r[i] = -bias[i] - mass[i, 0] * base_acc[0] - mass[i, 1] * base_acc[1]
-    aff = work.block[:n_f, :n_f]
-    rhs = work.rhs[:n_f]
+        r[i] = -bias[i] - mass[i, 0] * base_acc_x - mass[i, 1] * base_acc_y
+    aff = work.block
+    rhs = work.rhs
     for i in range(n_f):
         fi = fl_all[i]
         acc = r[fi]
@@ -131,7 +133,7 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work, 
         rhs[i] = acc
         for j in range(n_f):
             aff[i, j] = mass[fi, fl_all[j]]
-    spd_solve(aff, rhs)
+    spd_solve(aff, rhs, n_f)
     qdd_f = rhs
     for j in range(n_j):
         tj = th_idx[j]
@@ -141,8 +143,8 @@ def feedback_linearization(mass, bias, base_acc, nu, th_idx, fl_all, qdd, work, 
         for i in range(n_f):
             acc += mass[tj, fl_all[i]] * qdd_f[i]
         tau[j] = acc
-    qdd[0] = base_acc[0]
-    qdd[1] = base_acc[1]
+    qdd[0] = base_acc_x
+    qdd[1] = base_acc_y
     for j in range(n_j):
         qdd[th_idx[j]] = nu[j]
     for i in range(n_f):
@@ -155,15 +157,15 @@ def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd, work):
     (``block``, ``rhs``)."""
     n = mass.shape[0]
     nu_ = n - 2
-    a = work.block[:nu_, :nu_]
-    rhs = work.rhs[:nu_]
+    a = work.block
+    rhs = work.rhs
     for i in range(nu_):
         rhs[i] = -bias[i + 2] - mass[i + 2, 0] * base_acc[0] - mass[i + 2, 1] * base_acc[1]
         for j in range(nu_):
             a[i, j] = mass[i + 2, j + 2]
     for j in range(th_idx.shape[0]):
         rhs[th_idx[j] - 2] += tau[j]
-    spd_solve(a, rhs)
+    spd_solve(a, rhs, nu_)
     sol = rhs
     qdd[0] = base_acc[0]
     qdd[1] = base_acc[1]
@@ -288,20 +290,19 @@ def control_torque(law, t, t_ref, q, qd, arm):
     work = make_work(q.shape[0])  # once per control period (not in a right-hand side)
     dynamics_kernel(q, qd, arm, law.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
     tau = np.empty(n_j)
-    feedback_linearization(work.mass, work.bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j, work.nu),
-                           th_idx, arm.flexural_index, work.qdd, work, tau)
+    _nu(law, t_ref, q, qd, th_idx, n_j, work.nu)
+    feedback_linearization(work.mass, work.bias, t_ref[4], t_ref[5], work.nu, th_idx, arm.flexural_index, work.qdd,
+                           work, tau)
     return tau
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _nu(law, t_ref, q, qd, th_idx, n_j, out):
-    """New input ν of eq. 10 (kd = λ1, kp = λ2), into the leading part of ``out``; returns that part."""
-    nu = out[:n_j]
+    """New input ν of eq. 10 (kd = λ1, kp = λ2), into the leading N entries of ``out``."""
     for j in range(n_j):
         ti = th_idx[j]
-        nu[j] = t_ref[6 + 2 * n_j + j] - law.kd[j] * (qd[ti] - t_ref[6 + n_j + j]) \
+        out[j] = t_ref[6 + 2 * n_j + j] - law.kd[j] * (qd[ti] - t_ref[6 + n_j + j]) \
             - law.kp[j] * (q[ti] - t_ref[6 + j])
-    return nu
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -342,8 +343,8 @@ def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
     dynamics_kernel_inline(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
     th_idx = arm.theta_index
     n_j = th_idx.shape[0]
-    feedback_linearization(mass, bias, t_ref[4:6], _nu(law, t_ref, q, qd, th_idx, n_j, work.nu), th_idx,
-                           arm.flexural_index, qdd, work, work.tau[:n_j])
+    _nu(law, t_ref, q, qd, th_idx, n_j, work.nu)
+    feedback_linearization(mass, bias, t_ref[4], t_ref[5], work.nu, th_idx, arm.flexural_index, qdd, work, work.tau)
     _store_rate(qd, qdd, dy)
 
 
