@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import sys
@@ -227,6 +228,10 @@ def console_main() -> None:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
+    # The interpreter's shutdown runs the cyclic garbage collector over every object still alive (numba's
+    # type system, matplotlib): 0.15-0.2 s of a 2 s run. The work is done and written; frozen objects are still
+    # finalized by reference counting, the collector just skips them.
+    gc.freeze()
     sys.exit(code)
 
 
