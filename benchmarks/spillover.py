@@ -70,7 +70,7 @@ def main() -> None:
         _, tau = closed_loop_step(t, ref, yc, law_c, ac.arrays, ac.arrays.payload, work_c)
         dynamics_kernel(q, qd, ap_.arrays, ap_.arrays.payload, work_p.mass, work_p.bias, work_p.jac, work_p.ee,
                         work_p.frame)
-        plant_acceleration(work_p.mass, work_p.bias, ref[4:6], tau, ap_.theta_index, work_p.qdd, work_p)
+        plant_acceleration(work_p.mass, work_p.bias, ref[4], ref[5], tau, ap_.theta_index, work_p.qdd, work_p)
         return np.concatenate([qd[2:], work_p.qdd[2:]])
 
     y0 = np.zeros(2 * (n_p - 2))

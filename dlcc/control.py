@@ -151,83 +151,96 @@ def feedback_linearization(mass, bias, base_acc_x, base_acc_y, nu, th_idx, fl_al
         qdd[fl_all[i]] = qdd_f[i]
 
 
-@njit(cache=True, error_model="numpy")
-def plant_acceleration(mass, bias, base_acc, tau, th_idx, qdd, work):
-    """Forward dynamics of the unprescribed coordinates under joint torques ``tau`` (eq. 5); ``work``: scratch
-    (``block``, ``rhs``)."""
+@njit(cache=True, error_model="numpy", inline="always")  # inlined: see dynamics_kernel_inline
+def plant_acceleration(mass, bias, base_acc_x, base_acc_y, tau, th_idx, qdd, work):
+    """Forward dynamics of the unprescribed coordinates under joint torques ``tau`` (eq. 5) and the base
+    acceleration [m/s²]; ``work``: scratch (``block``, ``rhs``)."""
     n = mass.shape[0]
     nu_ = n - 2
     a = work.block
     rhs = work.rhs
     for i in range(nu_):
-        rhs[i] = -bias[i + 2] - mass[i + 2, 0] * base_acc[0] - mass[i + 2, 1] * base_acc[1]
+        rhs[i] = -bias[i + 2] - mass[i + 2, 0] * base_acc_x - mass[i + 2, 1] * base_acc_y
         for j in range(nu_):
             a[i, j] = mass[i + 2, j + 2]
     for j in range(th_idx.shape[0]):
         rhs[th_idx[j] - 2] += tau[j]
     spd_solve(a, rhs, nu_)
     sol = rhs
-    qdd[0] = base_acc[0]
-    qdd[1] = base_acc[1]
+    qdd[0] = base_acc_x
+    qdd[1] = base_acc_y
     for i in range(nu_):
         qdd[i + 2] = sol[i]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _rigid_torque_into(law, t_ref, arm, q, qd, mass, bias, jac, ee, frame, tau):
+    """:func:`rigid_inverse_dynamics` into ``tau[:N]``, with the other arrays as scratch (shapes of ``make_work``)."""
+    th_idx = arm.theta_index
+    n_j = th_idx.shape[0]
+    q[:] = 0.0
+    qd[:] = 0.0
+    q[0], q[1], qd[0], qd[1] = t_ref[0], t_ref[1], t_ref[2], t_ref[3]
+    for j in range(n_j):
+        q[th_idx[j]] = t_ref[6 + j]
+        qd[th_idx[j]] = t_ref[6 + n_j + j]
+    dynamics_kernel_inline(q, qd, arm, law.payload, mass, bias, jac, ee, frame)
+    for j in range(n_j):
+        tj = th_idx[j]
+        acc = bias[tj] + mass[tj, 0] * t_ref[4] + mass[tj, 1] * t_ref[5]
+        for k in range(n_j):
+            acc += mass[tj, th_idx[k]] * t_ref[6 + 2 * n_j + k]
+        tau[j] = acc
+
+
 @njit(cache=True, error_model="numpy")
-def rigid_inverse_dynamics(law, base_q, base_qd, base_acc, theta, theta_rate, theta_acc, arm):
-    """τ = M_θθ θ̈ + M_θb ẍ_b + h_θ of the rigid arm (δ = δ̇ = 0) at (θ, θ̇), carrying ``law.payload``.
+def rigid_inverse_dynamics(law, t_ref, arm):
+    """τ = M_θθ θ̈_d + M_θb ẍ_b + h_θ of the rigid arm (δ = δ̇ = 0) in the motion of a reference row, carrying
+    ``law.payload``, shape (N,).
 
     The finite-element model with the links undeformed is exactly a rigid arm with the same
     distributed mass, hubs and payload, whatever its element count.
 
     Parameters
     ----------
-    base_q, base_qd, base_acc : ndarray, shape (2,)
-        Base position [m], rate [m/s] and acceleration [m/s²].
-    theta, theta_rate, theta_acc : ndarray, shape (N,)
-        Joint angles [rad], rates [rad/s] and the joint accelerations to produce [rad/s²].
+    t_ref : ndarray, shape (6 + 3 N,)
+        Base (x, y, ẋ, ẏ, ẍ, ÿ) then θ_d, θ̇_d, θ̈_d: the motion whose joint accelerations are produced.
     arm : ArmArrays
     """
-    th_idx = arm.theta_index
-    n_j = th_idx.shape[0]
-    n = 2 + n_j + arm.flexural_index.shape[0]
-    q = np.zeros(n)
-    qd = np.zeros(n)
-    q[0], q[1], qd[0], qd[1] = base_q[0], base_q[1], base_qd[0], base_qd[1]
-    for j in range(n_j):
-        q[th_idx[j]] = theta[j]
-        qd[th_idx[j]] = theta_rate[j]
-    mass = np.empty((n, n))
-    bias = np.empty(n)
-    jac = np.empty((2, n))
-    ee = np.empty(4)
-    dynamics_kernel(q, qd, arm, law.payload, mass, bias, jac, ee, np.empty((3, n)))
-    tau = np.empty(n_j)
-    for j in range(n_j):
-        tj = th_idx[j]
-        acc = bias[tj] + mass[tj, 0] * base_acc[0] + mass[tj, 1] * base_acc[1]
-        for k in range(n_j):
-            acc += mass[tj, th_idx[k]] * theta_acc[k]
-        tau[j] = acc
+    n = 2 + arm.theta_index.shape[0] + arm.flexural_index.shape[0]
+    tau = np.empty(arm.theta_index.shape[0])
+    _rigid_torque_into(law, t_ref, arm, np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty((2, n)),
+                       np.empty(4), np.empty((3, n)), tau)
     return tau
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def feedforward_from_table(law, t):
-    """The feed-forward torque of ``law``'s table at time ``t`` [s], linear between rows, shape (N,).
+def _table_torque_into(law, t, tau):
+    """The feed-forward torque of ``law``'s table at time ``t`` [s] into ``tau[:N]``, linear between rows.
 
     Outside the table the end rows hold (the table spans the run; see ``ControlLaw.ff_end_s``).
     """
     table = law.ff_torque_nm
     k = table.shape[0]
     s = (t - law.ff_t0_s) / law.ff_dt_s
-    if s <= 0.0:
-        return table[0].copy()
-    if s >= k - 1:
-        return table[k - 1].copy()
+    if s <= 0.0 or s >= k - 1:
+        i = 0 if s <= 0.0 else k - 1
+        for j in range(table.shape[1]):
+            tau[j] = table[i, j]
+        return
     i = int(s)
     w = s - i
-    return (1.0 - w) * table[i] + w * table[i + 1]
+    for j in range(table.shape[1]):
+        tau[j] = (1.0 - w) * table[i, j] + w * table[i + 1, j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _joint_pd_into(law, t_ref, q, qd, th_idx, tau):
+    """The joint PD of a measured-state law subtracted from ``tau[:N]``: τ −= K_p (θ − θ_d) + K_d (θ̇ − θ̇_d)."""
+    n_j = th_idx.shape[0]
+    for j in range(n_j):
+        tj = th_idx[j]
+        tau[j] -= law.kp[j] * (q[tj] - t_ref[6 + j]) + law.kd[j] * (qd[tj] - t_ref[6 + n_j + j])
 
 
 @njit(cache=True, error_model="numpy")
@@ -255,18 +268,12 @@ def measured_state_torque(law, t, t_ref, q, qd, arm):
     ndarray, shape (N,)
         Joint torques [N·m].
     """
-    th_idx = arm.theta_index
-    n_j = th_idx.shape[0]
-    th_ref = t_ref[6:6 + n_j]
-    thd_ref = t_ref[6 + n_j:6 + 2 * n_j]
-    thdd_ref = t_ref[6 + 2 * n_j:6 + 3 * n_j]
     if law.kind == FE_FEEDFORWARD_PD:
-        tau = feedforward_from_table(law, t)
+        tau = np.empty(arm.theta_index.shape[0])
+        _table_torque_into(law, t, tau)
     else:
-        tau = rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], th_ref, thd_ref, thdd_ref, arm)
-    for j in range(n_j):
-        tj = th_idx[j]
-        tau[j] -= law.kp[j] * (q[tj] - th_ref[j]) + law.kd[j] * (qd[tj] - thd_ref[j])
+        tau = rigid_inverse_dynamics(law, t_ref, arm)
+    _joint_pd_into(law, t_ref, q, qd, arm.theta_index, tau)
     return tau
 
 
@@ -332,11 +339,13 @@ def _store_rate(qd, qdd, dy):
 def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
     """:func:`closed_loop_rate` under the paper's law on its own model (``law.matched``), calling nothing.
 
-    The dynamics kernel and eq. 9 are inlined, so that numba drops the reference counting of the
-    structures' arrays (:func:`fem_model.dynamics.dynamics_kernel_inline`): 0.52 µs per right-hand side
-    at one element per link against 0.96 µs through :func:`system_rate` (``benchmarks/bench.py
-    --kernels``), with bit-identical results (tested). The integrators call it directly at their stages
-    when ``is_linearized``. Parameters: :func:`closed_loop_rate`.
+    Every function it uses is inlined. A compiled function that calls another one with the model's structures
+    keeps the reference counting of every array in them (numba cannot prove that the callee leaves them
+    alone): about 90 atomic operations per right-hand side through :func:`system_rate`, 40 % of its time
+    (counted with gdb); so does one that branches between two inlined bodies. The integrators call this
+    one directly at their stages (:func:`rate_kind`): 0.52 µs per right-hand side at one element per link
+    against 0.93 µs through :func:`system_rate` (``benchmarks/bench.py --kernels``), with bit-identical
+    results (tested). Parameters: :func:`closed_loop_rate`.
     """
     q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
     _load_state(t_ref, y, q, qd)
@@ -349,10 +358,43 @@ def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
 
 
 @njit(cache=True, error_model="numpy")
-def is_linearized(mode, law):
-    """True when :func:`system_rate` in ``mode`` is :func:`linearized_rate` (the closed loop under the
-    paper's law on its own model), which the integrators then call directly."""
-    return mode == 0 and law.kind == FEEDBACK_LINEARIZATION and law.matched  # 0: MODES["closed_loop"]
+def measured_rate(t, t_ref, y, law, arm, payload, work, dy):
+    """:func:`closed_loop_rate` under a law on the measured joint state (``joint_pd``, ``fe_feedforward_pd``),
+    calling nothing and allocating nothing (:func:`linearized_rate` on why).
+
+    The torque (:func:`measured_state_torque`) is computed first, with the rigid arm's inverse dynamics in
+    the work arrays the plant fills after it (``block``, ``resid``, ``rhs``, ``nu``, ``jac``, ``ee``,
+    ``frame``); then the plant's dynamics and its forward dynamics. Parameters: :func:`closed_loop_rate`.
+    """
+    q, qd, tau = work.q, work.qd, work.tau
+    _load_state(t_ref, y, q, qd)
+    th_idx = arm.theta_index
+    if law.kind == FE_FEEDFORWARD_PD:
+        _table_torque_into(law, t, tau)
+    else:
+        _rigid_torque_into(law, t_ref, arm, work.resid, work.rhs, work.block, work.nu, work.jac, work.ee, work.frame,
+                           tau)
+    _joint_pd_into(law, t_ref, q, qd, th_idx, tau)
+    dynamics_kernel_inline(q, qd, arm, payload, work.mass, work.bias, work.jac, work.ee, work.frame)
+    plant_acceleration(work.mass, work.bias, t_ref[4], t_ref[5], tau, th_idx, work.qdd, work)
+    _store_rate(qd, work.qdd, dy)
+
+
+#: What the integrators call at their stages (:func:`rate_kind`): :func:`system_rate`, :func:`linearized_rate` or
+#: :func:`measured_rate`.
+RATE_SYSTEM, RATE_LINEARIZED, RATE_MEASURED = 0, 1, 2
+
+
+@njit(cache=True, error_model="numpy")
+def rate_kind(mode, law):
+    """Which right-hand side :func:`system_rate` in ``mode`` is: RATE_LINEARIZED (the closed loop under the paper's
+    law on its own model), RATE_MEASURED (the closed loop under a measured-state law) or RATE_SYSTEM (the rest).
+    The integrators call the first two directly (:func:`linearized_rate`)."""
+    if mode != 0:  # 0: MODES["closed_loop"]
+        return RATE_SYSTEM
+    if law.kind != FEEDBACK_LINEARIZATION:
+        return RATE_MEASURED
+    return RATE_LINEARIZED if law.matched else RATE_SYSTEM
 
 
 @njit(cache=True, error_model="numpy", inline="always")  # inlined into system_rate: no extra call in the RK stages
@@ -376,15 +418,19 @@ def closed_loop_rate(t, t_ref, y, law, arm, payload, work, dy):
     dy : ndarray, shape (2 (n − 2),)
         Output: the state derivative [q̇', q̈'].
     """
-    if law.kind == FEEDBACK_LINEARIZATION and law.matched:
+    if law.kind != FEEDBACK_LINEARIZATION:
+        measured_rate(t, t_ref, y, law, arm, payload, work, dy)
+        return
+    if law.matched:
         linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
         return
+    # the paper's law on a model other than the plant (another payload): its torque, then the plant
     _load_state(t_ref, y, work.q, work.qd)
     dynamics_kernel(work.q, work.qd, arm, payload, work.mass, work.bias, work.jac, work.ee, work.frame)
     n_j = arm.theta_index.shape[0]
     tau = work.tau[:n_j]
     tau[:] = control_torque(law, t, t_ref, work.q, work.qd, arm)
-    plant_acceleration(work.mass, work.bias, t_ref[4:6], tau, arm.theta_index, work.qdd, work)
+    plant_acceleration(work.mass, work.bias, t_ref[4], t_ref[5], tau, arm.theta_index, work.qdd, work)
     _store_rate(work.qd, work.qdd, dy)
 
 
@@ -407,9 +453,7 @@ def rigid_feedforward(t_ref, law, arm):
     τ = M_θθ θ̈_d + M_θb ẍ_b + h_θ evaluated on the reference, carrying ``law.payload``
     (:func:`rigid_inverse_dynamics`).
     """
-    n_j = arm.theta_index.shape[0]
-    return rigid_inverse_dynamics(law, t_ref[0:2], t_ref[2:4], t_ref[4:6], t_ref[6:6 + n_j],
-                                  t_ref[6 + n_j:6 + 2 * n_j], t_ref[6 + 2 * n_j:6 + 3 * n_j], arm)
+    return rigid_inverse_dynamics(law, t_ref, arm)
 
 
 @njit(cache=True, error_model="numpy")
@@ -439,13 +483,12 @@ def system_rate(mode, t, t_ref, y, law, arm, work, dy):
     else:
         closed_loop_rate(t, t_ref, y[: 2 * m_u], law, arm, law.payload, work, dy[: 2 * m_u])
         off = 2 * m_u
-    tau = work.tau[:n_j]
     q[0], q[1], qd[0], qd[1] = t_ref[0], t_ref[1], t_ref[2], t_ref[3]
     for i in range(m_u):
         q[i + 2] = y[off + i]
         qd[i + 2] = y[off + m_u + i]
     dynamics_kernel(q, qd, arm, arm.payload, work.mass, work.bias, work.jac, work.ee, work.frame)
-    plant_acceleration(work.mass, work.bias, t_ref[4:6], tau, arm.theta_index, qdd, work)
+    plant_acceleration(work.mass, work.bias, t_ref[4], t_ref[5], work.tau, arm.theta_index, qdd, work)
     for i in range(m_u):
         dy[off + i] = qd[i + 2]
         dy[off + m_u + i] = qdd[i + 2]

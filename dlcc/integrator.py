@@ -39,7 +39,15 @@ import numpy as np
 from numba import njit
 
 from dlcc import dop853_tableau as _dop853
-from dlcc.control import is_linearized, linearized_rate, make_work, system_rate
+from dlcc.control import (
+    RATE_LINEARIZED,
+    RATE_MEASURED,
+    linearized_rate,
+    make_work,
+    measured_rate,
+    rate_kind,
+    system_rate,
+)
 
 
 class StepControl(NamedTuple):
@@ -231,9 +239,9 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     t = t_start
     reference_row(t, segment, interp, t_ref)
     system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
-    # the paper's law on its own model: its right-hand side called directly, as it calls nothing (no reference
-    # counting of the structures, half the cost of a right-hand side: dlcc.control.linearized_rate)
-    linearized, payload = is_linearized(mode, law), arm.payload
+    # the closed loop's right-hand side called directly where it calls nothing (no reference counting of the
+    # structures: half the cost of a right-hand side, dlcc.control.linearized_rate)
+    kind, payload = rate_kind(mode, law), arm.payload
     n_rhs = 1
     span = t_end - t_start
     h = min(1e-4, span)
@@ -252,8 +260,10 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
         for s in range(1, 6):
             _stage_state(y, h, _A[s], k_st, s, y_tmp)
             reference_row(t + _C[s] * h, segment, interp, t_ref)
-            if linearized:
+            if kind == RATE_LINEARIZED:
                 linearized_rate(t + _C[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
+            elif kind == RATE_MEASURED:
+                measured_rate(t + _C[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
             else:
                 system_rate(mode, t + _C[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
         for c in range(ny):
@@ -263,8 +273,10 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         reference_row(t_new, segment, interp, t_ref)
-        if linearized:
+        if kind == RATE_LINEARIZED:
             linearized_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[6])
+        elif kind == RATE_MEASURED:
+            measured_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[6])
         else:
             system_rate(mode, t_new, t_ref, y_new, law, arm, work, k_st[6])
         n_rhs += 6
@@ -334,7 +346,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     t = t_start
     reference_row(t, segment, interp, t_ref)
     system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])
-    linearized, payload = is_linearized(mode, law), arm.payload  # as in dopri5
+    kind, payload = rate_kind(mode, law), arm.payload  # as in dopri5
     n_rhs = 1
     h = min(1e-4, t_end - t_start)
     h_min = 1e-14 * max(1.0, abs(t_end))
@@ -351,8 +363,10 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
         for s in range(1, n_st):
             _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
             reference_row(t + c_tab[s] * h, segment, interp, t_ref)
-            if linearized:
+            if kind == RATE_LINEARIZED:
                 linearized_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
+            elif kind == RATE_MEASURED:
+                measured_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
             else:
                 system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
         for c in range(ny):
@@ -362,8 +376,10 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         reference_row(t_new, segment, interp, t_ref)
-        if linearized:
+        if kind == RATE_LINEARIZED:
             linearized_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
+        elif kind == RATE_MEASURED:
+            measured_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
         else:
             system_rate(mode, t_new, t_ref, y_new, law, arm, work, k_st[n_st])
         n_rhs += n_st
@@ -392,8 +408,10 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
                 for s in range(n_st + 1, n_ext):  # the dense output's three extra stages
                     _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
                     reference_row(t + c_tab[s] * h, segment, interp, t_ref)
-                    if linearized:
+                    if kind == RATE_LINEARIZED:
                         linearized_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
+                    elif kind == RATE_MEASURED:
+                        measured_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
                     else:
                         system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
                 n_rhs += n_ext - n_st - 1

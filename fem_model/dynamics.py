@@ -194,11 +194,11 @@ def dynamics_kernel_inline(q, qd, arm, payload, mass, bias, ee_jac, ee_out, fram
     ee_out[3] = co1
 
 
-
 @njit(cache=True, error_model="numpy")
 def dynamics_kernel(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame):
     """Fill M, the bias b = h + C q̇ + K q, the end-effector Jacobian and position (:func:`dynamics_kernel_inline`)."""
     dynamics_kernel_inline(q, qd, arm, payload, mass, bias, ee_jac, ee_out, frame)
+
 
 def evaluate(
     model: ArmModel, q: np.ndarray, qd: np.ndarray

@@ -130,14 +130,15 @@ def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque
     against the generic path: its torque, recomputed by ``control_torque`` and applied to the plant by forward
     dynamics (a Cholesky solve of the whole M), gives the same accelerations, and θ̈ = ν. Different algebra,
     so to rounding: 1e-9 relative."""
-    from dlcc.control import is_linearized, linearized_rate, make_work
+    from dlcc.control import RATE_LINEARIZED, RATE_SYSTEM, linearized_rate, make_work, rate_kind
     from dlcc.problem import build_problem
 
     problem = build_problem(reduced_problem(name, 0.3).case, n_elements=elements, component_cutoff_hz=cutoff)
     m = problem.case.dlcc.initial_payload_kg
     arm = problem.arm_with_payload(m)
     law = control_law(problem, arm, m)
-    assert law.matched and is_linearized(0, law) and not is_linearized(0, law._replace(matched=False))
+    assert law.matched and rate_kind(0, law) == RATE_LINEARIZED
+    assert rate_kind(0, law._replace(matched=False)) == RATE_SYSTEM
     n_u = arm.n_q - 2
     rng = np.random.default_rng(3)
     for row in problem.reference_rows(7)[1:]:
@@ -154,6 +155,46 @@ def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque
         th_d, thd_d, thdd_d = np.split(row[6:], 3)
         nu = thdd_d - law.kd * (y[n_u + th] - thd_d) - law.kp * (y[th] - th_d)  # eq. 10
         np.testing.assert_allclose(fast[n_u + th], nu, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("controller", ["joint_pd", "fe_feedforward_pd"])
+def test_the_direct_right_hand_side_of_a_servo_law_is_its_torque_on_the_plant(controller):
+    """``measured_rate``, the direct right-hand side of a servo law (torque first, the rigid arm's inverse
+    dynamics in the work arrays the plant fills after it): its torque is ``control_torque``'s bit for bit, and its
+    accelerations are the plant's forward dynamics under it, solved here with numpy on
+    ``fem_model.dynamics.evaluate`` (1e-9 relative: other algebra)."""
+    from dlcc.case import with_controller
+    from dlcc.control import RATE_MEASURED, control_torque, make_work, measured_rate, rate_kind
+    from dlcc.problem import build_problem
+    from fem_model.dynamics import evaluate
+
+    base = reduced_problem("case1", 0.3)
+    case, _ = with_controller(base.case, "", controller)
+    problem = build_problem(case)
+    m = case.dlcc.initial_payload_kg
+    arm = problem.arm_with_payload(m)
+    law = control_law(problem, arm, m)
+    assert rate_kind(0, law) == RATE_MEASURED
+    n_u = arm.n_q - 2
+    rng = np.random.default_rng(5)
+    rows = problem.reference_rows()
+    for i in range(1, len(problem.t_s), 40):
+        t, row = problem.t_s[i], rows[i]
+        y = 1e-3 * rng.normal(size=2 * n_u)  # near the reference, off it
+        y[arm.theta_index - 2] += row[6:6 + arm.n_links]
+        work = make_work(arm.n_q)
+        dy = np.empty(2 * n_u)
+        measured_rate(t, row, y, law, arm.arrays, arm.arrays.payload, work, dy)
+        q = np.concatenate([row[0:2], y[:n_u]])
+        qd = np.concatenate([row[2:4], y[n_u:]])
+        tau = control_torque(law, t, row, q, qd, arm.arrays)
+        np.testing.assert_array_equal(work.tau[:arm.n_links], tau)
+        mass, bias, _, _ = evaluate(arm, q, qd)
+        force = -bias[2:] - mass[2:, :2] @ row[4:6]
+        force[arm.theta_index - 2] += tau
+        np.testing.assert_allclose(dy[n_u:], np.linalg.solve(mass[2:, 2:], force), rtol=1e-9,
+                                   atol=1e-9 * np.abs(dy[n_u:]).max())
+        np.testing.assert_array_equal(dy[:n_u], y[n_u:])
 
 
 def test_base_force_is_the_arm_reaction_plus_base_mass():
