@@ -387,9 +387,16 @@ RATE_SYSTEM, RATE_LINEARIZED, RATE_MEASURED = 0, 1, 2
 
 @njit(cache=True, error_model="numpy")
 def rate_kind(mode, law):
-    """Which right-hand side :func:`system_rate` in ``mode`` is: RATE_LINEARIZED (the closed loop under the paper's
-    law on its own model), RATE_MEASURED (the closed loop under a measured-state law) or RATE_SYSTEM (the rest).
-    The integrators call the first two directly (:func:`linearized_rate`)."""
+    """Which right-hand side :func:`system_rate` in ``mode`` is, for the integrators to call it directly
+    (:func:`linearized_rate` on why): the closed loop (mode 0) under the paper's law on its own model
+    (RATE_LINEARIZED) or under a measured-state law (RATE_MEASURED); RATE_SYSTEM for the rest (the paper's
+    law told another payload, the open loops).
+
+    Each integrator takes in the one its default controllers need (``method = "auto"``): DOP853 the paper's
+    law's, DOPRI5 the servo laws'; every other pairing calls :func:`system_rate`, the same arithmetic. A
+    variant taken into an integrator is compiled into it again (each inlines the dynamics kernel): about
+    10 s more of the first compilation each, measured.
+    """
     if mode != 0:  # 0: MODES["closed_loop"]
         return RATE_SYSTEM
     if law.kind != FEEDBACK_LINEARIZATION:
@@ -418,20 +425,25 @@ def closed_loop_rate(t, t_ref, y, law, arm, payload, work, dy):
     dy : ndarray, shape (2 (n − 2),)
         Output: the state derivative [q̇', q̈'].
     """
-    if law.kind != FEEDBACK_LINEARIZATION:
-        measured_rate(t, t_ref, y, law, arm, payload, work, dy)
-        return
-    if law.matched:
-        linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
-        return
-    # the paper's law on a model other than the plant (another payload): its torque, then the plant
-    _load_state(t_ref, y, work.q, work.qd)
-    dynamics_kernel(work.q, work.qd, arm, payload, work.mass, work.bias, work.jac, work.ee, work.frame)
-    n_j = arm.theta_index.shape[0]
-    tau = work.tau[:n_j]
-    tau[:] = control_torque(law, t, t_ref, work.q, work.qd, arm)
-    plant_acceleration(work.mass, work.bias, t_ref[4], t_ref[5], tau, arm.theta_index, work.qdd, work)
-    _store_rate(work.qd, work.qdd, dy)
+    # The same arithmetic as linearized_rate and measured_rate (bit for bit, tested), through the
+    # kernel's own function: what links those into a compiled function has their code generated again there
+    # (each inlines the kernel), so only the integrators, which call them at their stages, take them in.
+    q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
+    _load_state(t_ref, y, q, qd)
+    th_idx = arm.theta_index
+    n_j = th_idx.shape[0]
+    if law.kind == FEEDBACK_LINEARIZATION and law.matched:
+        dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
+        _nu(law, t_ref, q, qd, th_idx, n_j, work.nu)
+        feedback_linearization(mass, bias, t_ref[4], t_ref[5], work.nu, th_idx, arm.flexural_index, qdd, work,
+                               work.tau)
+    else:
+        tau = control_torque(law, t, t_ref, q, qd, arm)
+        for j in range(n_j):
+            work.tau[j] = tau[j]
+        dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
+        plant_acceleration(mass, bias, t_ref[4], t_ref[5], work.tau, th_idx, qdd, work)
+    _store_rate(qd, qdd, dy)
 
 
 @njit(cache=True, error_model="numpy")

@@ -240,7 +240,8 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     reference_row(t, segment, interp, t_ref)
     system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
     # the closed loop's right-hand side called directly where it calls nothing (no reference counting of the
-    # structures: half the cost of a right-hand side, dlcc.control.linearized_rate)
+    # structures: half the cost of a right-hand side, dlcc.control.linearized_rate): here the servo laws', which
+    # method "auto" integrates with DOPRI5 (each variant taken in adds to the first compilation)
     kind, payload = rate_kind(mode, law), arm.payload
     n_rhs = 1
     span = t_end - t_start
@@ -260,9 +261,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
         for s in range(1, 6):
             _stage_state(y, h, _A[s], k_st, s, y_tmp)
             reference_row(t + _C[s] * h, segment, interp, t_ref)
-            if kind == RATE_LINEARIZED:
-                linearized_rate(t + _C[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-            elif kind == RATE_MEASURED:
+            if kind == RATE_MEASURED:
                 measured_rate(t + _C[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
             else:
                 system_rate(mode, t + _C[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
@@ -273,9 +272,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         reference_row(t_new, segment, interp, t_ref)
-        if kind == RATE_LINEARIZED:
-            linearized_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[6])
-        elif kind == RATE_MEASURED:
+        if kind == RATE_MEASURED:
             measured_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[6])
         else:
             system_rate(mode, t_new, t_ref, y_new, law, arm, work, k_st[6])
@@ -346,7 +343,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     t = t_start
     reference_row(t, segment, interp, t_ref)
     system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])
-    kind, payload = rate_kind(mode, law), arm.payload  # as in dopri5
+    kind, payload = rate_kind(mode, law), arm.payload  # as in dopri5, here the paper's law's (DOP853 under auto)
     n_rhs = 1
     h = min(1e-4, t_end - t_start)
     h_min = 1e-14 * max(1.0, abs(t_end))
@@ -365,8 +362,6 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             reference_row(t + c_tab[s] * h, segment, interp, t_ref)
             if kind == RATE_LINEARIZED:
                 linearized_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-            elif kind == RATE_MEASURED:
-                measured_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
             else:
                 system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
         for c in range(ny):
@@ -378,8 +373,6 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
         reference_row(t_new, segment, interp, t_ref)
         if kind == RATE_LINEARIZED:
             linearized_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
-        elif kind == RATE_MEASURED:
-            measured_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
         else:
             system_rate(mode, t_new, t_ref, y_new, law, arm, work, k_st[n_st])
         n_rhs += n_st
@@ -410,8 +403,6 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
                     reference_row(t + c_tab[s] * h, segment, interp, t_ref)
                     if kind == RATE_LINEARIZED:
                         linearized_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-                    elif kind == RATE_MEASURED:
-                        measured_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
                     else:
                         system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
                 n_rhs += n_ext - n_st - 1

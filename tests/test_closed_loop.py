@@ -127,9 +127,9 @@ def test_mismatched_controller_equals_nominal_when_payloads_match():
 @pytest.mark.parametrize("name, elements, cutoff", [("case1", 1, None), ("case2", 8, 1000.0)])
 def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque(name, elements, cutoff):
     """The integrators' fast right-hand side (``linearized_rate``: eq. 9 by the Schur complement, calling nothing)
-    against the generic path: its torque, recomputed by ``control_torque`` and applied to the plant by forward
-    dynamics (a Cholesky solve of the whole M), gives the same accelerations, and θ̈ = ν. Different algebra,
-    so to rounding: 1e-9 relative."""
+    against the generic path (the law told another payload that happens to be the plant's): its torque applied to
+    the plant by forward dynamics (a Cholesky solve of the whole M) gives the same accelerations, and θ̈ = ν.
+    Different algebra, so to rounding: 1e-9 relative."""
     from dlcc.control import RATE_LINEARIZED, RATE_SYSTEM, linearized_rate, make_work, rate_kind
     from dlcc.problem import build_problem
 
@@ -157,14 +157,16 @@ def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque
         np.testing.assert_allclose(fast[n_u + th], nu, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("controller", ["joint_pd", "fe_feedforward_pd"])
-def test_the_direct_right_hand_side_of_a_servo_law_is_its_torque_on_the_plant(controller):
-    """``measured_rate``, the direct right-hand side of a servo law (torque first, the rigid arm's inverse
-    dynamics in the work arrays the plant fills after it): its torque is ``control_torque``'s bit for bit, and its
-    accelerations are the plant's forward dynamics under it, solved here with numpy on
-    ``fem_model.dynamics.evaluate`` (1e-9 relative: other algebra)."""
+@pytest.mark.parametrize("controller, told_kg", [("joint_pd", None), ("fe_feedforward_pd", None),
+                                                ("feedback_linearization", 0.4)])
+def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque_on_the_plant(controller, told_kg):
+    """The direct right-hand sides of the laws that act on the measured state: ``measured_rate`` (a servo law: its
+    torque first, the rigid arm's inverse dynamics in the work arrays the plant fills after it) and
+    the generic path of the paper's law told 0.4 kg on a 0.5 kg plant, through ``closed_loop_step``. Their
+    torque is ``control_torque``'s bit for bit, and their accelerations are the plant's forward dynamics under
+    it, solved here with numpy on ``fem_model.dynamics.evaluate`` (1e-9 relative: other algebra)."""
     from dlcc.case import with_controller
-    from dlcc.control import RATE_MEASURED, control_torque, make_work, measured_rate, rate_kind
+    from dlcc.control import RATE_MEASURED, RATE_SYSTEM, control_torque, make_work, measured_rate, rate_kind
     from dlcc.problem import build_problem
     from fem_model.dynamics import evaluate
 
@@ -173,8 +175,8 @@ def test_the_direct_right_hand_side_of_a_servo_law_is_its_torque_on_the_plant(co
     problem = build_problem(case)
     m = case.dlcc.initial_payload_kg
     arm = problem.arm_with_payload(m)
-    law = control_law(problem, arm, m)
-    assert rate_kind(0, law) == RATE_MEASURED
+    law = control_law(problem, arm, told_kg or m)
+    assert rate_kind(0, law) == (RATE_SYSTEM if told_kg else RATE_MEASURED)
     n_u = arm.n_q - 2
     rng = np.random.default_rng(5)
     rows = problem.reference_rows()
@@ -182,13 +184,17 @@ def test_the_direct_right_hand_side_of_a_servo_law_is_its_torque_on_the_plant(co
         t, row = problem.t_s[i], rows[i]
         y = 1e-3 * rng.normal(size=2 * n_u)  # near the reference, off it
         y[arm.theta_index - 2] += row[6:6 + arm.n_links]
-        work = make_work(arm.n_q)
-        dy = np.empty(2 * n_u)
-        measured_rate(t, row, y, law, arm.arrays, arm.arrays.payload, work, dy)
+        dy, tau_direct = closed_loop_step(t, row, y, law, arm.arrays, arm.arrays.payload, make_work(arm.n_q))
+        if not told_kg:  # the integrators' direct call: the same, bit for bit
+            work = make_work(arm.n_q)
+            direct = np.empty_like(dy)
+            measured_rate(t, row, y, law, arm.arrays, arm.arrays.payload, work, direct)
+            np.testing.assert_array_equal(direct, dy)
+            np.testing.assert_array_equal(work.tau[:arm.n_links], tau_direct)
         q = np.concatenate([row[0:2], y[:n_u]])
         qd = np.concatenate([row[2:4], y[n_u:]])
         tau = control_torque(law, t, row, q, qd, arm.arrays)
-        np.testing.assert_array_equal(work.tau[:arm.n_links], tau)
+        np.testing.assert_array_equal(tau_direct, tau)
         mass, bias, _, _ = evaluate(arm, q, qd)
         force = -bias[2:] - mass[2:, :2] @ row[4:6]
         force[arm.theta_index - 2] += tau
