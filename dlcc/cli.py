@@ -192,7 +192,7 @@ def _announce_compilation(method: str = "dop853") -> None:
 
     if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method]):
         _COMPILATION_ANNOUNCED.append(True)
-        print("dlcc: compiling the numerical kernels (first run only, about 20 s)", file=sys.stderr, flush=True)
+        print("dlcc: compiling the numerical kernels (first run only, about 30 s)", file=sys.stderr, flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -229,8 +229,9 @@ def console_main() -> None:
         sys.stderr.flush()
         os._exit(code)
     # The interpreter's shutdown runs the cyclic garbage collector over every object still alive (numba's
-    # type system, matplotlib): 0.15-0.2 s of a 2 s run. The work is done and written; frozen objects are still
-    # finalized by reference counting, the collector just skips them.
+    # type system, the problem's arrays): 0.15-0.2 s of a 2 s run. Frozen objects are still freed by reference
+    # counting, but objects in reference cycles are then left unfinalized: every output (result files, run
+    # logs, figures) is written and closed explicitly before this line, none relies on a finalizer.
     gc.freeze()
     sys.exit(code)
 

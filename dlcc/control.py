@@ -363,8 +363,9 @@ def measured_rate(t, t_ref, y, law, arm, payload, work, dy):
     calling nothing and allocating nothing (:func:`linearized_rate` on why).
 
     The torque (:func:`measured_state_torque`) is computed first, with the rigid arm's inverse dynamics in
-    the work arrays the plant fills after it (``block``, ``resid``, ``rhs``, ``nu``, ``jac``, ``ee``,
-    ``frame``); then the plant's dynamics and its forward dynamics. Parameters: :func:`closed_loop_rate`.
+    work arrays that nothing reads afterwards (``resid`` and ``rhs`` its q and q̇, ``block`` its M, ``nu`` its
+    bias) or that the plant's evaluation then overwrites (``jac``, ``ee``, ``frame``, and ``block`` and ``rhs``
+    in the forward dynamics). Parameters: :func:`closed_loop_rate`.
     """
     q, qd, tau = work.q, work.qd, work.tau
     _load_state(t_ref, y, q, qd)
@@ -392,8 +393,9 @@ def rate_kind(mode, law):
     (RATE_LINEARIZED) or under a measured-state law (RATE_MEASURED); RATE_SYSTEM for the rest (the paper's
     law told another payload, the open loops).
 
-    Each integrator takes in the one its default controllers need (``method = "auto"``): DOP853 the paper's
-    law's, DOPRI5 the servo laws'; every other pairing calls :func:`system_rate`, the same arithmetic. A
+    Each integrator takes in one (``method = "auto"``): DOP853 the paper's law's, DOPRI5 ``joint_pd``'s (the
+    only law it integrates by default; ``fe_feedforward_pd``, integrated with DOP853, stays on
+    :func:`system_rate`); every other pairing calls :func:`system_rate`, the same arithmetic. A
     variant taken into an integrator is compiled into it again (each inlines the dynamics kernel): about
     10 s more of the first compilation each, measured.
     """

@@ -240,8 +240,8 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     reference_row(t, segment, interp, t_ref)
     system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
     # the closed loop's right-hand side called directly where it calls nothing (no reference counting of the
-    # structures: half the cost of a right-hand side, dlcc.control.linearized_rate): here the servo laws', which
-    # method "auto" integrates with DOPRI5 (each variant taken in adds to the first compilation)
+    # structures: half the cost of a right-hand side, dlcc.control.linearized_rate): here the servo laws', of which
+    # method "auto" integrates joint_pd with DOPRI5 (each variant taken in adds to the first compilation)
     kind, payload = rate_kind(mode, law), arm.payload
     n_rhs = 1
     span = t_end - t_start

@@ -163,7 +163,7 @@ def run_study(
     def sim_all(labelled: list[tuple[str, float]]) -> list[SimulationResult]:
         """Run independent payloads at once; report them in order, from this thread.
 
-        A payload already run (a negative C clips both verifications to the no-load run's 0 kg) reuses its
+        A payload already run (C ≤ −1 clips both verifications to the no-load run's 0 kg) reuses its
         run, which is reported again under the new label: the simulation is deterministic.
         """
         payloads = [max(m, 0.0) for _, m in labelled]

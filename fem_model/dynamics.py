@@ -36,9 +36,9 @@ def dynamics_kernel_inline(q, qd, arm, payload, mass, bias, ee_jac, ee_out, fram
     :func:`dynamics_kernel` is the same kernel as a function of its own. This inlined form is for the
     closed loop's right-hand side (:func:`dlcc.control.linearized_rate`): a compiled function that calls
     another one with the model's structures keeps the reference counting of every array in them (numba
-    cannot prove the callee leaves them alone), about 90 atomic operations per right-hand side, 45 % of
-    its time (measured: ``benchmarks/bench.py --kernels``, docs/speed.md); a function that calls nothing
-    has them removed.
+    cannot prove the callee leaves them alone), about 90 atomic operations per right-hand side, 40 % of
+    its time (counted with gdb, docs/speed.md); in a function that calls nothing numba's pruning removes
+    most of them.
 
     Parameters
     ----------

@@ -271,17 +271,18 @@ def test_a_run_with_a_non_finite_margin_counts_as_infeasible_and_the_search_ends
 
 
 def test_a_study_whose_load_coefficient_is_negative_does_not_run_the_no_load_case_again():
-    """C < 0 clips both verification payloads to 0 kg: the no-load run is reused, not simulated again (half
+    """C ≤ −1 clips both verification payloads, C m_e and (1 + C) m_e, to 0 kg: the no-load run is reused, not
+    simulated again (half
     the cost of the designs infeasible without load in a reading search). The reuse is exact: the simulation is
     deterministic, so a second run at 0 kg would give the same result."""
     from dlcc.simulation import simulate
     from dlcc.study import RunLabel, run_study
 
-    p = reduced_problem("case3", duration_s=0.3)  # the motors cannot follow case 3's path: C < 0 at once
+    p = reduced_problem("case3", duration_s=0.3)  # the motors cannot follow case 3's path: C ≪ −1 at once
     payloads: list[float] = []
     study = run_study(p, exact=True, simulator=lambda problem, m: payloads.append(m) or simulate(problem, m),
                       workers=1)
-    assert study.coefficients.coefficient < 0.0 and study.status == "infeasible_without_load"
+    assert study.coefficients.coefficient <= -1.0 and study.status == "infeasible_without_load"
     assert sorted(payloads) == [0.0, p.case.dlcc.initial_payload_kg]  # the exact search reads 0 kg back too
     assert study.runs[RunLabel.PAPER_DLCC] is study.runs[RunLabel.NO_LOAD]
     assert study.runs[RunLabel.PAPER_DLCC_ADDITIONAL] is study.runs[RunLabel.NO_LOAD]

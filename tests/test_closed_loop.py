@@ -147,6 +147,9 @@ def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque
         fast = np.empty(2 * n_u)
         linearized_rate(0.1, row, y, law, arm.arrays, arm.arrays.payload, work, fast)
         tau_fast = work.tau[:arm.n_links].copy()
+        same, tau_same = closed_loop_step(0.1, row, y, law, arm.arrays, arm.arrays.payload, make_work(arm.n_q))
+        np.testing.assert_array_equal(same, fast)  # system_rate's path: the same arithmetic, bit for bit
+        np.testing.assert_array_equal(tau_same, tau_fast)
         generic, tau = closed_loop_step(0.1, row, y, law._replace(matched=False), arm.arrays, arm.arrays.payload,
                                         make_work(arm.n_q))
         np.testing.assert_allclose(tau, tau_fast, rtol=1e-9, atol=1e-9 * np.abs(tau).max())
@@ -162,9 +165,11 @@ def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque
 def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque_on_the_plant(controller, told_kg):
     """The direct right-hand sides of the laws that act on the measured state: ``measured_rate`` (a servo law: its
     torque first, the rigid arm's inverse dynamics in the work arrays the plant fills after it) and
-    the generic path of the paper's law told 0.4 kg on a 0.5 kg plant, through ``closed_loop_step``. Their
-    torque is ``control_torque``'s bit for bit, and their accelerations are the plant's forward dynamics under
-    it, solved here with numpy on ``fem_model.dynamics.evaluate`` (1e-9 relative: other algebra)."""
+    the generic path of the paper's law told 0.4 kg on a 0.5 kg plant, through ``closed_loop_step``. The direct
+    and generic paths agree bit for bit (they share the torque helpers, which the rigid inverse dynamics test
+    checks against a closed form); what checks the physics here is independent: the accelerations are the
+    plant's forward dynamics under that torque, solved with numpy on ``fem_model.dynamics.evaluate`` (1e-9
+    relative: other algebra)."""
     from dlcc.case import with_controller
     from dlcc.control import RATE_MEASURED, RATE_SYSTEM, control_torque, make_work, measured_rate, rate_kind
     from dlcc.problem import build_problem
