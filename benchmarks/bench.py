@@ -6,6 +6,7 @@
     python benchmarks/bench.py --clamped-free  # why not the lowest clamped-free modes instead
     python benchmarks/bench.py --models case1 --controller joint_pd   # one run: full 4 elements vs reduced 8
     python benchmarks/bench.py --kernels      # cost of one dynamics-kernel call and one right-hand side, and a run
+    python benchmarks/bench.py --runs [--controller joint_pd]   # one run at m_e per case and model (docs/speed.md)
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import argparse
 import dataclasses
 import statistics
 import time
+from functools import partial
 
 from dlcc.capacity import verify
 from dlcc.case import load_case
@@ -195,8 +197,6 @@ def clamped_free_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> 
 def kernel_costs(calls: int = 100_000) -> None:
     """Nanoseconds per dynamics-kernel call and per closed-loop right-hand side (case 1 at m_e, in a compiled
     loop), and one closed-loop run (best of 3), for 1 element, 8 reduced below 1000 Hz and 4 full."""
-    from functools import partial
-
     import numpy as np
     from numba import njit
 
@@ -263,6 +263,25 @@ def kernel_costs(calls: int = 100_000) -> None:
               f"one run {t_run:.3f} s", flush=True)
 
 
+def run_costs(controller: str | None = None) -> None:
+    """One closed-loop run at m_e, best of 3, for every case at 1 element, 8 and 4 reduced below 1000 Hz and 4
+    full: the markdown rows of docs/speed.md's run table (case 1 / 2 / 3)."""
+    from dlcc.case import with_controller
+
+    for elements, cutoff, label in ((1, None, "1 element"), (8, 1000.0, "8 elements, cut-off 1000 Hz"),
+                                    (4, 1000.0, "4 elements, cut-off 1000 Hz"), (4, None, "4 elements, full")):
+        cells = []
+        for name in ("case1", "case2", "case3"):
+            case, text = load_case(name)
+            if controller:
+                case, text = with_controller(case, text, controller)
+            problem = build_problem(case, text, n_elements=elements, component_cutoff_hz=cutoff)
+            m_e = case.dlcc.initial_payload_kg
+            simulate(problem, m_e)  # compiled and warm
+            cells.append(_time(partial(simulate, problem, m_e), 3)[0])
+        print(f"| {label} | " + " / ".join(f"{c:.3f}" if c < 1 else f"{c:.2f}" for c in cells) + " s |", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--convergence", action="store_true")
@@ -271,9 +290,12 @@ if __name__ == "__main__":
     ap.add_argument("--models", metavar="CASE", default=None)
     ap.add_argument("--controller", default=None)
     ap.add_argument("--kernels", action="store_true")
+    ap.add_argument("--runs", action="store_true")
     args = ap.parse_args()
     if args.kernels:
         kernel_costs()
+    elif args.runs:
+        run_costs(args.controller)
     elif args.models:
         model_costs(args.models, args.controller)
     elif args.clamped_free:
