@@ -51,7 +51,7 @@ class ReferenceSegment(NamedTuple):
 
 def sample_reference(base: PlanarPath, reference: JointReference, t_s: np.ndarray):
     """Base motion and θ_d at times ``t_s``: arrays (k, 2 + N) of values, rates, accelerations."""
-    b = np.array([base.at(float(t)) for t in t_s]).reshape(-1, 6)
+    b = base.at_times(t_s).T
     j = reference.sample(t_s)
     return (np.concatenate([b[:, 0:2], j[:, 0]], axis=1), np.concatenate([b[:, 2:4], j[:, 1]], axis=1),
             np.concatenate([b[:, 4:6], j[:, 2]], axis=1))

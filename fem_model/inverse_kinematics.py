@@ -32,16 +32,17 @@ class JointReference:
 
     n_joints: int
 
-    def at(self, t: float) -> np.ndarray:  # pragma: no cover - interface
-        """Array of shape (3, N): θ_d [rad], θ̇_d [rad/s], θ̈_d [rad/s²]."""
+    def sample(self, t: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        """Reference at the times ``t`` [s], shape (k,): an array of shape (k, 3, N), rows θ_d [rad],
+        θ̇_d [rad/s], θ̈_d [rad/s²]."""
         raise NotImplementedError
+
+    def at(self, t: float) -> np.ndarray:
+        """Array of shape (3, N): θ_d, θ̇_d, θ̈_d at one time ``t`` [s]."""
+        return self.sample(np.array([float(t)]))[0]
 
     def breakpoints(self) -> tuple[float, ...]:
         return ()
-
-    def sample(self, t: np.ndarray) -> np.ndarray:
-        """Reference at many times, shape (k, 3, N)."""
-        return np.array([self.at(float(ti)) for ti in np.atleast_1d(t)])
 
 
 def two_link_ik(
@@ -52,7 +53,7 @@ def two_link_ik(
     t: float = float("nan"),
     point: tuple[float, float] | None = None,
 ) -> np.ndarray:
-    """Closed-form rigid two-link inverse kinematics with analytic derivatives.
+    """Closed-form rigid two-link inverse kinematics with analytic derivatives, at one point.
 
     Parameters
     ----------
@@ -74,32 +75,70 @@ def two_link_ik(
 
     Raises
     ------
+    UnreachablePathError, SingularConfigurationError
+        As :func:`two_link_ik_many`.
+    """
+    points = None if point is None else np.array([[point[0]], [point[1]]], dtype=float)
+    return two_link_ik_many(np.array(rel, dtype=float).reshape(6, 1), length1_m, length2_m, elbow_sign,
+                            np.array([t], dtype=float), points)[0]
+
+
+def two_link_ik_many(rel: np.ndarray, length1_m: float, length2_m: float, elbow_sign: float,
+                     t_s: np.ndarray, points_m: np.ndarray | None = None) -> np.ndarray:
+    """Closed-form rigid two-link inverse kinematics with analytic derivatives, at k points at once.
+
+    θ̇ = J⁻¹ ṙ and θ̈ = J⁻¹ (r̈ − J̇ θ̇), with r the tip relative to the base.
+
+    Parameters
+    ----------
+    rel : ndarray, shape (6, k)
+        Rows rx, ry, ṙx, ṙy, r̈x, r̈y of the tip relative to the base [m, m/s, m/s²].
+    length1_m, length2_m : float
+        Link lengths [m].
+    elbow_sign : float
+        Sign of θ2 (+1 or −1), see :data:`ELBOW_SIGN`.
+    t_s : ndarray, shape (k,)
+        The times [s], for error messages.
+    points_m : ndarray, shape (2, k), optional
+        Absolute desired points [m], for error messages.
+
+    Returns
+    -------
+    ndarray, shape (k, 3, 2)
+        θ, θ̇, θ̈ of both joints at each point.
+
+    Raises
+    ------
     UnreachablePathError
-        If the point is farther than L1 + L2 or closer than |L1 − L2|.
+        At the first point farther than L1 + L2 or closer than |L1 − L2|.
     SingularConfigurationError
-        If |sin θ2| < :data:`SINGULAR_SIN_THETA2`.
+        At the first point where |sin θ2| < :data:`SINGULAR_SIN_THETA2`.
     """
     rx, ry, vx, vy, ax, ay = rel
     l1, l2 = length1_m, length2_m
     d2 = rx * rx + ry * ry
     c2 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    where = f"at t = {t:.4g} s, desired point {_fmt_point(point)}"
-    if c2 > 1.0 or c2 < -1.0:
-        raise UnreachablePathError(
-            f"the end-effector path is out of reach {where}: distance from the base "
-            f"{math.sqrt(d2):.4g} m, reachable range [{abs(l1 - l2):.4g}, {l1 + l2:.4g}] m"
-        )
-    s2 = elbow_sign * math.sqrt(max(0.0, 1.0 - c2 * c2))
-    if abs(s2) < SINGULAR_SIN_THETA2:
+    s2 = elbow_sign * np.sqrt(np.maximum(0.0, 1.0 - c2 * c2))
+    out_of_reach = (c2 > 1.0) | (c2 < -1.0)
+    bad = out_of_reach | (np.abs(s2) < SINGULAR_SIN_THETA2)
+    if bad.any():
+        i = int(np.argmax(bad))
+        point = None if points_m is None else (float(points_m[0, i]), float(points_m[1, i]))
+        where = f"at t = {float(t_s[i]):.4g} s, desired point {_fmt_point(point)}"
+        if out_of_reach[i]:
+            raise UnreachablePathError(
+                f"the end-effector path is out of reach {where}: distance from the base "
+                f"{math.sqrt(d2[i]):.4g} m, reachable range [{abs(l1 - l2):.4g}, {l1 + l2:.4g}] m"
+            )
         raise SingularConfigurationError(
             f"singular arm configuration {where}: the elbow is "
-            f"{'fully stretched' if c2 > 0 else 'fully folded'} (|sin θ2| = {abs(s2):.2e} < "
+            f"{'fully stretched' if c2[i] > 0 else 'fully folded'} (|sin θ2| = {abs(s2[i]):.2e} < "
             f"{SINGULAR_SIN_THETA2:g}); joint rates would be unbounded"
         )
-    th2 = math.atan2(s2, c2)
-    th1 = math.atan2(ry, rx) - math.atan2(l2 * s2, l1 + l2 * c2)
-    s1, c1 = math.sin(th1), math.cos(th1)
-    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+    th2 = _atan2(s2, c2)
+    th1 = _atan2(ry, rx) - _atan2(l2 * s2, l1 + l2 * c2)
+    s1, c1 = np.sin(th1), np.cos(th1)
+    s12, c12 = np.sin(th1 + th2), np.cos(th1 + th2)
     j11, j12 = -l1 * s1 - l2 * s12, -l2 * s12
     j21, j22 = l1 * c1 + l2 * c12, l2 * c12
     det = j11 * j22 - j12 * j21  # = l1 l2 sin θ2
@@ -108,8 +147,17 @@ def two_link_ik(
     w12 = w1 + w2
     bx = ax + l1 * c1 * w1 * w1 + l2 * c12 * w12 * w12  # r̈ − J̇ θ̇
     by = ay + l1 * s1 * w1 * w1 + l2 * s12 * w12 * w12
-    return np.array([[th1, th2], [w1, w2],
-                     [(j22 * bx - j12 * by) / det, (-j21 * bx + j11 * by) / det]])
+    out = np.empty((rx.shape[0], 3, 2))
+    out[:, 0, 0], out[:, 0, 1] = th1, th2
+    out[:, 1, 0], out[:, 1, 1] = w1, w2
+    out[:, 2, 0], out[:, 2, 1] = (j22 * bx - j12 * by) / det, (-j21 * bx + j11 * by) / det
+    return out
+
+
+def _atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Elementwise atan2 of the C library (``math.atan2``): numpy's vectorized ``arctan2`` differs from it in the
+    last bit on some points, and the reference is the same to the bit whichever way it is evaluated."""
+    return np.fromiter(map(math.atan2, y.tolist(), x.tolist()), dtype=float, count=y.shape[0])
 
 
 def _fmt_point(point: tuple[float, float] | None) -> str:
@@ -135,11 +183,11 @@ class TwoLinkReference(JointReference):
     elbow_sign: float
     n_joints: int = 2
 
-    def at(self, t: float) -> np.ndarray:
-        b = self.base.at(t)
-        p = self.end_effector.at(t)
-        rel = tuple(pi - bi for pi, bi in zip(p, b))
-        return two_link_ik(rel, self.length1_m, self.length2_m, self.elbow_sign, t, (p[0], p[1]))
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        p = self.end_effector.at_times(t)
+        return two_link_ik_many(p - self.base.at_times(t), self.length1_m, self.length2_m, self.elbow_sign, t,
+                                p[:2])
 
     def breakpoints(self) -> tuple[float, ...]:
         return tuple(sorted(set(self.base.breakpoints()) | set(self.end_effector.breakpoints())))
@@ -155,8 +203,9 @@ class JointSpaceReference(JointReference):
     def n_joints(self) -> int:  # type: ignore[override]
         return len(self.joints)
 
-    def at(self, t: float) -> np.ndarray:
-        return np.array([f.at(t) for f in self.joints]).T
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.stack([f.at_times(t) for f in self.joints], axis=-1).transpose(1, 0, 2)
 
     def breakpoints(self) -> tuple[float, ...]:
         return tuple(sorted({b for f in self.joints for b in f.breakpoints()}))

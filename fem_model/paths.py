@@ -1,9 +1,10 @@
 """Prescribed paths in time, built from data (never from ``eval``).
 
-Scalar functions f(t) return (f, ḟ, f̈); planar paths p(t) return
-(px, py, vx, vy, ax, ay). All derivatives are analytic. Evaluation works on
-plain floats (the ODE right-hand side calls it at every stage) and, through
-:meth:`sample`, on arrays of times.
+Scalar functions f(t) give (f, ḟ, f̈); planar paths p(t) give
+(px, py, vx, vy, ax, ay). All derivatives are analytic. Every path is
+evaluated on an array of times at once (:meth:`ScalarFunction.at_times`,
+:meth:`PlanarPath.at_times`: numpy, one pass over the grid); :meth:`at` is the
+same evaluation at one time.
 
 Speed profiles s(t) give the distance travelled along a segment or an arc:
 
@@ -24,11 +25,21 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def _times(t: np.ndarray | float) -> np.ndarray:
+    return np.atleast_1d(np.asarray(t, dtype=float))
+
+
 class ScalarFunction:
     """A function of time with analytic first and second derivatives."""
 
-    def at(self, t: float) -> tuple[float, float, float]:  # pragma: no cover - interface
+    def at_times(self, t: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        """f, ḟ, f̈ at the times ``t`` [s], shape (k,): an array of shape (3, k)."""
         raise NotImplementedError
+
+    def at(self, t: float) -> tuple[float, float, float]:
+        """f, ḟ, f̈ at one time ``t`` [s]."""
+        f, fd, fdd = self.at_times(_times(t))[:, 0]
+        return float(f), float(fd), float(fdd)
 
     def breakpoints(self) -> tuple[float, ...]:
         """Times where the second derivative may jump."""
@@ -39,8 +50,10 @@ class ScalarFunction:
 class Constant(ScalarFunction):
     value: float
 
-    def at(self, t: float) -> tuple[float, float, float]:
-        return self.value, 0.0, 0.0
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((3, t.shape[0]))
+        out[0] = self.value
+        return out
 
 
 @dataclass(frozen=True)
@@ -49,14 +62,14 @@ class Polynomial(ScalarFunction):
 
     coefficients: tuple[float, ...]
 
-    def at(self, t: float) -> tuple[float, float, float]:
-        f = fd = fdd = 0.0
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        f, fd, fdd = np.zeros(t.shape[0]), np.zeros(t.shape[0]), np.zeros(t.shape[0])
         c = self.coefficients
         for k in range(len(c) - 1, -1, -1):  # Horner for f and its derivatives
             fdd = fdd * t + 2.0 * fd
             fd = fd * t + f
             f = f * t + c[k]
-        return f, fd, fdd
+        return np.stack([f, fd, fdd])
 
 
 @dataclass(frozen=True)
@@ -68,26 +81,23 @@ class Sinusoid(ScalarFunction):
     phase_rad: float = 0.0
     offset: float = 0.0
 
-    def at(self, t: float) -> tuple[float, float, float]:
+    def at_times(self, t: np.ndarray) -> np.ndarray:
         w = 2.0 * math.pi * self.frequency_hz
         arg = w * t + self.phase_rad
-        s, c = math.sin(arg), math.cos(arg)
+        s, c = np.sin(arg), np.cos(arg)
         a = self.amplitude
-        return self.offset + a * s, a * w * c, -a * w * w * s
+        return np.stack([self.offset + a * s, a * w * c, -a * w * w * s])
 
 
 @dataclass(frozen=True)
 class ScalarSum(ScalarFunction):
     terms: tuple[ScalarFunction, ...]
 
-    def at(self, t: float) -> tuple[float, float, float]:
-        f = fd = fdd = 0.0
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((3, t.shape[0]))
         for term in self.terms:
-            a, b, c = term.at(t)
-            f += a
-            fd += b
-            fdd += c
-        return f, fd, fdd
+            out += term.at_times(t)
+        return out
 
     def breakpoints(self) -> tuple[float, ...]:
         return tuple(sorted({b for term in self.terms for b in term.breakpoints()}))
@@ -111,31 +121,35 @@ class SpeedProfile(ScalarFunction):
         if self.kind == "trapezoidal" and not 0.0 < self.accel_fraction <= 0.5:
             raise ValueError(f"accel_fraction must be in (0, 0.5], got {self.accel_fraction}")
 
-    def at(self, t: float) -> tuple[float, float, float]:
+    def at_times(self, t: np.ndarray) -> np.ndarray:
         d, big_t = self.distance_m, self.duration_s
         t = t - self.start_s
-        if t <= 0.0:
-            return 0.0, 0.0, 0.0
+        out = np.zeros((3, t.shape[0]))  # at rest before the start
+        moving = t > 0.0
         if self.kind == "constant_acceleration":
             acc = 2.0 * d / big_t**2
-            return 0.5 * acc * t * t, acc * t, acc
-        if t >= big_t:
-            return d, 0.0, 0.0
+            tm = t[moving]
+            out[0, moving], out[1, moving], out[2, moving] = 0.5 * acc * tm * tm, acc * tm, acc
+            return out
+        out[0, t >= big_t] = d  # arrived
         if self.kind == "quintic":
-            tau = t / big_t
-            s = d * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
-            sd = d * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / big_t
-            sdd = d * (60 * tau - 180 * tau**2 + 120 * tau**3) / big_t**2
-            return s, sd, sdd
+            on = moving & (t < big_t)
+            tau = t[on] / big_t
+            out[0, on] = d * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+            out[1, on] = d * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / big_t
+            out[2, on] = d * (60 * tau - 180 * tau**2 + 120 * tau**3) / big_t**2
+            return out
         ta = self.accel_fraction * big_t
         vmax = d / (big_t - ta)
         acc = vmax / ta
-        if t < ta:
-            return 0.5 * acc * t * t, acc * t, acc
-        if t <= big_t - ta:
-            return 0.5 * acc * ta * ta + vmax * (t - ta), vmax, 0.0
-        tr = big_t - t
-        return d - 0.5 * acc * tr * tr, acc * tr, -acc
+        speeding = moving & (t < ta)
+        cruising = ~speeding & moving & (t <= big_t - ta)
+        braking = moving & (t > big_t - ta) & (t < big_t)
+        ts, tc, tr = t[speeding], t[cruising], big_t - t[braking]
+        out[0, speeding], out[1, speeding], out[2, speeding] = 0.5 * acc * ts * ts, acc * ts, acc
+        out[0, cruising], out[1, cruising] = 0.5 * acc * ta * ta + vmax * (tc - ta), vmax
+        out[0, braking], out[1, braking], out[2, braking] = d - 0.5 * acc * tr * tr, acc * tr, -acc
+        return out
 
     def breakpoints(self) -> tuple[float, ...]:
         t0, big_t = self.start_s, self.duration_s
@@ -150,15 +164,20 @@ class SpeedProfile(ScalarFunction):
 class PlanarPath:
     """A path p(t) in the plane."""
 
-    def at(self, t: float) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    def at_times(self, t: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        """Rows px, py, vx, vy, ax, ay [m, m/s, m/s²] at the times ``t`` [s], shape (k,): shape (6, k)."""
         raise NotImplementedError
+
+    def at(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """px, py, vx, vy, ax, ay at one time ``t`` [s]."""
+        return tuple(float(v) for v in self.at_times(_times(t))[:, 0])  # type: ignore[return-value]
 
     def breakpoints(self) -> tuple[float, ...]:
         return ()
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions, velocities and accelerations at times ``t``, each shape (k, 2)."""
-        out = np.array([self.at(float(ti)) for ti in np.atleast_1d(t)]).reshape(-1, 6)
+        out = self.at_times(_times(t)).T
         return out[:, 0:2], out[:, 2:4], out[:, 4:6]
 
 
@@ -169,10 +188,9 @@ class Components(PlanarPath):
     x: ScalarFunction
     y: ScalarFunction
 
-    def at(self, t: float) -> tuple[float, float, float, float, float, float]:
-        x, xd, xdd = self.x.at(t)
-        y, yd, ydd = self.y.at(t)
-        return x, y, xd, yd, xdd, ydd
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        x, y = self.x.at_times(t), self.y.at_times(t)
+        return np.stack([x[0], y[0], x[1], y[1], x[2], y[2]])
 
     def breakpoints(self) -> tuple[float, ...]:
         return tuple(sorted(set(self.x.breakpoints()) | set(self.y.breakpoints())))
@@ -186,12 +204,12 @@ class Segment(PlanarPath):
     end: tuple[float, float]
     profile: SpeedProfile
 
-    def at(self, t: float) -> tuple[float, float, float, float, float, float]:
+    def at_times(self, t: np.ndarray) -> np.ndarray:
         dx, dy = self.end[0] - self.start[0], self.end[1] - self.start[1]
         length = math.hypot(dx, dy)
         ux, uy = (dx / length, dy / length) if length > 0.0 else (0.0, 0.0)
-        s, sd, sdd = self.profile.at(t)
-        return (self.start[0] + ux * s, self.start[1] + uy * s, ux * sd, uy * sd, ux * sdd, uy * sdd)
+        s, sd, sdd = self.profile.at_times(t)
+        return np.stack([self.start[0] + ux * s, self.start[1] + uy * s, ux * sd, uy * sd, ux * sdd, uy * sdd])
 
     def breakpoints(self) -> tuple[float, ...]:
         return self.profile.breakpoints()
@@ -211,16 +229,16 @@ class Arc(PlanarPath):
     direction: float
     profile: SpeedProfile
 
-    def at(self, t: float) -> tuple[float, float, float, float, float, float]:
-        s, sd, sdd = self.profile.at(t)
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        s, sd, sdd = self.profile.at_times(t)
         r = self.radius_m
         ang = self.start_angle_rad + self.direction * s / r
         w = self.direction * sd / r
         wd = self.direction * sdd / r
-        c, sn = math.cos(ang), math.sin(ang)
-        return (self.center[0] + r * c, self.center[1] + r * sn,
-                -r * sn * w, r * c * w,
-                -r * c * w * w - r * sn * wd, -r * sn * w * w + r * c * wd)
+        c, sn = np.cos(ang), np.sin(ang)
+        return np.stack([self.center[0] + r * c, self.center[1] + r * sn,
+                         -r * sn * w, r * c * w,
+                         -r * c * w * w - r * sn * wd, -r * sn * w * w + r * c * wd])
 
     def breakpoints(self) -> tuple[float, ...]:
         return self.profile.breakpoints()
@@ -232,12 +250,11 @@ class PlanarSum(PlanarPath):
 
     terms: tuple[PlanarPath, ...]
 
-    def at(self, t: float) -> tuple[float, float, float, float, float, float]:
-        acc = [0.0] * 6
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((6, t.shape[0]))
         for term in self.terms:
-            for k, v in enumerate(term.at(t)):
-                acc[k] += v
-        return tuple(acc)  # type: ignore[return-value]
+            out += term.at_times(t)
+        return out
 
     def breakpoints(self) -> tuple[float, ...]:
         return tuple(sorted({b for term in self.terms for b in term.breakpoints()}))

@@ -10,7 +10,17 @@ from dlcc.errors import SingularConfigurationError, UnreachablePathError
 from dlcc.integrator import hermite5
 from dlcc.problem import build_problem
 from fem_model.inverse_kinematics import two_link_forward, two_link_ik
-from fem_model.paths import Arc, SpeedProfile
+from fem_model.paths import (
+    Arc,
+    Components,
+    Constant,
+    PlanarSum,
+    Polynomial,
+    ScalarSum,
+    Segment,
+    Sinusoid,
+    SpeedProfile,
+)
 from tests.cases import case_dict, reduced_problem
 
 
@@ -69,6 +79,65 @@ def test_trapezoidal_profile_and_arc_derivatives():
     vm = arc.sample(t - h)[1]
     np.testing.assert_allclose((vp - vm) / (2 * h), a, atol=1e-6)
     assert arc.at(0.5)[0] < 1.0  # clockwise from the bottom goes left first
+
+
+PROFILES = [SpeedProfile("trapezoidal", 2.0, 4.0, 0.25, start_s=0.5), SpeedProfile("quintic", 1.5, 3.0),
+            SpeedProfile("constant_acceleration", 0.8, 2.0, start_s=0.2)]
+SCALARS = [Constant(0.3), Polynomial((0.1, -0.4, 0.25, 0.05)), Sinusoid(0.2, 1.5, 0.3, 0.1),
+           ScalarSum((Polynomial((0.0, 1.0)), Sinusoid(0.1, 2.0)))] + PROFILES
+
+
+@pytest.mark.parametrize("f", SCALARS, ids=lambda f: type(f).__name__ + getattr(f, "kind", ""))
+def test_every_scalar_function_has_its_analytic_derivatives(f):
+    """ḟ and f̈ against central differences of f and ḟ (h = 1e-6 s: error ~ h² f‴ ≈ 1e-11, rounding ~ 1e-10 /
+    h ≈ 1e-10), away from the breakpoints where f̈ jumps; and :meth:`at` is the array evaluation at one time."""
+    t = np.linspace(-0.3, 4.6, 397)
+    t = t[np.min(np.abs(t[:, None] - np.array([*f.breakpoints(), 1e9])[None, :]), axis=1) > 1e-3]
+    h = 1e-6
+    v, vp, vm = f.at_times(t), f.at_times(t + h), f.at_times(t - h)
+    np.testing.assert_allclose((vp[0] - vm[0]) / (2 * h), v[1], atol=1e-7)
+    np.testing.assert_allclose((vp[1] - vm[1]) / (2 * h), v[2], atol=1e-6)
+    assert f.at(float(t[7])) == tuple(v[:, 7])
+
+
+def test_speed_profiles_rest_before_the_start_and_arrive():
+    for prof in PROFILES:
+        before = prof.at_times(np.array([prof.start_s - 0.1, prof.start_s]))
+        np.testing.assert_array_equal(before, 0.0)
+    for prof in PROFILES[:2]:  # rest to rest: at D and at rest from T on
+        after = prof.at_times(np.array([prof.start_s + prof.duration_s, prof.start_s + prof.duration_s + 1.0]))
+        np.testing.assert_allclose(after, [[prof.distance_m] * 2, [0.0] * 2, [0.0] * 2], atol=1e-12)
+    const = PROFILES[2]  # s = D (t/T)²: at D at T, and accelerating on
+    assert const.at(const.start_s + const.duration_s)[0] == pytest.approx(const.distance_m, rel=1e-14)
+
+
+@pytest.mark.parametrize("path", [
+    Segment((0.2, 0.1), (1.0, -0.5), PROFILES[0]),
+    Arc((1.0, 1.0), 0.5, -np.pi / 2, -1.0, PROFILES[1]),
+    Components(SCALARS[1], SCALARS[2]),
+    PlanarSum((Segment((0.0, 0.0), (0.5, 0.5), PROFILES[1]), Components(Constant(0.1), SCALARS[3]))),
+], ids=lambda p: type(p).__name__)
+def test_every_planar_path_has_its_analytic_derivatives(path):
+    t = np.linspace(0.01, 3.99, 211)
+    t = t[np.min(np.abs(t[:, None] - np.array([*path.breakpoints(), 1e9])[None, :]), axis=1) > 1e-3]
+    h = 1e-6
+    v, vp, vm = path.at_times(t), path.at_times(t + h), path.at_times(t - h)
+    np.testing.assert_allclose((vp[:2] - vm[:2]) / (2 * h), v[2:4], atol=1e-7)
+    np.testing.assert_allclose((vp[2:4] - vm[2:4]) / (2 * h), v[4:6], atol=1e-6)
+    p, vel, acc = path.sample(t)
+    np.testing.assert_array_equal(np.concatenate([p, vel, acc], axis=1), v.T)
+
+
+def test_the_first_unreachable_sample_is_the_one_reported():
+    """A path inside the workspace, then out of it from t = 1.5 s: the error names the first time out of reach."""
+    from fem_model.inverse_kinematics import TwoLinkReference
+
+    base = Components(Constant(0.0), Constant(0.0))
+    tip = Components(Polynomial((1.0, 0.5)), Constant(0.3))  # |r| = 1.8 m at x ≈ 1.775 m, t ≈ 1.55 s
+    ref = TwoLinkReference(base, tip, 1.0, 0.8, -1.0)
+    ref.sample(np.linspace(0.0, 1.0, 11))
+    with pytest.raises(UnreachablePathError, match=r"t = 1\.6 s, desired point \(1\.8, 0\.3\) m"):
+        ref.sample(np.linspace(0.0, 3.0, 31))
 
 
 def test_reference_interpolation_matches_the_analytic_reference():
