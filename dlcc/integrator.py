@@ -496,20 +496,26 @@ def closed_loop_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, ou
     work = make_work(n)
     dy = np.empty(states.shape[1])
     n_j = arm.theta_index.shape[0]
+    q, qd, qdd, tau, tip, force = out
+    linearized, payload = rate_kind(mode, law) == RATE_LINEARIZED, arm.payload
     for i in range(states.shape[0]):
-        system_rate(mode, times[i], t_ref_rows[i], states[i], law, arm, work, dy)
-        tau = work.tau[:n_j]
-        out.q[i] = work.q
-        out.qd[i] = work.qd
-        out.qdd[i] = work.qdd
-        out.tau[i] = tau
-        out.tip[i, 0] = work.ee[0]
-        out.tip[i, 1] = work.ee[1]
+        if linearized:
+            linearized_rate(times[i], t_ref_rows[i], states[i], law, arm, payload, work, dy)
+        else:
+            system_rate(mode, times[i], t_ref_rows[i], states[i], law, arm, work, dy)
+        for c in range(n):  # element by element: no array views made per sample
+            q[i, c] = work.q[c]
+            qd[i, c] = work.qd[c]
+            qdd[i, c] = work.qdd[c]
+        for j in range(n_j):
+            tau[i, j] = work.tau[j]
+        tip[i, 0] = work.ee[0]
+        tip[i, 1] = work.ee[1]
         for r in range(2):
             acc = work.bias[r] + base_mass * t_ref_rows[i, 4 + r]
             for c in range(n):
                 acc += work.mass[r, c] * work.qdd[c]
-            out.force[i, r] = acc
+            force[i, r] = acc
 
 
 #: the integrator kernel of each method name; each is compiled on its first use only
