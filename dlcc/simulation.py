@@ -318,9 +318,24 @@ def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndar
                   np.empty((k, 2)))
     closed_loop_outputs(mode, problem.t_s[:k], states, t_ref, law, plant.arrays, plant.base_mass_kg, out)
     q, qd, qdd, tau, tip, force = out
-    joint_rate = qd[:, plant.theta_index]
-    k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
+    upper, lower = motor_bounds(problem, qd[:, plant.theta_index])
     return dict(t_s=problem.t_s[:k].copy(), q=q, qd=qd, qdd=qdd, torque_nm=tau,
-                upper_bound_nm=k1 - k2 * joint_rate, lower_bound_nm=-k1 - k2 * joint_rate,
+                upper_bound_nm=upper, lower_bound_nm=lower,
                 tip_m=tip, desired_tip_m=problem.desired_tip_m[:k].copy(), base_force_n=force,
                 desired_theta_rad=problem.joint_ref[:k, 0].copy())
+
+
+def motor_bounds(problem: Problem, joint_rate_rad_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The motor bounds U± = ±k1 − k2 θ̇ of eq. 14 at the joint rates ``joint_rate_rad_s`` (k, N): (U⁺, U⁻) [N·m]."""
+    k1, k2 = problem.stall_torque_nm, problem.speed_coefficient_nm_s_rad
+    return k1 - k2 * joint_rate_rad_s, -k1 - k2 * joint_rate_rad_s
+
+
+def with_motor_bounds(run: SimulationResult, problem: Problem) -> SimulationResult:
+    """``run`` judged by the motors of ``problem``: its bounds U± recomputed from its joint rates (eq. 14).
+
+    For a run of another problem whose arm moves alike (:mod:`dlcc.shared_runs`): the motors enter a
+    simulation only through these bounds.
+    """
+    upper, lower = motor_bounds(problem, run.qd[:, problem.arm.theta_index])
+    return replace(run, upper_bound_nm=upper, lower_bound_nm=lower)

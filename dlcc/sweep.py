@@ -150,17 +150,28 @@ def check_designs(base_case: dict, fields: list[tuple[str, list[Any]]], samples:
 
     grid = designs(fields, samples, seed)
     for overrides in grid:
-        data = copy.deepcopy(base_case)
-        for path, value in overrides.items():
-            set_field(data, path, value)
+        data = design_data(base_case, overrides)
         shown = ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
         parse_case(data, f"(sweep design {shown})")
     return len(grid)
 
 
 # ---------------------------------------------------------------------------- one design
-def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = True) -> dict[str, Any]:
-    """Run the DLCC study of one design and return its table row (never raises on a bad design)."""
+def design_data(base_case: dict, overrides: dict[str, Any]) -> dict:
+    """The case dict of one design: ``base_case`` with ``overrides`` set (a copy)."""
+    data = copy.deepcopy(base_case)
+    for path, value in overrides.items():
+        set_field(data, path, value)
+    return data
+
+
+def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = True,
+                    simulator: Callable | None = None) -> dict[str, Any]:
+    """Run the DLCC study of one design and return its table row (never raises on a bad design).
+
+    ``simulator`` is the study's (:func:`dlcc.study.run_study`), for example a :class:`dlcc.shared_runs.SharedRuns`
+    shared with other designs.
+    """
     from dlcc.case import parse_case
     from dlcc.problem import build_problem
     from dlcc.study import run_study
@@ -169,11 +180,9 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
     row: dict[str, Any] = {k: None for k in RESULT_COLUMNS}
     row.update(overrides)
     try:
-        data = copy.deepcopy(base_case)
-        for path, value in overrides.items():
-            set_field(data, path, value)
         # one thread: the sweep runs its designs in parallel processes
-        study = run_study(build_problem(parse_case(data, "(sweep design)")), exact=exact, workers=1)
+        study = run_study(build_problem(parse_case(design_data(base_case, overrides), "(sweep design)")),
+                          exact=exact, workers=1, simulator=simulator)
     except DlccError as err:
         row.update(status="failed", message=str(err).replace("\n", " "))
     else:
@@ -192,6 +201,43 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
                            exact_binding_time_s=e.binding.time_s)
     row["wall_time_s"] = time.perf_counter() - t0
     return row
+
+
+def iterate_designs(base_case: dict, group: list[dict[str, Any]], exact: bool = True) -> Iterator[dict[str, Any]]:
+    """The row of each design of a group that moves alike (:func:`motion_groups`), as each is done; each
+    (motion, payload) is simulated once (:class:`dlcc.shared_runs.SharedRuns`)."""
+    from dlcc.shared_runs import SharedRuns
+
+    shared = SharedRuns()
+    for overrides in group:
+        yield evaluate_design(base_case, overrides, exact, shared)
+
+
+def evaluate_designs(base_case: dict, group: list[dict[str, Any]], exact: bool = True) -> list[dict[str, Any]]:
+    """All the rows of :func:`iterate_designs` (the task of a worker process)."""
+    return list(iterate_designs(base_case, group, exact))
+
+
+def motion_groups(base_case: dict, pending: list[dict[str, Any]], workers: int) -> list[list[int]]:
+    """Indices into ``pending`` grouped by design motion (:func:`dlcc.shared_runs.case_motion_key`): the designs
+    of a group differ only in their motors and their accuracy bound, and share their runs.
+
+    With several workers a group has at most ``ceil(len(pending) / (4 workers))`` designs, so that a sweep of
+    motors alone still keeps every worker busy; a design whose case does not parse is a group of its own (its
+    row says why).
+    """
+    from dlcc.case import parse_case
+    from dlcc.shared_runs import case_motion_key
+
+    by_key: dict[str, list[int]] = {}
+    for i, overrides in enumerate(pending):
+        try:
+            key = case_motion_key(parse_case(design_data(base_case, overrides)))
+        except DlccError:
+            key = f"unparsed {i}"
+        by_key.setdefault(key, []).append(i)
+    size = len(pending) if workers <= 1 else max(1, math.ceil(len(pending) / (4 * workers)))
+    return [g[k:k + size] for g in by_key.values() for k in range(0, len(g), size)]
 
 
 # ---------------------------------------------------------------------------- the table
@@ -300,22 +346,30 @@ def _cell(v: Any) -> Any:
 
 def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, workers: int | None = None,
                     client: Any = None) -> Iterator[tuple[int, dict[str, Any]]]:
-    """Evaluate each design (a dict of field overrides); yield ``(index into pending, row)`` as each finishes."""
+    """Evaluate each design (a dict of field overrides); yield ``(index into pending, row)`` as each finishes.
+
+    Designs that move alike (:func:`motion_groups`) go together to one worker and share their simulations.
+    """
     if not pending:
         return
+    n = workers or mp.cpu_count()
+    cluster = len(client.scheduler_info().get("workers", {})) if client is not None else 0
+    groups = motion_groups(base_case, pending, cluster or n)
     if client is not None:
         from distributed import as_completed as dask_completed
 
-        futures = {client.submit(evaluate_design, base_case, d, exact, pure=False): i for i, d in enumerate(pending)}
+        futures = {client.submit(evaluate_designs, base_case, [pending[i] for i in g], exact, pure=False): g
+                   for g in groups}
         for fut in dask_completed(list(futures)):
-            yield futures[fut], fut.result()
+            yield from zip(futures[fut], fut.result())
         return
-    n = workers or mp.cpu_count()
-    if n <= 1:
-        for i, d in enumerate(pending):
-            yield i, evaluate_design(base_case, d, exact)
+    if n <= 1:  # row by row: an interrupted serial sweep keeps every finished design
+        for g in groups:
+            yield from zip(g, iterate_designs(base_case, [pending[i] for i in g], exact))
         return
-    yield from process_map_unordered(evaluate_design, [(base_case, d, exact) for d in pending], n)
+    jobs = [(base_case, [pending[i] for i in g], exact) for g in groups]
+    for k, rows in process_map_unordered(evaluate_designs, jobs, n):
+        yield from zip(groups[k], rows)
 
 
 # ---------------------------------------------------------------------------- figures

@@ -1,0 +1,91 @@
+"""Simulations shared between the studies of designs whose arms move alike.
+
+The motors (eq. 14's k1 and k2) and the accuracy bound R_p only judge a run: they enter neither the dynamics nor a
+controller. Two designs that differ in nothing else (a motor-sizing sweep, the reading search's two readings of the
+motor table) have the same motion at every payload, so a run of one is a run of the other once its bounds U± are
+recomputed (:func:`dlcc.simulation.with_motor_bounds`). The no-load and initially loaded runs are always shared;
+the verification runs and the exact search's are shared where the payloads coincide (where accuracy binds, C does
+not depend on the motors).
+
+:func:`motion_key` says which designs move alike; :class:`SharedRuns` is a study's ``simulator`` that runs each
+(motion, payload) once. Shared runs are bit for bit the runs a fresh simulation gives (tested).
+"""
+
+from __future__ import annotations
+
+import json
+from collections import OrderedDict
+
+from dlcc.case import Case
+from dlcc.problem import Problem
+from dlcc.simulation import SimulationResult, simulate, with_motor_bounds
+
+#: Fields of ``[dlcc]`` that only judge a run (the accuracy bound, the exact search's settings). Not among them:
+#: ``initial_payload_kg``, which sets the gains of the drive controllers (``dlcc.controllers.joint_pd``), and
+#: ``payload_gyration_radius_m``, which is part of the arm.
+JUDGING_DLCC_FIELDS = ("accuracy_bound_m", "search_tolerance_kg", "search_max_kg", "search_scan_points")
+
+
+def case_motion_key(case: Case) -> str:
+    """The part of :func:`motion_key` that comes from the case: equal for two cases whose problems, built without
+    overrides, move alike."""
+    data = case.model_dump(mode="json")
+    data.pop("name", None)
+    data.pop("description", None)
+    for link in data["links"]:
+        link.pop("motor", None)
+    for name in JUDGING_DLCC_FIELDS:
+        data["dlcc"].pop(name, None)
+    return json.dumps(data, sort_keys=True)
+
+
+def motion_key(problem: Problem) -> str:
+    """What a simulation of ``problem`` depends on, as canonical JSON: its case without the name, description,
+    motors and :data:`JUDGING_DLCC_FIELDS`, and the element counts and component cut-off it was built with
+    (:func:`dlcc.problem.build_problem` may override the case's). Equal keys: equal runs at every payload, up to
+    the bounds U±."""
+    built = {"n_elements": [lk.n_elements for lk in problem.arm.links],
+             "component_cutoff_hz": problem.component_cutoff_hz}
+    return json.dumps(built, sort_keys=True) + case_motion_key(problem.case)
+
+
+#: Memory kept by one :class:`SharedRuns` for the runs it may hand out again; the oldest go first beyond it.
+DEFAULT_BUDGET_BYTES = 256 * 2**20
+
+
+class SharedRuns:
+    """A study's ``simulator`` (:func:`dlcc.study.run_study`) that simulates each (motion, payload) once.
+
+    Closed loop under the case's controller only (``run_study``'s default control). A run handed out again
+    keeps the wall time of its simulation. Kept runs are bounded by ``budget_bytes`` (their arrays), least
+    recently used out first.
+
+    Attributes
+    ----------
+    simulated, shared : int
+        Runs simulated, and runs handed out again (judged by another design's motors).
+    """
+
+    def __init__(self, budget_bytes: int = DEFAULT_BUDGET_BYTES) -> None:
+        self._runs: OrderedDict[tuple[str, float], tuple[SimulationResult, int]] = OrderedDict()
+        self._budget_bytes = budget_bytes
+        self._bytes = 0
+        self.simulated = 0
+        self.shared = 0
+
+    def __call__(self, problem: Problem, payload_kg: float) -> SimulationResult:
+        key = (motion_key(problem), float(payload_kg))
+        kept = self._runs.get(key)
+        if kept is not None:
+            self._runs.move_to_end(key)
+            self.shared += 1
+            return with_motor_bounds(kept[0], problem)
+        run = simulate(problem, payload_kg)
+        self.simulated += 1
+        size = sum(v.nbytes for v in vars(run).values() if hasattr(v, "nbytes"))
+        self._runs[key] = (run, size)
+        self._bytes += size
+        while self._bytes > self._budget_bytes and len(self._runs) > 1:
+            _, (_, old) = self._runs.popitem(last=False)
+            self._bytes -= old
+        return run

@@ -1,0 +1,108 @@
+"""Runs shared between designs that move alike: which designs do, and that a shared run is the run."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+import dlcc.shared_runs as shared_runs
+from dlcc.case import parse_case
+from dlcc.problem import build_problem
+from dlcc.shared_runs import SharedRuns, motion_key
+from dlcc.simulation import simulate
+from dlcc.sweep import evaluate_design, motion_groups, run_sweep
+from tests.cases import case_dict
+
+
+def _base(duration_s: float = 0.3) -> dict:
+    data = copy.deepcopy(case_dict("case1"))
+    data["path"]["duration_s"] = duration_s
+    return data
+
+
+def _problem(data: dict, **build):
+    return build_problem(parse_case(data), **build)
+
+
+def test_only_motors_and_the_accuracy_bound_leave_the_motion_alike():
+    base = _base()
+    key = motion_key(_problem(base))
+    judged = copy.deepcopy(base)
+    judged["links"][1]["motor"]["stall_torque_nm"] *= 2.0
+    judged["links"][0]["motor"]["speed_coefficient_nm_s_rad"] = 0.0
+    judged["dlcc"]["accuracy_bound_m"] *= 3.0
+    judged["dlcc"]["search_scan_points"] = 7
+    judged["name"] = "another"
+    assert motion_key(_problem(judged)) == key
+    for section, field, value in (("dlcc", "initial_payload_kg", 0.2), ("dlcc", "payload_gyration_radius_m", 0.05),
+                                  ("simulation", "output_step_s", 1e-3), ("simulation", "rtol", 1e-7),
+                                  ("control", "lambda1", 2.0)):
+        other = copy.deepcopy(base)
+        other.setdefault(section, {})[field] = value
+        assert motion_key(_problem(other)) != key, field
+    stiffer = copy.deepcopy(base)
+    stiffer["links"][0]["area_moment_m4"] *= 2.0
+    assert motion_key(_problem(stiffer)) != key
+    assert motion_key(_problem(base, n_elements=2)) != key  # the build's overrides are part of the motion
+
+
+def test_a_shared_run_is_the_run_of_the_other_design_bit_for_bit(monkeypatch):
+    base = _base()
+    other = copy.deepcopy(base)
+    other["links"][1]["motor"]["stall_torque_nm"] = 11.0
+    other["links"][1]["motor"]["speed_coefficient_nm_s_rad"] = 0.7
+    a, b = _problem(base), _problem(other)
+    shared = SharedRuns()
+    first, second = shared(a, 0.4), shared(b, 0.4)
+    assert (shared.simulated, shared.shared) == (1, 1)
+    fresh = simulate(b, 0.4)
+    for f in fields(fresh):
+        if f.name != "wall_time_s":
+            got, want = getattr(second, f.name), getattr(fresh, f.name)
+            assert np.array_equal(got, want) if isinstance(want, np.ndarray) else got == want, f.name
+    assert not np.array_equal(second.upper_bound_nm, first.upper_bound_nm)  # judged by b's motors, not a's
+    assert shared(a, 0.5) is not first and shared.simulated == 2  # another payload is another run
+
+
+def test_the_kept_runs_stay_within_their_budget():
+    p = _problem(_base())
+    run_bytes = sum(v.nbytes for v in vars(simulate(p, 0.0)).values() if hasattr(v, "nbytes"))
+    shared = SharedRuns(budget_bytes=int(2.5 * run_bytes))
+    for m in (0.0, 0.1, 0.2, 0.0):  # 0 kg was let go for 0.2 kg: simulated again
+        shared(p, m)
+    assert (shared.simulated, shared.shared) == (4, 0)
+    shared(p, 0.0)
+    assert shared.shared == 1
+
+
+def test_designs_group_by_motion_and_keep_the_workers_busy():
+    base = _base()
+    pending = [{"links.1.motor.stall_torque_nm": t, "links.0.area_moment_m4": i}
+               for i in (3e-8, 5.5e-8) for t in (20.0, 40.0, 60.0, 80.0)]
+    assert motion_groups(base, pending, workers=1) == [[0, 1, 2, 3], [4, 5, 6, 7]]
+    assert motion_groups(base, pending, workers=2) == [[0], [1], [2], [3], [4], [5], [6], [7]]
+    assert motion_groups(base, pending[:4] * 4, workers=2) == [[0, 1], [2, 3], [4, 5], [6, 7], [8, 9], [10, 11],
+                                                              [12, 13], [14, 15]]
+    broken = [{"links.0.length_m": -1.0}, {"links.0.length_m": -1.0}]
+    assert motion_groups(base, broken, workers=1) == [[0], [1]]  # unparsed: each alone
+
+
+@pytest.mark.slow
+def test_a_motor_sweep_simulates_each_motion_once_with_the_rows_of_separate_studies(monkeypatch, tmp_path):
+    """A motor sizing sweep in one process: the rows are those of studies run one by one, and the no-load and
+    initially loaded runs (and the exact search's scan, where accuracy binds) are simulated once."""
+    base = _base(0.6)
+    fields_ = [("links.1.motor.stall_torque_nm", [30.0, 60.0, 160.0])]
+    calls = []
+    real = shared_runs.simulate
+    monkeypatch.setattr(shared_runs, "simulate", lambda p, m: calls.append(m) or real(p, m))
+    res = run_sweep(base, fields_, tmp_path / "motors.csv", workers=1)
+    alone = [evaluate_design(base, {"links.1.motor.stall_torque_nm": t}) for t in (30.0, 60.0, 160.0)]
+    for row, ref in zip(sorted(res.rows, key=lambda r: r["links.1.motor.stall_torque_nm"]), alone, strict=True):
+        assert {k: v for k, v in row.items() if k != "wall_time_s"} == {k: v for k, v in ref.items()
+                                                                         if k != "wall_time_s"}
+    assert calls.count(0.0) == 1 and calls.count(base["dlcc"]["initial_payload_kg"]) == 1
+    assert len(calls) == len(set(calls))
