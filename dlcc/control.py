@@ -335,17 +335,20 @@ def _store_rate(qd, qdd, dy):
         dy[m_u + i] = qdd[i + 2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
     """:func:`closed_loop_rate` under the paper's law on its own model (``law.matched``), calling nothing.
 
-    Every function it uses is inlined. A compiled function that calls another one with the model's structures
+    Every function it uses is inlined, and it is compiled without numba's reference counting (``_nrt=False``,
+    as numba compiles some of its own helpers): it allocates nothing and keeps no array, and the arrays it
+    is handed outlive the call. A compiled function that calls another one with the model's structures
     keeps the reference counting of every array in them (numba cannot prove that the callee leaves them
     alone): about 90 atomic operations per right-hand side through :func:`system_rate`, 40 % of its time
-    (counted with gdb); so does one that branches between two inlined bodies. The integrators call this
-    one directly at their stages (:func:`rate_kind`): 0.52 µs per right-hand side at one element per link
-    against 0.93 µs through :func:`system_rate` (``benchmarks/bench.py --kernels``), with bit-identical
-    results (tested). Parameters: :func:`closed_loop_rate`.
+    (counted with gdb); numba's pruning left 22 here (11 increments, 11 decrements, in the LLVM IR), which
+    ``_nrt=False`` removes. The integrators call this one directly at their stages (:func:`rate_kind`):
+    0.44 µs per right-hand side at one element per link (0.52 µs with the reference counts) against 0.93 µs
+    through :func:`system_rate` (``benchmarks/bench.py --kernels``), with bit-identical results (tested).
+    Parameters: :func:`closed_loop_rate`.
     """
     q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
     _load_state(t_ref, y, q, qd)
@@ -357,10 +360,10 @@ def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
     _store_rate(qd, qdd, dy)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def measured_rate(t, t_ref, y, law, arm, payload, work, dy):
     """:func:`closed_loop_rate` under a law on the measured joint state (``joint_pd``, ``fe_feedforward_pd``),
-    calling nothing and allocating nothing (:func:`linearized_rate` on why).
+    calling nothing, allocating nothing and without reference counting (:func:`linearized_rate` on why).
 
     The torque (:func:`measured_state_torque`) is computed first, with the rigid arm's inverse dynamics in
     work arrays that nothing reads afterwards (``resid`` and ``rhs`` its q and q̇, ``block`` its M, ``nu`` its
