@@ -116,6 +116,24 @@ METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def sample_interval(t_nodes, t):
+    """The sample interval of ``t``: the largest i ≤ k − 2 with t_nodes[i] < t (0 if none), as
+    ``np.searchsorted(t_nodes, t) − 1`` clipped to [0, k − 2] gives it.
+
+    Guessed from the nodes' mean spacing (the grid is uniform but for the segment's ends) and corrected by
+    walking, a step or two: a binary search over thousands of samples cost 15 ns of every stage.
+    """
+    k = t_nodes.shape[0]
+    i = int((t - t_nodes[0]) / (t_nodes[k - 1] - t_nodes[0]) * (k - 1)) if t > t_nodes[0] else 0
+    i = min(max(i, 0), k - 2)
+    while i > 0 and t_nodes[i] >= t:
+        i -= 1
+    while i < k - 2 and t_nodes[i + 1] < t:
+        i += 1
+    return i
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def hermite5(t, t_nodes, f0, f1, f2, out):
     """Quintic Hermite interpolation of samples (f, ḟ, f̈) at ``t``.
 
@@ -129,12 +147,7 @@ def hermite5(t, t_nodes, f0, f1, f2, out):
     out : ndarray, shape (3, d)
         Output rows f, ḟ, f̈ at t.
     """
-    k = t_nodes.shape[0]
-    i = np.searchsorted(t_nodes, t) - 1
-    if i < 0:
-        i = 0
-    if i > k - 2:
-        i = k - 2
+    i = sample_interval(t_nodes, t)
     h = t_nodes[i + 1] - t_nodes[i]
     s = (t - t_nodes[i]) / h
     s2 = s * s

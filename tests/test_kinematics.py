@@ -157,6 +157,22 @@ def test_reference_interpolation_matches_the_analytic_reference():
     assert worst[0] < 1e-12 and worst[1] < 1e-10 and worst[2] < 1e-7
 
 
+def test_the_sample_interval_is_the_binary_search_s():
+    """:func:`dlcc.integrator.sample_interval` against numpy's searchsorted on a segment's nodes: uniform inside, ends off
+    the grid, at the nodes themselves, between them and outside."""
+    from numba import njit
+
+    from dlcc.integrator import sample_interval
+
+    interval = njit(lambda nodes, t: sample_interval(nodes, t))
+    nodes = np.concatenate([[0.10002], np.arange(0.1005, 0.35, 5e-4), [0.35 - 1e-9]])
+    rng = np.random.default_rng(1)
+    times = np.concatenate([nodes, np.nextafter(nodes, 1.0), np.nextafter(nodes, -1.0), rng.uniform(0.09, 0.36, 500)])
+    want = np.clip(np.searchsorted(nodes, times) - 1, 0, len(nodes) - 2)
+    assert [interval(nodes, t) for t in times] == want.tolist()
+    assert interval(nodes[:2], 0.2) == 0 and interval(nodes, np.nan) == 0
+
+
 def test_reference_rows_are_the_kernels_reference_at_the_output_samples():
     """One layout: the Python rows and the compiled interpolation agree on the grid (the samples are its nodes)."""
     from dlcc.integrator import reference_at
