@@ -158,8 +158,8 @@ def test_reference_interpolation_matches_the_analytic_reference():
 
 
 def test_the_sample_interval_is_the_binary_search_s():
-    """:func:`dlcc.integrator.sample_interval` against numpy's searchsorted on a segment's nodes: uniform inside, ends off
-    the grid, at the nodes themselves, between them and outside."""
+    """:func:`dlcc.integrator.sample_interval` against numpy's searchsorted on a segment's nodes: uniform inside,
+    ends off the grid, at the nodes themselves, between them and outside."""
     from numba import njit
 
     from dlcc.integrator import sample_interval
