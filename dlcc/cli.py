@@ -87,7 +87,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--duration", type=float, default=None, metavar="S",
                      help="override every case's duration (for quick checks only)")
     rep.add_argument("--no-reading-search", action="store_true",
-                     help="skip the search over the paper's open readings (most of the report's ~10 min)")
+                     help="skip the search over the paper's open readings (about half of the report's time)")
     rep.add_argument("--no-controllers", action="store_true",
                      help="skip the section on the other controllers (analytic and MuJoCo)")
     sweep = sub.add_parser(

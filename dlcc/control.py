@@ -443,9 +443,17 @@ def closed_loop_rate(t, t_ref, y, law, arm, payload, work, dy):
         feedback_linearization(mass, bias, t_ref[4], t_ref[5], work.nu, th_idx, arm.flexural_index, qdd, work,
                                work.tau)
     else:
-        tau = control_torque(law, t, t_ref, q, qd, arm)
-        for j in range(n_j):
-            work.tau[j] = tau[j]
+        if law.kind == FEEDBACK_LINEARIZATION:  # told another payload: eq. 9 on its own model, in this scratch
+            dynamics_kernel(q, qd, arm, law.payload, mass, bias, work.jac, work.ee, work.frame)
+            _nu(law, t_ref, q, qd, th_idx, n_j, work.nu)
+            feedback_linearization(mass, bias, t_ref[4], t_ref[5], work.nu, th_idx, arm.flexural_index, qdd, work,
+                                   work.tau)
+        else:  # a measured-state law (measured_state_torque), in this scratch
+            if law.kind == FE_FEEDFORWARD_PD:
+                _table_torque_into(law, t, work.tau)
+            else:
+                rigid_feedforward_into(t_ref, law, arm, work)
+            _joint_pd_into(law, t_ref, q, qd, th_idx, work.tau)
         dynamics_kernel(q, qd, arm, payload, mass, bias, work.jac, work.ee, work.frame)
         plant_acceleration(mass, bias, t_ref[4], t_ref[5], work.tau, th_idx, qdd, work)
     _store_rate(qd, qdd, dy)
@@ -474,6 +482,15 @@ def rigid_feedforward(t_ref, law, arm):
 
 
 @njit(cache=True, error_model="numpy")
+def rigid_feedforward_into(t_ref, law, arm, work):
+    """:func:`rigid_feedforward` into ``work.tau[:N]``, allocating nothing: the rigid arm's state, M and bias
+    in ``work``'s ``resid``, ``rhs``, ``block`` and ``nu``, and its kinematics in ``jac``, ``ee`` and ``frame``, which
+    the plant's evaluation overwrites after it (:func:`system_rate`, mode 1)."""
+    _rigid_torque_into(law, t_ref, arm, work.resid, work.rhs, work.block, work.nu, work.jac, work.ee, work.frame,
+                       work.tau)
+
+
+@njit(cache=True, error_model="numpy")
 def system_rate(mode, t, t_ref, y, law, arm, work, dy):
     """State derivative of the arm under one of the torque sources of :data:`MODES`, into ``dy``.
 
@@ -483,7 +500,8 @@ def system_rate(mode, t, t_ref, y, law, arm, work, dy):
       ``law.payload`` runs the closed loop under ``law`` (feedback linearization: its torque is the
       FE inverse dynamics of the desired joint motion) and that torque drives the plant open loop.
 
-    Allocates nothing in mode 0 (the integrator's stages write straight into their rows). Afterwards
+    Allocates nothing (the integrator's stages write straight into their rows; the paper's law told another
+    payload and the feed-forward torques are computed in ``work``'s scratch). Afterwards
     ``work.tau[:N]`` is the torque applied to the plant and the work arrays hold the plant's q, q̇, q̈
     and tip.
     """
@@ -493,10 +511,9 @@ def system_rate(mode, t, t_ref, y, law, arm, work, dy):
     q, qd, qdd = work.q, work.qd, work.qdd
     n = q.shape[0]
     m_u = n - 2
-    n_j = arm.theta_index.shape[0]
     off = 0
     if mode == 1:
-        work.tau[:n_j] = rigid_feedforward(t_ref, law, arm)
+        rigid_feedforward_into(t_ref, law, arm, work)
     else:
         closed_loop_rate(t, t_ref, y[: 2 * m_u], law, arm, law.payload, work, dy[: 2 * m_u])
         off = 2 * m_u
