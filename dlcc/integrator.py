@@ -118,14 +118,18 @@ METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
 @njit(cache=True, error_model="numpy", inline="always")
 def sample_interval(t_nodes, t):
     """The sample interval of ``t``: the largest i ≤ k − 2 with t_nodes[i] < t (0 if none), as
-    ``np.searchsorted(t_nodes, t) − 1`` clipped to [0, k − 2] gives it.
+    ``np.searchsorted(t_nodes, t) − 1`` clipped to [0, k − 2] gives it (a NaN ``t``: 0).
 
     Guessed from the nodes' mean spacing (the grid is uniform but for the segment's ends) and corrected by
     walking, a step or two: a binary search over thousands of samples cost 15 ns of every stage.
     """
     k = t_nodes.shape[0]
-    i = int((t - t_nodes[0]) / (t_nodes[k - 1] - t_nodes[0]) * (k - 1)) if t > t_nodes[0] else 0
-    i = min(max(i, 0), k - 2)
+    x = (t - t_nodes[0]) / (t_nodes[k - 1] - t_nodes[0]) * (k - 1)
+    i = 0
+    if x >= k - 2:  # clamped as a float: the conversion of a huge or infinite one is undefined
+        i = k - 2
+    elif x > 0.0:
+        i = int(x)
     while i > 0 and t_nodes[i] >= t:
         i -= 1
     while i < k - 2 and t_nodes[i + 1] < t:

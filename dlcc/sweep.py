@@ -204,8 +204,8 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
 
 
 def iterate_designs(base_case: dict, group: list[dict[str, Any]], exact: bool = True) -> Iterator[dict[str, Any]]:
-    """The row of each design of a group that moves alike (:func:`motion_groups`), as each is done; each
-    (motion, payload) is simulated once (:class:`dlcc.shared_runs.SharedRuns`)."""
+    """The row of each design, in order, as each is done; designs that move alike (:func:`motion_groups`) share
+    their runs (:class:`dlcc.shared_runs.SharedRuns`, within its memory budget)."""
     from dlcc.shared_runs import SharedRuns
 
     shared = SharedRuns()
@@ -286,7 +286,8 @@ def run_sweep(
     resume: bool = False,
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> SweepResult:
-    """Evaluate every design and append each row to ``table`` (CSV) as soon as it is done.
+    """Evaluate every design and append each row to ``table`` (CSV) as soon as it is done (on worker processes or a
+    cluster, as soon as its group of designs that move alike is done: :func:`execute_designs`).
 
     Parameters
     ----------
@@ -348,12 +349,18 @@ def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, wo
                     client: Any = None) -> Iterator[tuple[int, dict[str, Any]]]:
     """Evaluate each design (a dict of field overrides); yield ``(index into pending, row)`` as each finishes.
 
-    Designs that move alike (:func:`motion_groups`) go together to one worker and share their simulations.
+    Designs that move alike share their simulations (:class:`dlcc.shared_runs.SharedRuns`). Serially they are
+    evaluated in order, each row as it is done, with one ``SharedRuns`` (its memory budget bounds what it keeps);
+    on worker processes or a Dask cluster each group of :func:`motion_groups` goes to one worker, and its rows
+    come when the whole group is done (a group holds at most ceil(designs / (4 workers)) designs).
     """
     if not pending:
         return
     n = workers or mp.cpu_count()
-    cluster = len(client.scheduler_info().get("workers", {})) if client is not None else 0
+    if client is None and n <= 1:  # in order, row by row (an interrupted serial sweep keeps every finished design)
+        yield from enumerate(iterate_designs(base_case, pending, exact))
+        return
+    cluster = sum(client.nthreads().values()) if client is not None else 0
     groups = motion_groups(base_case, pending, cluster or n)
     if client is not None:
         from distributed import as_completed as dask_completed
@@ -362,10 +369,6 @@ def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, wo
                    for g in groups}
         for fut in dask_completed(list(futures)):
             yield from zip(futures[fut], fut.result())
-        return
-    if n <= 1:  # row by row: an interrupted serial sweep keeps every finished design
-        for g in groups:
-            yield from zip(g, iterate_designs(base_case, [pending[i] for i in g], exact))
         return
     jobs = [(base_case, [pending[i] for i in g], exact) for g in groups]
     for k, rows in process_map_unordered(evaluate_designs, jobs, n):

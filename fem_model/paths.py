@@ -29,6 +29,12 @@ def _times(t: np.ndarray | float) -> np.ndarray:
     return np.atleast_1d(np.asarray(t, dtype=float))
 
 
+def _power(x: np.ndarray, k: int) -> np.ndarray:
+    """x**k element by element with the C library's ``pow`` (Python's float power): numpy's integer powers
+    differ from it in the last bit, and a path is the same to the bit whichever way it is evaluated."""
+    return np.fromiter((v**k for v in x.tolist()), dtype=float, count=x.shape[0])
+
+
 class ScalarFunction:
     """A function of time with analytic first and second derivatives."""
 
@@ -125,26 +131,28 @@ class SpeedProfile(ScalarFunction):
         d, big_t = self.distance_m, self.duration_s
         t = t - self.start_s
         out = np.zeros((3, t.shape[0]))  # at rest before the start
-        moving = t > 0.0
+        moving = ~(t <= 0.0)  # (a NaN time gives NaN, as in every branch below)
         if self.kind == "constant_acceleration":
             acc = 2.0 * d / big_t**2
             tm = t[moving]
             out[0, moving], out[1, moving], out[2, moving] = 0.5 * acc * tm * tm, acc * tm, acc
             return out
-        out[0, t >= big_t] = d  # arrived
+        arrived = t >= big_t
+        out[0, arrived] = d
+        on = moving & ~arrived
         if self.kind == "quintic":
-            on = moving & (t < big_t)
             tau = t[on] / big_t
-            out[0, on] = d * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
-            out[1, on] = d * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / big_t
-            out[2, on] = d * (60 * tau - 180 * tau**2 + 120 * tau**3) / big_t**2
+            p2, p3, p4, p5 = (_power(tau, k) for k in (2, 3, 4, 5))
+            out[0, on] = d * (10 * p3 - 15 * p4 + 6 * p5)
+            out[1, on] = d * (30 * p2 - 60 * p3 + 30 * p4) / big_t
+            out[2, on] = d * (60 * tau - 180 * p2 + 120 * p3) / big_t**2
             return out
         ta = self.accel_fraction * big_t
         vmax = d / (big_t - ta)
         acc = vmax / ta
-        speeding = moving & (t < ta)
-        cruising = ~speeding & moving & (t <= big_t - ta)
-        braking = moving & (t > big_t - ta) & (t < big_t)
+        speeding = on & (t < ta)
+        cruising = on & ~speeding & (t <= big_t - ta)
+        braking = on & ~speeding & ~cruising
         ts, tc, tr = t[speeding], t[cruising], big_t - t[braking]
         out[0, speeding], out[1, speeding], out[2, speeding] = 0.5 * acc * ts * ts, acc * ts, acc
         out[0, cruising], out[1, cruising] = 0.5 * acc * ta * ta + vmax * (tc - ta), vmax

@@ -53,6 +53,8 @@ def test_unreachable_point_names_time_and_point():
 def test_singular_configuration_is_reported():
     with pytest.raises(SingularConfigurationError, match="fully stretched"):
         two_link_ik((1.8, 0.0, 0, 0, 0, 0), 1.0, 0.8, 1.0, t=1.0, point=(1.8, 0.0))
+    with pytest.raises(SingularConfigurationError):  # a NaN point: never NaN angles
+        two_link_ik((np.nan, 0.5, 0, 0, 0, 0), 1.0, 0.8, 1.0, t=1.0)
 
 
 def test_unreachable_path_is_caught_when_the_problem_is_built():
@@ -97,7 +99,22 @@ def test_every_scalar_function_has_its_analytic_derivatives(f):
     v, vp, vm = f.at_times(t), f.at_times(t + h), f.at_times(t - h)
     np.testing.assert_allclose((vp[0] - vm[0]) / (2 * h), v[1], atol=1e-7)
     np.testing.assert_allclose((vp[1] - vm[1]) / (2 * h), v[2], atol=1e-6)
-    assert f.at(float(t[7])) == tuple(v[:, 7])
+
+
+def test_profiles_on_arrays_are_the_scalar_formulas_to_the_bit():
+    """The array evaluation gives what the formulas give on Python floats (the C library's pow), so a case's
+    reference does not depend on how it is sampled; a NaN time gives NaN, never a silent rest."""
+    quintic, trapezoid = PROFILES[1], PROFILES[0]
+    t = np.linspace(0.01, 2.99, 301)
+    d, big_t = quintic.distance_m, quintic.duration_s
+    scalar = [d * (10 * (x / big_t) ** 3 - 15 * (x / big_t) ** 4 + 6 * (x / big_t) ** 5) for x in t.tolist()]
+    assert quintic.at_times(t)[0].tolist() == scalar
+    ta = trapezoid.accel_fraction * trapezoid.duration_s
+    acc = trapezoid.distance_m / (trapezoid.duration_s - ta) / ta
+    early = np.linspace(0.51, 0.5 + ta - 0.01, 50)
+    assert trapezoid.at_times(early)[0].tolist() == [0.5 * acc * (x - 0.5) * (x - 0.5) for x in early.tolist()]
+    for prof in PROFILES:
+        assert np.isnan(prof.at_times(np.array([np.nan]))[0, 0])
 
 
 def test_speed_profiles_rest_before_the_start_and_arrive():
@@ -171,6 +188,8 @@ def test_the_sample_interval_is_the_binary_search_s():
     want = np.clip(np.searchsorted(nodes, times) - 1, 0, len(nodes) - 2)
     assert [interval(nodes, t) for t in times] == want.tolist()
     assert interval(nodes[:2], 0.2) == 0 and interval(nodes, np.nan) == 0
+    assert interval(nodes, np.inf) == len(nodes) - 2 and interval(nodes, -np.inf) == 0 and interval(nodes, 1e300) == \
+        len(nodes) - 2
 
 
 def test_reference_rows_are_the_kernels_reference_at_the_output_samples():
