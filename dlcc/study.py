@@ -140,9 +140,11 @@ def run_study(
         releases the GIL, so the analytic runs of a batch use every core.
     exact_near_kg : float, optional
         Where the exact DLCC is expected (MuJoCo: the analytic one). The payloads
-        (1 ∓ :data:`NEAR_SPREAD`) × it are run first, at once, and the search's scan is spaced from it
-        (default: from the paper method's (1 + C) m_e); the search is the same, and a boundary below
-        or above them is still found.
+        (1 ∓ :data:`NEAR_SPREAD`) × it are run first, at once, and the search's scan is spaced from the lower
+        of them (default: from the paper method's (1 + C) m_e), so that a capacity anywhere above it needs no
+        second scan for the stated resolution (spaced from the seed itself, a capacity just below it found every
+        gap of the scan too wide: four more runs); the search is the same, and a boundary below or above them
+        is still found.
     """
     t0 = time.perf_counter()
     spec = problem.case.dlcc
@@ -201,7 +203,10 @@ def run_study(
         if exact_near_kg is not None and exact_near_kg > 0.0 and feasible_without_load:  # else the answer is 0 kg
             near = [exact_near_kg * (1.0 - NEAR_SPREAD), exact_near_kg * (1.0 + NEAR_SPREAD)]
             known.update(zip(near, run_exact_batch(near), strict=True))
-        guess = exact_near_kg if exact_near_kg else max(coeffs.dlcc_additional_kg, spec.initial_payload_kg)
+        if exact_near_kg:
+            guess = exact_near_kg * (1.0 - NEAR_SPREAD)  # the scan's last point is the lower of `near`
+        else:
+            guess = max(coeffs.dlcc_additional_kg, spec.initial_payload_kg)
         found = exact_capacity(problem, guess, run=lambda m: run_exact_batch([m])[0], known=known,
                                run_batch=run_exact_batch, batch_size=workers or os.cpu_count() or 1)
         if found.status != SearchStatus.INFEASIBLE_WITHOUT_LOAD:

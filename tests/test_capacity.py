@@ -194,6 +194,24 @@ def test_exact_search_started_near_a_guess_finds_the_same_capacity(factor):
     assert abs(seeded.exact.payload_kg - plain.exact.payload_kg) <= tol
 
 
+def test_a_search_seeded_just_above_the_capacity_scans_once():
+    """MuJoCo's search is seeded at the analytic capacity, which its own lies within ±1 % of. Its scan is spaced from
+    the lower payload of the seeded pair, so a capacity just below the seed keeps the stated resolution with one
+    scan; spaced from the seed, every gap of the scan was too wide for it and [0, capacity] was scanned again
+    (four more runs, a second of `dlcc validate case1`)."""
+    from dlcc.study import NEAR_SPREAD, run_study
+
+    p = reduced_problem("case1", duration_s=0.3)
+    capacity = run_study(p).exact.payload_kg
+    seeded = run_study(p, exact_near_kg=(1.0 + 0.5 * NEAR_SPREAD) * capacity, workers=1).exact
+    tol, scan = p.case.dlcc.search_tolerance_kg, p.case.dlcc.search_scan_points
+    assert abs(seeded.payload_kg - capacity) <= tol
+    own = seeded.evaluations[len(seeded.evaluations) - seeded.simulations:]  # not the study's runs before it
+    below = [m for m, _ in own if m < (1.0 - NEAR_SPREAD) * capacity]
+    assert len(below) <= scan, below  # the scan's points, once
+    assert seeded.scan_resolution_kg <= seeded.payload_kg / (scan + 1) + tol
+
+
 @pytest.mark.parametrize("shape", ["linear", "curved", "cliff"])
 def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(shape):
     """The bisection phase runs two payloads per round around the regula-falsi root. The capacity must not depend
