@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -126,46 +127,66 @@ def plant_label(plant_elements: int, plant_cutoff_hz: float) -> str:
 def controller_study(case: Case, case_text: str, plant_elements: int = PLANT_ELEMENTS,
                      plant_cutoff_hz: float = PLANT_CUTOFF_HZ, mujoco: bool = True, mujoco_dlcc: bool = True,
                      exact: bool = True, progress: Callable[[str], None] | None = None) -> list[ControllerRow]:
-    """Run every controller on ``case`` (module docstring); ``progress(message)`` after each step."""
-    note = progress or (lambda message: None)
-    rows = []
-    for name, module in BY_NAME.items():
-        c, text = with_controller(case, case_text, name)
-        problem = build_problem(c, text)
-        m = c.dlcc.initial_payload_kg
-        # the analytic runs are independent: at once, on threads (the compiled integrator releases the GIL)
-        jobs: list[Callable[[], SimulationResult]] = [partial(simulate, problem, m)]
-        jobs += [partial(simulate, problem, m, controller_payload_kg=(1 + e) * m) for e in PAYLOAD_ERRORS]
-        fine = None
-        if name != "feedback_linearization":
-            fine = build_problem(c, text, n_elements=plant_elements, component_cutoff_hz=plant_cutoff_hz)
-            jobs.insert(0, partial(simulate, problem, m, arm=fine.arm_with_payload(m)))  # the longest first
-        runs = thread_map(lambda job: job(), jobs, os.cpu_count() or 1)
-        finer = None if fine is None else RunSummary.of(problem, runs.pop(0), fine.arm.theta_index)
-        own = runs[0]
-        wrong = {e: RunSummary.of(problem, r) for e, r in zip(PAYLOAD_ERRORS, runs[1:], strict=True)}
-        note(f"{case.name} {name}: analytic runs")
-        mj, known = None, {}
-        if mujoco:
-            r = simulate_mujoco(problem, m)
-            known[m] = r
-            mj = Comparison(RunLabel.INITIAL_LOAD, m, own, r).metrics()
-            note(f"{case.name} {name}: MuJoCo run {r.status}")
-        study = run_study(problem, exact=exact)
-        mj_dlcc = None
-        if mujoco and mujoco_dlcc:
-            try:
-                sim = mujoco_simulator(None, "closed_loop", known)
-                mj_study: StudyResult | str = run_study(
-                    problem, exact=exact, simulator=sim, simulate_many=sim.many,
-                    exact_near_kg=study.exact.payload_kg if study.exact is not None else None)
-            except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
-                mj_study = str(err)
-            mj_dlcc = DlccSummary.of(mj_study)
-            note(f"{case.name} {name}: MuJoCo DLCC {mj_dlcc.status}")
-        rows.append(ControllerRow(case.name, name, module.gains(problem, c.control), RunSummary.of(problem, own),
-                                  finer, wrong, mj, DlccSummary.of(study), mj_dlcc))
-    return rows
+    """Run every controller on ``case`` (module docstring); ``progress(message)`` after each step.
+
+    The controllers run side by side, one thread each up to the CPU count (their runs release the GIL: the
+    compiled integrator, MuJoCo's steps and rollouts), so that one controller's Python (MuJoCo's closed loop on
+    the measured state steps from Python) overlaps another's simulations; the rows come in the order of
+    :data:`dlcc.controllers.BY_NAME`. ``progress`` may be called from several threads, one call at a time.
+    """
+    report = progress or (lambda message: None)
+    lock = threading.Lock()
+
+    def note(message: str) -> None:
+        with lock:
+            report(message)
+
+    def row(item: tuple[str, object]) -> ControllerRow:
+        return _controller_row(case, case_text, *item, plant_elements, plant_cutoff_hz, mujoco, mujoco_dlcc, exact,
+                               note)
+
+    items = list(BY_NAME.items())
+    return thread_map(row, items, min(len(items), os.cpu_count() or 1))
+
+
+def _controller_row(case: Case, case_text: str, name: str, module, plant_elements: int, plant_cutoff_hz: float,
+                    mujoco: bool, mujoco_dlcc: bool, exact: bool, note: Callable[[str], None]) -> ControllerRow:
+    """One controller's row of :func:`controller_study`."""
+    c, text = with_controller(case, case_text, name)
+    problem = build_problem(c, text)
+    m = c.dlcc.initial_payload_kg
+    # the analytic runs are independent: at once, on threads (the compiled integrator releases the GIL)
+    jobs: list[Callable[[], SimulationResult]] = [partial(simulate, problem, m)]
+    jobs += [partial(simulate, problem, m, controller_payload_kg=(1 + e) * m) for e in PAYLOAD_ERRORS]
+    fine = None
+    if name != "feedback_linearization":
+        fine = build_problem(c, text, n_elements=plant_elements, component_cutoff_hz=plant_cutoff_hz)
+        jobs.insert(0, partial(simulate, problem, m, arm=fine.arm_with_payload(m)))  # the longest first
+    runs = thread_map(lambda job: job(), jobs, os.cpu_count() or 1)
+    finer = None if fine is None else RunSummary.of(problem, runs.pop(0), fine.arm.theta_index)
+    own = runs[0]
+    wrong = {e: RunSummary.of(problem, r) for e, r in zip(PAYLOAD_ERRORS, runs[1:], strict=True)}
+    note(f"{case.name} {name}: analytic runs")
+    mj, known = None, {}
+    if mujoco:
+        r = simulate_mujoco(problem, m)
+        known[m] = r
+        mj = Comparison(RunLabel.INITIAL_LOAD, m, own, r).metrics()
+        note(f"{case.name} {name}: MuJoCo run {r.status}")
+    study = run_study(problem, exact=exact)
+    mj_dlcc = None
+    if mujoco and mujoco_dlcc:
+        try:
+            sim = mujoco_simulator(None, "closed_loop", known)
+            mj_study: StudyResult | str = run_study(
+                problem, exact=exact, simulator=sim, simulate_many=sim.many,
+                exact_near_kg=study.exact.payload_kg if study.exact is not None else None)
+        except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
+            mj_study = str(err)
+        mj_dlcc = DlccSummary.of(mj_study)
+        note(f"{case.name} {name}: MuJoCo DLCC {mj_dlcc.status}")
+    return ControllerRow(case.name, name, module.gains(problem, c.control), RunSummary.of(problem, own), finer, wrong,
+                         mj, DlccSummary.of(study), mj_dlcc)
 
 
 def controller_markdown(rows: list[ControllerRow], plant_elements: int = PLANT_ELEMENTS,
