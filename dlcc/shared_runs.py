@@ -14,6 +14,7 @@ not depend on the motors).
 from __future__ import annotations
 
 import json
+import threading
 from collections import OrderedDict
 
 from dlcc.case import Case
@@ -58,7 +59,8 @@ class SharedRuns:
 
     Closed loop under the case's controller only (``run_study``'s default control). A run handed out again
     keeps the wall time of its simulation. Kept runs are bounded by ``budget_bytes`` (their arrays), least
-    recently used out first.
+    recently used out first. Thread-safe: a study's batch may call it from several threads (two calls for the
+    same run at once may both simulate it; the first kept is handed out from then on).
 
     Attributes
     ----------
@@ -70,22 +72,27 @@ class SharedRuns:
         self._runs: OrderedDict[tuple[str, float], tuple[SimulationResult, int]] = OrderedDict()
         self._budget_bytes = budget_bytes
         self._bytes = 0
+        self._lock = threading.Lock()
         self.simulated = 0
         self.shared = 0
 
     def __call__(self, problem: Problem, payload_kg: float) -> SimulationResult:
         key = (motion_key(problem), float(payload_kg))
-        kept = self._runs.get(key)
+        with self._lock:
+            kept = self._runs.get(key)
+            if kept is not None:
+                self._runs.move_to_end(key)
+                self.shared += 1
         if kept is not None:
-            self._runs.move_to_end(key)
-            self.shared += 1
             return with_motor_bounds(kept[0], problem)
         run = simulate(problem, payload_kg)
-        self.simulated += 1
         size = sum(v.nbytes for v in vars(run).values() if hasattr(v, "nbytes"))
-        self._runs[key] = (run, size)
-        self._bytes += size
-        while self._bytes > self._budget_bytes and len(self._runs) > 1:
-            _, (_, old) = self._runs.popitem(last=False)
-            self._bytes -= old
+        with self._lock:
+            self.simulated += 1
+            if key not in self._runs:
+                self._runs[key] = (run, size)
+                self._bytes += size
+            while self._bytes > self._budget_bytes and len(self._runs) > 1:
+                _, (_, old) = self._runs.popitem(last=False)
+                self._bytes -= old
         return run

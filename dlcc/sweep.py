@@ -166,11 +166,12 @@ def design_data(base_case: dict, overrides: dict[str, Any]) -> dict:
 
 
 def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = True,
-                    simulator: Callable | None = None) -> dict[str, Any]:
+                    simulator: Callable | None = None, threads: int = 1) -> dict[str, Any]:
     """Run the DLCC study of one design and return its table row (never raises on a bad design).
 
     ``simulator`` is the study's (:func:`dlcc.study.run_study`), for example a :class:`dlcc.shared_runs.SharedRuns`
-    shared with other designs.
+    shared with other designs; ``threads`` run its batches of independent payloads (the study's ``workers``; the
+    rows do not depend on it).
     """
     from dlcc.case import parse_case
     from dlcc.problem import build_problem
@@ -180,9 +181,8 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
     row: dict[str, Any] = {k: None for k in RESULT_COLUMNS}
     row.update(overrides)
     try:
-        # one thread: the sweep runs its designs in parallel processes
         study = run_study(build_problem(parse_case(design_data(base_case, overrides), "(sweep design)")),
-                          exact=exact, workers=1, simulator=simulator)
+                          exact=exact, workers=threads, simulator=simulator)
     except DlccError as err:
         row.update(status="failed", message=str(err).replace("\n", " "))
     else:
@@ -203,19 +203,33 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
     return row
 
 
-def iterate_designs(base_case: dict, group: list[dict[str, Any]], exact: bool = True) -> Iterator[dict[str, Any]]:
+def iterate_designs(base_case: dict, group: list[dict[str, Any]], exact: bool = True,
+                    threads: int = 1) -> Iterator[dict[str, Any]]:
     """The row of each design, in order, as each is done; designs that move alike (:func:`motion_groups`) share
-    their runs (:class:`dlcc.shared_runs.SharedRuns`, within its memory budget)."""
+    their runs (:class:`dlcc.shared_runs.SharedRuns`, within its memory budget). ``threads``: as in
+    :func:`evaluate_design`."""
     from dlcc.shared_runs import SharedRuns
 
     shared = SharedRuns()
     for overrides in group:
-        yield evaluate_design(base_case, overrides, exact, shared)
+        yield evaluate_design(base_case, overrides, exact, shared, threads)
 
 
-def evaluate_designs(base_case: dict, group: list[dict[str, Any]], exact: bool = True) -> list[dict[str, Any]]:
+def evaluate_designs(base_case: dict, group: list[dict[str, Any]], exact: bool = True,
+                     threads: int = 1) -> list[dict[str, Any]]:
     """All the rows of :func:`iterate_designs` (the task of a worker process)."""
-    return list(iterate_designs(base_case, group, exact))
+    return list(iterate_designs(base_case, group, exact, threads))
+
+
+def design_threads(groups: int, workers: int) -> int:
+    """Threads for each design's batches on ``workers`` processes with ``groups`` tasks to share out.
+
+    One while there are enough tasks to keep every worker busy (a batch's second payload is dropped when its
+    first fails: run at once, on a busy machine, it costs a simulation for nothing), else ``workers``: the last
+    tasks of a short sweep run alone, and their batches then use the idle cores (case 2's sensitivity to the
+    element count, whose 3-element design takes three quarters of it).
+    """
+    return 1 if groups >= 2 * workers else workers
 
 
 def motion_groups(base_case: dict, pending: list[dict[str, Any]], workers: int) -> list[list[int]]:
@@ -370,7 +384,8 @@ def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, wo
         for fut in dask_completed(list(futures)):
             yield from zip(futures[fut], fut.result())
         return
-    jobs = [(base_case, [pending[i] for i in g], exact) for g in groups]
+    threads = design_threads(len(groups), n)
+    jobs = [(base_case, [pending[i] for i in g], exact, threads) for g in groups]
     for k, rows in process_map_unordered(evaluate_designs, jobs, n):
         yield from zip(groups[k], rows)
 

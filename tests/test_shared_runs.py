@@ -10,10 +10,11 @@ import pytest
 
 import dlcc.shared_runs as shared_runs
 from dlcc.case import parse_case
+from dlcc.parallel import thread_map
 from dlcc.problem import build_problem
 from dlcc.shared_runs import SharedRuns, motion_key
 from dlcc.simulation import simulate
-from dlcc.sweep import evaluate_design, motion_groups, run_sweep
+from dlcc.sweep import design_threads, evaluate_design, motion_groups, run_sweep
 from tests.cases import case_dict
 
 
@@ -76,6 +77,25 @@ def test_the_kept_runs_stay_within_their_budget():
     assert (shared.simulated, shared.shared) == (4, 0)
     shared(p, 0.0)
     assert shared.shared == 1
+
+
+def test_shared_runs_called_from_several_threads_keep_one_run_per_payload():
+    """A design's batch calls its simulator from several threads (short sweeps, :func:`design_threads`)."""
+    p = _problem(_base())
+    shared = SharedRuns()
+    payloads = [0.0, 0.1, 0.2, 0.0, 0.1, 0.2, 0.3, 0.3]
+    runs = thread_map(lambda m: shared(p, m), payloads, 4)
+    assert shared.simulated + shared.shared == len(payloads) and shared.simulated >= 4
+    simulated = shared.simulated
+    for m, run in zip(payloads, runs, strict=True):  # each payload kept once, the same run as any simulation of it
+        assert run.payload_kg == m and np.array_equal(run.q, shared(p, m).q)
+    assert shared.simulated == simulated  # every payload was kept: all handed out again
+
+
+def test_a_short_sweep_gives_its_designs_the_idle_cores():
+    assert design_threads(groups=3, workers=2) == 2  # its last design runs alone: its batches use both cores
+    assert design_threads(groups=4, workers=2) == 1  # enough tasks to keep both busy: one thread each
+    assert design_threads(groups=1, workers=1) == 1
 
 
 def test_designs_group_by_motion_and_keep_the_workers_busy():
