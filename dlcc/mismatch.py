@@ -11,11 +11,13 @@ the gains pull them back.
 from __future__ import annotations
 
 import copy
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from dlcc.case import parse_case
+from dlcc.parallel import thread_map
 from dlcc.problem import build_problem
 from dlcc.simulation import simulate
 
@@ -41,25 +43,32 @@ class MismatchRow:
     peak_torque_usage: float
 
 
-def mismatch_study(case_data: dict, gains=GAINS, fractions=ASSUMED_FRACTIONS) -> list[MismatchRow]:
+def mismatch_study(case_data: dict, gains=GAINS, fractions=ASSUMED_FRACTIONS,
+                   workers: int | None = None) -> list[MismatchRow]:
     """Run the gain × assumed-payload grid on a case given as a dict (the parsed TOML).
 
-    The carried payload is the case's ``dlcc.initial_payload_kg``; the case's own gains are replaced.
+    The carried payload is the case's ``dlcc.initial_payload_kg``; the case's own gains are replaced. The runs
+    are independent: they go on ``workers`` threads (default: the CPU count; the compiled integrator releases the
+    GIL), the rows in the order of ``gains``, then ``fractions``.
     """
-    rows = []
+    problems = []
     for lam1, lam2 in gains:
         data = copy.deepcopy(case_data)
         data["control"] = {"lambda1": lam1, "lambda2": lam2}
-        problem = build_problem(parse_case(data, "mismatch study"))
+        problems.append(((lam1, lam2), build_problem(parse_case(data, "mismatch study"))))
+    grid = [(lam, problem, f) for lam, problem in problems for f in fractions]
+
+    def row(item: tuple) -> MismatchRow:
+        (lam1, lam2), problem, f = item
         carried = problem.case.dlcc.initial_payload_kg
-        for f in fractions:
-            r = simulate(problem, carried, controller_payload_kg=f * carried)
-            k = len(r.t_s)
-            th = problem.arm.theta_index
-            err = np.abs(r.q[:, th] - problem.joint_ref[:k, 0, :]).max()
-            rows.append(MismatchRow(lam1, lam2, carried, f * carried, r.status, r.message, float(r.t_s[-1]),
-                                    float(err), r.peak_deviation_m, float(r.torque_usage.max())))
-    return rows
+        r = simulate(problem, carried, controller_payload_kg=f * carried)
+        k = len(r.t_s)
+        th = problem.arm.theta_index
+        err = np.abs(r.q[:, th] - problem.joint_ref[:k, 0, :]).max()
+        return MismatchRow(lam1, lam2, carried, f * carried, r.status, r.message, float(r.t_s[-1]), float(err),
+                           r.peak_deviation_m, float(r.torque_usage.max()))
+
+    return thread_map(row, grid, workers or os.cpu_count() or 1)
 
 
 def mismatch_markdown(rows: list[MismatchRow], accuracy_bound_m: float) -> list[str]:
