@@ -1,11 +1,12 @@
 """Simulations shared between the studies of designs whose arms move alike.
 
 The motors (eq. 14's k1 and k2) and the accuracy bound R_p only judge a run: they enter neither the dynamics nor a
-controller. Two designs that differ in nothing else (a motor-sizing sweep, the reading search's two readings of the
-motor table) have the same motion at every payload, so a run of one is a run of the other once its bounds U± are
-recomputed (:func:`dlcc.simulation.with_motor_bounds`). The no-load and initially loaded runs are always shared;
-the verification runs and the exact search's are shared where the payloads coincide (where accuracy binds, C does
-not depend on the motors).
+controller, and nor does the initial load m_e under the paper's law (it only enters eqs. 12, 17 and 19; the drive
+laws tune their gains for it). Two designs that differ in nothing else (a motor-sizing sweep, the reading search's
+two readings of the motor table, or its initial loads) have the same motion at every payload, so a run of one is a
+run of the other once its bounds U± are recomputed (:func:`dlcc.simulation.with_motor_bounds`). The no-load runs
+are always shared, and the initially loaded ones unless m_e differs; the verification runs and the exact search's
+are shared where the payloads coincide (where accuracy binds, C does not depend on the motors).
 
 :func:`motion_key` says which designs move alike; :class:`SharedRuns` is a study's ``simulator`` that runs each
 (motion, payload) once. Shared runs are bit for bit the runs a fresh simulation gives (tested).
@@ -18,12 +19,14 @@ import threading
 from collections import OrderedDict
 
 from dlcc.case import Case
+from dlcc.controllers import module_of
 from dlcc.problem import Problem
 from dlcc.simulation import SimulationResult, simulate, with_motor_bounds
 
 #: Fields of ``[dlcc]`` that only judge a run (the accuracy bound, the exact search's settings). Not among them:
-#: ``initial_payload_kg``, which sets the gains of the drive controllers (``dlcc.controllers.joint_pd``), and
-#: ``payload_gyration_radius_m``, which is part of the arm.
+#: ``payload_gyration_radius_m``, which is part of the arm, and ``initial_payload_kg``, which sets the gains of
+#: the drive controllers (``dlcc.controllers.joint_pd``) and only judges under the others
+#: (``USES_INITIAL_PAYLOAD`` of the controller's module: the paper's law).
 JUDGING_DLCC_FIELDS = ("accuracy_bound_m", "search_tolerance_kg", "search_max_kg", "search_scan_points")
 
 
@@ -37,6 +40,8 @@ def case_motion_key(case: Case) -> str:
         link.pop("motor", None)
     for name in JUDGING_DLCC_FIELDS:
         data["dlcc"].pop(name, None)
+    if not module_of(case.control.type).USES_INITIAL_PAYLOAD:  # m_e only enters the paper method (eqs. 12, 17, 19)
+        data["dlcc"].pop("initial_payload_kg", None)
     return json.dumps(data, sort_keys=True)
 
 

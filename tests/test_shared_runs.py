@@ -38,12 +38,19 @@ def test_only_motors_and_the_accuracy_bound_leave_the_motion_alike():
     judged["dlcc"]["search_scan_points"] = 7
     judged["name"] = "another"
     assert motion_key(_problem(judged)) == key
-    for section, field, value in (("dlcc", "initial_payload_kg", 0.2), ("dlcc", "payload_gyration_radius_m", 0.05),
-                                  ("simulation", "output_step_s", 1e-3), ("simulation", "rtol", 1e-7),
-                                  ("control", "lambda1", 2.0)):
+    for section, field, value in (("dlcc", "payload_gyration_radius_m", 0.05), ("simulation", "output_step_s", 1e-3),
+                                  ("simulation", "rtol", 1e-7), ("control", "lambda1", 2.0)):
         other = copy.deepcopy(base)
         other.setdefault(section, {})[field] = value
         assert motion_key(_problem(other)) != key, field
+    # the initial load m_e only judges under the paper's law, and tunes the gains of the drive laws
+    lighter = copy.deepcopy(base)
+    lighter["dlcc"]["initial_payload_kg"] = 0.2
+    assert motion_key(_problem(lighter)) == key
+    for name in ("joint_pd", "fe_feedforward_pd"):
+        drive, drive_lighter = copy.deepcopy(base), copy.deepcopy(lighter)
+        drive["control"] = drive_lighter["control"] = {"type": name}
+        assert motion_key(_problem(drive)) != motion_key(_problem(drive_lighter)), name
     stiffer = copy.deepcopy(base)
     stiffer["links"][0]["area_moment_m4"] *= 2.0
     assert motion_key(_problem(stiffer)) != key

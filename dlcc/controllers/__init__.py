@@ -6,6 +6,8 @@ A controller module provides
   (:mod:`dlcc.controllers.law`);
 * ``METHOD``, the integrator (``"dop853"`` or ``"dopri5"``) its closed loop runs with under
   ``[simulation] method = "auto"`` (:func:`dlcc.simulation.integration_method`);
+* ``USES_INITIAL_PAYLOAD``, whether the law depends on ``[dlcc] initial_payload_kg`` (drive gains tuned
+  for it); if not, designs that differ only in it move alike (:func:`dlcc.shared_runs.case_motion_key`);
 * ``Spec``, the pydantic model of that table (defaults derived from the arm where a gain has no
   natural default);
 * ``gains(problem, spec) -> dict``, the numbers it will use (for listings, logs and reports);

@@ -43,6 +43,9 @@ KIND = JOINT_PD  # its compiled law (dlcc.controllers.law)
 #: with its PI step control takes 30–50 % fewer evaluations per run than DOP853 (case 2 at 4 elements: 26.8 s
 #: against 52.0 s; docs/speed.md)
 METHOD = "dopri5"
+#: whether the law depends on ``[dlcc] initial_payload_kg``: yes, the gains are tuned for the arm carrying it
+#: (the joint inertia and the default bandwidth; :mod:`dlcc.shared_runs`)
+USES_INITIAL_PAYLOAD = True
 
 
 class Spec(ControllerSpec):
