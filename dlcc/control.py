@@ -303,6 +303,31 @@ def control_torque(law, t, t_ref, q, qd, arm):
     return tau
 
 
+@njit(cache=True, error_model="numpy")
+def control_torques(law, t_s, t_refs, qs, qds, arm, out):
+    """:func:`control_torque` at many instants, into ``out``: one compiled call instead of one per instant.
+
+    A call from Python costs about 3.6 µs of dispatch and allocation; the MuJoCo rollouts of the drive laws report
+    their torque, and take their set-points, at every 0.5 ms control instant (6,500 of them in a case-2 run).
+
+    Parameters
+    ----------
+    law, arm : as :func:`control_torque`
+    t_s : ndarray, shape (k,)
+        Times [s].
+    t_refs : ndarray, shape (k, 6 + 3 N)
+        The reference rows at ``t_s``.
+    qs, qds : ndarray, shape (k, n)
+        Measured generalized coordinates and rates.
+    out : ndarray, shape (k, N)
+        Joint torques [N·m], written.
+    """
+    for i in range(t_s.shape[0]):
+        tau = control_torque(law, t_s[i], t_refs[i], qs[i], qds[i], arm)
+        for j in range(tau.shape[0]):
+            out[i, j] = tau[j]
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _nu(law, t_ref, q, qd, th_idx, n_j, out):
     """New input ν of eq. 10 (kd = λ1, kp = λ2), into the leading N entries of ``out``."""

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from dlcc.control import control_torque
+from dlcc.control import control_torque, control_torques
 from dlcc.controllers import ControlLaw, control_law, drive_gains, feedforward_failure
 from dlcc.errors import DlccError
 from dlcc.integrator import reference_at
@@ -279,12 +279,11 @@ def _drive_setpoints(arm: ArmModel, law: ControlLaw, t_s: np.ndarray, ref: np.nd
     torque it applies is the law's. τ_ff is the law on the reference itself, where its PD is zero.
     """
     nj, th = arm.n_links, arm.theta_index
-    q, qd = np.zeros(arm.n_q), np.zeros(arm.n_q)
+    q, qd = np.zeros((len(t_s), arm.n_q)), np.zeros((len(t_s), arm.n_q))
+    q[:, th], qd[:, th] = ref[:, 6:6 + nj], ref[:, 6 + nj:6 + 2 * nj]
     out = np.empty((len(t_s), nj))
-    for j, r in enumerate(ref):
-        q[th], qd[th] = r[6:6 + nj], r[6 + nj:6 + 2 * nj]
-        out[j] = control_torque(law, float(t_s[j]), r, q, qd, arm.arrays) + law.kp * q[th] + law.kd * qd[th]
-    return out
+    control_torques(law, np.ascontiguousarray(t_s, dtype=float), np.ascontiguousarray(ref), q, qd, arm.arrays, out)
+    return out + law.kp * q[:, th] + law.kd * qd[:, th]
 
 
 def _initial_state(plan: _Plan, d: mujoco.MjData) -> None:
@@ -494,8 +493,8 @@ def _trace_of_states(plan: _Plan, initial: np.ndarray, states: np.ndarray) -> _T
             position_error = interpolated_reference_rows(plan.problem, t_before)[:, 6:6 + nj] - before
         tr.tau[ok] = kp * position_error + kv * (plan.ref[ok, 6 + nj:6 + 2 * nj] - tr.qd[ok][:, th])
     elif plan.control == "closed_loop":  # the drive law at each instant on its state
-        for j in range(n_ok):
-            tr.tau[j] = control_torque(plan.law, plan.t_ctrl[j], plan.ref[j], tr.q[j], tr.qd[j], arm.arrays)
+        control_torques(plan.law, plan.t_ctrl[:n_ok], plan.ref[:n_ok], tr.q[:n_ok], tr.qd[:n_ok], arm.arrays,
+                        tr.tau[:n_ok])
     else:
         tr.tau[ok] = plan.replay_at[ok]
     _record_kinematics(plan, snapshot[:n_ok], tr)

@@ -171,7 +171,15 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
     plant's forward dynamics under that torque, solved with numpy on ``fem_model.dynamics.evaluate`` (1e-9
     relative: other algebra)."""
     from dlcc.case import with_controller
-    from dlcc.control import RATE_MEASURED, RATE_SYSTEM, control_torque, make_work, measured_rate, rate_kind
+    from dlcc.control import (
+        RATE_MEASURED,
+        RATE_SYSTEM,
+        control_torque,
+        control_torques,
+        make_work,
+        measured_rate,
+        rate_kind,
+    )
     from dlcc.problem import build_problem
     from fem_model.dynamics import evaluate
 
@@ -185,6 +193,7 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
     n_u = arm.n_q - 2
     rng = np.random.default_rng(5)
     rows = problem.reference_rows()
+    seen: list[tuple] = []
     for i in range(1, len(problem.t_s), 40):
         t, row = problem.t_s[i], rows[i]
         y = 1e-3 * rng.normal(size=2 * n_u)  # near the reference, off it
@@ -200,12 +209,18 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
         qd = np.concatenate([row[2:4], y[n_u:]])
         tau = control_torque(law, t, row, q, qd, arm.arrays)
         np.testing.assert_array_equal(tau_direct, tau)
+        seen.append((t, row, q, qd, tau))
         mass, bias, _, _ = evaluate(arm, q, qd)
         force = -bias[2:] - mass[2:, :2] @ row[4:6]
         force[arm.theta_index - 2] += tau
         np.testing.assert_allclose(dy[n_u:], np.linalg.solve(mass[2:, 2:], force), rtol=1e-9,
                                    atol=1e-9 * np.abs(dy[n_u:]).max())
         np.testing.assert_array_equal(dy[:n_u], y[n_u:])
+    # the batch form the MuJoCo rollouts use: the same torques, bit for bit
+    t_s, refs, qs, qds, taus = (np.array(column) for column in zip(*seen, strict=True))
+    batch = np.full_like(taus, np.nan)
+    control_torques(law, t_s, refs, qs, qds, arm.arrays, batch)
+    np.testing.assert_array_equal(batch, taus)
 
 
 def test_base_force_is_the_arm_reaction_plus_base_mass():
