@@ -115,6 +115,7 @@ def run_study(
     simulate_many: Callable[[Problem, list[float]], list[SimulationResult]] | None = None,
     workers: int | None = None,
     exact_near_kg: float | None = None,
+    verification: bool = True,
 ) -> StudyResult:
     """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
 
@@ -145,6 +146,11 @@ def run_study(
         second scan for the stated resolution (spaced from the seed itself, a capacity just below it found every
         gap of the scan too wide: four more runs); the search is the same, and a boundary below or above them
         is still found.
+    verification : bool
+        Run the verification runs at both readings of eq. 19 (the paper's section 5-1 check). Without the exact
+        search, whose known payloads they also are, a caller that reads neither (a sweep's row) can leave them
+        out: the study then has no ``paper_dlcc`` or ``paper_dlcc_additional`` run, and ``verification`` and
+        ``verification_additional`` are None.
     """
     t0 = time.perf_counter()
     spec = problem.case.dlcc
@@ -183,10 +189,12 @@ def run_study(
     coeffs = load_coefficients(runs[no_load], runs[initial], spec.accuracy_bound_m, spec.initial_payload_kg)
     t_method = time.perf_counter()
     paper, additional = RunLabel.PAPER_DLCC, RunLabel.PAPER_DLCC_ADDITIONAL
-    runs[paper], runs[additional] = sim_all(
-        [(paper, coeffs.dlcc_as_printed_kg), (additional, coeffs.dlcc_additional_kg)])
-    ver = verify(runs[paper], spec.accuracy_bound_m)
-    ver_add = verify(runs[additional], spec.accuracy_bound_m)
+    ver = ver_add = None
+    if verification or exact:
+        runs[paper], runs[additional] = sim_all(
+            [(paper, coeffs.dlcc_as_printed_kg), (additional, coeffs.dlcc_additional_kg)])
+        ver = verify(runs[paper], spec.accuracy_bound_m)
+        ver_add = verify(runs[additional], spec.accuracy_bound_m)
     t_verify = time.perf_counter()
     found: ExactCapacity | None = None
     if exact:

@@ -99,6 +99,29 @@ def test_shared_runs_called_from_several_threads_keep_one_run_per_payload():
     assert shared.simulated == simulated  # every payload was kept: all handed out again
 
 
+def test_a_design_without_the_exact_search_runs_only_what_its_row_reads(monkeypatch):
+    """A sweep's row reads no verification run (eq. 19's check at C m_e and (1 + C) m_e). Without the exact search,
+    which takes them as known payloads, a design runs only its no-load and initially loaded runs, and its row is
+    the full study's."""
+    from dlcc.study import RunLabel, run_study
+
+    base = _base()
+    calls = []
+    real = shared_runs.simulate
+    monkeypatch.setattr(shared_runs, "simulate", lambda p, m: calls.append(m) or real(p, m))
+    row = evaluate_design(base, {}, exact=False, simulator=SharedRuns())
+    assert sorted(calls) == [0.0, base["dlcc"]["initial_payload_kg"]]
+    full = run_study(_problem(base), exact=False)
+    assert full.verification is not None and RunLabel.PAPER_DLCC in full.runs
+    assert (row["status"], row["dlcc_kg"], row["dlcc_additional_kg"], row["peak_deviation_m"]) == (
+        full.status, full.coefficients.dlcc_as_printed_kg, full.coefficients.dlcc_additional_kg,
+        full.runs[RunLabel.INITIAL_LOAD].peak_deviation_m)
+    calls.clear()
+    evaluate_design(base, {}, exact=True, simulator=SharedRuns())
+    c = full.coefficients  # with the exact search the verifications run too: they are the search's known payloads
+    assert max(c.dlcc_as_printed_kg, 0.0) in calls and max(c.dlcc_additional_kg, 0.0) in calls
+
+
 def test_a_short_sweep_gives_its_designs_the_idle_cores():
     assert design_threads(groups=3, workers=2) == 2  # its last design runs alone: its batches use both cores
     assert design_threads(groups=4, workers=2) == 1  # enough tasks to keep both busy: one thread each
