@@ -115,7 +115,7 @@ def run_study(
     simulate_many: Callable[[Problem, list[float]], list[SimulationResult]] | None = None,
     workers: int | None = None,
     exact_near_kg: float | None = None,
-    verification: bool = True,
+    checks: bool = True,
 ) -> StudyResult:
     """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
 
@@ -146,11 +146,13 @@ def run_study(
         second scan for the stated resolution (spaced from the seed itself, a capacity just below it found every
         gap of the scan too wide: four more runs); the search is the same, and a boundary below or above them
         is still found.
-    verification : bool
-        Run the verification runs at both readings of eq. 19 (the paper's section 5-1 check). Without the exact
-        search, whose known payloads they also are, a caller that reads neither (a sweep's row) can leave them
-        out: the study then has no ``paper_dlcc`` or ``paper_dlcc_additional`` run, and ``verification`` and
-        ``verification_additional`` are None.
+    checks : bool
+        Run the study's checks, which no DLCC figure depends on: the verification runs at both readings of
+        eq. 19 (the paper's section 5-1 check) and the internal-dynamics check of the initially loaded run. A
+        caller that reads neither (a sweep's row) can leave them out. The verification runs then run only as the
+        exact search's known payloads, where it has any (with the exact search, when the arm is feasible without
+        load). Otherwise the study has no ``paper_dlcc`` or ``paper_dlcc_additional`` run, and ``verification``,
+        ``verification_additional`` and ``internal`` are None.
     """
     t0 = time.perf_counter()
     spec = problem.case.dlcc
@@ -189,8 +191,9 @@ def run_study(
     coeffs = load_coefficients(runs[no_load], runs[initial], spec.accuracy_bound_m, spec.initial_payload_kg)
     t_method = time.perf_counter()
     paper, additional = RunLabel.PAPER_DLCC, RunLabel.PAPER_DLCC_ADDITIONAL
+    feasible_without_load = verify(runs[no_load], spec.accuracy_bound_m).margin >= 0.0  # else the exact DLCC is 0 kg
     ver = ver_add = None
-    if verification or exact:
+    if checks or (exact and feasible_without_load):
         runs[paper], runs[additional] = sim_all(
             [(paper, coeffs.dlcc_as_printed_kg), (additional, coeffs.dlcc_additional_kg)])
         ver = verify(runs[paper], spec.accuracy_bound_m)
@@ -207,7 +210,6 @@ def run_study(
             return out
 
         known = {r.payload_kg: r for r in runs.values()}
-        feasible_without_load = verify(runs[no_load], spec.accuracy_bound_m).margin >= 0.0
         if exact_near_kg is not None and exact_near_kg > 0.0 and feasible_without_load:  # else the answer is 0 kg
             near = [exact_near_kg * (1.0 - NEAR_SPREAD), exact_near_kg * (1.0 + NEAR_SPREAD)]
             known.update(zip(near, run_exact_batch(near), strict=True))
@@ -220,7 +222,8 @@ def run_study(
         if found.status != SearchStatus.INFEASIBLE_WITHOUT_LOAD:
             runs[RunLabel.EXACT_DLCC] = searched.get(found.payload_kg) or known[found.payload_kg]
     loaded = runs[initial]
-    internal = internal_dynamics(problem, loaded) if loaded.completed and loaded.engine == "analytic" else None
+    internal = (internal_dynamics(problem, loaded) if checks and loaded.completed and loaded.engine == "analytic"
+                else None)
     t_end = time.perf_counter()
     status = StudyStatus.OK
     if coeffs.coefficient < 0.0:

@@ -181,10 +181,10 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
     row: dict[str, Any] = {k: None for k in RESULT_COLUMNS}
     row.update(overrides)
     try:
-        # the row reads no verification run: without the exact search (which takes them as known payloads) they
-        # are not run
+        # the row reads none of the study's checks: the verification runs run only as the exact search's known
+        # payloads
         study = run_study(build_problem(parse_case(design_data(base_case, overrides), "(sweep design)")),
-                          exact=exact, workers=threads, simulator=simulator, verification=False)
+                          exact=exact, workers=threads, simulator=simulator, checks=False)
     except DlccError as err:
         row.update(status="failed", message=str(err).replace("\n", " "))
     else:

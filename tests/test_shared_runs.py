@@ -120,6 +120,12 @@ def test_a_design_without_the_exact_search_runs_only_what_its_row_reads(monkeypa
     evaluate_design(base, {}, exact=True, simulator=SharedRuns())
     c = full.coefficients  # with the exact search the verifications run too: they are the search's known payloads
     assert max(c.dlcc_as_printed_kg, 0.0) in calls and max(c.dlcc_additional_kg, 0.0) in calls
+    calls.clear()
+    strict = copy.deepcopy(base)
+    strict["dlcc"]["accuracy_bound_m"] = 1e-9  # infeasible without load: the search ends at 0 kg at once
+    row = evaluate_design(strict, {}, exact=True, simulator=SharedRuns())
+    assert row["status"] == row["exact_status"] == "infeasible_without_load"
+    assert sorted(calls) == [0.0, base["dlcc"]["initial_payload_kg"]]
 
 
 def test_a_short_sweep_gives_its_designs_the_idle_cores():
