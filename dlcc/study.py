@@ -65,18 +65,21 @@ class StudyResult:
     status : StudyStatus
     runs : dict of str to SimulationResult
         ``no_load``, ``initial_load``, ``paper_dlcc`` (eq. 19 as printed),
-        ``paper_dlcc_additional`` and, with the exact search, ``exact_dlcc``.
+        ``paper_dlcc_additional`` (not in every study run without ``checks``) and, with the exact search,
+        ``exact_dlcc``.
     coefficients : LoadCoefficients or None
         (None only in a study read back from a truncated log.)
     verification : Verification or None
         At the eq.-19-as-printed payload (the paper's section 5-1 check); None in a study read back
-        from its run log (:func:`dlcc.log.replay.replot`), which keeps runs and coefficients only.
+        from its run log (:func:`dlcc.log.replay.replot`), which keeps runs and coefficients only, and where
+        :func:`run_study` ran without ``checks`` and without these runs.
     verification_additional : Verification or None
         At the (1 + C) m_e payload (None as above).
     exact : ExactCapacity or None
     timing_s : dict of str to float
     internal : InternalDynamics or None
-        Internal-dynamics check of the initially loaded run (None if it did not complete).
+        Internal-dynamics check of the initially loaded run (None if it did not complete, or without
+        ``checks``).
     """
 
     status: StudyStatus
