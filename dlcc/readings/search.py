@@ -5,12 +5,14 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import multiprocessing as mp
 import time
 from collections.abc import Iterator
 from contextlib import closing
 from typing import Any
 
 from dlcc.paper import PAPER_TARGETS, PaperTarget
+from dlcc.parallel import process_map_unordered
 from dlcc.readings.catalogue import READINGS
 from dlcc.readings.outcomes import (
     EXACT_FIELDS,
@@ -25,11 +27,12 @@ from dlcc.readings.outcomes import (
     binding_matches,
     positive,
 )
-from dlcc.sweep import execute_designs
+from dlcc.shared_runs import SharedRuns
+from dlcc.sweep import design_threads, evaluate_design, motion_groups
 
 
-def _all_of(rows: Iterator[tuple[int, dict]]) -> list[tuple[int, dict]]:
-    """Every (index, row) of a design run, collected; on an interrupt the worker processes stop at once."""
+def _all_of(rows: Iterator[tuple[int, Any]]) -> list[tuple[int, Any]]:
+    """Every (index, result) of a run of designs, collected; on an interrupt the worker processes stop at once."""
     with closing(rows) as finished:
         return list(finished)
 
@@ -69,37 +72,63 @@ def search_readings(name: str, case_data: dict, readings: tuple[Reading, ...] | 
             raise ValueError(f"{name}: the readings {_words(readings, combos[j])} and {_words(readings, combos[i])} "
                              "give the same case")
     first_is_case_file = _key(cases[0]) == _key(case_data)
-    # Stage 1: the combinations at the first option of every paper-method-only reading, with the exact search.
+    # Each combination at the first option of every paper-method-only reading (a primary) runs with the exact
+    # search, then its other initial loads: paper method only where the primary has a capacity; with the exact
+    # search where it failed (its initial-load run may have diverged); not run where the arm is infeasible without
+    # load, which no initial load changes. A primary and its initial loads move alike under the paper's law and go
+    # to one worker (with the primaries that move alike), where they share their runs (dlcc.shared_runs).
     pm = [k for k, r in enumerate(readings) if r.paper_method_only]
     primary_of = [combos.index(tuple(r.options[0] if k in pm else o for k, (r, o) in enumerate(
         zip(readings, combo, strict=True)))) for combo in combos]
-    stage1 = [i for i in range(len(combos)) if primary_of[i] == i]
+    primaries = [i for i in range(len(combos)) if primary_of[i] == i]
+    others = {i: [j for j in range(len(combos)) if primary_of[j] == i and j != i] for i in primaries}
     rows: dict[int, dict] = {}
-    for k, row in _all_of(execute_designs({}, [_whole(cases[i]) for i in stage1], exact=True, workers=workers)):
-        rows[stage1[k]] = row
-    # Stage 2: the other initial loads. Paper method only where the primary has a capacity; with the exact
-    # search where it failed (its initial-load run may have diverged); not run where the arm is infeasible
-    # without load, which no initial load changes.
-    others = [i for i in range(len(combos)) if primary_of[i] != i]
-    paper_only = [i for i in others if rows[primary_of[i]]["status"] in WITH_CAPACITY]
-    rerun = [i for i in others if rows[primary_of[i]]["status"] == "failed"]
-    for k, row in _all_of(execute_designs({}, [_whole(cases[i]) for i in paper_only], exact=False, workers=workers)):
-        primary = rows[primary_of[paper_only[k]]]
-        row.update({f: primary[f] for f in EXACT_FIELDS})
-        rows[paper_only[k]] = row
-    for k, row in _all_of(execute_designs({}, [_whole(cases[i]) for i in rerun], exact=True, workers=workers)):
-        rows[rerun[k]] = row
-    run = {i: "exact" for i in stage1 + rerun} | {i: "paper method" for i in paper_only}
-    for i in others:
+    run: dict[int, str] = {}
+    n = workers or mp.cpu_count()
+    groups = [[primaries[k] for k in g] for g in motion_groups({}, [_whole(cases[i]) for i in primaries], n)]
+    jobs = [([(i, _whole(cases[i]), [(j, _whole(cases[j])) for j in others[i]]) for i in g], design_threads(
+        len(groups), n)) for g in groups]
+    chains = _in_order(jobs) if n <= 1 else process_map_unordered(_chain, jobs, n)
+    for _, chain in _all_of(chains):
+        for i, row, how in chain:
+            rows[i], run[i] = row, how
+    for i in range(len(combos)):
         if i not in rows:  # infeasible without load at the first initial load: at every initial load
             primary = rows[primary_of[i]]
             rows[i] = {"status": primary["status"], "message": "as at the first initial load (no capacity "
                        "without load)", **{f: primary[f] for f in EXACT_FIELDS}}
             run[i] = "not run"
-    designs = tuple(_outcome(rows[i], combo, cases[i], target, tolerance, primary_of[i] == i or i in rerun, run[i])
+    designs = tuple(_outcome(rows[i], combo, cases[i], target, tolerance, run[i] == "exact", run[i])
                     for i, combo in enumerate(combos))
     status = "matched" if any(d.matches for d in designs) else "not_matched"
     return ReadingSearch(name, target, readings, designs, first_is_case_file, status, time.perf_counter() - t0)
+
+
+def _chain(primaries: list[tuple[int, dict, list[tuple[int, dict]]]], threads: int) -> list[tuple[int, dict, str]]:
+    """Rows of primaries and their other initial loads, in one worker with one :class:`dlcc.shared_runs.SharedRuns`.
+
+    Each primary ``(index, design, [(index, design), ...])`` runs with the exact search, then each of its other
+    initial loads as :func:`search_readings` says; returns ``(index, row, how it ran)`` for every design run.
+    """
+    shared = SharedRuns()
+    out = []
+    for i, design, dependents in primaries:
+        primary = evaluate_design({}, design, True, shared, threads)
+        out.append((i, primary, "exact"))
+        for j, other in dependents:
+            if primary["status"] in WITH_CAPACITY:
+                row = evaluate_design({}, other, False, shared, threads)
+                row.update({f: primary[f] for f in EXACT_FIELDS})
+                out.append((j, row, "paper method"))
+            elif primary["status"] == "failed":
+                out.append((j, evaluate_design({}, other, True, shared, threads), "exact"))
+    return out
+
+
+def _in_order(jobs: list[tuple]) -> Iterator[tuple[int, list[tuple[int, dict, str]]]]:
+    """The chains of ``jobs`` one after the other, in this process (one worker)."""
+    for k, job in enumerate(jobs):
+        yield k, _chain(*job)
 
 
 def _whole(data: dict) -> dict[str, Any]:
