@@ -219,9 +219,11 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
 
     The margin is min(1 − peak deviation / R_p, min_i (1 − peak torque usage_i)),
     ≥ 0 exactly when the run is feasible; a diverged run has margin −1, and so has a completed run with a
-    non-finite deviation or torque usage (a NaN would otherwise compare as neither feasible nor not).
+    non-finite deviation or torque usage (a NaN would otherwise compare as neither feasible nor not). A run
+    stopped at its first violation (``RunStatus.STOPPED_INFEASIBLE``) is judged on the instants it has: its
+    margin, negative, is the one at that first violation (the whole run's is at most that).
     """
-    if not run.completed:
+    if not run.completed and run.status != RunStatus.STOPPED_INFEASIBLE:
         return Verification(run.payload_kg, run.status, float("nan"), accuracy_bound_m, [], [], False,
                             None, -1.0)
     dev = run.deviation_norm_m
@@ -487,10 +489,28 @@ def exact_capacity(
         a payload already evaluated is not run again, so a gap can exceed the spacing by up to tol)."""
         return scan > 0 and coarsest_gap(upto) > upto / points_per_batch + tol
 
+    def extrapolated_root(lo: float, hi: float) -> float:
+        """Where the line through the two heaviest feasible payloads up to ``lo`` (zero included) reaches zero margin
+        in [lo, hi], else the midpoint: the root seen from the feasible side alone, for a bracket whose upper end
+        stopped at its first violation (its margin, that instant's, is about zero and says only that it is
+        infeasible). Measured on 23 searches against the quadratic through three: 345 against 351 simulations."""
+        feasible = sorted((m, g) for m, g in evals if m <= lo and g >= 0.0)
+        if len(feasible) < 2:
+            return 0.5 * (lo + hi)
+        (m2, g2), (m1, g1) = feasible[-2:]
+        if g2 > g1:
+            root = m1 + g1 * (m1 - m2) / (g2 - g1)
+            if lo < root < hi:
+                return float(root)
+        return 0.5 * (lo + hi)
+
     def predicted_root(lo: float, hi: float) -> float:
         """Where the margin crosses zero in [lo, hi]: inverse quadratic interpolation through the bracket's ends
-        and the nearest payload evaluated beyond them, else regula falsi, else the midpoint."""
+        and the nearest payload evaluated beyond them, else regula falsi, else the midpoint; from the feasible
+        side alone (``extrapolated_root``) when ``hi``'s run stopped at its first violation."""
         g_lo, g_hi = margin(lo), margin(hi)  # both evaluated already: read back, not run
+        if last[hi].status == RunStatus.STOPPED_INFEASIBLE:
+            return extrapolated_root(lo, hi)
         if not g_lo > g_hi:
             return 0.5 * (lo + hi)
         secant = lo + (hi - lo) * g_lo / (g_lo - g_hi)

@@ -85,6 +85,36 @@ class Outputs(NamedTuple):
     tip: np.ndarray
     force: np.ndarray
 
+class Carry(NamedTuple):
+    """What an integrator carries from one call to the next, so that a segment integrated in several calls
+    (:func:`dlcc.simulation.simulate` judging a run as it goes) takes the same steps, to the bit, as in one.
+
+    Attributes
+    ----------
+    values : ndarray, shape (8,)
+        At the ``CARRY_*`` positions: the time reached [s], the next step [s], the previous accepted error norm
+        (DOPRI5's PI control), whether the last step was rejected, the accepted steps, whether the integration
+        has started (0: start at the segment's start, as a fresh call), the output samples filled, and
+        ``pause_at``: the call returns (status STATUS_DONE, before ``t_end``) after the first accepted step
+        with at least that many output samples filled (more than the output times: never).
+    rate : ndarray, shape (ny,)
+        The state's rate at the time reached (first same as last).
+    """
+
+    values: np.ndarray
+    rate: np.ndarray
+
+
+CARRY_T, CARRY_H, CARRY_ERR_OLD, CARRY_REJECTED, CARRY_STEPS, CARRY_STARTED, CARRY_FILLED, CARRY_PAUSE_AT = range(8)
+
+
+def new_carry(ny: int, pause_at: int) -> Carry:
+    """A :class:`Carry` for a fresh segment of a state of ``ny`` entries that pauses at ``pause_at`` samples."""
+    values = np.zeros(8)
+    values[CARRY_PAUSE_AT] = pause_at
+    return Carry(values, np.zeros(ny))
+
+
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 _A = np.array([
     [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -214,7 +244,7 @@ def reference_at(times, segment, rows):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
+def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     """Integrate the arm under torque source ``mode`` from ``segment.t_start_s`` to ``t_end`` with DOPRI5.
 
     Parameters
@@ -235,13 +265,16 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
         The plant (:attr:`fem_model.arm.ArmModel.arrays`).
     y_out : ndarray, shape (m, ny)
         Output states at t_out.
+    carry : Carry
+        Where a call before this one on the segment stopped (a fresh one: :func:`new_carry`), updated on return
+        when the call pauses or reaches ``t_end``; its ``pause_at`` sets where the call pauses.
 
     Returns
     -------
     status : int
         One of STATUS_*.
     n_filled : int
-        Rows of y_out written.
+        Rows of y_out written (by this call and the ones before it on the segment).
     t_reached : float
     y_reached : ndarray, shape (ny,)
     n_rhs : int
@@ -253,22 +286,26 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     k_st = np.empty((7, ny))
     y = y0.copy()
     t_start = segment.t_start_s
-    t = t_start
-    reference_row(t, segment, interp, t_ref)
-    system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
     # the closed loop's right-hand side called directly where it calls nothing (no reference counting of the
     # structures: half the cost of a right-hand side, dlcc.control.linearized_rate): here the servo laws', of which
     # method "auto" integrates joint_pd with DOPRI5 (each variant taken in adds to the first compilation)
     kind, payload = rate_kind(mode, law), arm.payload
-    n_rhs = 1
-    span = t_end - t_start
-    h = min(1e-4, span)
     h_min = 1e-14 * max(1.0, abs(t_end))
-    i_out = 0
     m_out = t_out.shape[0]
-    steps = 0
-    err_old = 1e-4  # previous accepted error norm (PI step control)
-    rejected_last = False
+    pause_at = carry.values[CARRY_PAUSE_AT]
+    if carry.values[CARRY_STARTED] == 0.0:
+        t = t_start
+        reference_row(t, segment, interp, t_ref)
+        system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
+        n_rhs = 1
+        h = min(1e-4, t_end - t_start)
+        i_out = 0
+        steps = 0
+        err_old = 1e-4  # previous accepted error norm (PI step control)
+        rejected_last = False
+    else:  # where the call before stopped
+        t, h, i_out, steps, err_old, rejected_last = _resume(carry, k_st[0])
+        n_rhs = 0
     while t < t_end:
         stop = _step_guard(steps, max_steps, h, h_min)
         if stop >= 0:
@@ -330,14 +367,17 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
             rejected_last = False
             err_old = max(err, 1e-4)
             h *= max(0.2, factor)
+            if i_out >= pause_at:
+                break
         else:
             h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
             rejected_last = True
+    _pause(carry, t, h, i_out, steps, err_old, rejected_last, k_st[0])
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
+def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     """Integrate the arm as :func:`dopri5` does, with Dormand–Prince's 8(5,3) pair (Hairer's DOP853).
 
     12 evaluations per step (11 stages and the FSAL rate at the step's end); the local error is
@@ -357,17 +397,22 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
     dense = np.empty((7, ny))
     y = y0.copy()
     t_start = segment.t_start_s
-    t = t_start
-    reference_row(t, segment, interp, t_ref)
-    system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])
     kind, payload = rate_kind(mode, law), arm.payload  # as in dopri5, here the paper's law's (DOP853 under auto)
-    n_rhs = 1
-    h = min(1e-4, t_end - t_start)
     h_min = 1e-14 * max(1.0, abs(t_end))
-    i_out = 0
     m_out = t_out.shape[0]
-    steps = 0
-    rejected_last = False
+    pause_at = carry.values[CARRY_PAUSE_AT]
+    if carry.values[CARRY_STARTED] == 0.0:
+        t = t_start
+        reference_row(t, segment, interp, t_ref)
+        system_rate(mode, t, t_ref, y, law, arm, work, k_st[0])
+        n_rhs = 1
+        h = min(1e-4, t_end - t_start)
+        i_out = 0
+        steps = 0
+        rejected_last = False
+    else:  # where the call before stopped
+        t, h, i_out, steps, _, rejected_last = _resume(carry, k_st[0])
+        n_rhs = 0
     while t < t_end:
         stop = _step_guard(steps, max_steps, h, h_min)
         if stop >= 0:
@@ -458,9 +503,12 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out):
                 factor = min(factor, 1.0)
             rejected_last = False
             h *= max(0.2, factor)
+            if i_out >= pause_at:
+                break
         else:
             h *= max(0.2, 0.9 * err ** -0.125) if np.isfinite(err) else 0.2
             rejected_last = True
+    _pause(carry, t, h, i_out, steps, 0.0, rejected_last, k_st[0])
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
@@ -471,6 +519,30 @@ def _step_scratch(arm, ny):
     n_j = arm.theta_index.shape[0]
     return (make_work(2 + n_j + arm.flexural_index.shape[0]), np.empty((3, 2 + n_j)), np.empty(6 + 3 * n_j),
             np.empty(ny), np.empty(ny))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _resume(carry, rate):
+    """(t, h, samples filled, steps, previous error norm, last step rejected) where a call stopped; ``rate``
+    gets the state's rate there."""
+    v = carry.values
+    rate[:] = carry.rate
+    return (v[CARRY_T], v[CARRY_H], int(v[CARRY_FILLED]), int(v[CARRY_STEPS]), v[CARRY_ERR_OLD],
+            v[CARRY_REJECTED] != 0.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pause(carry, t, h, filled, steps, err_old, rejected, rate):
+    """Keep in ``carry`` what the next call on the segment resumes from (:func:`_resume`)."""
+    v = carry.values
+    v[CARRY_T] = t
+    v[CARRY_H] = h
+    v[CARRY_FILLED] = filled
+    v[CARRY_STEPS] = steps
+    v[CARRY_ERR_OLD] = err_old
+    v[CARRY_REJECTED] = 1.0 if rejected else 0.0
+    v[CARRY_STARTED] = 1.0
+    carry.rate[:] = rate
 
 
 @njit(cache=True, error_model="numpy", inline="always")

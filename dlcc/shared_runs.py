@@ -21,7 +21,7 @@ from collections import OrderedDict
 from dlcc.case import Case
 from dlcc.controllers import module_of
 from dlcc.problem import Problem
-from dlcc.simulation import SimulationResult, simulate, with_motor_bounds
+from dlcc.simulation import RunStatus, SimulationResult, simulate, stopped_at_first_violation, with_motor_bounds
 
 #: Fields of ``[dlcc]`` that only judge a run (the accuracy bound, the exact search's settings). Not among them:
 #: ``payload_gyration_radius_m``, which is part of the arm, and ``initial_payload_kg``, which sets the gains of
@@ -81,23 +81,42 @@ class SharedRuns:
         self.simulated = 0
         self.shared = 0
 
-    def __call__(self, problem: Problem, payload_kg: float) -> SimulationResult:
+    def __call__(self, problem: Problem, payload_kg: float, stop_at_violation: bool = False) -> SimulationResult:
+        """The run of ``problem`` at ``payload_kg``, simulated or handed out again (``stop_at_violation``: as
+        :func:`dlcc.simulation.simulate`'s, judged by ``problem``'s motors and accuracy bound).
+
+        A kept run stopped at its first violation under another design's bounds serves only a run that also
+        stops, and only where it holds this design's first violation; otherwise the run is simulated again.
+        """
         key = (motion_key(problem), float(payload_kg))
         with self._lock:
             kept = self._runs.get(key)
-            if kept is not None:
-                self._runs.move_to_end(key)
-                self.shared += 1
         if kept is not None:
-            return with_motor_bounds(kept[0], problem)
-        run = simulate(problem, payload_kg)
+            run = kept[0]
+            served = (stopped_at_first_violation(run, problem) if stop_at_violation
+                      else with_motor_bounds(run, problem) if run.status != RunStatus.STOPPED_INFEASIBLE else None)
+            if served is not None:
+                with self._lock:
+                    if key in self._runs:
+                        self._runs.move_to_end(key)
+                    self.shared += 1
+                return served
+        run = simulate(problem, payload_kg, stop_at_violation=stop_at_violation)
         size = sum(v.nbytes for v in vars(run).values() if hasattr(v, "nbytes"))
         with self._lock:
             self.simulated += 1
-            if key not in self._runs:
+            old = self._runs.get(key)
+            if old is None or (old[0].status == RunStatus.STOPPED_INFEASIBLE and len(run.t_s) > len(old[0].t_s)):
+                if old is not None:  # the longer run serves every design the shorter one did
+                    self._bytes -= old[1]
                 self._runs[key] = (run, size)
                 self._bytes += size
             while self._bytes > self._budget_bytes and len(self._runs) > 1:
-                _, (_, old) = self._runs.popitem(last=False)
-                self._bytes -= old
+                _, (_, evicted) = self._runs.popitem(last=False)
+                self._bytes -= evicted
         return run
+
+    def stopping(self, problem: Problem, payload_kg: float) -> SimulationResult:
+        """The run of ``problem`` at ``payload_kg`` ended at its first violation: an exact search's
+        ``search_simulator`` (:func:`dlcc.study.run_study`)."""
+        return self(problem, payload_kg, stop_at_violation=True)

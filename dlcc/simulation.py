@@ -35,6 +35,7 @@ from dlcc.controllers import (
 )
 from dlcc.controllers.law import JOINT_PD, without_table
 from dlcc.integrator import (
+    CARRY_PAUSE_AT,
     INTEGRATORS,
     STATUS_DIVERGED,
     STATUS_DONE,
@@ -44,6 +45,7 @@ from dlcc.integrator import (
     Outputs,
     StepControl,
     closed_loop_outputs,
+    new_carry,
 )
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
@@ -61,6 +63,9 @@ class RunStatus(StrEnum):
     DIVERGED = "diverged"
     #: Needed more than :data:`MAX_STEPS` steps in a segment (stopped, not hung).
     STEP_LIMIT = "step_limit"
+    #: Stopped at the first output instant where a constraint is violated (``stop_at_violation``): the payload
+    #: is infeasible whatever follows. The run ends at that instant.
+    STOPPED_INFEASIBLE = "stopped_infeasible"
     #: Read back from a run log whose record of the run's end is missing (a truncated log).
     UNKNOWN = "unknown"
 
@@ -144,7 +149,7 @@ class SimulationResult:
     @property
     def deviation_norm_m(self) -> np.ndarray:
         """|tip − desired| [m], shape (k,) (the paper's Def)."""
-        return np.hypot(*self.deviation_m.T)
+        return deviation_norm(self.tip_m, self.desired_tip_m)
 
     @property
     def peak_deviation_m(self) -> float:
@@ -156,9 +161,78 @@ class SimulationResult:
 
         1 on a bound; the torque is within U± exactly when this is ≤ 1.
         """
-        mid = 0.5 * (self.upper_bound_nm + self.lower_bound_nm)
-        half = 0.5 * (self.upper_bound_nm - self.lower_bound_nm)
-        return np.abs(self.torque_nm - mid) / half
+        return torque_usage(self.torque_nm, self.upper_bound_nm, self.lower_bound_nm)
+
+
+def deviation_norm(tip_m: np.ndarray, desired_tip_m: np.ndarray) -> np.ndarray:
+    """|tip − desired| [m] of tip positions (k, 2): shape (k,)."""
+    return np.hypot(*(tip_m - desired_tip_m).T)
+
+
+def torque_usage(torque_nm: np.ndarray, upper_bound_nm: np.ndarray, lower_bound_nm: np.ndarray) -> np.ndarray:
+    """|τ − (U⁺ + U⁻)/2| / ((U⁺ − U⁻)/2) of torques and their bounds (k, N): 1 on a bound."""
+    mid = 0.5 * (upper_bound_nm + lower_bound_nm)
+    half = 0.5 * (upper_bound_nm - lower_bound_nm)
+    return np.abs(torque_nm - mid) / half
+
+
+def first_violation(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndarray, torque_nm: np.ndarray,
+                    joint_rate_rad_s: np.ndarray) -> int | None:
+    """The first of k output samples where a constraint of ``problem`` is violated, else None.
+
+    Violated exactly where :func:`dlcc.capacity.verify` finds a negative margin: the deviation beyond the
+    accuracy bound, a torque usage (eq. 14's bounds at the joint rates, (k, N)) above 1, or either not finite.
+    """
+    upper, lower = motor_bounds(problem, joint_rate_rad_s)
+    usage = torque_usage(torque_nm, upper, lower)
+    accuracy = deviation_norm(tip_m, desired_tip_m) / problem.case.dlcc.accuracy_bound_m
+    bad = ~(accuracy <= 1.0) | ~np.all(usage <= 1.0, axis=1)  # a NaN is a violation
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if len(hits) else None
+
+
+def _violation_words(problem: Problem, run: SimulationResult, i: int) -> str:
+    """What is violated at sample ``i`` of ``run``, in words."""
+    usage = run.torque_usage[i]
+    j = int(np.argmax(usage))
+    deviation = run.deviation_norm_m[i]
+    bound = problem.case.dlcc.accuracy_bound_m
+    if usage[j] > 1.0 or not np.isfinite(usage[j]):
+        return f"joint {j + 1} needs {usage[j]:.4g} times its motor's torque"
+    return f"the tip deviation {deviation:.4g} m exceeds the accuracy bound {bound:.4g} m"
+
+
+def stopped_at_first_violation(run: SimulationResult, problem: Problem) -> SimulationResult | None:
+    """``run`` judged by ``problem``'s motors and accuracy bound, ended at its first violation.
+
+    What :func:`simulate` with ``stop_at_violation`` gives for a run that moves alike
+    (:mod:`dlcc.shared_runs`): a completed run is cut at its first violation (status
+    ``STOPPED_INFEASIBLE``) or returned whole; a run stopped under other bounds is cut at its first violation
+    under these, or None when it has none (it stopped before ``problem``'s first violation, which only a
+    simulation can find). Runs that did not complete otherwise are returned as they are.
+    """
+    judged = with_motor_bounds(run, problem)
+    if run.status not in (RunStatus.COMPLETED, RunStatus.STOPPED_INFEASIBLE):
+        return judged
+    i = first_violation(problem, judged.tip_m, judged.desired_tip_m, judged.torque_nm,
+                        judged.qd[:, problem.arm.theta_index])
+    if i is None:
+        return judged if run.status == RunStatus.COMPLETED else None
+    return _ended_at(judged, problem, i)
+
+
+def _ended_at(run: SimulationResult, problem: Problem, i: int) -> SimulationResult:
+    """``run`` up to and including its output sample ``i``, where a constraint is first violated."""
+    k = i + 1
+    cut = {name: getattr(run, name)[:k] for name in _SAMPLED_FIELDS}
+    message = (f"stopped at t = {run.t_s[i]:.4g} s, the first instant a constraint is violated "
+               f"({_violation_words(problem, run, i)}): infeasible whatever follows")
+    return replace(run, status=RunStatus.STOPPED_INFEASIBLE, message=message, **cut)
+
+
+#: The fields of :class:`SimulationResult` sampled on the output grid (first axis).
+_SAMPLED_FIELDS = ("t_s", "q", "qd", "qdd", "torque_nm", "upper_bound_nm", "lower_bound_nm", "tip_m",
+                   "desired_tip_m", "base_force_n", "desired_theta_rad")
 
 
 def _tip_state_index(arm: ArmModel) -> np.ndarray:
@@ -173,6 +247,7 @@ def simulate(
     arm: ArmModel | None = None,
     control: str = "closed_loop",
     law: ControlLaw | None = None,
+    stop_at_violation: bool = False,
 ) -> SimulationResult:
     """Simulate the arm carrying ``payload_kg`` under closed-loop control or an open-loop torque.
 
@@ -192,6 +267,11 @@ def simulate(
         :func:`dlcc.control.system_step`).
     law : ControlLaw, optional
         Controller to use instead of the case's (a controller's own offline model runs).
+    stop_at_violation : bool
+        Judge the run as it goes (every 1/:data:`JUDGEMENTS_PER_RUN` of the path), by the case's motors and
+        accuracy bound, and end it at the first sample where a constraint is violated (status
+        ``STOPPED_INFEASIBLE``): all the exact search needs of an infeasible payload. Up to that sample the run
+        is the full run's, to the bit (the integrator resumes where it paused).
 
     Returns
     -------
@@ -204,6 +284,8 @@ def simulate(
     if law is None and arm is None and mode == 0 and controller_payload_kg in (None, payload_kg):
         shortcut = own_model_run(problem, payload_kg)  # the controller knows its closed loop on its own model
         if shortcut is not None:
+            if stop_at_violation:
+                shortcut = stopped_at_first_violation(shortcut, problem) or shortcut
             return replace(shortcut, wall_time_s=time.perf_counter() - start)
     plant = arm if arm is not None else problem.arm_with_payload(payload_kg)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
@@ -226,28 +308,51 @@ def simulate(
         states[0, c * n_u + (n - 2) + th] = problem.joint_ref[0, 1]
     y = states[0].copy()
     filled, n_rhs, status, message = 1, 0, RunStatus.COMPLETED, ""
+    judge = _Judge(problem, plant, law, mode, states) if stop_at_violation else None
+    violated = judge.check(filled) if judge is not None else None
     horizon_s = law.ff_end_s  # a feed-forward table that ends early ends the run there
     for seg in problem.segments:
-        if seg.t_start_s >= horizon_s:
+        if seg.t_start_s >= horizon_s or violated is not None:
             break
         t_stop = min(seg.t_end_s, horizon_s)
         sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= t_stop))[0]
-        code, n_out, t_reached, y, evals = integrate(
-            mode, y, seg, t_stop, t_grid[sel], options, law, plant.arrays,
-            states[sel[0]:sel[-1] + 1] if len(sel) else states[:0])
-        n_rhs += evals
+        rows = states[sel[0]:sel[-1] + 1] if len(sel) else states[:0]
+        carry = new_carry(len(y), len(sel) + 1)  # len(sel) + 1: never pauses
+        n_out = 0
+        while True:
+            if judge is not None:  # pause every judge.every samples, unless that is the segment's end
+                pause_at = n_out + judge.every
+                carry.values[CARRY_PAUSE_AT] = pause_at if pause_at < len(sel) else len(sel) + 1
+            code, n_out, t_reached, y, evals = integrate(
+                mode, y, seg, t_stop, t_grid[sel], options, law, plant.arrays, rows, carry)
+            n_rhs += evals
+            if judge is not None:
+                violated = judge.check(filled + n_out)
+            if code != STATUS_DONE or violated is not None or t_reached >= t_stop:
+                break
         filled += n_out
         if code != STATUS_DONE:
             status = RunStatus.STEP_LIMIT if code == STATUS_TOO_MANY_STEPS else RunStatus.DIVERGED
             message = _failure_message(code, y, t_reached, limits, tip_idx)
             break
-    if status == RunStatus.COMPLETED and horizon_s < problem.duration_s:
+    if status == RunStatus.COMPLETED and violated is None and horizon_s < problem.duration_s:
         status, message = RunStatus.DIVERGED, feedforward_failure(law, problem)
     k = filled
-    outputs = _outputs(problem, plant, law, states[:k], mode)
-    return SimulationResult(
+    outputs = judge.outputs(k) if judge is not None else _outputs(problem, plant, law, states[:k], mode)
+    result = SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
-        **outputs, wall_time_s=time.perf_counter() - start, n_rhs=int(n_rhs), control=TorqueSource(control))
+        **outputs, wall_time_s=0.0, n_rhs=int(n_rhs), control=TorqueSource(control))
+    if violated is not None:
+        result = _ended_at(result, problem, violated)
+    return replace(result, wall_time_s=time.perf_counter() - start)
+
+
+#: Judgements of a run that stops at its first violation (``stop_at_violation``): every 1/16 of its output
+#: samples, and at least every :data:`JUDGE_MIN_SAMPLES`. A judgement (a pause of the integrator, the outputs'
+#: checks) costs about 0.08 ms, 1–2 % of a run in all; a run stops on average 1/32 of its path after its first
+#: violation.
+JUDGEMENTS_PER_RUN = 16
+JUDGE_MIN_SAMPLES = 50
 
 
 def integration_method(case, control: str = "closed_loop") -> str:
@@ -261,13 +366,15 @@ def integration_method(case, control: str = "closed_loop") -> str:
 
 
 def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "closed_loop",
-                   workers: int | None = None) -> list[SimulationResult]:
-    """Independent runs of ``problem`` at several payloads at once, in order.
+                   workers: int | None = None, stop_at_violation: bool = False) -> list[SimulationResult]:
+    """Independent runs of ``problem`` at several payloads at once, in order (``stop_at_violation``: as
+    :func:`simulate`'s).
 
     The compiled integrator releases the GIL, so the runs go to ``workers`` threads (default: the CPU
     count) and use every core; an interrupt cancels the queued ones (:func:`dlcc.parallel.thread_map`).
     """
-    return thread_map(lambda m: simulate(problem, m, control=control), list(payloads_kg),
+    return thread_map(lambda m: simulate(problem, m, control=control, stop_at_violation=stop_at_violation),
+                      list(payloads_kg),
                       workers or os.cpu_count() or 1)
 
 
@@ -308,6 +415,36 @@ def run_law(problem: Problem, plant: ArmModel, controller_payload_kg: float, mod
     return without_table(JOINT_PD, np.zeros(n), np.zeros(n), payload, False)
 
 
+class _Judge:
+    """The outputs of a run computed as its samples come, and where a constraint is first violated."""
+
+    def __init__(self, problem: Problem, plant: ArmModel, law: ControlLaw, mode: int, states: np.ndarray) -> None:
+        k, n, n_j = len(states), plant.n_q, plant.n_links
+        self.problem, self.plant, self.law, self.mode, self.states = problem, plant, law, mode, states
+        self.rows = problem.reference_rows()
+        self.out = Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)),
+                           np.empty((k, 2)), np.empty((k, 2)))
+        self.done = 0
+        self.every = max(JUDGE_MIN_SAMPLES, -(-k // JUDGEMENTS_PER_RUN))  # output samples between judgements
+
+    def check(self, filled: int) -> int | None:
+        """Compute the outputs of the samples up to ``filled``; the first violated among them, else None."""
+        a, b = self.done, filled
+        if b <= a:
+            return None
+        view = Outputs(*(o[a:b] for o in self.out))
+        closed_loop_outputs(self.mode, self.problem.t_s[a:b], self.states[a:b], self.rows[a:b], self.law,
+                            self.plant.arrays, self.plant.base_mass_kg, view)
+        self.done = b
+        i = first_violation(self.problem, view.tip, self.problem.desired_tip_m[a:b], view.tau,
+                            view.qd[:, self.plant.theta_index])
+        return None if i is None else a + i
+
+    def outputs(self, k: int) -> dict:
+        """The output fields of the first ``k`` samples (all computed by :meth:`check`)."""
+        return _output_fields(self.problem, self.plant, tuple(o[:k] for o in self.out), k)
+
+
 def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndarray, mode: int = 0) -> dict:
     """Recompute τ, q̈, tip and base force at the output samples from the states."""
     k = len(states)
@@ -317,6 +454,11 @@ def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndar
     out = Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)), np.empty((k, 2)),
                   np.empty((k, 2)))
     closed_loop_outputs(mode, problem.t_s[:k], states, t_ref, law, plant.arrays, plant.base_mass_kg, out)
+    return _output_fields(problem, plant, out, k)
+
+
+def _output_fields(problem: Problem, plant: ArmModel, out: tuple, k: int) -> dict:
+    """The sampled fields of a :class:`SimulationResult` from the outputs of its first ``k`` samples."""
     q, qd, qdd, tau, tip, force = out
     upper, lower = motor_bounds(problem, qd[:, plant.theta_index])
     return dict(t_s=problem.t_s[:k].copy(), q=q, qd=qd, qdd=qdd, torque_nm=tau,

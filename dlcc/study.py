@@ -119,6 +119,7 @@ def run_study(
     workers: int | None = None,
     exact_near_kg: float | None = None,
     checks: bool = True,
+    search_simulator: Callable[[Problem, float], SimulationResult] | None = None,
 ) -> StudyResult:
     """Run the paper's DLCC procedure on ``problem`` and, optionally, the exact search.
 
@@ -156,25 +157,41 @@ def run_study(
         exact search's known payloads, where it has any (with the exact search, when the arm is feasible without
         load). Otherwise the study has no ``paper_dlcc`` or ``paper_dlcc_additional`` run, and ``verification``,
         ``verification_additional`` and ``internal`` are None.
+    search_simulator : callable, optional
+        ``search_simulator(problem, payload_kg) -> SimulationResult`` for the exact search's own runs, which
+        may end a run at its first violation (all the search reads of an infeasible payload, whose margin is
+        then the one at that instant: see :func:`dlcc.capacity.verify`). Default: the analytic model's
+        :func:`dlcc.simulation.simulate` with ``stop_at_violation`` when neither ``simulator`` nor
+        ``simulate_many`` is given (a :class:`dlcc.shared_runs.SharedRuns` offers
+        :meth:`~dlcc.shared_runs.SharedRuns.stopping`), else whole runs from those.
     """
     t0 = time.perf_counter()
     spec = problem.case.dlcc
     runs: dict[str, SimulationResult] = {}
 
-    def one(m: float) -> SimulationResult:
-        return simulator(problem, m) if simulator is not None else simulate(problem, m, control=control)
+    # the exact search's runs end at their first violation where the engine can (the analytic model's)
+    stops = search_simulator is not None or (simulator is None and simulate_many is None)
 
-    def many(payloads: list[float]) -> list[SimulationResult]:
-        if simulate_many is not None:
+    def one(m: float, search: bool = False) -> SimulationResult:
+        if search and search_simulator is not None:
+            return search_simulator(problem, m)
+        if simulator is not None:
+            return simulator(problem, m)
+        return simulate(problem, m, control=control, stop_at_violation=search and stops)
+
+    def many(payloads: list[float], search: bool = False) -> list[SimulationResult]:
+        if simulate_many is not None and not (search and stops):
             return simulate_many(problem, payloads)
-        if simulator is None:
-            return simulate_batch(problem, payloads, control=control, workers=workers)
-        return thread_map(one, payloads, workers or os.cpu_count() or 1)
+        if simulator is None and search_simulator is None:
+            return simulate_batch(problem, payloads, control=control, workers=workers,
+                                  stop_at_violation=search and stops)
+        return thread_map(lambda m: one(m, search), payloads, workers or os.cpu_count() or 1)
 
     made: dict[float, SimulationResult] = {}  # payload -> its run: a payload asked again is not run again
 
-    def sim_all(labelled: list[tuple[str, float]]) -> list[SimulationResult]:
-        """Run independent payloads at once; report them in order, from this thread.
+    def sim_all(labelled: list[tuple[str, float]], search: bool = False) -> list[SimulationResult]:
+        """Run independent payloads at once (``search``: the exact search's); report them in order, from this
+        thread.
 
         A payload already run (C ≤ −1 clips both verifications to the no-load run's 0 kg) reuses its
         run, which is reported again under the new label: the simulation is deterministic.
@@ -182,7 +199,7 @@ def run_study(
         payloads = [max(m, 0.0) for _, m in labelled]
         new = list(dict.fromkeys(m for m in payloads if m not in made))
         if new:
-            made.update(zip(new, many(new), strict=True))
+            made.update(zip(new, many(new, search), strict=True))
         out = [made[m] for m in payloads]
         for (label, _), r in zip(labelled, out, strict=True):
             if on_simulation is not None:
@@ -208,7 +225,7 @@ def run_study(
 
         def run_exact_batch(payloads: list[float]) -> list[SimulationResult]:
             labelled = [(f"{EXACT_SEARCH_PREFIX}{len(searched) + 1 + i}", m) for i, m in enumerate(payloads)]
-            out = sim_all(labelled)
+            out = sim_all(labelled, search=True)
             searched.update(zip(payloads, out, strict=True))
             return out
 

@@ -23,13 +23,16 @@ from collections.abc import Callable, Iterator
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
 from dlcc.study import RunLabel
+
+if TYPE_CHECKING:
+    from dlcc.shared_runs import SharedRuns
 
 #: Columns of the result table after the varied fields.
 RESULT_COLUMNS = [
@@ -166,12 +169,13 @@ def design_data(base_case: dict, overrides: dict[str, Any]) -> dict:
 
 
 def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = True,
-                    simulator: Callable | None = None, threads: int = 1) -> dict[str, Any]:
+                    simulator: SharedRuns | None = None, threads: int = 1) -> dict[str, Any]:
     """Run the DLCC study of one design and return its table row (never raises on a bad design).
 
-    ``simulator`` is the study's (:func:`dlcc.study.run_study`), for example a :class:`dlcc.shared_runs.SharedRuns`
-    shared with other designs; ``threads`` run its batches of independent payloads (the study's ``workers``; the
-    rows do not depend on it).
+    ``simulator`` runs the study's simulations (:func:`dlcc.study.run_study`): a
+    :class:`dlcc.shared_runs.SharedRuns` shared with other designs (its exact search's through
+    :meth:`~dlcc.shared_runs.SharedRuns.stopping`), or None for fresh ones; ``threads`` run its batches of
+    independent payloads (the study's ``workers``; the rows do not depend on it).
     """
     from dlcc.case import parse_case
     from dlcc.problem import build_problem
@@ -184,7 +188,8 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
         # the row reads none of the study's checks: the verification runs run only as the exact search's known
         # payloads
         study = run_study(build_problem(parse_case(design_data(base_case, overrides), "(sweep design)")),
-                          exact=exact, workers=threads, simulator=simulator, checks=False)
+                          exact=exact, workers=threads, simulator=simulator, checks=False,
+                          search_simulator=simulator.stopping if simulator is not None else None)
     except DlccError as err:
         row.update(status="failed", message=str(err).replace("\n", " "))
     else:

@@ -108,7 +108,7 @@ def test_a_design_without_the_exact_search_runs_only_what_its_row_reads(monkeypa
     base = _base()
     calls = []
     real = shared_runs.simulate
-    monkeypatch.setattr(shared_runs, "simulate", lambda p, m: calls.append(m) or real(p, m))
+    monkeypatch.setattr(shared_runs, "simulate", lambda p, m, **kw: calls.append(m) or real(p, m, **kw))
     row = evaluate_design(base, {}, exact=False, simulator=SharedRuns())
     assert sorted(calls) == [0.0, base["dlcc"]["initial_payload_kg"]]
     full = run_study(_problem(base), exact=False)
@@ -154,7 +154,7 @@ def test_a_motor_sweep_simulates_each_motion_once_with_the_rows_of_separate_stud
     fields_ = [("links.1.motor.stall_torque_nm", [30.0, 60.0, 160.0])]
     calls = []
     real = shared_runs.simulate
-    monkeypatch.setattr(shared_runs, "simulate", lambda p, m: calls.append(m) or real(p, m))
+    monkeypatch.setattr(shared_runs, "simulate", lambda p, m, **kw: calls.append(m) or real(p, m, **kw))
     res = run_sweep(base, fields_, tmp_path / "motors.csv", workers=1)
     alone = [evaluate_design(base, {"links.1.motor.stall_torque_nm": t}) for t in (30.0, 60.0, 160.0)]
     for row, ref in zip(sorted(res.rows, key=lambda r: r["links.1.motor.stall_torque_nm"]), alone, strict=True):
