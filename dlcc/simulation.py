@@ -224,14 +224,14 @@ def stopped_at_first_violation(run: SimulationResult, problem: Problem) -> Simul
 def _ended_at(run: SimulationResult, problem: Problem, i: int) -> SimulationResult:
     """``run`` up to and including its output sample ``i``, where a constraint is first violated."""
     k = i + 1
-    cut = {name: getattr(run, name)[:k] for name in _SAMPLED_FIELDS}
+    cut = {name: getattr(run, name)[:k] for name in SAMPLED_FIELDS}
     message = (f"stopped at t = {run.t_s[i]:.4g} s, the first instant a constraint is violated "
                f"({_violation_words(problem, run, i)}): infeasible whatever follows")
     return replace(run, status=RunStatus.STOPPED_INFEASIBLE, message=message, **cut)
 
 
 #: The fields of :class:`SimulationResult` sampled on the output grid (first axis).
-_SAMPLED_FIELDS = ("t_s", "q", "qd", "qdd", "torque_nm", "upper_bound_nm", "lower_bound_nm", "tip_m",
+SAMPLED_FIELDS = ("t_s", "q", "qd", "qdd", "torque_nm", "upper_bound_nm", "lower_bound_nm", "tip_m",
                    "desired_tip_m", "base_force_n", "desired_theta_rad")
 
 

@@ -306,3 +306,53 @@ def test_a_study_whose_load_coefficient_is_negative_does_not_run_the_no_load_cas
     assert study.runs[RunLabel.PAPER_DLCC_ADDITIONAL] is study.runs[RunLabel.NO_LOAD]
     again = simulate(p, 0.0)
     np.testing.assert_array_equal(again.torque_nm, study.runs[RunLabel.NO_LOAD].torque_nm)
+
+
+@pytest.mark.parametrize("shape", ["linear", "curved"])
+def test_a_search_whose_infeasible_runs_stop_at_their_first_violation_bisects_from_the_feasible_side(shape):
+    """The analytic search's infeasible runs stop at their first violation, where the margin is about zero: only
+    its sign is known. The bracket's root is then extrapolated from the feasible payloads below it. The capacity
+    is found to tolerance, the same on one core or two, in no more rounds than with whole runs (whose margins
+    are known on both sides); a stopped run is judged on the instants it has."""
+    import dataclasses
+
+    from dlcc.simulation import RunStatus
+
+    p = reduced_problem("case1", duration_s=0.2)
+    capacity = 1.2345
+
+    def usage(m):
+        return m / capacity if shape == "linear" else 0.3 * m / capacity + 0.7 * (m / capacity) ** 3
+
+    def whole(m):
+        return _run(m, [0.0, 0.0], [[usage(m), 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    def runner(m):
+        if usage(m) <= 1.0:
+            return whole(m)
+        first = _run(m, [0.0], [[1.0 + 1e-6, 0.0]], k1=1.0, k2=0.0)  # the instant the usage first passes 1
+        return dataclasses.replace(first, status=RunStatus.STOPPED_INFEASIBLE)
+
+    stopped = runner(2.0)
+    v = verify(stopped, 1.0)
+    assert not v.feasible and v.margin == pytest.approx(-1e-6) and v.binding.joint == 1
+
+    def search(batch_size, run=runner):
+        batches = []
+
+        def batch(ms):
+            batches.append(list(ms))
+            return [run(m) for m in ms]
+
+        found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=lambda m: batch([m])[0],
+                                               run_batch=batch, batch_size=batch_size))
+        scan_end = next(i for i, b in enumerate(batches) if any(m > capacity for m in b)) + 1
+        return found, len(batches) - scan_end
+
+    one, _ = search(1)
+    two, rounds = search(2)
+    assert one.evaluations == two.evaluations and (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg)
+    assert one.status == "found"
+    assert one.payload_kg <= capacity < one.upper_kg and one.upper_kg - one.payload_kg <= 1e-3
+    _, rounds_whole = search(2, whole)
+    assert rounds <= rounds_whole  # 3 and 3 rounds on both shapes

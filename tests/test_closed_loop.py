@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from dlcc.case import parse_case
 from dlcc.control import closed_loop_step
 from dlcc.controllers import control_law
+from dlcc.problem import build_problem
 from dlcc.simulation import simulate
 from tests.cases import case_dict, reduced_problem
 
@@ -347,3 +349,38 @@ def test_auto_method_is_the_controllers_choice():
     assert integration_method(pd_case, "rigid_feedforward") == "dop853"  # an open loop: no stiff gain
     named = pd_case.model_copy(update={"simulation": pd_case.simulation.model_copy(update={"method": "dop853"})})
     assert integration_method(named) == "dop853"
+
+
+@pytest.mark.parametrize("controller", ["feedback_linearization", "joint_pd"])  # DOP853 and DOPRI5 (method auto)
+def test_a_run_judged_as_it_goes_is_the_full_run_up_to_its_first_violation(controller, monkeypatch):
+    """``stop_at_violation`` pauses the integrator every few samples to judge the run (here every 7, hundreds of
+    pauses) and resumes it where it stopped: a feasible run is the full run to the bit, with the same
+    evaluations; an infeasible one is the full run's prefix up to its first violated instant, and stops there."""
+    import dlcc.simulation as simulation
+    from dlcc.capacity import verify
+    from dlcc.simulation import RunStatus, first_violation
+
+    monkeypatch.setattr(simulation, "JUDGEMENTS_PER_RUN", 10_000)
+    monkeypatch.setattr(simulation, "JUDGE_MIN_SAMPLES", 7)
+    data = copy.deepcopy(case_dict("case1"))
+    data["path"]["duration_s"] = 0.3
+    data["control"] = {"type": controller} if controller == "joint_pd" else data["control"]
+    p = build_problem(parse_case(data))
+    feasible = simulate(p, 0.2)
+    assert feasible.completed and verify(feasible, p.case.dlcc.accuracy_bound_m).margin > 0.0
+    judged = simulate(p, 0.2, stop_at_violation=True)
+    assert judged.status == RunStatus.COMPLETED and judged.n_rhs == feasible.n_rhs
+    heavy = 2.0
+    full = simulate(p, heavy)
+    data["dlcc"]["accuracy_bound_m"] = 0.5 * full.peak_deviation_m  # judges only: the same motion
+    p = build_problem(parse_case(data))
+    i = first_violation(p, full.tip_m, full.desired_tip_m, full.torque_nm, full.qd[:, p.arm.theta_index])
+    assert full.completed and i is not None and 7 < i < len(full.t_s) - 20  # violated within, not at a pause
+    stopped = simulate(p, heavy, stop_at_violation=True)
+    assert stopped.status == RunStatus.STOPPED_INFEASIBLE and len(stopped.t_s) == i + 1
+    assert f"t = {full.t_s[i]:.4g} s" in stopped.message and stopped.n_rhs < full.n_rhs
+    for run, whole in ((judged, feasible), (stopped, full)):
+        for name in simulation.SAMPLED_FIELDS:
+            np.testing.assert_array_equal(getattr(run, name), getattr(whole, name)[:len(run.t_s)], err_msg=name)
+    v = verify(stopped, p.case.dlcc.accuracy_bound_m)
+    assert not v.feasible and v.margin < 0.0 and v.margin >= verify(full, p.case.dlcc.accuracy_bound_m).margin
