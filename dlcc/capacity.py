@@ -29,7 +29,10 @@ designer needs every lighter payload to work too, so it is found by a scan
 upward from zero at a stated resolution, then a bracketing search on a
 continuous margin at the scan's first failure, two payloads at a time around
 its interpolated root (:func:`exact_capacity`); heavier payloads found feasible
-again are reported, never taken.
+again are reported, never taken. The analytic model's search runs stop at their
+first violated instant (:func:`dlcc.simulation.simulate`'s ``stop_at_violation``):
+only the sign of an infeasible payload's margin decides, and where the bracket's
+upper run stopped the root is extrapolated from the feasible payloads below it.
 """
 
 from __future__ import annotations
@@ -346,7 +349,8 @@ def exact_capacity(
        the first failure f the scan is refined (at f / (``search_scan_points`` + 1)) until no gap between
        evaluated payloads is wider than that (a guess far too high).
     2. **Bisect** between the lowest failure and the heaviest feasible payload below it, :data:`BRACKET_BATCH`
-       payloads per round placed around the interpolated root of the margin, to ``tolerance_kg``. A failure
+       payloads per round placed around the interpolated root of the margin (extrapolated from the feasible
+       payloads below when the upper end's run stopped at its first violation), to ``tolerance_kg``. A failure
        found below a boundary always moves the boundary down. Neither the evaluations nor the capacity
        depend on ``batch_size`` (the machine's cores): it only sets whether a batch runs at once.
     3. **Resolution**: if the payloads verified in [0, m] are farther apart than m / (``search_scan_points`` + 1)
