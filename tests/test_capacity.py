@@ -212,6 +212,20 @@ def test_a_search_seeded_just_above_the_capacity_scans_once():
     assert seeded.scan_resolution_kg <= seeded.payload_kg / (scan + 1) + tol
 
 
+def _batched_search(problem, runner, batch_size: int):
+    """The exact search of ``runner``'s margins from a guess of 1 kg to 1e-3 kg, with ``batch_size`` workers; its
+    result and the payloads of each batch it ran."""
+    batches = []
+
+    def batch(ms):
+        batches.append(list(ms))
+        return [runner(m) for m in ms]
+
+    found = _ending(lambda: exact_capacity(problem, guess_kg=1.0, tolerance_kg=1e-3, run=lambda m: batch([m])[0],
+                                           run_batch=batch, batch_size=batch_size))
+    return found, batches
+
+
 @pytest.mark.parametrize("shape", ["linear", "curved", "cliff"])
 def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(shape):
     """The bisection phase runs two payloads per round around the regula-falsi root. The capacity must not depend
@@ -235,19 +249,8 @@ def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(s
     def runner(m):
         return _run(m, [0.0, 0.0], [[usage(m), 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
 
-    def search(batch_size):
-        batches = []
-
-        def batch(ms):
-            batches.append(list(ms))
-            return [runner(m) for m in ms]
-
-        found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=lambda m: batch([m])[0],
-                                               run_batch=batch, batch_size=batch_size))
-        return found, batches
-
-    one, batches_one = search(1)
-    two, batches_two = search(2)
+    one, batches_one = _batched_search(p, runner, 1)
+    two, batches_two = _batched_search(p, runner, 2)
     assert one.evaluations == two.evaluations and (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg)
     assert one.status == "found"
     assert one.payload_kg <= capacity < one.upper_kg and one.upper_kg - one.payload_kg <= 1e-3
@@ -338,14 +341,7 @@ def test_a_search_whose_infeasible_runs_stop_at_their_first_violation_bisects_fr
     assert not v.feasible and v.margin == pytest.approx(-1e-6) and v.binding.joint == 1
 
     def search(batch_size, run=runner):
-        batches = []
-
-        def batch(ms):
-            batches.append(list(ms))
-            return [run(m) for m in ms]
-
-        found = _ending(lambda: exact_capacity(p, guess_kg=1.0, tolerance_kg=1e-3, run=lambda m: batch([m])[0],
-                                               run_batch=batch, batch_size=batch_size))
+        found, batches = _batched_search(p, run, batch_size)
         scan_end = next(i for i, b in enumerate(batches) if any(m > capacity for m in b)) + 1
         return found, len(batches) - scan_end
 
