@@ -29,10 +29,10 @@ designer needs every lighter payload to work too, so it is found by a scan
 upward from zero at a stated resolution, then a bracketing search on a
 continuous margin at the scan's first failure, two payloads at a time around
 its interpolated root (:func:`exact_capacity`); heavier payloads found feasible
-again are reported, never taken. The analytic model's search runs stop at their
-first violated instant (:func:`dlcc.simulation.simulate`'s ``stop_at_violation``):
-only the sign of an infeasible payload's margin decides, and where the bracket's
-upper run stopped the root is extrapolated from the feasible payloads below it.
+again are reported, never taken. The analytic model's search runs stop at the
+end of their first violation (:func:`dlcc.simulation.simulate`'s
+``stop_at_violation``): the payload is infeasible, and the violation's depth is
+the margin the root interpolation reads.
 """
 
 from __future__ import annotations
@@ -223,8 +223,8 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
     The margin is min(1 − peak deviation / R_p, min_i (1 − peak torque usage_i)),
     ≥ 0 exactly when the run is feasible; a diverged run has margin −1, and so has a completed run with a
     non-finite deviation or torque usage (a NaN would otherwise compare as neither feasible nor not). A run
-    stopped at its first violation (``RunStatus.STOPPED_INFEASIBLE``) is judged on the instants it has: its
-    margin, negative, is the one at that first violation (the whole run's is at most that).
+    stopped after its first violation (``RunStatus.STOPPED_INFEASIBLE``) is judged on the instants it has: its
+    margin, negative, is that violation's depth (the whole run's is at most that).
     """
     if not run.completed and run.status != RunStatus.STOPPED_INFEASIBLE:
         return Verification(run.payload_kg, run.status, float("nan"), accuracy_bound_m, [], [], False,
@@ -349,8 +349,7 @@ def exact_capacity(
        the first failure f the scan is refined (at f / (``search_scan_points`` + 1)) until no gap between
        evaluated payloads is wider than that (a guess far too high).
     2. **Bisect** between the lowest failure and the heaviest feasible payload below it, :data:`BRACKET_BATCH`
-       payloads per round placed around the interpolated root of the margin (extrapolated from the feasible
-       payloads below when the upper end's run stopped at its first violation), to ``tolerance_kg``. A failure
+       payloads per round placed around the interpolated root of the margin, to ``tolerance_kg``. A failure
        found below a boundary always moves the boundary down. Neither the evaluations nor the capacity
        depend on ``batch_size`` (the machine's cores): it only sets whether a batch runs at once.
     3. **Resolution**: if the payloads verified in [0, m] are farther apart than m / (``search_scan_points`` + 1)
@@ -493,28 +492,11 @@ def exact_capacity(
         a payload already evaluated is not run again, so a gap can exceed the spacing by up to tol)."""
         return scan > 0 and coarsest_gap(upto) > upto / points_per_batch + tol
 
-    def extrapolated_root(lo: float, hi: float) -> float:
-        """Where the line through the two heaviest feasible payloads up to ``lo`` (zero included) reaches zero margin
-        in [lo, hi], else the midpoint: the root seen from the feasible side alone, for a bracket whose upper end
-        stopped at its first violation (its margin, that instant's, is about zero and says only that it is
-        infeasible). Measured on 23 searches against the quadratic through three: 345 against 351 simulations."""
-        feasible = sorted((m, g) for m, g in evals if m <= lo and g >= 0.0)
-        if len(feasible) < 2:
-            return 0.5 * (lo + hi)
-        (m2, g2), (m1, g1) = feasible[-2:]
-        if g2 > g1:
-            root = m1 + g1 * (m1 - m2) / (g2 - g1)
-            if lo < root < hi:
-                return float(root)
-        return 0.5 * (lo + hi)
-
     def predicted_root(lo: float, hi: float) -> float:
         """Where the margin crosses zero in [lo, hi]: inverse quadratic interpolation through the bracket's ends
-        and the nearest payload evaluated beyond them, else regula falsi, else the midpoint; from the feasible
-        side alone (``extrapolated_root``) when ``hi``'s run stopped at its first violation."""
+        and the nearest payload evaluated beyond them, else regula falsi, else the midpoint. A run stopped after
+        its first violation counts with that violation's depth (the whole run's margin is at most that)."""
         g_lo, g_hi = margin(lo), margin(hi)  # both evaluated already: read back, not run
-        if last[hi].status == RunStatus.STOPPED_INFEASIBLE:
-            return extrapolated_root(lo, hi)
         if not g_lo > g_hi:
             return 0.5 * (lo + hi)
         secant = lo + (hi - lo) * g_lo / (g_lo - g_hi)

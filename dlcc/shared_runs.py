@@ -85,8 +85,9 @@ class SharedRuns:
         """The run of ``problem`` at ``payload_kg``, simulated or handed out again (``stop_at_violation``: as
         :func:`dlcc.simulation.simulate`'s, judged by ``problem``'s motors and accuracy bound).
 
-        A kept run stopped at its first violation under another design's bounds serves only a run that also
-        stops, and only where it holds this design's first violation; otherwise the run is simulated again.
+        A kept run stopped after its first violation under another design's bounds serves only a run that also
+        stops, and only where it holds the end of this design's first violation; otherwise the run is simulated
+        again.
         """
         key = (motion_key(problem), float(payload_kg))
         with self._lock:
@@ -117,6 +118,6 @@ class SharedRuns:
         return run
 
     def stopping(self, problem: Problem, payload_kg: float) -> SimulationResult:
-        """The run of ``problem`` at ``payload_kg`` ended at its first violation: an exact search's
+        """The run of ``problem`` at ``payload_kg`` ended after its first violation: an exact search's
         ``search_simulator`` (:func:`dlcc.study.run_study`)."""
         return self(problem, payload_kg, stop_at_violation=True)

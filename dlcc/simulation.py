@@ -63,8 +63,8 @@ class RunStatus(StrEnum):
     DIVERGED = "diverged"
     #: Needed more than :data:`MAX_STEPS` steps in a segment (stopped, not hung).
     STEP_LIMIT = "step_limit"
-    #: Stopped at the first output instant where a constraint is violated (``stop_at_violation``): the payload
-    #: is infeasible whatever follows. The run ends at that instant.
+    #: Stopped at the end of its first violation of a constraint (``stop_at_violation``): the payload is
+    #: infeasible whatever follows. The run ends at the last violated output instant of that violation.
     STOPPED_INFEASIBLE = "stopped_infeasible"
     #: Read back from a run log whose record of the run's end is missing (a truncated log).
     UNKNOWN = "unknown"
@@ -176,9 +176,9 @@ def torque_usage(torque_nm: np.ndarray, upper_bound_nm: np.ndarray, lower_bound_
     return np.abs(torque_nm - mid) / half
 
 
-def first_violation(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndarray, torque_nm: np.ndarray,
-                    joint_rate_rad_s: np.ndarray) -> int | None:
-    """The first of k output samples where a constraint of ``problem`` is violated, else None.
+def violated_samples(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndarray, torque_nm: np.ndarray,
+                     joint_rate_rad_s: np.ndarray) -> np.ndarray:
+    """Which of k output samples violate a constraint of ``problem``: bool, shape (k,).
 
     Violated exactly where :func:`dlcc.capacity.verify` finds a negative margin: the deviation beyond the
     accuracy bound, a torque usage (eq. 14's bounds at the joint rates, (k, N)) above 1, or either not finite.
@@ -186,9 +186,25 @@ def first_violation(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndarr
     upper, lower = motor_bounds(problem, joint_rate_rad_s)
     usage = torque_usage(torque_nm, upper, lower)
     accuracy = deviation_norm(tip_m, desired_tip_m) / problem.case.dlcc.accuracy_bound_m
-    bad = ~(accuracy <= 1.0) | ~np.all(usage <= 1.0, axis=1)  # a NaN is a violation
-    hits = np.flatnonzero(bad)
+    return ~(accuracy <= 1.0) | ~np.all(usage <= 1.0, axis=1)  # a NaN is a violation
+
+
+def first_violation(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndarray, torque_nm: np.ndarray,
+                    joint_rate_rad_s: np.ndarray) -> int | None:
+    """The first of k output samples where a constraint of ``problem`` is violated, else None."""
+    hits = np.flatnonzero(violated_samples(problem, tip_m, desired_tip_m, torque_nm, joint_rate_rad_s))
     return int(hits[0]) if len(hits) else None
+
+
+def last_kept_sample(violated: np.ndarray) -> int | None:
+    """Where a run judged as it goes ends, from the violations of its samples so far: the last sample of its first
+    violation (the sample before the first one that meets both constraints again), or None while that is not
+    known (no violation yet, or it goes on)."""
+    hits = np.flatnonzero(violated)
+    if not len(hits):
+        return None
+    met = np.flatnonzero(~violated[hits[0]:])
+    return int(hits[0] + met[0] - 1) if len(met) else None
 
 
 def _violation_words(problem: Problem, run: SimulationResult, i: int) -> str:
@@ -203,30 +219,34 @@ def _violation_words(problem: Problem, run: SimulationResult, i: int) -> str:
 
 
 def stopped_at_first_violation(run: SimulationResult, problem: Problem) -> SimulationResult | None:
-    """``run`` judged by ``problem``'s motors and accuracy bound, ended at its first violation.
+    """``run`` judged by ``problem``'s motors and accuracy bound, ended after its first violation.
 
     What :func:`simulate` with ``stop_at_violation`` gives for a run that moves alike
-    (:mod:`dlcc.shared_runs`): a completed run is cut at its first violation (status
-    ``STOPPED_INFEASIBLE``) or returned whole; a run stopped under other bounds is cut at its first violation
-    under these, or None when it has none (it stopped before ``problem``'s first violation, which only a
-    simulation can find). Runs that did not complete otherwise are returned as they are.
+    (:mod:`dlcc.shared_runs`): a completed run is cut at the end of its first violation (status
+    ``STOPPED_INFEASIBLE``, :func:`last_kept_sample`) or returned whole; a run stopped under other bounds is cut
+    there too, or None when it does not hold the end of ``problem``'s first violation (which only a simulation
+    can find). Runs that did not complete otherwise are returned as they are.
     """
     judged = with_motor_bounds(run, problem)
     if run.status not in (RunStatus.COMPLETED, RunStatus.STOPPED_INFEASIBLE):
         return judged
-    i = first_violation(problem, judged.tip_m, judged.desired_tip_m, judged.torque_nm,
-                        judged.qd[:, problem.arm.theta_index])
+    i = last_kept_sample(violated_samples(problem, judged.tip_m, judged.desired_tip_m, judged.torque_nm,
+                                          judged.qd[:, problem.arm.theta_index]))
     if i is None:
         return judged if run.status == RunStatus.COMPLETED else None
     return _ended_at(judged, problem, i)
 
 
 def _ended_at(run: SimulationResult, problem: Problem, i: int) -> SimulationResult:
-    """``run`` up to and including its output sample ``i``, where a constraint is first violated."""
+    """``run`` up to and including its output sample ``i``, the last of its first violation."""
     k = i + 1
     cut = {name: getattr(run, name)[:k] for name in SAMPLED_FIELDS}
-    message = (f"stopped at t = {run.t_s[i]:.4g} s, the first instant a constraint is violated "
-               f"({_violation_words(problem, run, i)}): infeasible whatever follows")
+    margins = np.minimum(1.0 - run.deviation_norm_m[:k] / problem.case.dlcc.accuracy_bound_m,
+                         1.0 - run.torque_usage[:k].max(axis=1))
+    first, deepest = int(np.flatnonzero(~(margins >= 0.0))[0]), int(np.argmin(margins))
+    message = (f"stopped at t = {run.t_s[i]:.4g} s, at the end of its first violation, from t = "
+               f"{run.t_s[first]:.4g} s (deepest at t = {run.t_s[deepest]:.4g} s: "
+               f"{_violation_words(problem, run, deepest)}): infeasible whatever follows")
     return replace(run, status=RunStatus.STOPPED_INFEASIBLE, message=message, **cut)
 
 
@@ -269,9 +289,10 @@ def simulate(
         Controller to use instead of the case's (a controller's own offline model runs).
     stop_at_violation : bool
         Judge the run as it goes (every 1/:data:`JUDGEMENTS_PER_RUN` of the path), by the case's motors and
-        accuracy bound, and end it at the first sample where a constraint is violated (status
-        ``STOPPED_INFEASIBLE``): all the exact search needs of an infeasible payload. Up to that sample the run
-        is the full run's, to the bit (the integrator resumes where it paused).
+        accuracy bound, and end it at the end of its first violation of a constraint (status
+        ``STOPPED_INFEASIBLE``, :func:`last_kept_sample`): all the exact search needs of an infeasible payload,
+        the violation's depth included. Up to there the run is the full run's, to the bit (the integrator
+        resumes where it paused); a violation that lasts to the path's end leaves the run completed.
 
     Returns
     -------
@@ -347,10 +368,10 @@ def simulate(
     return replace(result, wall_time_s=time.perf_counter() - start)
 
 
-#: Judgements of a run that stops at its first violation (``stop_at_violation``): every 1/16 of its output
+#: Judgements of a run that stops after its first violation (``stop_at_violation``): every 1/16 of its output
 #: samples, and at least every :data:`JUDGE_MIN_SAMPLES`. A judgement (a pause of the integrator, the outputs'
-#: checks) costs about 0.08 ms, 1–2 % of a run in all; a run stops on average 1/32 of its path after its first
-#: violation.
+#: checks) costs about 0.08 ms, 1–2 % of a run in all; a run is integrated on average 1/32 of its path beyond
+#: the end of its first violation.
 JUDGEMENTS_PER_RUN = 16
 JUDGE_MIN_SAMPLES = 50
 
@@ -416,7 +437,7 @@ def run_law(problem: Problem, plant: ArmModel, controller_payload_kg: float, mod
 
 
 class _Judge:
-    """The outputs of a run computed as its samples come, and where a constraint is first violated."""
+    """The outputs of a run computed as its samples come, and where its first violation ends."""
 
     def __init__(self, problem: Problem, plant: ArmModel, law: ControlLaw, mode: int, states: np.ndarray) -> None:
         k, n, n_j = len(states), plant.n_q, plant.n_links
@@ -425,10 +446,12 @@ class _Judge:
         self.out = Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)),
                            np.empty((k, 2)), np.empty((k, 2)))
         self.done = 0
+        self.violated = np.zeros(k, dtype=bool)
         self.every = max(JUDGE_MIN_SAMPLES, -(-k // JUDGEMENTS_PER_RUN))  # output samples between judgements
 
     def check(self, filled: int) -> int | None:
-        """Compute the outputs of the samples up to ``filled``; the first violated among them, else None."""
+        """Compute the outputs of the samples up to ``filled``; the last of the first violation if it ended
+        among them, else None."""
         a, b = self.done, filled
         if b <= a:
             return None
@@ -436,9 +459,9 @@ class _Judge:
         closed_loop_outputs(self.mode, self.problem.t_s[a:b], self.states[a:b], self.rows[a:b], self.law,
                             self.plant.arrays, self.plant.base_mass_kg, view)
         self.done = b
-        i = first_violation(self.problem, view.tip, self.problem.desired_tip_m[a:b], view.tau,
-                            view.qd[:, self.plant.theta_index])
-        return None if i is None else a + i
+        self.violated[a:b] = violated_samples(self.problem, view.tip, self.problem.desired_tip_m[a:b], view.tau,
+                                              view.qd[:, self.plant.theta_index])
+        return last_kept_sample(self.violated[:b])
 
     def outputs(self, k: int) -> dict:
         """The output fields of the first ``k`` samples (all computed by :meth:`check`)."""

@@ -159,8 +159,8 @@ def run_study(
         ``verification_additional`` and ``internal`` are None.
     search_simulator : callable, optional
         ``search_simulator(problem, payload_kg) -> SimulationResult`` for the exact search's own runs, which
-        may end a run at its first violation (all the search reads of an infeasible payload, whose margin is
-        then the one at that instant: see :func:`dlcc.capacity.verify`). Default: the analytic model's
+        may end a run after its first violation (all the search reads of an infeasible payload, whose margin is
+        then that violation's depth: see :func:`dlcc.capacity.verify`). Default: the analytic model's
         :func:`dlcc.simulation.simulate` with ``stop_at_violation`` when neither ``simulator`` nor
         ``simulate_many`` is given (a :class:`dlcc.shared_runs.SharedRuns` offers
         :meth:`~dlcc.shared_runs.SharedRuns.stopping`), else whole runs from those.
@@ -169,7 +169,7 @@ def run_study(
     spec = problem.case.dlcc
     runs: dict[str, SimulationResult] = {}
 
-    # the exact search's runs end at their first violation where the engine can (the analytic model's)
+    # the exact search's runs end after their first violation where the engine can (the analytic model's)
     stops = search_simulator is not None or (simulator is None and simulate_many is None)
 
     def one(m: float, search: bool = False) -> SimulationResult:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dlcc.capacity import exact_capacity, load_coefficients, verify
-from dlcc.simulation import SimulationResult
+from dlcc.simulation import SAMPLED_FIELDS, SimulationResult
 from tests.cases import reduced_problem
 
 
@@ -312,11 +312,11 @@ def test_a_study_whose_load_coefficient_is_negative_does_not_run_the_no_load_cas
 
 
 @pytest.mark.parametrize("shape", ["linear", "curved"])
-def test_a_search_whose_infeasible_runs_stop_at_their_first_violation_bisects_from_the_feasible_side(shape):
-    """The analytic search's infeasible runs stop at their first violation, where the margin is about zero: only
-    its sign is known. The bracket's root is then extrapolated from the feasible payloads below it. The capacity
-    is found to tolerance, the same on one core or two, in no more rounds than with whole runs (whose margins
-    are known on both sides); a stopped run is judged on the instants it has."""
+def test_a_search_whose_infeasible_runs_stop_after_their_first_violation_is_the_search_of_whole_runs(shape):
+    """The analytic search's infeasible runs stop at the end of their first violation, whose depth is their
+    margin (the whole run's is at most that). Where the first violation is the deepest, as on these one-peak
+    margins, the search is the one on whole runs: the same evaluations and capacity, on one core or two. A stopped
+    run is judged on the instants it has."""
     import dataclasses
 
     from dlcc.simulation import RunStatus
@@ -327,28 +327,23 @@ def test_a_search_whose_infeasible_runs_stop_at_their_first_violation_bisects_fr
     def usage(m):
         return m / capacity if shape == "linear" else 0.3 * m / capacity + 0.7 * (m / capacity) ** 3
 
-    def whole(m):
-        return _run(m, [0.0, 0.0], [[usage(m), 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+    def whole(m):  # the usage peaks at the second instant, and is lower after it
+        return _run(m, [0.0, 0.0, 0.0], [[0.5 * usage(m), 0.0], [usage(m), 0.0], [0.2, 0.0]], k1=1.0, k2=0.0)
 
     def runner(m):
+        run = whole(m)
         if usage(m) <= 1.0:
-            return whole(m)
-        first = _run(m, [0.0], [[1.0 + 1e-6, 0.0]], k1=1.0, k2=0.0)  # the instant the usage first passes 1
-        return dataclasses.replace(first, status=RunStatus.STOPPED_INFEASIBLE)
+            return run
+        return dataclasses.replace(run, status=RunStatus.STOPPED_INFEASIBLE, **{  # up to the end of the violation
+            f.name: getattr(run, f.name)[:2] for f in dataclasses.fields(run) if f.name in SAMPLED_FIELDS})
 
-    stopped = runner(2.0)
-    v = verify(stopped, 1.0)
-    assert not v.feasible and v.margin == pytest.approx(-1e-6) and v.binding.joint == 1
-
-    def search(batch_size, run=runner):
-        found, batches = _batched_search(p, run, batch_size)
-        scan_end = next(i for i, b in enumerate(batches) if any(m > capacity for m in b)) + 1
-        return found, len(batches) - scan_end
-
-    one, _ = search(1)
-    two, rounds = search(2)
-    assert one.evaluations == two.evaluations and (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg)
-    assert one.status == "found"
-    assert one.payload_kg <= capacity < one.upper_kg and one.upper_kg - one.payload_kg <= 1e-3
-    _, rounds_whole = search(2, whole)
-    assert rounds <= rounds_whole  # 3 and 3 rounds on both shapes
+    v = verify(runner(2.0), 1.0)
+    assert not v.feasible and v.status == RunStatus.STOPPED_INFEASIBLE and v.binding.joint == 1
+    assert v.margin == pytest.approx(1.0 - usage(2.0))
+    one, _ = _batched_search(p, runner, 1)
+    two, _ = _batched_search(p, runner, 2)
+    reference, _ = _batched_search(p, whole, 2)
+    assert one.evaluations == two.evaluations == reference.evaluations
+    assert (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg) == (reference.payload_kg,
+                                                                               reference.upper_kg)
+    assert one.status == "found" and one.payload_kg <= capacity < one.upper_kg

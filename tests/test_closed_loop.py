@@ -352,13 +352,14 @@ def test_auto_method_is_the_controllers_choice():
 
 
 @pytest.mark.parametrize("controller", ["feedback_linearization", "joint_pd"])  # DOP853 and DOPRI5 (method auto)
-def test_a_run_judged_as_it_goes_is_the_full_run_up_to_its_first_violation(controller, monkeypatch):
+def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_violation(controller, monkeypatch):
     """``stop_at_violation`` pauses the integrator every few samples to judge the run (here every 7, hundreds of
     pauses) and resumes it where it stopped: a feasible run is the full run to the bit, with the same
-    evaluations; an infeasible one is the full run's prefix up to its first violated instant, and stops there."""
+    evaluations; an infeasible one is the full run's prefix up to the last sample of its first violation, and
+    stops there, its margin that violation's depth."""
     import dlcc.simulation as simulation
     from dlcc.capacity import verify
-    from dlcc.simulation import RunStatus, first_violation
+    from dlcc.simulation import RunStatus, violated_samples
 
     monkeypatch.setattr(simulation, "JUDGEMENTS_PER_RUN", 10_000)
     monkeypatch.setattr(simulation, "JUDGE_MIN_SAMPLES", 7)
@@ -374,13 +375,18 @@ def test_a_run_judged_as_it_goes_is_the_full_run_up_to_its_first_violation(contr
     full = simulate(p, heavy)
     data["dlcc"]["accuracy_bound_m"] = 0.5 * full.peak_deviation_m  # judges only: the same motion
     p = build_problem(parse_case(data))
-    i = first_violation(p, full.tip_m, full.desired_tip_m, full.torque_nm, full.qd[:, p.arm.theta_index])
-    assert full.completed and i is not None and 7 < i < len(full.t_s) - 20  # violated within, not at a pause
+    bad = violated_samples(p, full.tip_m, full.desired_tip_m, full.torque_nm, full.qd[:, p.arm.theta_index])
+    first = int(np.flatnonzero(bad)[0])
+    end = first + int(np.flatnonzero(~bad[first:])[0])  # the first sample that meets both bounds again
+    assert full.completed and 7 < first < end < len(full.t_s) - 20  # a violation within the path, not at a pause
     stopped = simulate(p, heavy, stop_at_violation=True)
-    assert stopped.status == RunStatus.STOPPED_INFEASIBLE and len(stopped.t_s) == i + 1
-    assert f"t = {full.t_s[i]:.4g} s" in stopped.message and stopped.n_rhs < full.n_rhs
+    assert stopped.status == RunStatus.STOPPED_INFEASIBLE and len(stopped.t_s) == end
+    assert f"t = {full.t_s[end - 1]:.4g} s" in stopped.message and stopped.n_rhs < full.n_rhs
     for run, whole in ((judged, feasible), (stopped, full)):
         for name in simulation.SAMPLED_FIELDS:
             np.testing.assert_array_equal(getattr(run, name), getattr(whole, name)[:len(run.t_s)], err_msg=name)
-    v = verify(stopped, p.case.dlcc.accuracy_bound_m)
-    assert not v.feasible and v.margin < 0.0 and v.margin >= verify(full, p.case.dlcc.accuracy_bound_m).margin
+    v, whole = verify(stopped, p.case.dlcc.accuracy_bound_m), verify(full, p.case.dlcc.accuracy_bound_m)
+    assert not v.feasible and whole.margin <= v.margin < 0.0
+    depth = min(1.0 - full.deviation_norm_m[:end].max() / p.case.dlcc.accuracy_bound_m,
+                1.0 - full.torque_usage[:end].max())  # the whole run's margin over its first violation
+    assert v.margin == pytest.approx(depth, rel=1e-12)

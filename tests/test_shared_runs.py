@@ -164,10 +164,11 @@ def test_a_motor_sweep_simulates_each_motion_once_with_the_rows_of_separate_stud
     assert len(calls) == len(set(calls))
 
 
-def test_a_run_stopped_at_its_first_violation_serves_only_designs_it_has_judged():
-    """An exact search's run ends at its first violation under its design's bounds. Another design that moves
-    alike gets from it only what its own stopped run would be: cut at its own first violation if the kept run
-    holds it, else a fresh simulation; a whole run is never served from a stopped one."""
+def test_a_run_stopped_after_its_first_violation_serves_only_designs_it_has_judged():
+    """An exact search's run ends after its first violation under its design's bounds. Another design that moves
+    alike gets from it only what its own stopped run would be: cut at the end of its own first violation if the
+    kept run holds it, else a fresh simulation; a whole run is never served from a stopped one. (A stricter
+    accuracy bound is violated earlier and longer: its first violation ends later.)"""
     from dlcc.simulation import SAMPLED_FIELDS, RunStatus
 
     base = _base()
@@ -181,15 +182,15 @@ def test_a_run_stopped_at_its_first_violation_serves_only_designs_it_has_judged(
         problems[name] = _problem(data)
     fresh = {name: simulate(p, m, stop_at_violation=True) for name, p in problems.items()}
     assert [fresh[n].status for n in bounds] == [RunStatus.STOPPED_INFEASIBLE] * 2 + [RunStatus.COMPLETED]
-    assert len(fresh["strict"].t_s) < len(fresh["middle"].t_s)
+    assert len(fresh["middle"].t_s) < len(fresh["strict"].t_s)
 
     def same(a, b):
         return a.status == b.status and all(np.array_equal(getattr(a, f), getattr(b, f)) for f in SAMPLED_FIELDS)
 
     shared = SharedRuns()
-    assert same(shared.stopping(problems["strict"], m), fresh["strict"]) and shared.simulated == 1
-    assert same(shared.stopping(problems["middle"], m), fresh["middle"]) and shared.simulated == 2  # not held
-    assert same(shared.stopping(problems["strict"], m), fresh["strict"]) and shared.simulated == 2  # cut again
+    assert same(shared.stopping(problems["middle"], m), fresh["middle"]) and shared.simulated == 1
+    assert same(shared.stopping(problems["strict"], m), fresh["strict"]) and shared.simulated == 2  # not held
+    assert same(shared.stopping(problems["middle"], m), fresh["middle"]) and shared.simulated == 2  # cut from it
     assert same(shared(problems["strict"], m), simulate(problems["strict"], m)) and shared.simulated == 3  # whole
     assert same(shared.stopping(problems["lax"], m), fresh["lax"]) and shared.simulated == 3  # from the whole run
-    assert same(shared.stopping(problems["middle"], m), fresh["middle"]) and shared.simulated == 3
+    assert same(shared.stopping(problems["strict"], m), fresh["strict"]) and shared.simulated == 3
