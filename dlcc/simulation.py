@@ -189,13 +189,6 @@ def violated_samples(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndar
     return ~(accuracy <= 1.0) | ~np.all(usage <= 1.0, axis=1)  # a NaN is a violation
 
 
-def first_violation(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndarray, torque_nm: np.ndarray,
-                    joint_rate_rad_s: np.ndarray) -> int | None:
-    """The first of k output samples where a constraint of ``problem`` is violated, else None."""
-    hits = np.flatnonzero(violated_samples(problem, tip_m, desired_tip_m, torque_nm, joint_rate_rad_s))
-    return int(hits[0]) if len(hits) else None
-
-
 def last_kept_sample(violated: np.ndarray) -> int | None:
     """Where a run judged as it goes ends, from the violations of its samples so far: the last sample of its first
     violation (the sample before the first one that meets both constraints again), or None while that is not
@@ -330,10 +323,10 @@ def simulate(
     y = states[0].copy()
     filled, n_rhs, status, message = 1, 0, RunStatus.COMPLETED, ""
     judge = _Judge(problem, plant, law, mode, states) if stop_at_violation else None
-    violated = judge.check(filled) if judge is not None else None
+    last_kept = judge.check(filled) if judge is not None else None  # the run's end, once its violation ended
     horizon_s = law.ff_end_s  # a feed-forward table that ends early ends the run there
     for seg in problem.segments:
-        if seg.t_start_s >= horizon_s or violated is not None:
+        if seg.t_start_s >= horizon_s or last_kept is not None:
             break
         t_stop = min(seg.t_end_s, horizon_s)
         sel = np.nonzero((t_grid > seg.t_start_s) & (t_grid <= t_stop))[0]
@@ -348,23 +341,23 @@ def simulate(
                 mode, y, seg, t_stop, t_grid[sel], options, law, plant.arrays, rows, carry)
             n_rhs += evals
             if judge is not None:
-                violated = judge.check(filled + n_out)
-            if code != STATUS_DONE or violated is not None or t_reached >= t_stop:
+                last_kept = judge.check(filled + n_out)
+            if code != STATUS_DONE or last_kept is not None or t_reached >= t_stop:
                 break
         filled += n_out
         if code != STATUS_DONE:
             status = RunStatus.STEP_LIMIT if code == STATUS_TOO_MANY_STEPS else RunStatus.DIVERGED
             message = _failure_message(code, y, t_reached, limits, tip_idx)
             break
-    if status == RunStatus.COMPLETED and violated is None and horizon_s < problem.duration_s:
+    if status == RunStatus.COMPLETED and last_kept is None and horizon_s < problem.duration_s:
         status, message = RunStatus.DIVERGED, feedforward_failure(law, problem)
     k = filled
     outputs = judge.outputs(k) if judge is not None else _outputs(problem, plant, law, states[:k], mode)
     result = SimulationResult(
         status=status, message=message, payload_kg=float(payload_kg), controller_payload_kg=ctrl_kg,
         **outputs, wall_time_s=0.0, n_rhs=int(n_rhs), control=TorqueSource(control))
-    if violated is not None:
-        result = _ended_at(result, problem, violated)
+    if last_kept is not None:
+        result = _ended_at(result, problem, last_kept)
     return replace(result, wall_time_s=time.perf_counter() - start)
 
 

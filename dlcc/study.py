@@ -169,23 +169,19 @@ def run_study(
     spec = problem.case.dlcc
     runs: dict[str, SimulationResult] = {}
 
-    # the exact search's runs end after their first violation where the engine can (the analytic model's)
-    stops = search_simulator is not None or (simulator is None and simulate_many is None)
-
-    def one(m: float, search: bool = False) -> SimulationResult:
-        if search and search_simulator is not None:
-            return search_simulator(problem, m)
-        if simulator is not None:
-            return simulator(problem, m)
-        return simulate(problem, m, control=control, stop_at_violation=search and stops)
+    def one(m: float) -> SimulationResult:
+        return simulator(problem, m) if simulator is not None else simulate(problem, m, control=control)
 
     def many(payloads: list[float], search: bool = False) -> list[SimulationResult]:
-        if simulate_many is not None and not (search and stops):
+        """The runs of ``payloads``; ``search``: the exact search's, which the analytic model ends after their
+        first violation."""
+        if search and search_simulator is not None:
+            return thread_map(lambda m: search_simulator(problem, m), payloads, workers or os.cpu_count() or 1)
+        if simulate_many is not None:
             return simulate_many(problem, payloads)
-        if simulator is None and search_simulator is None:
-            return simulate_batch(problem, payloads, control=control, workers=workers,
-                                  stop_at_violation=search and stops)
-        return thread_map(lambda m: one(m, search), payloads, workers or os.cpu_count() or 1)
+        if simulator is None:
+            return simulate_batch(problem, payloads, control=control, workers=workers, stop_at_violation=search)
+        return thread_map(one, payloads, workers or os.cpu_count() or 1)
 
     made: dict[float, SimulationResult] = {}  # payload -> its run: a payload asked again is not run again
 

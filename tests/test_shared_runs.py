@@ -108,7 +108,9 @@ def test_a_design_without_the_exact_search_runs_only_what_its_row_reads(monkeypa
     base = _base()
     calls = []
     real = shared_runs.simulate
-    monkeypatch.setattr(shared_runs, "simulate", lambda p, m, **kw: calls.append(m) or real(p, m, **kw))
+    stopping = []  # the payloads simulated to stop after their first violation: the exact search's own runs
+    monkeypatch.setattr(shared_runs, "simulate", lambda p, m, stop_at_violation=False: (
+        calls.append(m), stop_at_violation and stopping.append(m), real(p, m, stop_at_violation=stop_at_violation))[-1])
     row = evaluate_design(base, {}, exact=False, simulator=SharedRuns())
     assert sorted(calls) == [0.0, base["dlcc"]["initial_payload_kg"]]
     full = run_study(_problem(base), exact=False)
@@ -120,6 +122,8 @@ def test_a_design_without_the_exact_search_runs_only_what_its_row_reads(monkeypa
     evaluate_design(base, {}, exact=True, simulator=SharedRuns())
     c = full.coefficients  # with the exact search the verifications run too: they are the search's known payloads
     assert max(c.dlcc_as_printed_kg, 0.0) in calls and max(c.dlcc_additional_kg, 0.0) in calls
+    known = {0.0, base["dlcc"]["initial_payload_kg"], max(c.dlcc_as_printed_kg, 0.0), max(c.dlcc_additional_kg, 0.0)}
+    assert stopping and sorted(set(calls) - known) == sorted(stopping)  # the search's runs, and only they, stop
     calls.clear()
     strict = copy.deepcopy(base)
     strict["dlcc"]["accuracy_bound_m"] = 1e-9  # infeasible without load: the search ends at 0 kg at once
@@ -154,7 +158,9 @@ def test_a_motor_sweep_simulates_each_motion_once_with_the_rows_of_separate_stud
     fields_ = [("links.1.motor.stall_torque_nm", [30.0, 60.0, 160.0])]
     calls = []
     real = shared_runs.simulate
-    monkeypatch.setattr(shared_runs, "simulate", lambda p, m, **kw: calls.append(m) or real(p, m, **kw))
+    stopping = []  # the payloads simulated to stop after their first violation: the exact search's own runs
+    monkeypatch.setattr(shared_runs, "simulate", lambda p, m, stop_at_violation=False: (
+        calls.append(m), stop_at_violation and stopping.append(m), real(p, m, stop_at_violation=stop_at_violation))[-1])
     res = run_sweep(base, fields_, tmp_path / "motors.csv", workers=1)
     alone = [evaluate_design(base, {"links.1.motor.stall_torque_nm": t}) for t in (30.0, 60.0, 160.0)]
     for row, ref in zip(sorted(res.rows, key=lambda r: r["links.1.motor.stall_torque_nm"]), alone, strict=True):
