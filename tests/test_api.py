@@ -29,7 +29,7 @@ def test_readme_example_runs_and_matches_the_study(capsys):
     assert isinstance(study, dlcc.StudyResult) and isinstance(namespace["run"], dlcc.SimulationResult)
     assert study.status == "ok" and study.exact.status == "found"
     assert f"exact {study.exact.payload_kg:.3f} kg" in out
-    # the converged case-1 capacity under the paper's controller (1.032 kg at the paper's one element per link)
+    # the converged case-1 capacity under the paper's controller (1.031 kg at the paper's one element per link)
     assert study.exact.payload_kg == pytest.approx(1.034, abs=0.005)
 
 
