@@ -94,8 +94,10 @@ class SharedRuns:
             kept = self._runs.get(key)
         if kept is not None:
             run = kept[0]
-            served = (stopped_at_first_violation(run, problem) if stop_at_violation
-                      else with_motor_bounds(run, problem) if run.status != RunStatus.STOPPED_INFEASIBLE else None)
+            if stop_at_violation:
+                served = stopped_at_first_violation(run, problem)
+            else:  # a whole run is wanted: a stopped one cannot serve
+                served = None if run.status == RunStatus.STOPPED_INFEASIBLE else with_motor_bounds(run, problem)
             if served is not None:
                 with self._lock:
                     if key in self._runs:

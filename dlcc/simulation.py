@@ -200,15 +200,12 @@ def last_kept_sample(violated: np.ndarray) -> int | None:
     return int(hits[0] + met[0] - 1) if len(met) else None
 
 
-def _violation_words(problem: Problem, run: SimulationResult, i: int) -> str:
-    """What is violated at sample ``i`` of ``run``, in words."""
-    usage = run.torque_usage[i]
+def _violation_words(usage: np.ndarray, deviation_m: float, bound_m: float) -> str:
+    """What is violated at a sample of torque usages ``usage`` (N,) and tip deviation ``deviation_m``, in words."""
     j = int(np.argmax(usage))
-    deviation = run.deviation_norm_m[i]
-    bound = problem.case.dlcc.accuracy_bound_m
     if usage[j] > 1.0 or not np.isfinite(usage[j]):
         return f"joint {j + 1} needs {usage[j]:.4g} times its motor's torque"
-    return f"the tip deviation {deviation:.4g} m exceeds the accuracy bound {bound:.4g} m"
+    return f"the tip deviation {deviation_m:.4g} m exceeds the accuracy bound {bound_m:.4g} m"
 
 
 def stopped_at_first_violation(run: SimulationResult, problem: Problem) -> SimulationResult | None:
@@ -234,12 +231,13 @@ def _ended_at(run: SimulationResult, problem: Problem, i: int) -> SimulationResu
     """``run`` up to and including its output sample ``i``, the last of its first violation."""
     k = i + 1
     cut = {name: getattr(run, name)[:k] for name in SAMPLED_FIELDS}
-    margins = np.minimum(1.0 - run.deviation_norm_m[:k] / problem.case.dlcc.accuracy_bound_m,
-                         1.0 - run.torque_usage[:k].max(axis=1))
+    bound = problem.case.dlcc.accuracy_bound_m
+    usage, deviation = run.torque_usage[:k], run.deviation_norm_m[:k]
+    margins = np.minimum(1.0 - deviation / bound, 1.0 - usage.max(axis=1))
     first, deepest = int(np.flatnonzero(~(margins >= 0.0))[0]), int(np.argmin(margins))
     message = (f"stopped at t = {run.t_s[i]:.4g} s, at the end of its first violation, from t = "
                f"{run.t_s[first]:.4g} s (deepest at t = {run.t_s[deepest]:.4g} s: "
-               f"{_violation_words(problem, run, deepest)}): infeasible whatever follows")
+               f"{_violation_words(usage[deepest], deviation[deepest], bound)}): infeasible whatever follows")
     return replace(run, status=RunStatus.STOPPED_INFEASIBLE, message=message, **cut)
 
 
@@ -436,8 +434,7 @@ class _Judge:
         k, n, n_j = len(states), plant.n_q, plant.n_links
         self.problem, self.plant, self.law, self.mode, self.states = problem, plant, law, mode, states
         self.rows = problem.reference_rows()
-        self.out = Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)),
-                           np.empty((k, 2)), np.empty((k, 2)))
+        self.out = _empty_outputs(k, n, n_j)
         self.done = 0
         self.violated = np.zeros(k, dtype=bool)
         self.every = max(JUDGE_MIN_SAMPLES, -(-k // JUDGEMENTS_PER_RUN))  # output samples between judgements
@@ -461,14 +458,19 @@ class _Judge:
         return _output_fields(self.problem, self.plant, tuple(o[:k] for o in self.out), k)
 
 
+def _empty_outputs(k: int, n: int, n_j: int) -> Outputs:
+    """:class:`Outputs` of k samples, n coordinates and N = ``n_j`` joints, to be filled."""
+    return Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)), np.empty((k, 2)),
+                   np.empty((k, 2)))
+
+
 def _outputs(problem: Problem, plant: ArmModel, law: ControlLaw, states: np.ndarray, mode: int = 0) -> dict:
     """Recompute τ, q̈, tip and base force at the output samples from the states."""
     k = len(states)
     n = plant.n_q
     n_j = plant.n_links
     t_ref = problem.reference_rows(k)
-    out = Outputs(np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n_j)), np.empty((k, 2)),
-                  np.empty((k, 2)))
+    out = _empty_outputs(k, n, n_j)
     closed_loop_outputs(mode, problem.t_s[:k], states, t_ref, law, plant.arrays, plant.base_mass_kg, out)
     return _output_fields(problem, plant, out, k)
 
