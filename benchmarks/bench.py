@@ -195,13 +195,15 @@ def clamped_free_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> 
 
 
 def kernel_costs(calls: int = 100_000) -> None:
-    """Nanoseconds per dynamics-kernel call and per closed-loop right-hand side (case 1 at m_e, in a compiled
-    loop), and one closed-loop run (best of 3), for 1 element, 8 reduced below 1000 Hz and 4 full."""
+    """Nanoseconds per dynamics-kernel call, per closed-loop right-hand side and per rigid open-loop one (case 1
+    at m_e, in a compiled loop), and one closed-loop run (best of 3), for 1 element, 8 reduced below 1000 Hz and
+    4 full."""
     import numpy as np
     from numba import njit
 
-    from dlcc.control import linearized_rate, make_work, system_rate
+    from dlcc.control import linearized_rate, make_work, measured_rate, system_rate
     from dlcc.controllers import control_law
+    from dlcc.simulation import run_law
     from fem_model.dynamics import dynamics_kernel
 
     @njit
@@ -229,11 +231,21 @@ def kernel_costs(calls: int = 100_000) -> None:
         return total
 
     @njit
-    def generic_rhs_loop(t, ref, y, law, arm, work, reps):
+    def generic_rhs_loop(t, ref, y, law, arm, work, reps, mode=0):
         total = 0.0
         dy = np.empty(y.shape[0])
         for _ in range(reps):
-            system_rate(0, t, ref, y, law, arm, work, dy)  # the generic entry (other controllers, open loop)
+            system_rate(mode, t, ref, y, law, arm, work, dy)  # the generic entry (other controllers, open loops)
+            total += dy[0]
+        return total
+
+    @njit
+    def measured_rhs_loop(t, ref, y, law, arm, work, reps):
+        total = 0.0
+        dy = np.empty(y.shape[0])
+        payload = arm.payload
+        for _ in range(reps):
+            measured_rate(t, ref, y, law, arm, payload, work, dy)  # the servo laws' and the rigid open loop's
             total += dy[0]
         return total
 
@@ -254,12 +266,18 @@ def kernel_costs(calls: int = 100_000) -> None:
         t_wrapped, _ = _time(partial(wrapped_loop, q, q, arm.arrays, work, calls), 3)
         t_rhs, _ = _time(partial(rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
         t_generic, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
+        open_law = run_law(problem, arm, m_e, mode=1)  # the rigid feed-forward: direct, and through system_rate
+        generic_rhs_loop(0.1, ref, y, open_law, arm.arrays, work, 10, 1)
+        measured_rhs_loop(0.1, ref, y, open_law, arm.arrays, work, 10)
+        t_open, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, open_law, arm.arrays, work, calls, 1), 3)
+        t_open_direct, _ = _time(partial(measured_rhs_loop, 0.1, ref, y, open_law, arm.arrays, work, calls), 3)
         simulate(problem, m_e)
         t_run, _ = _time(partial(simulate, problem, m_e), 3)
         label = f"{elements} element(s)" + (f", cut-off {cutoff:g} Hz" if cutoff else ", full")
         print(f"case1 {label} (n = {arm.n_q}): kernel {t_kernel / calls * 1e9:.0f} ns (behind one more call "
               f"{t_wrapped / calls * 1e9:.0f} ns), right-hand side "
-              f"{t_rhs / calls * 1e9:.0f} ns (through system_rate {t_generic / calls * 1e9:.0f} ns), "
+              f"{t_rhs / calls * 1e9:.0f} ns (through system_rate {t_generic / calls * 1e9:.0f} ns), rigid open loop "
+              f"{t_open_direct / calls * 1e9:.0f} ns (through system_rate {t_open / calls * 1e9:.0f} ns), "
               f"one run {t_run:.3f} s", flush=True)
 
 

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from dlcc.controllers.law import FE_FEEDFORWARD_PD, FEEDBACK_LINEARIZATION
+from dlcc.controllers.law import FE_FEEDFORWARD_PD, FEEDBACK_LINEARIZATION, JOINT_PD
 from fem_model.dynamics import dynamics_kernel, dynamics_kernel_inline
 
 
@@ -388,7 +388,8 @@ def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def measured_rate(t, t_ref, y, law, arm, payload, work, dy):
     """:func:`closed_loop_rate` under a law on the measured joint state (``joint_pd``, ``fe_feedforward_pd``),
-    calling nothing, allocating nothing and without reference counting (:func:`linearized_rate` on why).
+    calling nothing, allocating nothing and without reference counting (:func:`linearized_rate` on why). Under the
+    zero-gain joint PD it is also the rigid open loop, :func:`system_rate`'s mode 1 (:func:`rate_kind`).
 
     The torque (:func:`measured_state_torque`) is computed first, with the rigid arm's inverse dynamics in
     work arrays that nothing reads afterwards (``resid`` and ``rhs`` its q and q̇, ``block`` its M, ``nu`` its
@@ -418,15 +419,18 @@ RATE_SYSTEM, RATE_LINEARIZED, RATE_MEASURED = 0, 1, 2
 def rate_kind(mode, law):
     """Which right-hand side :func:`system_rate` in ``mode`` is, for the integrators to call it directly
     (:func:`linearized_rate` on why): the closed loop (mode 0) under the paper's law on its own model
-    (RATE_LINEARIZED) or under a measured-state law (RATE_MEASURED); RATE_SYSTEM for the rest (the paper's
-    law told another payload, the open loops).
+    (RATE_LINEARIZED) or under a measured-state law (RATE_MEASURED), and the rigid feed-forward (mode 1),
+    which is :func:`measured_rate` under the zero-gain joint PD it runs with (``dlcc.simulation.run_law``);
+    RATE_SYSTEM for the rest (the paper's law told another payload, the finite-element feed-forward).
 
-    Each integrator takes in one (``method = "auto"``): DOP853 the paper's law's, DOPRI5 ``joint_pd``'s (the
-    only law it integrates by default; ``fe_feedforward_pd``, integrated with DOP853, stays on
-    :func:`system_rate`); every other pairing calls :func:`system_rate`, the same arithmetic. A
-    variant taken into an integrator is compiled into it again (each inlines the dynamics kernel): about
-    10 s more of the first compilation each, measured.
+    DOP853 takes in both, DOPRI5 only the measured-state one (it integrates ``joint_pd`` under
+    ``method = "auto"``); every other pairing calls :func:`system_rate`, the same arithmetic. A variant taken
+    into an integrator is compiled into it again (each inlines the dynamics kernel): about 10 s more of the
+    first compilation each, measured.
     """
+    if mode == 1:  # MODES["rigid_feedforward"]: τ = τ_rigid(t), measured_rate's torque when its PD is zero
+        idle = law.kind == JOINT_PD and np.all(law.kp == 0.0) and np.all(law.kd == 0.0)
+        return RATE_MEASURED if idle else RATE_SYSTEM
     if mode != 0:  # 0: MODES["closed_loop"]
         return RATE_SYSTEM
     if law.kind != FEEDBACK_LINEARIZATION:

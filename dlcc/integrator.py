@@ -271,8 +271,8 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     y = y0.copy()
     t_start = segment.t_start_s
     # the closed loop's right-hand side called directly where it calls nothing (no reference counting of the
-    # structures: half the cost of a right-hand side, dlcc.control.linearized_rate): here the servo laws', of which
-    # method "auto" integrates joint_pd with DOPRI5 (each variant taken in adds to the first compilation)
+    # structures, dlcc.control.linearized_rate): here the servo laws' and the rigid open loop's, method "auto"'s
+    # for joint_pd (each variant taken in adds to the first compilation)
     kind, payload = rate_kind(mode, law), arm.payload
     h_min = 1e-14 * max(1.0, abs(t_end))
     m_out = t_out.shape[0]
@@ -360,6 +360,19 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _dop853_rate(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
+    """The right-hand side at a stage of :func:`dop853`: the direct function of ``kind`` (:func:`rate_kind`), the
+    paper's law's (:func:`dlcc.control.linearized_rate`) or the servo laws' and the rigid open loop's
+    (:func:`dlcc.control.measured_rate`), else :func:`dlcc.control.system_rate`."""
+    if kind == RATE_LINEARIZED:
+        linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
+    elif kind == RATE_MEASURED:
+        measured_rate(t, t_ref, y, law, arm, payload, work, dy)
+    else:
+        system_rate(mode, t, t_ref, y, law, arm, work, dy)
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     """Integrate the arm as :func:`dopri5` does, with Dormand–Prince's 8(5,3) pair (Hairer's DOP853).
@@ -381,7 +394,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     dense = np.empty((7, ny))
     y = y0.copy()
     t_start = segment.t_start_s
-    kind, payload = rate_kind(mode, law), arm.payload  # as in dopri5, here the paper's law's (DOP853 under auto)
+    kind, payload = rate_kind(mode, law), arm.payload  # as in dopri5: the paper's law's and the servo laws'
     h_min = 1e-14 * max(1.0, abs(t_end))
     m_out = t_out.shape[0]
     pause_at = carry.values[CARRY_PAUSE_AT]
@@ -406,10 +419,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         for s in range(1, n_st):
             _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
             reference_row(t + c_tab[s] * h, segment, interp, t_ref)
-            if kind == RATE_LINEARIZED:
-                linearized_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-            else:
-                system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
+            _dop853_rate(kind, mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
         for c in range(ny):
             acc = 0.0
             for r in range(n_st):
@@ -417,10 +427,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         reference_row(t_new, segment, interp, t_ref)
-        if kind == RATE_LINEARIZED:
-            linearized_rate(t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
-        else:
-            system_rate(mode, t_new, t_ref, y_new, law, arm, work, k_st[n_st])
+        _dop853_rate(kind, mode, t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
         n_rhs += n_st
         err5 = 0.0
         err3 = 0.0
@@ -447,10 +454,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
                 for s in range(n_st + 1, n_ext):  # the dense output's three extra stages
                     _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
                     reference_row(t + c_tab[s] * h, segment, interp, t_ref)
-                    if kind == RATE_LINEARIZED:
-                        linearized_rate(t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-                    else:
-                        system_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, work, k_st[s])
+                    _dop853_rate(kind, mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
                 n_rhs += n_ext - n_st - 1
                 for c in range(ny):
                     dy = y_new[c] - y[c]

@@ -225,6 +225,35 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
     np.testing.assert_array_equal(batch, taus)
 
 
+def test_the_rigid_open_loop_runs_on_the_measured_state_right_hand_side():
+    """The rigid feed-forward (mode 1) is ``measured_rate`` under the zero-gain joint PD it runs with, which
+    the integrators call directly: bit for bit ``system_rate``'s mode 1 (and its torque, the rigid inverse
+    dynamics of the reference, whatever the state). A law with a gain is not that torque: it stays generic."""
+    from dlcc.control import RATE_MEASURED, RATE_SYSTEM, make_work, measured_rate, rate_kind, system_step
+    from dlcc.simulation import run_law
+
+    problem = reduced_problem("case1", 0.3)
+    plant = problem.arm_with_payload(0.5)
+    law = run_law(problem, plant, 0.4, mode=1)  # the torque computed for 0.4 kg, the plant carrying 0.5 kg
+    assert rate_kind(1, law) == RATE_MEASURED
+    assert rate_kind(1, law._replace(kp=law.kp + 1.0)) == RATE_SYSTEM
+    n_u = plant.n_q - 2
+    rng = np.random.default_rng(11)
+    taus = []
+    for row in problem.reference_rows(9)[1:]:
+        y = 1e-2 * rng.normal(size=2 * n_u)
+        generic, tau = system_step(1, 0.1, row, y, law, plant.arrays, make_work(plant.n_q))
+        work = make_work(plant.n_q)
+        direct = np.empty_like(generic)
+        measured_rate(0.1, row, y, law, plant.arrays, plant.arrays.payload, work, direct)
+        np.testing.assert_array_equal(direct, generic)
+        np.testing.assert_array_equal(work.tau[:plant.n_links], tau)
+        _, tau_other_state = system_step(1, 0.1, row, 2.0 * y, law, plant.arrays, make_work(plant.n_q))
+        np.testing.assert_array_equal(tau_other_state, tau)  # open loop: the state does not enter the torque
+        taus.append(tau)
+    assert np.ptp(np.array(taus), axis=0).min() > 0.0  # the reference moves: the check is not of one constant
+
+
 def test_base_force_is_the_arm_reaction_plus_base_mass():
     p = reduced_problem("case1", duration_s=0.3)
     heavy = dataclasses.replace(p, arm=dataclasses.replace(p.arm, base_mass_kg=10.0))
