@@ -172,7 +172,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             from mujoco_sim.controller_study import controller_study
 
             stage(f"{name}: controllers, analytic and MuJoCo")
-            controller_rows += controller_study(case, text)
+            controller_rows += controller_study(case, text, known_studies=[closed])  # its own controller's
     stage("controller payload mismatch")
     mismatch = _mismatch_section(cases, duration_override_s)
     md += ["## Does the paper's conclusion hold here?", "",

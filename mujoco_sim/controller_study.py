@@ -126,8 +126,13 @@ def plant_label(plant_elements: int, plant_cutoff_hz: float) -> str:
 
 def controller_study(case: Case, case_text: str, plant_elements: int = PLANT_ELEMENTS,
                      plant_cutoff_hz: float = PLANT_CUTOFF_HZ, mujoco: bool = True, mujoco_dlcc: bool = True,
-                     exact: bool = True, progress: Callable[[str], None] | None = None) -> list[ControllerRow]:
+                     exact: bool = True, progress: Callable[[str], None] | None = None,
+                     known_studies: list[StudyResult] | None = None) -> list[ControllerRow]:
     """Run every controller on ``case`` (module docstring); ``progress(message)`` after each step.
+
+    ``known_studies``: analytic studies already run (:func:`dlcc.study.run_study` with ``exact`` and its other
+    defaults: the report's closed loop under the case's own controller). A controller whose case is one of theirs
+    takes its analytic DLCC from it instead of running the same deterministic study again.
 
     The controllers run side by side, one thread each up to the CPU count (their runs release the GIL: the
     compiled integrator, MuJoCo's steps and rollouts), so that one controller's Python (MuJoCo's closed loop on
@@ -143,14 +148,15 @@ def controller_study(case: Case, case_text: str, plant_elements: int = PLANT_ELE
 
     def row(item: tuple[str, object]) -> ControllerRow:
         return _controller_row(case, case_text, *item, plant_elements, plant_cutoff_hz, mujoco, mujoco_dlcc, exact,
-                               note)
+                               note, known_studies or [])
 
     items = list(BY_NAME.items())
     return thread_map(row, items, min(len(items), os.cpu_count() or 1))
 
 
 def _controller_row(case: Case, case_text: str, name: str, module, plant_elements: int, plant_cutoff_hz: float,
-                    mujoco: bool, mujoco_dlcc: bool, exact: bool, note: Callable[[str], None]) -> ControllerRow:
+                    mujoco: bool, mujoco_dlcc: bool, exact: bool, note: Callable[[str], None],
+                    known_studies: list[StudyResult]) -> ControllerRow:
     """One controller's row of :func:`controller_study`."""
     c, text = with_controller(case, case_text, name)
     problem = build_problem(c, text)
@@ -173,7 +179,8 @@ def _controller_row(case: Case, case_text: str, name: str, module, plant_element
         known[m] = r
         mj = Comparison(RunLabel.INITIAL_LOAD, m, own, r).metrics()
         note(f"{case.name} {name}: MuJoCo run {r.status}")
-    study = run_study(problem, exact=exact)
+    study = next((k for k in known_studies if k.problem.case == c and (k.exact is not None) == exact), None)
+    study = study or run_study(problem, exact=exact)
     mj_dlcc = None
     if mujoco and mujoco_dlcc:
         try:

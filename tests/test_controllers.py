@@ -181,6 +181,31 @@ def test_controller_study_tables():
     assert "closed / open" in md and "| diverged: " in md
 
 
+def test_controller_study_takes_a_known_study_of_the_same_case_only(monkeypatch):
+    """The report hands the controller study its closed-loop study of the case's own controller: that row takes
+    its analytic DLCC from it and runs no study; a known study of another case (here: another duration) is not
+    taken for it."""
+    import mujoco_sim.controller_study as cs
+    from dlcc.case import load_case
+    from dlcc.study import run_study
+
+    case, text = load_case("case1")
+    short = case.model_copy(update={"path": case.path.model_copy(update={"duration_s": 0.2})})
+    shorter = case.model_copy(update={"path": case.path.model_copy(update={"duration_s": 0.15})})
+    known = run_study(build_problem(short, text), exact=False)
+    other = run_study(build_problem(shorter, text), exact=False)
+    studied: list[str] = []
+    monkeypatch.setattr(cs, "run_study", lambda problem, **kw: studied.append(problem.case.control.type)
+                        or run_study(problem, **kw))
+    rows = cs.controller_study(short, text, plant_elements=1, mujoco=False, exact=False, known_studies=[other, known])
+    assert sorted(studied) == sorted(n for n in BY_NAME if n != short.control.type)
+    own = next(r for r in rows if r.controller == short.control.type)
+    assert own.analytic_dlcc == cs.DlccSummary.of(known)
+    studied.clear()
+    cs.controller_study(short, text, plant_elements=1, mujoco=False, exact=False, known_studies=[other])
+    assert sorted(studied) == sorted(BY_NAME)
+
+
 def test_fe_feedforward_pd_on_its_own_model_is_the_paper_closed_loop():
     """On the plant that is its model the PD sees no error: θ ≡ θ_d, the paper's torques and deviation.
 
