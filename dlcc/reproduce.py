@@ -149,10 +149,11 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         md += ["Sensitivity (closed loop; each row one design, all else as in the case file):", "",
                "| field | value | status | C m_e [kg] | (1 + C) m_e [kg] | exact [kg] | binding (exact) |",
                "|---|---|---|---|---|---|---|"]
+        shared_rows: dict = {}  # every sweep holds the case's own design: evaluated once
         for field, values, what in SENSITIVITY:
             stage(f"{name}: sensitivity to {field}")
             sweep = run_sweep(data, [(field, values)], fig_dir / f"sensitivity_{field.split('.')[-1]}.csv",
-                              workers=workers)
+                              workers=workers, known_rows=shared_rows)
             for row in sorted(sweep.rows, key=lambda rw: values.index(_typed(rw[field], values))):
                 md.append(f"| {what} | {row[field]} | {row['status']} | {_fmt(row['dlcc_kg'])} | "
                           f"{_fmt(row['dlcc_additional_kg'])} | {_fmt(row['exact_dlcc_kg'])} | "

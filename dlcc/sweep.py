@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import csv
 import itertools
+import json
 import math
 import multiprocessing as mp
 import time
@@ -289,7 +290,7 @@ class SweepResult:
     fields: list[str]
     rows: list[dict[str, Any]]
     computed: int
-    skipped: int
+    skipped: int  # designs already in the table (``resume``) or in ``known_rows``
     failed: int
     wall_time_s: float
 
@@ -306,6 +307,7 @@ def run_sweep(
     client: Any = None,
     resume: bool = False,
     progress: Callable[[dict[str, Any]], None] | None = None,
+    known_rows: dict[str, dict[str, Any]] | None = None,
 ) -> SweepResult:
     """Evaluate every design and append each row to ``table`` (CSV) as soon as it is done (on worker processes or a
     cluster, as soon as its group of designs that move alike is done: :func:`execute_designs`).
@@ -329,6 +331,10 @@ def run_sweep(
         Keep the rows already in ``table`` and compute only the missing designs.
     progress : callable, optional
         Called with each finished row.
+    known_rows : dict, optional
+        Results of designs evaluated before, by :func:`design_key`, which several sweeps of one case share (the
+        report's sensitivity sweeps each hold the case's own design): a design found there is not evaluated
+        again, its row is those results with this sweep's field values; the rows evaluated here are added.
     """
     t0 = time.perf_counter()
     names = [f for f, _ in fields]
@@ -341,6 +347,10 @@ def run_sweep(
         raise CaseFileError(f"cannot resume {table}: its columns {list(done_rows[0])} do not match this sweep")
     done = {_key(r, names) for r in done_rows}
     pending = [d for d in todo if _key(d, names) not in done]
+    known = {} if known_rows is None else known_rows
+    keys = [design_key(base_case, d, exact) for d in pending]
+    taken = [{**known[k], **d} for d, k in zip(pending, keys, strict=True) if k in known]
+    to_run = [(d, k) for d, k in zip(pending, keys, strict=True) if k not in known]
     table.parent.mkdir(parents=True, exist_ok=True)
     with open(table, "w", newline="") as f:  # rewrite the intact rows, then append as designs finish
         writer = csv.DictWriter(f, fieldnames=columns)
@@ -348,16 +358,37 @@ def run_sweep(
         writer.writerows(done_rows)
         f.flush()
         rows = list(done_rows)
-        with closing(execute_designs(base_case, pending, exact, workers, client)) as finished:
-            for _, row in finished:  # closing: an interrupt stops the worker processes at once
-                writer.writerow({k: _cell(row.get(k)) for k in columns})
-                f.flush()
-                rows.append(row)
-                if progress is not None:
-                    progress(row)
+
+        def record(row: dict[str, Any]) -> None:
+            writer.writerow({k: _cell(row.get(k)) for k in columns})
+            f.flush()
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+
+        for row in taken:
+            record(row)
+        with closing(execute_designs(base_case, [d for d, _ in to_run], exact, workers, client)) as finished:
+            for i, row in finished:  # closing: an interrupt stops the worker processes at once
+                record(row)
+                if to_run[i][1] is not None:
+                    known[to_run[i][1]] = {k: row.get(k) for k in RESULT_COLUMNS}
     failed = sum(1 for r in rows if r["status"] != "ok")
-    return SweepResult(table, names, rows, len(pending), len(todo) - len(pending), failed,
+    return SweepResult(table, names, rows, len(to_run), len(todo) - len(to_run), failed,
                        time.perf_counter() - t0)
+
+
+def design_key(base_case: dict, overrides: dict[str, Any], exact: bool = True) -> str | None:
+    """What makes a design's row: its parsed case but its name, as canonical JSON (a field set to its default is
+    the same design as one left out), and whether the exact search runs; None for a design that does not parse
+    (its row says why, each time)."""
+    from dlcc.case import parse_case
+
+    try:
+        case = parse_case(design_data(base_case, overrides), "(sweep design)")
+    except DlccError:
+        return None
+    return json.dumps({"exact": exact, "case": case.model_dump(mode="json", exclude={"name"})}, sort_keys=True)
 
 
 def _cell(v: Any) -> Any:

@@ -91,3 +91,29 @@ def test_failing_designs_are_rows_not_crashes(base, tmp_path):
     assert by[(-1.0, 1.84)]["status"] == "failed" and "links[0].length_m" in by[(-1.0, 1.84)]["message"]
     assert by[(1.2, 3.0)]["status"] == "failed" and "out of reach" in by[(1.2, 3.0)]["message"]
     assert by[(1.2, 1.84)]["status"] == "ok"
+
+
+def test_sweeps_sharing_known_rows_evaluate_a_common_design_once(base, tmp_path, monkeypatch):
+    """The report's sensitivity sweeps each hold the case's own design: with one ``known_rows`` it is evaluated by
+    the first sweep only, and the second's row for it is the first's results under its own field values. A field
+    set to its default is the same design; the exact search's setting is part of what a row is."""
+    import dlcc.sweep as sw
+
+    evaluated: list[dict] = []
+    execute = sw.execute_designs
+    monkeypatch.setattr(sw, "execute_designs",
+                        lambda b, pending, *a: evaluated.extend(pending) or execute(b, pending, *a))
+    known: dict = {}
+    first = run_sweep(base, [("links.*.damping_ratio", [0.0, 0.05])], tmp_path / "a.csv", workers=1, exact=False,
+                      known_rows=known)
+    second = run_sweep(base, [("path.elbow", ["up", "down"])], tmp_path / "b.csv", workers=1, exact=False,
+                       known_rows=known)
+    assert evaluated == [{"links.*.damping_ratio": 0.0}, {"links.*.damping_ratio": 0.05}, {"path.elbow": "down"}]
+    assert (first.computed, second.computed, second.skipped) == (2, 1, 1)
+    nominal = next(r for r in first.rows if r["links.*.damping_ratio"] == 0.0)
+    shared = next(r for r in read_table(tmp_path / "b.csv") if r["path.elbow"] == "up")
+    assert shared["dlcc_kg"] == str(nominal["dlcc_kg"]) and shared["status"] == str(nominal["status"])
+    assert float(shared["dlcc_kg"]) != float(next(r for r in second.rows if r["path.elbow"] == "down")["dlcc_kg"])
+    evaluated.clear()
+    run_sweep(base, [("path.elbow", ["up"])], tmp_path / "c.csv", workers=1, exact=True, known_rows=known)
+    assert evaluated == [{"path.elbow": "up"}]
