@@ -221,12 +221,15 @@ def kernel_costs(calls: int = 100_000) -> None:
             wrapped(q, qd, arm, work)
 
     @njit
-    def rhs_loop(t, ref, y, law, arm, work, reps):
+    def rhs_loop(t, ref, y, law, arm, work, reps, measured=False):
         total = 0.0
         dy = np.empty(y.shape[0])
         payload = arm.payload
-        for _ in range(reps):
-            linearized_rate(t, ref, y, law, arm, payload, work, dy)  # as the integrator's stages call it
+        for _ in range(reps):  # as the integrators' stages call them
+            if measured:  # the servo laws' and the rigid open loop's
+                measured_rate(t, ref, y, law, arm, payload, work, dy)
+            else:
+                linearized_rate(t, ref, y, law, arm, payload, work, dy)
             total += dy[0]
         return total
 
@@ -236,16 +239,6 @@ def kernel_costs(calls: int = 100_000) -> None:
         dy = np.empty(y.shape[0])
         for _ in range(reps):
             system_rate(mode, t, ref, y, law, arm, work, dy)  # the generic entry (other controllers, open loops)
-            total += dy[0]
-        return total
-
-    @njit
-    def measured_rhs_loop(t, ref, y, law, arm, work, reps):
-        total = 0.0
-        dy = np.empty(y.shape[0])
-        payload = arm.payload
-        for _ in range(reps):
-            measured_rate(t, ref, y, law, arm, payload, work, dy)  # the servo laws' and the rigid open loop's
             total += dy[0]
         return total
 
@@ -268,9 +261,9 @@ def kernel_costs(calls: int = 100_000) -> None:
         t_generic, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
         open_law = run_law(problem, arm, m_e, mode=1)  # the rigid feed-forward: direct, and through system_rate
         generic_rhs_loop(0.1, ref, y, open_law, arm.arrays, work, 10, 1)
-        measured_rhs_loop(0.1, ref, y, open_law, arm.arrays, work, 10)
+        rhs_loop(0.1, ref, y, open_law, arm.arrays, work, 10, True)
         t_open, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, open_law, arm.arrays, work, calls, 1), 3)
-        t_open_direct, _ = _time(partial(measured_rhs_loop, 0.1, ref, y, open_law, arm.arrays, work, calls), 3)
+        t_open_direct, _ = _time(partial(rhs_loop, 0.1, ref, y, open_law, arm.arrays, work, calls, True), 3)
         simulate(problem, m_e)
         t_run, _ = _time(partial(simulate, problem, m_e), 3)
         label = f"{elements} element(s)" + (f", cut-off {cutoff:g} Hz" if cutoff else ", full")
