@@ -195,12 +195,13 @@ def clamped_free_table(names: tuple[str, ...] = ("case1", "case2", "case3")) -> 
 
 
 def kernel_costs(calls: int = 100_000) -> None:
-    """Nanoseconds per dynamics-kernel call, per closed-loop right-hand side and per rigid open-loop one (case 1
-    at m_e, in a compiled loop), and one closed-loop run (best of 3), for 1 element, 8 reduced below 1000 Hz and
-    4 full."""
+    """Nanoseconds per dynamics-kernel call, per closed-loop right-hand side, and per right-hand side of the rigid open
+    loop and of ``fe_feedforward_pd`` (case 1 at m_e, in a compiled loop), and one closed-loop run (best of 3), for
+    1 element, 8 reduced below 1000 Hz and 4 full."""
     import numpy as np
     from numba import njit
 
+    from dlcc.case import with_controller
     from dlcc.control import linearized_rate, make_work, measured_rate, system_rate
     from dlcc.controllers import control_law
     from dlcc.simulation import run_law
@@ -259,19 +260,24 @@ def kernel_costs(calls: int = 100_000) -> None:
         t_wrapped, _ = _time(partial(wrapped_loop, q, q, arm.arrays, work, calls), 3)
         t_rhs, _ = _time(partial(rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
         t_generic, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, law, arm.arrays, work, calls), 3)
-        open_law = run_law(problem, arm, m_e, mode=1)  # the rigid feed-forward: direct, and through system_rate
-        generic_rhs_loop(0.1, ref, y, open_law, arm.arrays, work, 10, 1)
-        rhs_loop(0.1, ref, y, open_law, arm.arrays, work, 10, True)
-        t_open, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, open_law, arm.arrays, work, calls, 1), 3)
-        t_open_direct, _ = _time(partial(rhs_loop, 0.1, ref, y, open_law, arm.arrays, work, calls, True), 3)
+        fe_case, fe_text = with_controller(case, text, "fe_feedforward_pd")
+        fe_problem = build_problem(fe_case, fe_text, n_elements=elements, component_cutoff_hz=cutoff)
+        measured = []  # measured_rate's users: direct, and through system_rate
+        for label, other, mode in (("rigid open loop", run_law(problem, arm, m_e, mode=1), 1),
+                                   ("fe_feedforward_pd", control_law(fe_problem, arm, m_e), 0)):
+            rhs_loop(0.1, ref, y, other, arm.arrays, work, 10, True)
+            generic_rhs_loop(0.1, ref, y, other, arm.arrays, work, 10, mode)
+            t_direct, _ = _time(partial(rhs_loop, 0.1, ref, y, other, arm.arrays, work, calls, True), 3)
+            t_through, _ = _time(partial(generic_rhs_loop, 0.1, ref, y, other, arm.arrays, work, calls, mode), 3)
+            measured.append(f"{label} {t_direct / calls * 1e9:.0f} ns (through system_rate "
+                            f"{t_through / calls * 1e9:.0f} ns)")
         simulate(problem, m_e)
         t_run, _ = _time(partial(simulate, problem, m_e), 3)
         label = f"{elements} element(s)" + (f", cut-off {cutoff:g} Hz" if cutoff else ", full")
         print(f"case1 {label} (n = {arm.n_q}): kernel {t_kernel / calls * 1e9:.0f} ns (behind one more call "
               f"{t_wrapped / calls * 1e9:.0f} ns), right-hand side "
-              f"{t_rhs / calls * 1e9:.0f} ns (through system_rate {t_generic / calls * 1e9:.0f} ns), rigid open loop "
-              f"{t_open_direct / calls * 1e9:.0f} ns (through system_rate {t_open / calls * 1e9:.0f} ns), "
-              f"one run {t_run:.3f} s", flush=True)
+              f"{t_rhs / calls * 1e9:.0f} ns (through system_rate {t_generic / calls * 1e9:.0f} ns), "
+              + ", ".join(measured) + f", one run {t_run:.3f} s", flush=True)
 
 
 def run_costs(controller: str | None = None) -> None:
