@@ -348,7 +348,8 @@ def run_sweep(
     done = {_key(r, names) for r in done_rows}
     pending = [d for d in todo if _key(d, names) not in done]
     known = {} if known_rows is None else known_rows
-    keys = [design_key(base_case, d, exact) for d in pending]
+    # parsing each design costs a little: only where rows are shared
+    keys = [None if known_rows is None else design_key(base_case, d, exact) for d in pending]
     taken = [{**known[k], **d} for d, k in zip(pending, keys, strict=True) if k in known]
     to_run = [(d, k) for d, k in zip(pending, keys, strict=True) if k not in known]
     table.parent.mkdir(parents=True, exist_ok=True)
