@@ -8,8 +8,7 @@ magnitude. So the loop runs in numba:
 * two embedded Runge–Kutta pairs (``[simulation] method``), both checked
   against scipy's DOP853 in the tests:
 
-  - ``dop853`` (the default), Dormand–Prince 8(5,3) with its 7th-order dense
-    output (Hairer's DOP853, Hairer–Nørsett–Wanner §II.5 and §II.10;
+  - ``dop853`` (the default), Dormand–Prince 8(5,3) (Hairer's DOP853, §II.5;
     :mod:`dlcc.dop853_tableau`). At the same accuracy of C, the peak
     deviation and the peak torques it needs 22–39 % fewer right-hand sides
     than DOPRI5 on the shipped cases, at one element per link and on the
@@ -21,6 +20,9 @@ magnitude. So the loop runs in numba:
     step), which keeps the step steady where stability, not accuracy, limits
     it (12 % fewer evaluations at 4 elements per link);
 
+* DOP853's output times by quintic Hermite interpolation from the step's ends
+  (no evaluation; DOP853's 7th-order dense output cost 12–17 % of a run's at
+  one element per link), within the step's own error (docs/speed.md);
 * the reference (base motion and θ_d) between its samples by quintic Hermite
   interpolation of (f, ḟ, f̈) sampled from the analytic paths. Its error is
   O(h⁶) in f and O(h⁴) in f̈ — about 1e-10 relative at the 0.5 ms default
@@ -120,13 +122,12 @@ def new_carry(ny: int, pause_at: int) -> Carry:
     return Carry(values, np.zeros(ny))
 
 
-#: status codes of the integrators (:func:`dopri5`, :func:`dop853`); STATUS_NOT_FINITE: the dense output
-#: between two finite states was not (its extra stages blew up)
-STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS, STATUS_NOT_FINITE = 0, 1, 2, 3, 4
+#: status codes of the integrators (:func:`dopri5`, :func:`dop853`)
+STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS = 0, 1, 2, 3
 
 #: what a run log records as the integrator of each method
 METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
-                 "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, 7th-order dense output"}
+                 "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, quintic Hermite output"}
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -152,6 +153,45 @@ def sample_interval(t_nodes, t):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _quintic_weights(s):
+    """The quintic Hermite basis on [0, 1] at ``s``: the weights (b0 … b5) of f(0), f'(0), f''(0), f(1), f'(1),
+    f''(1) (derivatives in s) in f(s), then their s-derivatives (d0 … d5), the weights in f'(s)."""
+    s2 = s * s
+    s3 = s2 * s
+    s4 = s3 * s
+    s5 = s4 * s
+    d0 = -30 * s2 + 60 * s3 - 30 * s4
+    return (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5, 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5,
+            10 * s3 - 15 * s4 + 6 * s5, -4 * s3 + 7 * s4 - 3 * s5, 0.5 * s3 - s4 + 0.5 * s5,
+            d0, 1 - 18 * s2 + 32 * s3 - 15 * s4, s - 4.5 * s2 + 6 * s3 - 2.5 * s4,
+            -d0, -12 * s2 + 28 * s3 - 15 * s4, 1.5 * s2 - 4 * s3 + 2.5 * s4)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_outputs(y, y_new, rate, rate_new, t, t_new, t_out, i_out, y_out, m):
+    """Fill ``y_out`` at the output times from ``t_out[i_out]`` on inside the step (t, t_new], from its two ends.
+
+    The state is made of blocks [q', q̇'] of m coordinates each (one block in modes 0 and 1, the nominal arm's
+    and the plant's in mode 2), and every right-hand side returns q̇' as the rate of q' exactly. So each q' has
+    its value, rate and acceleration (the second half of ``rate`` and ``rate_new``, the state's rate at t and
+    t_new) at both ends: q' is their quintic Hermite polynomial, q̇' its derivative. Error O(h⁶) in q', O(h⁵)
+    in q̇' (h = t_new − t). Returns the index of the first output time after t_new.
+    """
+    h = t_new - t
+    while i_out < t_out.shape[0] and t_out[i_out] <= t_new:
+        b0, b1, b2, b3, b4, b5, d0, d1, d2, d3, d4, d5 = _quintic_weights((t_out[i_out] - t) / h)
+        for start in range(0, y.shape[0], 2 * m):
+            for i in range(start, start + m):
+                v = i + m
+                a0, a1, a2 = y[i], h * y[v], h * h * rate[v]
+                c0, c1, c2 = y_new[i], h * y_new[v], h * h * rate_new[v]
+                y_out[i_out, i] = a0 * b0 + a1 * b1 + a2 * b2 + c0 * b3 + c1 * b4 + c2 * b5
+                y_out[i_out, v] = (a0 * d0 + a1 * d1 + a2 * d2 + c0 * d3 + c1 * d4 + c2 * d5) / h
+        i_out += 1
+    return i_out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def hermite5(t, t_nodes, f0, f1, f2, out):
     """Quintic Hermite interpolation of samples (f, ḟ, f̈) at ``t``.
 
@@ -170,21 +210,7 @@ def hermite5(t, t_nodes, f0, f1, f2, out):
     s = (t - t_nodes[i]) / h
     s2 = s * s
     s3 = s2 * s
-    s4 = s3 * s
-    s5 = s4 * s
-    # basis functions and their s-derivatives
-    b0 = 1 - 10 * s3 + 15 * s4 - 6 * s5
-    b1 = s - 6 * s3 + 8 * s4 - 3 * s5
-    b2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5
-    b3 = 10 * s3 - 15 * s4 + 6 * s5
-    b4 = -4 * s3 + 7 * s4 - 3 * s5
-    b5 = 0.5 * s3 - s4 + 0.5 * s5
-    d0 = -30 * s2 + 60 * s3 - 30 * s4
-    d1 = 1 - 18 * s2 + 32 * s3 - 15 * s4
-    d2 = s - 4.5 * s2 + 6 * s3 - 2.5 * s4
-    d3 = -d0
-    d4 = -12 * s2 + 28 * s3 - 15 * s4
-    d5 = 1.5 * s2 - 4 * s3 + 2.5 * s4
+    b0, b1, b2, b3, b4, b5, d0, d1, d2, d3, d4, d5 = _quintic_weights(s)
     e0 = -60 * s + 180 * s2 - 120 * s3
     e1 = -36 * s + 96 * s2 - 60 * s3
     e2 = 1 - 9 * s + 18 * s2 - 10 * s3
@@ -380,23 +406,24 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     12 evaluations per step (11 stages and the FSAL rate at the step's end); the local error is
     Hairer's blend of the 5th- and 3rd-order estimators (as scipy's ``DOP853``), the step factor
     0.9 err^(−1/8) within [0.2, 10] and no growth right after a rejected step. The output times inside
-    an accepted step come from the 7th-order dense output, which costs three more evaluations on the
-    steps that hold an output time (a non-finite one ends the run with STATUS_NOT_FINITE).
+    an accepted step come from the step's ends by quintic Hermite interpolation (:func:`hermite_outputs`),
+    not from DOP853's 7th-order dense output, which costs three more evaluations on every step that holds an
+    output time and, on the reduced 8-element model of case 2, put the torques 4 times further from the
+    converged ones (docs/speed.md).
     Parameters and returns: :func:`dopri5`.
     """
-    a_tab, b_tab, c_tab, e3_tab, e5_tab, d_tab = _dop853.A, _dop853.B, _dop853.C, _dop853.E3, _dop853.E5, _dop853.D
-    n_st, n_ext = _dop853.N_STAGES, _dop853.N_STAGES_EXTENDED
+    a_tab, b_tab, c_tab, e3_tab, e5_tab = _dop853.A, _dop853.B, _dop853.C, _dop853.E3, _dop853.E5
+    n_st = _dop853.N_STAGES
     rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
     ny = y0.shape[0]
     work, interp, t_ref, y_new, y_tmp = _step_scratch(arm, ny)
-    k_st = np.empty((n_ext, ny))  # rows 0..11 the stages, 12 the FSAL rate at the step's end, 13..15 dense output
-    dense = np.empty((7, ny))
+    k_st = np.empty((n_st + 1, ny))  # rows 0..11 the stages, 12 the FSAL rate at the step's end
+    m_half = arm.theta_index.shape[0] + arm.flexural_index.shape[0]  # coordinates of a block [q', q̇'] of y
     y = y0.copy()
     t_start = segment.t_start_s
     kind, payload = rate_kind(mode, law), arm.payload  # as in dopri5: the paper's law's and the servo laws'
     h_min = 1e-14 * max(1.0, abs(t_end))
-    m_out = t_out.shape[0]
     pause_at = carry.values[CARRY_PAUSE_AT]
     if carry.values[CARRY_STARTED] == 0.0:
         t = t_start
@@ -450,36 +477,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         else:
             err = h * err5 / np.sqrt((err5 + 0.01 * err3) * ny)
         if err <= 1.0:
-            if i_out < m_out and t_out[i_out] <= t_new:
-                for s in range(n_st + 1, n_ext):  # the dense output's three extra stages
-                    _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
-                    reference_row(t + c_tab[s] * h, segment, interp, t_ref)
-                    _dop853_rate(kind, mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-                n_rhs += n_ext - n_st - 1
-                for c in range(ny):
-                    dy = y_new[c] - y[c]
-                    dense[0, c] = dy
-                    dense[1, c] = h * k_st[0, c] - dy
-                    dense[2, c] = 2.0 * dy - h * (k_st[n_st, c] + k_st[0, c])
-                    for i in range(4):
-                        acc = 0.0
-                        for r in range(n_ext):
-                            acc += d_tab[i, r] * k_st[r, c]
-                        dense[3 + i, c] = h * acc
-                while i_out < m_out and t_out[i_out] <= t_new:
-                    x = (t_out[i_out] - t) / h
-                    for c in range(ny):
-                        v = dense[6, c] * x
-                        v = (v + dense[5, c]) * (1.0 - x)
-                        v = (v + dense[4, c]) * x
-                        v = (v + dense[3, c]) * (1.0 - x)
-                        v = (v + dense[2, c]) * x
-                        v = (v + dense[1, c]) * (1.0 - x)
-                        v = (v + dense[0, c]) * x
-                        y_out[i_out, c] = y[c] + v
-                        if not np.isfinite(v):
-                            return STATUS_NOT_FINITE, i_out, t, y, n_rhs
-                    i_out += 1
+            i_out = hermite_outputs(y, y_new, k_st[0], k_st[n_st], t, t_new, t_out, i_out, y_out, m_half)
             t = t_new
             y[:] = y_new
             k_st[0] = k_st[n_st]  # first same as last

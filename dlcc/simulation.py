@@ -39,7 +39,6 @@ from dlcc.integrator import (
     INTEGRATORS,
     STATUS_DIVERGED,
     STATUS_DONE,
-    STATUS_NOT_FINITE,
     STATUS_STEP_TOO_SMALL,
     STATUS_TOO_MANY_STEPS,
     Outputs,
@@ -397,8 +396,6 @@ def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip
         return (f"the internal (flexural) dynamics diverged at t = {t:.4g} s: link {i + 1} tip "
                 f"deflection {y[tip_idx[i]]:.4g} m exceeds {limits[i]:.4g} m, the range of the "
                 "small-deflection model")
-    if code == STATUS_NOT_FINITE:
-        return f"the simulation diverged after t = {t:.4g} s: the state between two steps is no longer finite"
     if code == STATUS_STEP_TOO_SMALL:
         what = "the state is no longer finite" if not np.all(np.isfinite(y)) else "the step size vanished"
         return f"the simulation diverged at t = {t:.4g} s: {what}"

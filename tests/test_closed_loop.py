@@ -49,8 +49,47 @@ def test_compiled_integrator_agrees_with_scipy_dop853(method):
     np.testing.assert_allclose(run.q[:, 2:], sol.y[: n - 2].T, atol=1e-9)
     np.testing.assert_allclose(run.qd[:, 2:], sol.y[n - 2:].T, atol=1e-6)
     if method == "dop853":  # same tableau, error norm and step control as scipy's: its evaluation count
-        same = solve_ivp(rhs, (0, 0.3), sol.y[:, 0], method="DOP853", t_eval=p.t_s, rtol=1e-9, atol=1e-11)
-        assert abs(run.n_rhs - same.nfev) < 0.01 * same.nfev  # 21325 vs 21338: only the first step differs
+        # without output times, whose dense output costs scipy three evaluations a step: ours interpolates them
+        same = solve_ivp(rhs, (0, 0.3), sol.y[:, 0], method="DOP853", rtol=1e-9, atol=1e-11)
+        assert abs(run.n_rhs - same.nfev) < 0.01 * same.nfev  # 19525 vs 19538: only the first step differs
+
+
+def _oscillator_state(t, amp, omega, phase, m):
+    """[q, q̇] blocks of m coordinates q = amp sin(ω t + φ), and their rate [q̇, q̈]."""
+    arg = omega * t + phase
+    q, v, a = amp * np.sin(arg), amp * omega * np.cos(arg), -amp * omega**2 * np.sin(arg)
+    y = np.concatenate([np.concatenate([q[i:i + m], v[i:i + m]]) for i in range(0, len(q), m)])
+    rate = np.concatenate([np.concatenate([v[i:i + m], a[i:i + m]]) for i in range(0, len(q), m)])
+    return y, rate
+
+
+def test_dop853_output_times_interpolate_within_the_quintic_hermite_bound():
+    """:func:`dlcc.integrator.hermite_outputs` on two blocks [q, q̇] (mode 2's layout) of sinusoids, slow and as
+    fast as the stiffest mode of a reduced mesh (3 kHz). Hermite's remainder bounds q's error by
+    h⁶ max|q⁽⁶⁾| max|s³(1 − s)³| / 6! = h⁶ A ω⁶ / 46080 (plus rounding of terms of size A); q̇'s error is
+    O(h⁵): halving the step divides it by about 32. Output times after the step are left alone."""
+    from dlcc.integrator import hermite_outputs
+
+    m = 2
+    amp, omega, phase = np.array([1e-2, 0.7, 3e-3, 1.2]), np.array([2 * np.pi * 3000, 5.0, 3700.0, 40.0]), \
+        np.array([0.3, 1.1, -0.4, 2.0])
+    fast = [0, 4 + 0]  # positions of the fast q in the state (the first coordinate of each block)
+    v_errors = []
+    for h in (2e-5, 1e-5):
+        t0 = 0.2
+        t_out = t0 + h * np.array([0.1, 0.37, 0.5, 0.93, 1.0, 1.3])
+        y0, r0 = _oscillator_state(t0, amp, omega, phase, m)
+        y1, r1 = _oscillator_state(t0 + h, amp, omega, phase, m)
+        y_out = np.full((6, 8), np.nan)
+        assert hermite_outputs(y0, y1, r0, r1, t0, t0 + h, t_out, 1, y_out, m) == 5  # from output 1 on
+        assert np.isnan(y_out[[0, 5]]).all()
+        exact = np.array([_oscillator_state(t, amp, omega, phase, m)[0] for t in t_out[1:5]])
+        q_pos = [0, 1, 4, 5]
+        bound = h**6 * amp * omega**6 / 46080 + 1e-15 * amp
+        assert np.all(np.abs(y_out[1:5, q_pos] - exact[:, q_pos]) <= bound)
+        v_errors.append(np.abs(y_out[1:5, [2, 6]] - exact[:, [2, 6]]).max(axis=0))
+        assert np.all(np.abs(y_out[1:5, fast] - exact[:, fast]).max(axis=0) > 0.3 * bound[[0, 2]])  # and sharp
+    assert np.all((v_errors[0] / v_errors[1] > 25) & (v_errors[0] / v_errors[1] < 40))
 
 
 def _rigid_two_link_torque(m1, m2, l1, l2, payload, th, thd, thdd, base_acc):
@@ -354,9 +393,12 @@ def test_dop853_tableau_is_scipys():
 
     from dlcc import dop853_tableau
 
-    for name in ("C", "A", "B", "E3", "E5", "D"):
+    n = dop853_tableau.N_STAGES
+    assert n == scipy_tableau.N_STAGES == 12
+    np.testing.assert_array_equal(dop853_tableau.C, scipy_tableau.C[:n])
+    np.testing.assert_array_equal(dop853_tableau.A, scipy_tableau.A[:n, :n])
+    for name in ("B", "E3", "E5"):
         np.testing.assert_array_equal(getattr(dop853_tableau, name), getattr(scipy_tableau, name), err_msg=name)
-    assert (dop853_tableau.N_STAGES, dop853_tableau.N_STAGES_EXTENDED) == (12, 16)
 
 
 def test_auto_method_is_the_controllers_choice():
