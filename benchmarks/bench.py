@@ -1,7 +1,7 @@
 """Wall-time benchmark and convergence study (not a test: run by hand, report the figures).
 
     python benchmarks/bench.py            # timings of one simulation and of `dlcc run` per case
-    python benchmarks/bench.py --convergence   # tolerance and element-count convergence of case 1
+    python benchmarks/bench.py --convergence   # tolerance study of cases 1-3, element-count convergence of case 1
     python benchmarks/bench.py --reduction     # component-mode reduction against the full 8-element model
     python benchmarks/bench.py --clamped-free  # why not the lowest clamped-free modes instead
     python benchmarks/bench.py --models case1 --controller joint_pd   # one run: full 4 elements vs reduced 8
@@ -63,7 +63,7 @@ def convergence() -> None:
     """Tolerance study of both integrators against DOP853 at rtol 1e-12, then the element-count study."""
     import numpy as np
 
-    for name in ("case1", "case2"):
+    for name in ("case1", "case2", "case3"):
         case, text = load_case(name)
         m_e = case.dlcc.initial_payload_kg
         print(f"tolerance study, {name}, closed loop at m_e = {m_e} kg, against dop853 at rtol 1e-12, atol 1e-14:")
