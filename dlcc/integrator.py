@@ -12,8 +12,8 @@ magnitude. So the loop runs in numba:
     :mod:`dlcc.dop853_tableau`). At the same accuracy of C, the peak
     deviation and the peak torques it needs 22–39 % fewer right-hand sides
     than DOPRI5 on the shipped cases, at one element per link and on the
-    reduced 8-element model (``benchmarks/bench.py --convergence``,
-    docs/speed.md);
+    reduced 8-element model, counting its dense output's, now not spent
+    (``benchmarks/bench.py --convergence``, docs/speed.md);
   - ``dopri5``, the Dormand–Prince 5(4) pair with its 4th-order dense output
     (the tableau of scipy's ``RK45``, §II.4) and the PI step-size control of
     Hairer–Wanner's DOPRI5 code (β = 0.04, no growth right after a rejected
@@ -468,7 +468,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             sc = atol + rtol * max(abs(y[c]), abs(y_new[c]))
             err5 += (e5 / sc) ** 2
             err3 += (e3 / sc) ** 2
-            if not np.isfinite(y_new[c]):
+            if not (np.isfinite(y_new[c]) and np.isfinite(k_st[n_st, c])):  # the end rate: the outputs' too
                 finite = False
         if not finite:
             err = np.inf

@@ -45,7 +45,7 @@ def test_compiled_integrator_agrees_with_scipy_dop853(method):
     sol = solve_ivp(rhs, (0, 0.3), np.concatenate([run.q[0, 2:], run.qd[0, 2:]]),
                     method="DOP853", t_eval=p.t_s, rtol=1e-11, atol=1e-13)
     # either method at rtol 1e-9 vs scipy's DOP853 at 1e-11: the states agree to the looser tolerance
-    # (q ~ 1 rad and 1e-2 m; on the output grid, so the dense output is checked too)
+    # (q ~ 1 rad and 1e-2 m; on the output grid, so the output interpolation is checked too)
     np.testing.assert_allclose(run.q[:, 2:], sol.y[: n - 2].T, atol=1e-9)
     np.testing.assert_allclose(run.qd[:, 2:], sol.y[n - 2:].T, atol=1e-6)
     if method == "dop853":  # same tableau, error norm and step control as scipy's: its evaluation count
@@ -78,14 +78,14 @@ def test_dop853_output_times_interpolate_within_the_quintic_hermite_bound():
     for h in (2e-5, 1e-5):
         t0 = 0.2
         t_out = t0 + h * np.array([0.1, 0.37, 0.5, 0.93, 1.0, 1.3])
-        y0, r0 = _oscillator_state(t0, amp, omega, phase, m)
-        y1, r1 = _oscillator_state(t0 + h, amp, omega, phase, m)
+        y0, r0 = _oscillator_state(0.0, amp, omega, phase, m)  # the sinusoids' time from t0: no rounding of ω t0
+        y1, r1 = _oscillator_state(h, amp, omega, phase, m)
         y_out = np.full((6, 8), np.nan)
         assert hermite_outputs(y0, y1, r0, r1, t0, t0 + h, t_out, 1, y_out, m) == 5  # from output 1 on
         assert np.isnan(y_out[[0, 5]]).all()
-        exact = np.array([_oscillator_state(t, amp, omega, phase, m)[0] for t in t_out[1:5]])
+        exact = np.array([_oscillator_state(t - t0, amp, omega, phase, m)[0] for t in t_out[1:5]])
         q_pos = [0, 1, 4, 5]
-        bound = h**6 * amp * omega**6 / 46080 + 1e-15 * amp
+        bound = h**6 * amp * omega**6 / 46080 + 1e-14 * amp  # and rounding of a sum of terms of size A
         assert np.all(np.abs(y_out[1:5, q_pos] - exact[:, q_pos]) <= bound)
         v_errors.append(np.abs(y_out[1:5, [2, 6]] - exact[:, [2, 6]]).max(axis=0))
         assert np.all(np.abs(y_out[1:5, fast] - exact[:, fast]).max(axis=0) > 0.3 * bound[[0, 2]])  # and sharp

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh
 
-from dlcc.case import load_case
+from dlcc.case import load_case, parse_case
 from dlcc.problem import build_problem
 from dlcc.simulation import simulate
 from fem_model.arm import LinkSpec, build_arm
@@ -22,6 +22,7 @@ from fem_model.beam import link_integrals
 from fem_model.dynamics import evaluate
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz, locked_joint_frequencies_hz
 from fem_model.reduction import craig_bampton_basis, fixed_interface_frequencies_hz, modes_below
+from tests.cases import case_dict
 
 LINKS = [LinkSpec(1.2, 0.8, 2e11, 5.5e-8, n_elements=4, hub_mass_kg=0.3, hub_inertia_kg_m2=0.01,
                   damping_stiffness_s=1e-4),
@@ -180,8 +181,27 @@ def test_reduced_closed_loop_run_matches_the_full_mesh():
     assert a.completed and b.completed
     assert b.peak_deviation_m == pytest.approx(a.peak_deviation_m, rel=2e-4)
     np.testing.assert_allclose(np.abs(b.torque_nm).max(axis=0), np.abs(a.torque_nm).max(axis=0), rtol=2e-4)
-    assert b.n_rhs < 0.6 * a.n_rhs  # DOP853: 210577 against 415501 evaluations (DOPRI5: 344851 against 901705)
+    assert b.n_rhs < 0.6 * a.n_rhs  # DOP853: 199249 against 405421 evaluations (DOPRI5: 344851 against 901705)
     np.testing.assert_allclose(b.tip_m, a.tip_m, atol=2e-5)  # the whole tip path, not just its peak
+
+
+def test_output_times_keep_the_step_accuracy_where_stability_bounds_the_step():
+    """The reduced 8-element model's step is bound by stability (its constraint modes near 3 kHz, ω h of a few),
+    where the output times' quintic Hermite interpolation from the step's ends (:func:`dlcc.integrator.dop853`) is
+    the least accurate against the modes it spans. At the default tolerances its torques and tip at the output
+    times stay within the step's own accuracy of a run at rtol 1e-10: measured 7.9e-4 N·m of a 102 N·m peak
+    (7.7e-6 relative, against 5e-6 for the step error at one element, docs/speed.md) and 1e-10 m at the tip;
+    1e-4 relative and 1e-8 m leave a margin of 13 and 100."""
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 0.5
+    runs = []
+    for rtol in (1e-6, 1e-10):
+        data["simulation"] = {**data.get("simulation", {}), "method": "dop853", "rtol": rtol, "atol": rtol / 100}
+        runs.append(simulate(build_problem(parse_case(data), n_elements=8, component_cutoff_hz=1000.0), 0.5))
+    default, tight = runs
+    assert default.completed and tight.completed
+    assert np.abs(default.torque_nm - tight.torque_nm).max() < 1e-4 * np.abs(tight.torque_nm).max()
+    assert np.abs(default.tip_m - tight.tip_m).max() < 1e-8
 
 
 def test_mujoco_rod_shape_is_fitted_in_the_reduced_coordinates():
