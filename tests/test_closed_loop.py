@@ -73,7 +73,7 @@ def test_dop853_output_times_interpolate_within_the_quintic_hermite_bound():
     m = 2
     amp, omega, phase = np.array([1e-2, 0.7, 3e-3, 1.2]), np.array([2 * np.pi * 3000, 5.0, 3700.0, 40.0]), \
         np.array([0.3, 1.1, -0.4, 2.0])
-    fast = [0, 4 + 0]  # positions of the fast q in the state (the first coordinate of each block)
+    fast = [0, 4]  # positions of the fast q in the state (the first coordinate of each block)
     v_errors = []
     for h in (2e-5, 1e-5):
         t0 = 0.2
