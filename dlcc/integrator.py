@@ -13,7 +13,10 @@ magnitude. So the loop runs in numba:
     deviation and the peak torques it needs 22–39 % fewer right-hand sides
     than DOPRI5 on the shipped cases, at one element per link and on the
     reduced 8-element model, counting its dense output's, now not spent
-    (``benchmarks/bench.py --convergence``, docs/speed.md);
+    (``benchmarks/bench.py --convergence``, docs/speed.md). Its step grows
+    by the largest error of the last three accepted steps, not of the last
+    alone (below the top mode's ringing that halved rejections and cut a
+    run's evaluations by 15–27 %, see :func:`dop853`);
   - ``dopri5``, the Dormand–Prince 5(4) pair with its 4th-order dense output
     (the tableau of scipy's ``RK45``, §II.4) and the PI step-size control of
     Hairer–Wanner's DOPRI5 code (β = 0.04, no growth right after a rejected
@@ -21,7 +24,7 @@ magnitude. So the loop runs in numba:
     it (12 % fewer evaluations at 4 elements per link);
 
 * DOP853's output times by quintic Hermite interpolation from the step's ends
-  (no evaluation; DOP853's 7th-order dense output cost 12–17 % of a run's at
+  (:mod:`dlcc.interpolation`; no evaluation; DOP853's 7th-order dense output cost 12–17 % of a run's at
   one element per link), within the step's own error (docs/speed.md);
 * the reference (base motion and θ_d) between its samples by quintic Hermite
   interpolation of (f, ḟ, f̈) sampled from the analytic paths. Its error is
@@ -55,6 +58,7 @@ from dlcc.dopri5_tableau import B as _B
 from dlcc.dopri5_tableau import C as _C
 from dlcc.dopri5_tableau import E as _E
 from dlcc.dopri5_tableau import P as _P
+from dlcc.interpolation import hermite_outputs, reference_row
 
 
 class StepControl(NamedTuple):
@@ -98,9 +102,10 @@ class Carry(NamedTuple):
 
     Attributes
     ----------
-    values : ndarray, shape (8,)
+    values : ndarray, shape (9,)
         At the ``CARRY_*`` positions: the time reached [s], the next step [s], the previous accepted error norm
-        (DOPRI5's PI control), whether the last step was rejected, the accepted steps, whether the integration
+        (DOPRI5's PI control, DOP853's window) and the one before it (DOP853's), whether the last step was
+        rejected, the accepted steps, whether the integration
         has started (0: start at the segment's start, as a fresh call), the output samples filled, and
         ``pause_at``: the call returns (status STATUS_DONE, before ``t_end``) after the first accepted step
         with at least that many output samples filled (more than the output times: never).
@@ -112,12 +117,13 @@ class Carry(NamedTuple):
     rate: np.ndarray
 
 
-CARRY_T, CARRY_H, CARRY_ERR_OLD, CARRY_REJECTED, CARRY_STEPS, CARRY_STARTED, CARRY_FILLED, CARRY_PAUSE_AT = range(8)
+(CARRY_T, CARRY_H, CARRY_ERR_OLD, CARRY_REJECTED, CARRY_STEPS, CARRY_STARTED, CARRY_FILLED, CARRY_PAUSE_AT,
+ CARRY_ERR_OLDER) = range(9)
 
 
 def new_carry(ny: int, pause_at: int) -> Carry:
     """A :class:`Carry` for a fresh segment of a state of ``ny`` entries that pauses at ``pause_at`` samples."""
-    values = np.zeros(8)
+    values = np.zeros(9)
     values[CARRY_PAUSE_AT] = pause_at
     return Carry(values, np.zeros(ny))
 
@@ -128,129 +134,6 @@ STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS = 0, 
 #: what a run log records as the integrator of each method
 METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
                  "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, quintic Hermite output"}
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def sample_interval(t_nodes, t):
-    """The sample interval of ``t``: the largest i ≤ k − 2 with t_nodes[i] < t (0 if none), as
-    ``np.searchsorted(t_nodes, t) − 1`` clipped to [0, k − 2] gives it (a NaN ``t``: 0).
-
-    Guessed from the nodes' mean spacing (the grid is uniform but for the segment's ends) and corrected by
-    walking, a step or two: a binary search over thousands of samples cost 15 ns of every stage.
-    """
-    k = t_nodes.shape[0]
-    x = (t - t_nodes[0]) / (t_nodes[k - 1] - t_nodes[0]) * (k - 1)
-    i = 0
-    if x >= k - 2:  # clamped as a float: the conversion of a huge or infinite one is undefined
-        i = k - 2
-    elif x > 0.0:
-        i = int(x)
-    while i > 0 and t_nodes[i] >= t:
-        i -= 1
-    while i < k - 2 and t_nodes[i + 1] < t:
-        i += 1
-    return i
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _quintic_weights(s):
-    """The quintic Hermite basis on [0, 1] at ``s``: the weights (b0 … b5) of f(0), f'(0), f''(0), f(1), f'(1),
-    f''(1) (derivatives in s) in f(s), then their s-derivatives (d0 … d5), the weights in f'(s)."""
-    s2 = s * s
-    s3 = s2 * s
-    s4 = s3 * s
-    s5 = s4 * s
-    d0 = -30 * s2 + 60 * s3 - 30 * s4
-    return (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5, 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5,
-            10 * s3 - 15 * s4 + 6 * s5, -4 * s3 + 7 * s4 - 3 * s5, 0.5 * s3 - s4 + 0.5 * s5,
-            d0, 1 - 18 * s2 + 32 * s3 - 15 * s4, s - 4.5 * s2 + 6 * s3 - 2.5 * s4,
-            -d0, -12 * s2 + 28 * s3 - 15 * s4, 1.5 * s2 - 4 * s3 + 2.5 * s4)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def hermite_outputs(y, y_new, rate, rate_new, t, t_new, t_out, i_out, y_out, m):
-    """Fill ``y_out`` at the output times from ``t_out[i_out]`` on inside the step (t, t_new], from its two ends.
-
-    The state is made of blocks [q', q̇'] of m coordinates each (one block in modes 0 and 1, the nominal arm's
-    and the plant's in mode 2), and every right-hand side returns q̇' as the rate of q' exactly. So each q' has
-    its value, rate and acceleration (the second half of ``rate`` and ``rate_new``, the state's rate at t and
-    t_new) at both ends: q' is their quintic Hermite polynomial, q̇' its derivative. Error O(h⁶) in q', O(h⁵)
-    in q̇' (h = t_new − t). Returns the index of the first output time after t_new.
-    """
-    h = t_new - t
-    while i_out < t_out.shape[0] and t_out[i_out] <= t_new:
-        b0, b1, b2, b3, b4, b5, d0, d1, d2, d3, d4, d5 = _quintic_weights((t_out[i_out] - t) / h)
-        for start in range(0, y.shape[0], 2 * m):
-            for i in range(start, start + m):
-                v = i + m
-                a0, a1, a2 = y[i], h * y[v], h * h * rate[v]
-                c0, c1, c2 = y_new[i], h * y_new[v], h * h * rate_new[v]
-                y_out[i_out, i] = a0 * b0 + a1 * b1 + a2 * b2 + c0 * b3 + c1 * b4 + c2 * b5
-                y_out[i_out, v] = (a0 * d0 + a1 * d1 + a2 * d2 + c0 * d3 + c1 * d4 + c2 * d5) / h
-        i_out += 1
-    return i_out
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def hermite5(t, t_nodes, f0, f1, f2, out):
-    """Quintic Hermite interpolation of samples (f, ḟ, f̈) at ``t``.
-
-    Parameters
-    ----------
-    t : float
-    t_nodes : ndarray, shape (k,)
-        Increasing sample times (k ≥ 2).
-    f0, f1, f2 : ndarray, shape (k, d)
-        Values, first and second derivatives at the samples.
-    out : ndarray, shape (3, d)
-        Output rows f, ḟ, f̈ at t.
-    """
-    i = sample_interval(t_nodes, t)
-    h = t_nodes[i + 1] - t_nodes[i]
-    s = (t - t_nodes[i]) / h
-    s2 = s * s
-    s3 = s2 * s
-    b0, b1, b2, b3, b4, b5, d0, d1, d2, d3, d4, d5 = _quintic_weights(s)
-    e0 = -60 * s + 180 * s2 - 120 * s3
-    e1 = -36 * s + 96 * s2 - 60 * s3
-    e2 = 1 - 9 * s + 18 * s2 - 10 * s3
-    e3 = -e0
-    e4 = -24 * s + 84 * s2 - 60 * s3
-    e5 = 3 * s - 12 * s2 + 10 * s3
-    for j in range(f0.shape[1]):
-        a0, a1, a2 = f0[i, j], f1[i, j] * h, f2[i, j] * h * h
-        c0, c1, c2 = f0[i + 1, j], f1[i + 1, j] * h, f2[i + 1, j] * h * h
-        out[0, j] = a0 * b0 + a1 * b1 + a2 * b2 + c0 * b3 + c1 * b4 + c2 * b5
-        out[1, j] = (a0 * d0 + a1 * d1 + a2 * d2 + c0 * d3 + c1 * d4 + c2 * d5) / h
-        out[2, j] = (a0 * e0 + a1 * e1 + a2 * e2 + c0 * e3 + c1 * e4 + c2 * e5) / (h * h)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def reference_row(t, segment, interp, t_ref):
-    """Fill t_ref = [base x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d] at time t from a :class:`dlcc.problem.ReferenceSegment`.
-
-    The one layout of the reference that every kernel reads (``interp`` is scratch, shape (3, 2 + N)).
-    """
-    hermite5(t, segment.t_nodes_s, segment.value, segment.rate, segment.accel, interp)
-    n_j = interp.shape[1] - 2
-    for r in range(3):
-        t_ref[2 * r] = interp[r, 0]
-        t_ref[2 * r + 1] = interp[r, 1]
-    for r in range(3):
-        for j in range(n_j):
-            t_ref[6 + r * n_j + j] = interp[r, 2 + j]
-
-
-@njit(cache=True, error_model="numpy")
-def reference_at(times, segment, rows):
-    """Fill ``rows[i]`` with the reference row (:func:`reference_row`) at ``times[i]``, inside one segment.
-
-    The quintic Hermite interpolation of the integrator (:func:`hermite5`), for callers that need the
-    reference at many more instants than the output grid (the MuJoCo step loop).
-    """
-    interp = np.empty((3, segment.value.shape[1]))
-    for i in range(times.shape[0]):
-        reference_row(times[i], segment, interp, rows[i])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -314,7 +197,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         err_old = 1e-4  # previous accepted error norm (PI step control)
         rejected_last = False
     else:  # where the call before stopped
-        t, h, i_out, steps, err_old, rejected_last = _resume(carry, k_st[0])
+        t, h, i_out, steps, err_old, _, rejected_last = _resume(carry, k_st[0])
         n_rhs = 0
     while t < t_end:
         stop = _step_guard(steps, max_steps, h, h_min)
@@ -382,7 +265,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         else:
             h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
             rejected_last = True
-    _pause(carry, t, h, i_out, steps, err_old, rejected_last, k_st[0])
+    _pause(carry, t, h, i_out, steps, err_old, 0.0, rejected_last, k_st[0])
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
@@ -404,8 +287,13 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     """Integrate the arm as :func:`dopri5` does, with Dormand–Prince's 8(5,3) pair (Hairer's DOP853).
 
     12 evaluations per step (11 stages and the FSAL rate at the step's end); the local error is
-    Hairer's blend of the 5th- and 3rd-order estimators (as scipy's ``DOP853``), the step factor
-    0.9 err^(−1/8) within [0.2, 10] and no growth right after a rejected step. The output times inside
+    Hairer's blend of the 5th- and 3rd-order estimators (as scipy's ``DOP853``). After an accepted step the
+    step is multiplied by 0.9 e^(−1/8) within [0.2, 10], e the largest error norm of the last three accepted
+    steps of the segment (scipy's and Hairer's take this step's alone), with no growth right after a rejected
+    step; after a rejected one by 0.9 err^(−1/8), at least 0.2. Where the ringing of the model's top mode sets
+    the step (one element per link), the error norm at a fixed step swings by a factor up to 40 with the
+    mode's phase, and growing on its low values made a third of the attempted steps fail (docs/speed.md).
+    The output times inside
     an accepted step come from the step's ends by quintic Hermite interpolation (:func:`hermite_outputs`),
     not from DOP853's 7th-order dense output, which costs three more evaluations on every step that holds an
     output time and, on the reduced 8-element model of case 2, put the torques 4 times further from the
@@ -433,9 +321,10 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         h = min(1e-4, t_end - t_start)
         i_out = 0
         steps = 0
+        err_old = err_older = 0.0  # the error norms of the two accepted steps before (none yet)
         rejected_last = False
     else:  # where the call before stopped
-        t, h, i_out, steps, _, rejected_last = _resume(carry, k_st[0])
+        t, h, i_out, steps, err_old, err_older, rejected_last = _resume(carry, k_st[0])
         n_rhs = 0
     while t < t_end:
         stop = _step_guard(steps, max_steps, h, h_min)
@@ -484,7 +373,9 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             steps += 1
             if _beyond_small_deflection(y, tip_state_idx, tip_limit_m):
                 return STATUS_DIVERGED, i_out, t, y, n_rhs
-            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.125)
+            e_window = max(err, err_old, err_older)  # the step grows by the largest of the last three
+            factor = 10.0 if e_window == 0.0 else min(10.0, 0.9 * e_window ** -0.125)
+            err_older, err_old = err_old, err
             if rejected_last:
                 factor = min(factor, 1.0)
             rejected_last = False
@@ -494,7 +385,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         else:
             h *= max(0.2, 0.9 * err ** -0.125) if np.isfinite(err) else 0.2
             rejected_last = True
-    _pause(carry, t, h, i_out, steps, 0.0, rejected_last, k_st[0])
+    _pause(carry, t, h, i_out, steps, err_old, err_older, rejected_last, k_st[0])
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
@@ -509,16 +400,16 @@ def _step_scratch(arm, ny):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _resume(carry, rate):
-    """(t, h, samples filled, steps, previous error norm, last step rejected) where a call stopped; ``rate``
-    gets the state's rate there."""
+    """(t, h, samples filled, steps, previous error norm, the one before it, last step rejected) where a call
+    stopped; ``rate`` gets the state's rate there."""
     v = carry.values
     rate[:] = carry.rate
     return (v[CARRY_T], v[CARRY_H], int(v[CARRY_FILLED]), int(v[CARRY_STEPS]), v[CARRY_ERR_OLD],
-            v[CARRY_REJECTED] != 0.0)
+            v[CARRY_ERR_OLDER], v[CARRY_REJECTED] != 0.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pause(carry, t, h, filled, steps, err_old, rejected, rate):
+def _pause(carry, t, h, filled, steps, err_old, err_older, rejected, rate):
     """Keep in ``carry`` what the next call on the segment resumes from (:func:`_resume`)."""
     v = carry.values
     v[CARRY_T] = t
@@ -526,6 +417,7 @@ def _pause(carry, t, h, filled, steps, err_old, rejected, rate):
     v[CARRY_FILLED] = filled
     v[CARRY_STEPS] = steps
     v[CARRY_ERR_OLD] = err_old
+    v[CARRY_ERR_OLDER] = err_older
     v[CARRY_REJECTED] = 1.0 if rejected else 0.0
     v[CARRY_STARTED] = 1.0
     carry.rate[:] = rate

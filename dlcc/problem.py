@@ -133,7 +133,7 @@ class Problem:
         """The reference on the first ``k`` output samples (all by default), shape (k, 6 + 3 N).
 
         Row layout [x, y, ẋ, ẏ, ẍ, ÿ, θ_d, θ̇_d, θ̈_d]: the one the kernels read
-        (:func:`dlcc.integrator.reference_row` produces it between samples).
+        (:func:`dlcc.interpolation.reference_row` produces it between samples).
         """
         k = len(self.t_s) if k is None else k
         return np.concatenate([self.base_ref[:k], self.joint_ref[:k].reshape(k, -1)], axis=1)

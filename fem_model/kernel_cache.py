@@ -28,7 +28,8 @@ _ROOT = Path(__file__).resolve().parent.parent
 #: Every source file whose code or module-level constants the compiled kernels use (a test checks
 #: that every file with an ``@njit`` is listed).
 KERNEL_FILES = tuple(_ROOT / p for p in ("fem_model/dynamics.py", "dlcc/control.py", "dlcc/integrator.py",
-                                         "dlcc/dop853_tableau.py", "dlcc/controllers/law.py"))
+                                         "dlcc/interpolation.py", "dlcc/dop853_tableau.py",
+                                         "dlcc/controllers/law.py"))
 
 
 def package_stamp(files: tuple[Path, ...] = KERNEL_FILES) -> tuple:

@@ -53,7 +53,7 @@ import numpy as np
 from dlcc.control import control_torque, control_torques
 from dlcc.controllers import ControlLaw, control_law, drive_gains, feedforward_failure
 from dlcc.errors import DlccError
-from dlcc.integrator import reference_at
+from dlcc.interpolation import reference_at
 from dlcc.problem import Problem, sample_reference
 from dlcc.simulation import RunStatus, SimulationResult, TorqueSource
 from fem_model.arm import ArmModel

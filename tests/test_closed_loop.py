@@ -48,10 +48,16 @@ def test_compiled_integrator_agrees_with_scipy_dop853(method):
     # (q ~ 1 rad and 1e-2 m; on the output grid, so the output interpolation is checked too)
     np.testing.assert_allclose(run.q[:, 2:], sol.y[: n - 2].T, atol=1e-9)
     np.testing.assert_allclose(run.qd[:, 2:], sol.y[n - 2:].T, atol=1e-6)
-    if method == "dop853":  # same tableau, error norm and step control as scipy's: its evaluation count
-        # without output times, whose dense output costs scipy three evaluations a step: ours interpolates them
+    if method == "dop853":  # same tableau and error norm as scipy's; the step grows by the largest error of the
+        # last three accepted steps, not of the last alone (scipy's): fewer evaluations at the same accuracy.
+        # scipy's count without output times, whose dense output costs it three evaluations a step
         same = solve_ivp(rhs, (0, 0.3), sol.y[:, 0], method="DOP853", rtol=1e-9, atol=1e-11)
-        assert abs(run.n_rhs - same.nfev) < 0.01 * same.nfev  # 19525 vs 19538: only the first step differs
+        assert run.n_rhs < 0.9 * same.nfev  # 16,513 against 19,538 (with scipy's step control: 19,525)
+        same_out = solve_ivp(rhs, (0, 0.3), sol.y[:, 0], method="DOP853", t_eval=p.t_s, rtol=1e-9, atol=1e-11)
+        ours = np.hstack([run.q[:, 2:], run.qd[:, 2:]]).T
+        scale = np.abs(sol.y).max(axis=1)[:, None]
+        err_ours, err_scipy = (np.abs(ours - sol.y) / scale).max(), (np.abs(same_out.y - sol.y) / scale).max()
+        assert err_ours < 1.5 * err_scipy  # 4.3e-7 against 3.7e-7 relative (the global error's scatter)
 
 
 def _oscillator_state(t, amp, omega, phase, m):
@@ -64,11 +70,11 @@ def _oscillator_state(t, amp, omega, phase, m):
 
 
 def test_dop853_output_times_interpolate_within_the_quintic_hermite_bound():
-    """:func:`dlcc.integrator.hermite_outputs` on two blocks [q, q̇] (mode 2's layout) of sinusoids, slow and as
+    """:func:`dlcc.interpolation.hermite_outputs` on two blocks [q, q̇] (mode 2's layout) of sinusoids, slow and as
     fast as the stiffest mode of a reduced mesh (3 kHz). Hermite's remainder bounds q's error by
     h⁶ max|q⁽⁶⁾| max|s³(1 − s)³| / 6! = h⁶ A ω⁶ / 46080 (plus rounding of terms of size A); q̇'s error is
     O(h⁵): halving the step divides it by about 32. Output times after the step are left alone."""
-    from dlcc.integrator import hermite_outputs
+    from dlcc.interpolation import hermite_outputs
 
     m = 2
     amp, omega, phase = np.array([1e-2, 0.7, 3e-3, 1.2]), np.array([2 * np.pi * 3000, 5.0, 3700.0, 40.0]), \
@@ -342,7 +348,9 @@ def test_fe_feedforward_at_the_nominal_payload_is_the_closed_loop():
     closed = simulate(p, 0.5)
     replay = simulate(p, 0.5, control="fe_feedforward")
     np.testing.assert_allclose(replay.q, closed.q, atol=1e-9)
-    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-5)
+    # the torques agree to the two integrations' errors (each takes its own steps; max |Δτ| against a converged run
+    # 9e-4 N·m at the default tolerances, docs/speed.md): measured 2.6e-5 N·m
+    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-4)
     heavy = simulate(p, 0.8, controller_payload_kg=0.5, control="fe_feedforward")
     # the same torque history to integration accuracy (the nominal arm rides in another ODE with its
     # own steps; at the default tolerances torques carry errors up to about 1e-3 N·m, see

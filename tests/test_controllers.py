@@ -231,7 +231,9 @@ def test_fe_feedforward_pd_ends_where_its_model_diverges():
     paper = simulate(_problem("feedback_linearization", n_elements=1), 20.0)
     run = simulate(fe, 20.0, arm=fe.arm_with_payload(20.0))  # integrated, not the own-model shortcut
     assert paper.status == run.status == "diverged"
-    assert run.t_s[-1] == pytest.approx(paper.t_s[-1])
+    # within one output interval (0.5 ms): a divergence is seen at the end of an integrator step, and the two runs
+    # take their own steps (0.3515 s against 0.352 s)
+    assert run.t_s[-1] == pytest.approx(paper.t_s[-1], abs=6e-4)
     assert "feed-forward ends at t = 0.3515 s" in run.message and "20 kg" in run.message
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from dlcc.case import parse_case
 from dlcc.errors import SingularConfigurationError, UnreachablePathError
-from dlcc.integrator import hermite5
+from dlcc.interpolation import hermite5
 from dlcc.problem import build_problem
 from fem_model.inverse_kinematics import two_link_forward, two_link_ik
 from fem_model.paths import (
@@ -175,11 +175,11 @@ def test_reference_interpolation_matches_the_analytic_reference():
 
 
 def test_the_sample_interval_is_the_binary_search_s():
-    """:func:`dlcc.integrator.sample_interval` against numpy's searchsorted on a segment's nodes: uniform inside,
+    """:func:`dlcc.interpolation.sample_interval` against numpy's searchsorted on a segment's nodes: uniform inside,
     ends off the grid, at the nodes themselves, between them and outside."""
     from numba import njit
 
-    from dlcc.integrator import sample_interval
+    from dlcc.interpolation import sample_interval
 
     interval = njit(lambda nodes, t: sample_interval(nodes, t))
     nodes = np.concatenate([[0.10002], np.arange(0.1005, 0.35, 5e-4), [0.35 - 1e-9]])
@@ -194,7 +194,7 @@ def test_the_sample_interval_is_the_binary_search_s():
 
 def test_reference_rows_are_the_kernels_reference_at_the_output_samples():
     """One layout: the Python rows and the compiled interpolation agree on the grid (the samples are its nodes)."""
-    from dlcc.integrator import reference_at
+    from dlcc.interpolation import reference_at
 
     p = reduced_problem("case1", duration_s=0.3)
     rows = p.reference_rows()
