@@ -226,7 +226,9 @@ def test_fe_feedforward_pd_on_its_own_model_is_the_paper_closed_loop():
 
 
 def test_fe_feedforward_pd_ends_where_its_model_diverges():
-    """20 kg on case 1: the model under eq. 9 leaves the small-deflection range at 0.35 s; so does the run, with why."""
+    """20 kg on case 1: the model under eq. 9 leaves the small-deflection range at 0.352 s. A plant as heavy leaves it
+    too, within an output interval; a light plant (0.5 kg, its tips 0.07 m of the 0.12 m range) runs on to the
+    table's end, and the run ends there, saying why."""
     fe = _problem("fe_feedforward_pd", n_elements=1)
     paper = simulate(_problem("feedback_linearization", n_elements=1), 20.0)
     run = simulate(fe, 20.0, arm=fe.arm_with_payload(20.0))  # integrated, not the own-model shortcut
@@ -234,7 +236,9 @@ def test_fe_feedforward_pd_ends_where_its_model_diverges():
     # within one output interval (0.5 ms): a divergence is seen at the end of an integrator step, and the two runs
     # take their own steps (0.3515 s against 0.352 s)
     assert run.t_s[-1] == pytest.approx(paper.t_s[-1], abs=6e-4)
-    assert "feed-forward ends at t = 0.3515 s" in run.message and "20 kg" in run.message
+    light = simulate(fe, 0.5, controller_payload_kg=20.0)
+    assert light.status == "diverged" and light.t_s[-1] == pytest.approx(paper.t_s[-1], abs=1e-9)
+    assert "feed-forward ends at t = 0.352 s" in light.message and "20 kg" in light.message
 
 
 @pytest.mark.slow
