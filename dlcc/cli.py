@@ -85,7 +85,9 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--cases", nargs="+", default=["case1", "case2", "case3"], help="cases to include")
     rep.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes for the sweeps")
     rep.add_argument("--duration", type=float, default=None, metavar="S",
-                     help="override every case's duration (for quick checks only)")
+                     help="override every case's path.duration_s [s], for quick checks of the report's "
+                          "machinery only: the motions, and so every figure, then differ from the paper's, and a "
+                          "short one can be too fast for the arm (at 0.2 s case 3 diverges at m_e)")
     rep.add_argument("--no-reading-search", action="store_true",
                      help="skip the search over the paper's open readings (about half of the report's time)")
     rep.add_argument("--no-controllers", action="store_true",
