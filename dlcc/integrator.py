@@ -14,9 +14,9 @@ magnitude. So the loop runs in numba:
     than DOPRI5 on the shipped cases, at one element per link and on the
     reduced 8-element model, counting its dense output's, now not spent
     (``benchmarks/bench.py --convergence``, docs/speed.md). Its step grows
-    by the largest error of the last three accepted steps, not of the last
-    alone (below the top mode's ringing that halved rejections and cut a
-    run's evaluations by 15–27 %, see :func:`dop853`);
+    by the largest error norm of the last three accepted steps, not of the
+    last alone: 15–28 % fewer evaluations at one element per link, at the
+    same accuracy (:func:`dop853`);
   - ``dopri5``, the Dormand–Prince 5(4) pair with its 4th-order dense output
     (the tableau of scipy's ``RK45``, §II.4) and the PI step-size control of
     Hairer–Wanner's DOPRI5 code (β = 0.04, no growth right after a rejected
