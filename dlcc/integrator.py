@@ -24,8 +24,9 @@ magnitude. So the loop runs in numba:
     it (12 % fewer evaluations at 4 elements per link);
 
 * DOP853's output times by quintic Hermite interpolation from the step's ends
-  (:mod:`dlcc.interpolation`; no evaluation; DOP853's 7th-order dense output cost 12–17 % of a run's at
-  one element per link), within the step's own error (docs/speed.md);
+  (:mod:`dlcc.interpolation`; no evaluation; DOP853's 7th-order dense output
+  cost 12–17 % of a run's at one element per link), within the step's own
+  error (docs/speed.md);
 * the reference (base motion and θ_d) between its samples by quintic Hermite
   interpolation of (f, ḟ, f̈) sampled from the analytic paths. Its error is
   O(h⁶) in f and O(h⁴) in f̈ — about 1e-10 relative at the 0.5 ms default
@@ -293,11 +294,11 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     step; after a rejected one by 0.9 err^(−1/8), at least 0.2. Where the ringing of the model's top mode sets
     the step (one element per link), the error norm at a fixed step swings by a factor up to 40 with the
     mode's phase, and growing on its low values made a third of the attempted steps fail (docs/speed.md).
-    The output times inside
-    an accepted step come from the step's ends by quintic Hermite interpolation (:func:`hermite_outputs`),
-    not from DOP853's 7th-order dense output, which costs three more evaluations on every step that holds an
-    output time and, on the reduced 8-element model of case 2, put the torques 4 times further from the
-    converged ones (docs/speed.md).
+
+    The output times inside an accepted step come from the step's ends by quintic Hermite interpolation
+    (:func:`dlcc.interpolation.hermite_outputs`), not from DOP853's 7th-order dense output, which costs three
+    more evaluations on every step that holds an output time and, on the reduced 8-element model of case 2, put
+    the torques 4 times further from the converged ones (docs/speed.md).
     Parameters and returns: :func:`dopri5`.
     """
     a_tab, b_tab, c_tab, e3_tab, e5_tab = _dop853.A, _dop853.B, _dop853.C, _dop853.E3, _dop853.E5
