@@ -22,9 +22,16 @@ from dlcc.log.reader import read_log
 STOP_WITHIN_S = 3.0
 
 
+def _default_sigint() -> None:
+    """Ctrl-C's default disposition in the child, as a terminal's foreground job has it: a job a shell starts in
+    the background (``cmd &`` without job control, as CI runners may) inherits SIGINT ignored, and the command
+    would then run to its end."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(*args: object) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "dlcc.cli", *map(str, args)], start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            preexec_fn=_default_sigint, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def _wait_for(condition, proc: subprocess.Popen, timeout_s: float = 120.0) -> None:
