@@ -15,8 +15,8 @@ magnitude. So the loop runs in numba:
     reduced 8-element model, counting its dense output's, now not spent
     (``benchmarks/bench.py --convergence``, docs/speed.md). Its step grows
     by the largest error norm of the last three accepted steps, not of the
-    last alone: 15–28 % fewer evaluations at one element per link, at the
-    same accuracy (:func:`dop853`);
+    last alone: 15–28 % fewer evaluations at one element per link, at
+    about the same accuracy (:func:`dop853`);
   - ``dopri5``, the Dormand–Prince 5(4) pair with its 4th-order dense output
     (the tableau of scipy's ``RK45``, §II.4) and the PI step-size control of
     Hairer–Wanner's DOPRI5 code (β = 0.04, no growth right after a rejected
@@ -105,9 +105,9 @@ class Carry(NamedTuple):
     ----------
     values : ndarray, shape (9,)
         At the ``CARRY_*`` positions: the time reached [s], the next step [s], the previous accepted error norm
-        (DOPRI5's PI control, DOP853's window) and the one before it (DOP853's), whether the last step was
-        rejected, the accepted steps, whether the integration
-        has started (0: start at the segment's start, as a fresh call), the output samples filled, and
+        (DOPRI5's PI control, DOP853's window) and the one before it (DOP853's window), whether the last step
+        was rejected, the accepted steps, whether the integration has started (0: start at the segment's start,
+        as a fresh call), the output samples filled, and
         ``pause_at``: the call returns (status STATUS_DONE, before ``t_end``) after the first accepted step
         with at least that many output samples filled (more than the output times: never).
     rate : ndarray, shape (ny,)
