@@ -7,6 +7,7 @@
     python benchmarks/bench.py --models case1 --controller joint_pd   # one run: full 4 elements vs reduced 8
     python benchmarks/bench.py --kernels      # cost of one dynamics-kernel call and one right-hand side, and a run
     python benchmarks/bench.py --runs [--controller joint_pd]   # one run at m_e per case and model (docs/speed.md)
+    python benchmarks/bench.py --stiffness    # how far the peaks move with every link's stiffness, against the mesh
 """
 
 from __future__ import annotations
@@ -299,6 +300,55 @@ def run_costs(controller: str | None = None) -> None:
         print(f"| {label} | " + " / ".join(f"{c:.3f}" if c < 1 else f"{c:.2f}" for c in cells) + " s |", flush=True)
 
 
+#: Relative changes of every link's Young's modulus in :func:`stiffness_sensitivity` (its frequencies change by half).
+STIFFNESS_STEPS = (-1e-3, -1e-4, 1e-4, 1e-3)
+
+
+def _peaks(case, text: str, payload_kg: float, elements: int, cutoff_hz: float | None):
+    """(peak deviation [m], peak |τ| per joint [N·m]) of one closed-loop run."""
+    import numpy as np
+
+    r = simulate(build_problem(case, text, n_elements=elements, component_cutoff_hz=cutoff_hz), payload_kg)
+    return r.peak_deviation_m, np.abs(r.torque_nm).max(axis=0)
+
+
+def _stiffer(case, eps: float):
+    """The case with every link's Young's modulus scaled by 1 + eps."""
+    links = [s.model_copy(update={"youngs_modulus_pa": s.youngs_modulus_pa * (1.0 + eps)}) for s in case.links]
+    return case.model_copy(update={"links": links})
+
+
+def stiffness_sensitivity(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
+    """Peak deviation and peak torques at m_e when every link's E is scaled by 1 + ε (all its frequencies by about
+    1 + ε / 2), on the 8-element model reduced below 1000 Hz, beside what the mesh does to them (the full and the
+    reduced 4-element model against the same reference): how well conditioned each peak is, and so what accuracy of
+    the model's frequencies a tolerance on it asks for. Then the exact DLCC and the paper-method C of cases 1 and 2
+    (the study, its exact search included) at E × (1 + ε). Markdown rows of docs/speed.md."""
+    print("| case | model | peak deviation | peak torque, joint 1 / 2 |")
+    print("|---|---|---|---|")
+    for name in names:
+        case, text = load_case(name)
+        m_e = case.dlcc.initial_payload_kg
+        ref_dev, ref_tau = _peaks(case, text, m_e, 8, 1000.0)
+        rows = [(f"E × {1.0 + eps:g}", _stiffer(case, eps), 8, 1000.0) for eps in STIFFNESS_STEPS]
+        rows += [("4 elements, cut-off 1000 Hz", case, 4, 1000.0), ("4 elements, full", case, 4, None)]
+        for label, c, elements, cutoff in rows:
+            dev, tau = _peaks(c, text, m_e, elements, cutoff)
+            print(f"| {name} | {label} | {100 * (dev / ref_dev - 1):+.3f} % | "
+                  f"{' / '.join(f'{100 * (t / t0 - 1):+.3f} %' for t, t0 in zip(tau, ref_tau))} |", flush=True)
+    print("\n| case (1 element per link) | E × | exact DLCC | paper-method C |")
+    print("|---|---|---|---|")
+    for name in ("case1", "case2"):  # case 3 is infeasible without load: its capacity is 0 kg at any stiffness
+        case, text = load_case(name)
+        base = None
+        for eps in (0.0, -1e-3, 1e-3, -1e-2, 1e-2):
+            study = run_study(build_problem(_stiffer(case, eps), text), exact=True)
+            m = study.exact.payload_kg
+            base = base or m
+            print(f"| {name} | {1.0 + eps:g} | {m:.5f} kg ({100 * (m / base - 1):+.3f} %) | "
+                  f"{study.coefficients.coefficient:.4f} |", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--convergence", action="store_true")
@@ -308,8 +358,11 @@ if __name__ == "__main__":
     ap.add_argument("--controller", default=None)
     ap.add_argument("--kernels", action="store_true")
     ap.add_argument("--runs", action="store_true")
+    ap.add_argument("--stiffness", action="store_true")
     args = ap.parse_args()
-    if args.kernels:
+    if args.stiffness:
+        stiffness_sensitivity()
+    elif args.kernels:
         kernel_costs()
     elif args.runs:
         run_costs(args.controller)
