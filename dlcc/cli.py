@@ -276,7 +276,7 @@ def _report(args: argparse.Namespace) -> int:
     from dlcc.reproduce import build_report, report_stages
 
     cases, searches, ctl = tuple(args.cases), not args.no_reading_search, not args.no_controllers
-    with StageProgress("report", report_stages(cases, searches, ctl)) as stage:
+    with StageProgress("report", report_stages(cases, searches, ctl), lines=True) as stage:
         path = build_report(output_folder(args.out), cases, args.workers, args.duration,
                             reading_search=searches, controllers=ctl, on_stage=stage)
     print(f"wrote {path}")

@@ -1,4 +1,5 @@
-"""Progress on the terminal: k of N on stderr, shown on a terminal and silent when piped (tqdm).
+"""Progress on the terminal: k of N on stderr, shown on a terminal and silent when piped (tqdm), but for the
+lines a long command asks for (one per simulation or stage, piped or not).
 
 A study does not know in advance how many simulations its exact search will need (the bracket
 and the root finder decide), so the total of a simulation bar is an estimate
@@ -9,6 +10,7 @@ reached when the work ends.
 from __future__ import annotations
 
 import sys
+import time
 
 from tqdm import tqdm
 
@@ -60,24 +62,45 @@ class SimulationProgress:
 
 
 class StageProgress:
-    """A bar of the named stages of a long command (``dlcc report``): ``stage(name)`` as each begins."""
+    """A bar of the named stages of a long command (``dlcc report``): ``stage(name)`` as each begins.
 
-    def __init__(self, description: str, total: int, show: bool | None = None) -> None:
+    Parameters
+    ----------
+    description : str
+        Shown before the bar, and at the start of each line.
+    total : int
+        Number of stages.
+    show : bool, optional
+        Draw the bar; default: only when stderr is a terminal.
+    lines : bool
+        Also print one line per finished stage (k of N, its name and wall time [s]) on stderr, on a terminal
+        and in a piped log alike: a command that runs for minutes is not silent in a log.
+    """
+
+    def __init__(self, description: str, total: int, show: bool | None = None, lines: bool = False) -> None:
         self._bar = tqdm(total=total, desc=description, unit="stage", file=sys.stderr, leave=False,
                          dynamic_ncols=True, disable=None if show is None else not show)
+        self.description, self.total, self._lines = description, total, lines
         self.stages: list[str] = []
+        self.stage_times_s: list[float] = []  # wall time of each finished stage
         self.done = 0
+        self._started = 0.0
 
     def __call__(self, name: str) -> None:
         """Stage ``name`` begins: the one before it (if any) is done."""
         if self.stages:
             self._finish_one()
         self.stages.append(name)
+        self._started = time.perf_counter()
         self._bar.set_postfix_str(name)
 
     def _finish_one(self) -> None:
         self.done += 1
+        self.stage_times_s.append(time.perf_counter() - self._started)
         self._bar.update()
+        if self._lines:
+            tqdm.write(f"{self.description}: stage {self.done} of {self.total} done in "
+                       f"{self.stage_times_s[-1]:.1f} s: {self.stages[self.done - 1]}", file=sys.stderr)
 
     def close(self) -> None:
         """The last stage is done."""

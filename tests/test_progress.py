@@ -40,6 +40,21 @@ def test_stage_bar_counts_a_stage_done_when_the_next_begins_and_the_last_at_clos
     assert stage.done == 3
 
 
+def test_stage_lines_name_each_finished_stage_k_of_n_without_a_bar(monkeypatch):
+    """A piped ``dlcc report`` (no bar) still says which stage ended, k of N, and how long it took."""
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    with StageProgress("report", total=2, show=False, lines=True) as stage:
+        stage("case1: closed and open loop")
+        stage("case1: sensitivity")
+    lines = err.getvalue().splitlines()
+    assert len(lines) == 2
+    assert lines[0].startswith("report: stage 1 of 2 done in ") and lines[0].endswith(" s: case1: closed and open loop")
+    assert lines[1].startswith("report: stage 2 of 2 done in ") and lines[1].endswith(" s: case1: sensitivity")
+    assert len(stage.stage_times_s) == 2 and all(t >= 0.0 for t in stage.stage_times_s)
+    assert "%|" not in err.getvalue()  # no bar drawn
+
+
 def test_piped_run_prints_the_summary_alone_on_stdout(tmp_path):
     """Not on a terminal: no bar anywhere, the summary on stdout, nothing on stdout but the summary."""
     proc = subprocess.run([sys.executable, "-m", "dlcc.cli", "run", "case1", "--no-exact", "--no-plots", "--no-log",
