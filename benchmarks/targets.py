@@ -1,0 +1,142 @@
+"""Issue 13's speed targets, this tree against an older commit on the same machine in the same hour.
+
+The development VM's speed drifts by up to 2x from day to day, so a timing is only worth comparing with one taken
+beside it. This script checks the older commit out into a temporary git worktree, warms both trees' compiled
+caches, and then alternates the two trees (old, new, old, new, ...) on each measurement:
+
+* one closed-loop run of case 1 at m_e, best of 7 in one process after a warm-up, at 1 element per link and at 4
+  (the older tree's full 4-element mesh if it has no component-mode reduction, else both reduced below 1000 Hz);
+* ``dlcc run case1 --no-exact`` and ``dlcc run case1`` as whole processes (wall time);
+* with ``--report``, ``dlcc report`` as a whole process (about half an hour for the code of the issue's start).
+
+Not a test: run it by hand and report the figures. Each tree's output goes to the temporary folder, which is
+removed at the end with the worktree::
+
+    python benchmarks/targets.py --against 3fed43d            # the code as it was when issue 13's work began
+    python benchmarks/targets.py --against HEAD~5 --rounds 5 --report
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+#: One run, best of 7 after a warm-up: runs in either tree (the module that holds ``simulate`` moved).
+ONE_RUN = """
+import statistics, sys, time
+from dlcc.case import load_case
+from dlcc.problem import build_problem
+try:
+    from dlcc.simulation import simulate
+except ImportError:
+    from dlcc.simulate import simulate
+import inspect
+case, text = load_case("case1")
+m = case.dlcc.initial_payload_kg
+reduces = "component_cutoff_hz" in inspect.signature(build_problem).parameters
+for elements in (1, 4):
+    kw = {} if elements == 1 else {"n_elements": 4, **({"component_cutoff_hz": 1000.0} if reduces else {})}
+    p = build_problem(case, text, **kw)
+    simulate(p, m)
+    times = []
+    for _ in range(7 if elements == 1 or reduces else 3):
+        t = time.perf_counter()
+        simulate(p, m)
+        times.append(time.perf_counter() - t)
+    print(elements, min(times), "reduced" if kw and reduces else "full")
+"""
+
+#: The targets of issue 13 and the issue's own figures (measured on the day it was filed) [s].
+TARGETS = {"one run, 1 element": (0.05, "0.13-0.17"), "one run, 4 elements": (0.15, "3.5"),
+           "dlcc run case1 --no-exact": (2.0, "3.6"), "dlcc run case1": (3.0, "5.7"), "dlcc report": (180.0, "651")}
+
+
+def _env(tree: Path | None) -> dict[str, str]:
+    """The environment that runs ``tree``'s code (None: the installed one, this checkout)."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _cli(tree: Path | None, args: list[str], cwd: Path) -> float:
+    """Wall time [s] of ``dlcc ARGS`` as a whole process of ``tree``'s code."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "from dlcc.cli import console_main; console_main()", *args], cwd=cwd,
+                   env=_env(tree), check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def _one_run(tree: Path | None, cwd: Path) -> dict[str, tuple[float, str]]:
+    """Best one-run time [s] and model at 1 and 4 elements in ``tree``."""
+    out = subprocess.run([sys.executable, "-c", ONE_RUN], cwd=cwd, env=_env(tree), check=True, capture_output=True,
+                         text=True).stdout
+    rows = {}
+    for line in out.splitlines():
+        elements, best, model = line.split()
+        rows[f"one run, {elements} element{'s' if elements != '1' else ''}"] = (float(best), model)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--against", required=True, help="the older commit (a git revision)")
+    ap.add_argument("--rounds", type=int, default=3, help="alternations of each measurement (default 3)")
+    ap.add_argument("--report", action="store_true", help="also time `dlcc report` (slow)")
+    args = ap.parse_args()
+    repo = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory(prefix="dlcc-targets-") as scratch:
+        work = Path(scratch)
+        old = work / "old"
+        subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", "-f", str(old), args.against],
+                       check=True, capture_output=True)
+        try:
+            _measure(old, work, args.rounds, args.report)
+        finally:
+            subprocess.run(["git", "-C", str(repo), "worktree", "remove", "--force", str(old)], check=False)
+            subprocess.run(["git", "-C", str(repo), "worktree", "prune"], check=False)
+
+
+def _measure(old: Path, work: Path, rounds: int, report: bool) -> None:
+    trees = {"old": old, "new": None}
+    times: dict[str, dict[str, list[float]]] = {t: {} for t in trees}
+    models: dict[str, dict[str, str]] = {t: {} for t in trees}
+    for name, tree in trees.items():  # compiles each tree's kernels into its own cache (minutes the first time)
+        print(f"warming {name} ...", file=sys.stderr, flush=True)
+        _cli(tree, ["run", "case1", "--out", str(work / f"warm-{name}")], work)
+    commands = [("dlcc run case1 --no-exact", ["run", "case1", "--no-exact"]), ("dlcc run case1", ["run", "case1"])]
+    if report:
+        commands.append(("dlcc report", ["report"]))
+    for k in range(rounds):
+        for name, tree in trees.items():
+            print(f"round {k + 1} of {rounds}: {name}", file=sys.stderr, flush=True)
+            for label, (best, model) in _one_run(tree, work).items():
+                times[name].setdefault(label, []).append(best)
+                models[name][label] = model
+            for label, cmd in commands:
+                if label == "dlcc report" and k > 0:
+                    continue  # one report per tree
+                out = work / f"{name}-{label.split()[1]}-{k}"
+                times[name].setdefault(label, []).append(_cli(tree, [*cmd, "--out", str(out)], work))
+    print("| target | issue's figure [s] | old [s] | new [s] | new / old | target / issue's figure |")
+    print("|---|---|---|---|---|---|")
+    for label, (target, issue) in TARGETS.items():
+        if label not in times["new"]:
+            continue
+        o, n = times["old"][label], times["new"][label]
+        note = f" ({models['old'][label]} / {models['new'][label]})" if label in models["new"] else ""
+        issue_s = [float(v) for v in issue.split("-")]
+        goal = "–".join(f"{target / v:.2f}" for v in sorted(issue_s, reverse=True))
+        print(f"| {label}{note}, ≤ {target:g} s | {issue} | {', '.join(f'{v:.3f}' for v in o)} | "
+              f"{', '.join(f'{v:.3f}' for v in n)} | {statistics.median(n) / statistics.median(o):.2f} | "
+              f"{goal} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
