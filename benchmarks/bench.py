@@ -300,7 +300,8 @@ def run_costs(controller: str | None = None) -> None:
         print(f"| {label} | " + " / ".join(f"{c:.3f}" if c < 1 else f"{c:.2f}" for c in cells) + " s |", flush=True)
 
 
-#: Relative changes of every link's Young's modulus in :func:`stiffness_sensitivity` (its frequencies change by half).
+#: Relative changes of every link's Young's modulus in :func:`stiffness_sensitivity` (its frequencies change by half
+#: as much).
 STIFFNESS_STEPS = (-1e-3, -1e-4, 1e-4, 1e-3)
 
 
@@ -323,7 +324,8 @@ def stiffness_sensitivity(names: tuple[str, ...] = ("case1", "case2", "case3")) 
     1 + ε / 2), on the 8-element model reduced below 1000 Hz, beside what the mesh does to them (the full and the
     reduced 4-element model against the same reference): how well conditioned each peak is, and so what accuracy of
     the model's frequencies a tolerance on it asks for. Then the exact DLCC and the paper-method C of cases 1 and 2
-    (the study, its exact search included) at E × (1 + ε). Markdown rows of docs/speed.md."""
+    (the whole study, its exact search included) on the case files' model (one element per link), at E × (1 + ε)
+    for ε = ±1e-3 and ±1e-2. Markdown rows of docs/speed.md."""
     print("| case | model | peak deviation | peak torque, joint 1 / 2 |")
     print("|---|---|---|---|")
     for name in names:
@@ -344,7 +346,7 @@ def stiffness_sensitivity(names: tuple[str, ...] = ("case1", "case2", "case3")) 
         for eps in (0.0, -1e-3, 1e-3, -1e-2, 1e-2):
             study = run_study(build_problem(_stiffer(case, eps), text), exact=True)
             m = study.exact.payload_kg
-            base = base or m
+            base = m if base is None else base
             print(f"| {name} | {1.0 + eps:g} | {m:.5f} kg ({100 * (m / base - 1):+.3f} %) | "
                   f"{study.coefficients.coefficient:.4f} |", flush=True)
 

@@ -111,5 +111,11 @@ class StageProgress:
     def __enter__(self) -> StageProgress:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, kind, err, tb) -> None:
+        if kind is None:
+            self.close()
+            return
+        if self._lines and len(self.stages) > self.done:  # an interrupt or an error: that stage did not finish
+            tqdm.write(f"{self.description}: stage {self.done + 1} of {self.total} stopped after "
+                       f"{time.perf_counter() - self._started:.1f} s: {self.stages[self.done]}", file=sys.stderr)
+        self._bar.close()

@@ -55,6 +55,22 @@ def test_stage_lines_name_each_finished_stage_k_of_n_without_a_bar(monkeypatch):
     assert "%|" not in err.getvalue()  # no bar drawn
 
 
+def test_a_stage_stopped_by_an_error_is_not_reported_done(monkeypatch):
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    try:
+        with StageProgress("report", total=3, show=False, lines=True) as stage:
+            stage("first")
+            stage("second")
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        pass
+    lines = err.getvalue().splitlines()
+    assert lines[0].startswith("report: stage 1 of 3 done in ")
+    assert lines[1].startswith("report: stage 2 of 3 stopped after ") and lines[1].endswith(" s: second")
+    assert len(lines) == 2 and stage.done == 1
+
+
 def test_piped_run_prints_the_summary_alone_on_stdout(tmp_path):
     """Not on a terminal: no bar anywhere, the summary on stdout, nothing on stdout but the summary."""
     proc = subprocess.run([sys.executable, "-m", "dlcc.cli", "run", "case1", "--no-exact", "--no-plots", "--no-log",
