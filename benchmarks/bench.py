@@ -8,6 +8,7 @@
     python benchmarks/bench.py --kernels      # cost of one dynamics-kernel call and one right-hand side, and a run
     python benchmarks/bench.py --runs [--controller joint_pd]   # one run at m_e per case and model (docs/speed.md)
     python benchmarks/bench.py --stiffness    # how far the peaks move with every link's stiffness, against the mesh
+    python benchmarks/bench.py --stability    # both integrators on an undamped mode: stability limit, loss per step
 """
 
 from __future__ import annotations
@@ -338,6 +339,11 @@ def stiffness_sensitivity(names: tuple[str, ...] = ("case1", "case2", "case3")) 
             dev, tau = _peaks(c, text, m_e, elements, cutoff)
             print(f"| {name} | {label} | {100 * (dev / ref_dev - 1):+.3f} % | "
                   f"{' / '.join(f'{100 * (t / t0 - 1):+.3f} %' for t, t0 in zip(tau, ref_tau))} |", flush=True)
+    case, text = load_case("case2")
+    print("\ncase2, joint-2 peak torque at m_e by mesh: " + ", ".join(
+        f"{label} {_peaks(case, text, case.dlcc.initial_payload_kg, ne, cut)[1][1]:.4f} N·m"
+        for label, ne, cut in (("1 full", 1, None), ("2 full", 2, None), ("3 full", 3, None), ("4 full", 4, None),
+                               ("8 below 1000 Hz", 8, 1000.0), ("16 below 1000 Hz", 16, 1000.0))), flush=True)
     print("\n| case (1 element per link) | E × | exact DLCC | paper-method C |")
     print("|---|---|---|---|")
     for name in ("case1", "case2"):  # case 3 is infeasible without load: its capacity is 0 kg at any stiffness
@@ -351,6 +357,28 @@ def stiffness_sensitivity(names: tuple[str, ...] = ("case1", "case2", "case3")) 
                   f"{study.coefficients.coefficient:.4f} |", flush=True)
 
 
+def stability_table() -> None:
+    """Both explicit pairs on an undamped mode (y = hω on the imaginary axis, R their stability function from the
+    tableaux): where |R(iy)| first exceeds 1, and the amplitude and phase a step loses at the hω of the runs
+    (docs/speed.md, what sets the step)."""
+    import numpy as np
+
+    from dlcc import dop853_tableau, dopri5_tableau
+
+    for name, a, b in (("dop853", dop853_tableau.A, dop853_tableau.B), ("dopri5", dopri5_tableau.A, dopri5_tableau.B)):
+        n = b.shape[0]
+        a_full = np.zeros((n, n))
+        a_full[:, :a.shape[1]] = a[:n]
+
+        def r(y: float, a_full=a_full, b=b, n=n) -> complex:  # R(iy) = 1 + iy bᵀ (I − iy A)⁻¹ 1
+            return 1.0 + 1j * y * b @ np.linalg.solve(np.eye(n) - 1j * y * a_full, np.ones(n))
+
+        limit = next(y for y in np.arange(1, 100001) * 1e-4 if abs(r(y)) > 1.0 + 1e-12)
+        losses = ", ".join(f"at hω = {y:g}: amplitude {1.0 - abs(r(y)):.1e}, phase {np.angle(r(y)) - y:+.1e} rad"
+                           for y in (1.4, 2.3))
+        print(f"{name}: stable on the imaginary axis up to hω = {limit:.3f}; per step {losses}", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--convergence", action="store_true")
@@ -361,8 +389,11 @@ if __name__ == "__main__":
     ap.add_argument("--kernels", action="store_true")
     ap.add_argument("--runs", action="store_true")
     ap.add_argument("--stiffness", action="store_true")
+    ap.add_argument("--stability", action="store_true")
     args = ap.parse_args()
-    if args.stiffness:
+    if args.stability:
+        stability_table()
+    elif args.stiffness:
         stiffness_sensitivity()
     elif args.kernels:
         kernel_costs()
