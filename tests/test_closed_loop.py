@@ -25,6 +25,7 @@ def test_joint_angles_follow_the_reference_exactly(case1_problem):
     assert run.peak_deviation_m > 1e-3  # the links do flex: the tip leaves the path
 
 
+@pytest.mark.slow  # scipy integrates the same loop in Python at rtol 1e-11: 15-50 s
 @pytest.mark.parametrize("method", ["dop853", "dopri5"])
 def test_compiled_integrator_agrees_with_scipy_dop853(method):
     p = reduced_problem("case1", duration_s=0.3, simulation={"method": method, "rtol": 1e-9, "atol": 1e-11})
