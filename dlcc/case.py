@@ -195,8 +195,9 @@ class SimulationSpec(_Strict):
     output_step_s: Positive = 5e-4
     #: the compiled integrator (dlcc.integrator): "dop853" (Dormand-Prince 8(5,3)), "dopri5" (5(4)), or "auto":
     #: the controller's choice (its module's METHOD: DOP853 for the paper's law, DOPRI5 for joint_pd, whose stiff
-    #: joint gain makes the step stability-bound)
-    method: Literal["auto", "dopri5", "dop853"] = "auto"
+    #: joint gain makes the step stability-bound); or "exprb43" (dlcc.exponential), the exponential Rosenbrock
+    #: method, whose rtol 1e-5 is about DOP853's 1e-6 (docs/speed.md)
+    method: Literal["auto", "dopri5", "dop853", "exprb43"] = "auto"
     rtol: Positive = 1e-6
     atol: Positive = 1e-8
     divergence_deflection_fraction: Positive = 0.1

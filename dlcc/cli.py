@@ -189,7 +189,7 @@ _COMPILATION_ANNOUNCED: list[bool] = []  # the notice is given once per process
 def _announce_compilation(method: str = "dop853") -> None:
     """One line on stderr when the kernel of integration ``method`` is not cached yet (first run, after an upgrade,
     or a case whose controller runs with the other method); ``dop853`` is the paper's law's."""
-    from dlcc.integrator import INTEGRATORS
+    from dlcc.simulation import INTEGRATORS
     from fem_model.kernel_cache import is_compiled
 
     if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method]):

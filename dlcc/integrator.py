@@ -103,13 +103,15 @@ class Carry(NamedTuple):
 
     Attributes
     ----------
-    values : ndarray, shape (9,)
+    values : ndarray, shape (10 + ny²,)
         At the ``CARRY_*`` positions: the time reached [s], the next step [s], the previous accepted error norm
-        (DOPRI5's PI control, DOP853's window) and the one before it (DOP853's window), whether the last step
-        was rejected, the accepted steps, whether the integration has started (0: start at the segment's start,
-        as a fresh call), the output samples filled, and
+        (DOPRI5's PI control, DOP853's and exprb43's window) and the one before it (the windows), whether the last
+        step was rejected, the accepted steps, whether the integration has started (0: start at the segment's
+        start, as a fresh call), the output samples filled, and
         ``pause_at``: the call returns (status STATUS_DONE, before ``t_end``) after the first accepted step
-        with at least that many output samples filled (more than the output times: never).
+        with at least that many output samples filled (more than the output times: never); then, for
+        :func:`dlcc.exponential.exprb43`, the time [s] at which its linear part L was last computed and (from
+        ``CARRY_LINEAR``, ny² entries, row by row) L itself, whose eigenbasis it recomputes on resuming.
     rate : ndarray, shape (ny,)
         The state's rate at the time reached (first same as last).
     """
@@ -119,22 +121,24 @@ class Carry(NamedTuple):
 
 
 (CARRY_T, CARRY_H, CARRY_ERR_OLD, CARRY_REJECTED, CARRY_STEPS, CARRY_STARTED, CARRY_FILLED, CARRY_PAUSE_AT,
- CARRY_ERR_OLDER) = range(9)
+ CARRY_ERR_OLDER, CARRY_T_LINEAR, CARRY_LINEAR) = range(11)
 
 
 def new_carry(ny: int, pause_at: int) -> Carry:
     """A :class:`Carry` for a fresh segment of a state of ``ny`` entries that pauses at ``pause_at`` samples."""
-    values = np.zeros(9)
+    values = np.zeros(CARRY_LINEAR + ny * ny)
     values[CARRY_PAUSE_AT] = pause_at
     return Carry(values, np.zeros(ny))
 
 
-#: status codes of the integrators (:func:`dopri5`, :func:`dop853`)
-STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS = 0, 1, 2, 3
+#: status codes of the integrators (:func:`dopri5`, :func:`dop853`, :func:`dlcc.exponential.exprb43`; the last
+#: only from exprb43: its linear part's eigenbasis too ill-conditioned to integrate with)
+STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS, STATUS_ILL_CONDITIONED = 0, 1, 2, 3, 4
 
 #: what a run log records as the integrator of each method
 METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
-                 "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, quintic Hermite output"}
+                 "dop853": "Dormand-Prince 8(5,3) (DOP853), compiled, quintic Hermite output",
+                 "exprb43": "exponential Rosenbrock exprb43, linear part frozen 20 ms, compiled, quadrature output"}
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -176,7 +180,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
     ny = y0.shape[0]
-    work, interp, t_ref, y_new, y_tmp = _step_scratch(arm, ny)
+    work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
     k_st = np.empty((7, ny))
     y = y0.copy()
     t_start = segment.t_start_s
@@ -201,7 +205,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         t, h, i_out, steps, err_old, _, rejected_last = _resume(carry, k_st[0])
         n_rhs = 0
     while t < t_end:
-        stop = _step_guard(steps, max_steps, h, h_min)
+        stop = step_guard(steps, max_steps, h, h_min)
         if stop >= 0:
             return stop, i_out, t, y, n_rhs
         if t + h > t_end:
@@ -252,7 +256,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             y[:] = y_new
             k_st[0] = k_st[6]  # first same as last
             steps += 1
-            if _beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+            if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
                 return STATUS_DIVERGED, i_out, t, y, n_rhs
             # PI step control (Hairer-Wanner's DOPRI5, beta = 0.04): smooth at the stability boundary
             factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.17 * err_old ** 0.04)
@@ -271,7 +275,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _dop853_rate(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
+def stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
     """The right-hand side at a stage of :func:`dop853`: the direct function of ``kind`` (:func:`rate_kind`), the
     paper's law's (:func:`dlcc.control.linearized_rate`) or the servo laws' and the rigid open loop's
     (:func:`dlcc.control.measured_rate`), else :func:`dlcc.control.system_rate`."""
@@ -306,7 +310,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
     ny = y0.shape[0]
-    work, interp, t_ref, y_new, y_tmp = _step_scratch(arm, ny)
+    work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
     k_st = np.empty((n_st + 1, ny))  # rows 0..11 the stages, 12 the FSAL rate at the step's end
     m_half = arm.theta_index.shape[0] + arm.flexural_index.shape[0]  # coordinates of a block [q', q̇'] of y
     y = y0.copy()
@@ -328,7 +332,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         t, h, i_out, steps, err_old, err_older, rejected_last = _resume(carry, k_st[0])
         n_rhs = 0
     while t < t_end:
-        stop = _step_guard(steps, max_steps, h, h_min)
+        stop = step_guard(steps, max_steps, h, h_min)
         if stop >= 0:
             return stop, i_out, t, y, n_rhs
         if t + h > t_end:
@@ -336,7 +340,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         for s in range(1, n_st):
             _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
             reference_row(t + c_tab[s] * h, segment, interp, t_ref)
-            _dop853_rate(kind, mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
+            stage_rate(kind, mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
         for c in range(ny):
             acc = 0.0
             for r in range(n_st):
@@ -344,7 +348,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             y_new[c] = y[c] + h * acc
         t_new = t + h if t + h < t_end else t_end
         reference_row(t_new, segment, interp, t_ref)
-        _dop853_rate(kind, mode, t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
+        stage_rate(kind, mode, t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
         n_rhs += n_st
         err5 = 0.0
         err3 = 0.0
@@ -372,7 +376,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             y[:] = y_new
             k_st[0] = k_st[n_st]  # first same as last
             steps += 1
-            if _beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+            if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
                 return STATUS_DIVERGED, i_out, t, y, n_rhs
             e_window = max(err, err_old, err_older)  # the step grows by the largest of the last three
             factor = 10.0 if e_window == 0.0 else min(10.0, 0.9 * e_window ** -0.125)
@@ -391,7 +395,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _step_scratch(arm, ny):
+def step_scratch(arm, ny):
     """Scratch of an integrator: the arm's :class:`dlcc.control.Work`, the reference interpolation's rows
     (3, 2 + N) and row (6 + 3 N), and two states (ny) for the step's result and a stage's argument."""
     n_j = arm.theta_index.shape[0]
@@ -425,7 +429,7 @@ def _pause(carry, t, h, filled, steps, err_old, err_older, rejected, rate):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _step_guard(steps, max_steps, h, h_min):
+def step_guard(steps, max_steps, h, h_min):
     """The status that stops a run before its next step (too many steps, a vanished step), else −1."""
     if steps >= max_steps:
         return STATUS_TOO_MANY_STEPS
@@ -435,7 +439,7 @@ def _step_guard(steps, max_steps, h, h_min):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+def beyond_small_deflection(y, tip_state_idx, tip_limit_m):
     """A link tip deflected beyond its divergence threshold (the state positions ``tip_state_idx``)."""
     for li in range(tip_state_idx.shape[0]):
         if abs(y[tip_state_idx[li]]) > tip_limit_m[li]:
@@ -487,4 +491,5 @@ def closed_loop_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, ou
 
 
 #: the integrator kernel of each method name; each is compiled on its first use only
-INTEGRATORS = {"dop853": dop853, "dopri5": dopri5}
+#: The Runge–Kutta pairs by ``[simulation] method`` (all the methods: :data:`dlcc.simulation.INTEGRATORS`).
+RUNGE_KUTTA = {"dop853": dop853, "dopri5": dopri5}

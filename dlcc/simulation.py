@@ -34,11 +34,13 @@ from dlcc.controllers import (
     own_model_run,
 )
 from dlcc.controllers.law import JOINT_PD, without_table
+from dlcc.exponential import MAX_EIGENBASIS_CONDITION, exprb43
 from dlcc.integrator import (
     CARRY_PAUSE_AT,
-    INTEGRATORS,
+    RUNGE_KUTTA,
     STATUS_DIVERGED,
     STATUS_DONE,
+    STATUS_ILL_CONDITIONED,
     STATUS_STEP_TOO_SMALL,
     STATUS_TOO_MANY_STEPS,
     Outputs,
@@ -52,6 +54,9 @@ from fem_model.arm import ArmModel
 
 #: Safety cap on accepted steps per segment (a run needing more is reported, not hung).
 MAX_STEPS = 5_000_000
+
+#: The compiled integrators by ``[simulation] method``: the Runge–Kutta pairs and the exponential method.
+INTEGRATORS = {**RUNGE_KUTTA, "exprb43": exprb43}
 
 
 class RunStatus(StrEnum):
@@ -396,6 +401,10 @@ def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip
         return (f"the internal (flexural) dynamics diverged at t = {t:.4g} s: link {i + 1} tip "
                 f"deflection {y[tip_idx[i]]:.4g} m exceeds {limits[i]:.4g} m, the range of the "
                 "small-deflection model")
+    if code == STATUS_ILL_CONDITIONED:
+        return (f"the exponential integrator stopped at t = {t:.4g} s: the eigenbasis of the linear part is "
+                f"ill-conditioned (condition above {MAX_EIGENBASIS_CONDITION:.0e}); use [simulation] method "
+                '"dop853"')
     if code == STATUS_STEP_TOO_SMALL:
         what = "the state is no longer finite" if not np.all(np.isfinite(y)) else "the step size vanished"
         return f"the simulation diverged at t = {t:.4g} s: {what}"

@@ -431,8 +431,10 @@ def test_auto_method_is_the_controllers_choice():
     assert integration_method(named) == "dop853"
 
 
-@pytest.mark.parametrize("controller", ["feedback_linearization", "joint_pd"])  # DOP853 and DOPRI5 (method auto)
-def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_violation(controller, monkeypatch):
+@pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "auto"), ("joint_pd", "auto"),
+                                                     ("feedback_linearization", "exprb43")])  # DOP853, DOPRI5, exprb43
+def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_violation(controller, method,
+                                                                                       monkeypatch):
     """``stop_at_violation`` pauses the integrator every few samples to judge the run (here every 7, hundreds of
     pauses) and resumes it where it stopped: a feasible run is the full run to the bit, with the same
     evaluations; an infeasible one is the full run's prefix up to the last sample of its first violation, and
@@ -446,6 +448,7 @@ def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_viol
     data = copy.deepcopy(case_dict("case1"))
     data["path"]["duration_s"] = 0.3
     data["control"] = {"type": controller} if controller == "joint_pd" else data["control"]
+    data["simulation"] = {**data.get("simulation", {}), "method": method}
     p = build_problem(parse_case(data))
     feasible = simulate(p, 0.2)
     assert feasible.completed and verify(feasible, p.case.dlcc.accuracy_bound_m).margin > 0.0

@@ -1,0 +1,316 @@
+"""Compiled exponential Rosenbrock integration (exprb43) with a frozen linear part: ``[simulation] method = "exprb43"``.
+
+The explicit Runge–Kutta pairs of :mod:`dlcc.integrator` step at hω ≈ 1.4–2.3 of the model's top mode, which
+rings undamped (docs/speed.md). An exponential integrator integrates a linear part L of the right-hand side
+exactly, so the ringing of the modes L holds no longer sets its step:
+
+    y' = f(t, y) = L y + N(t, y),  y(t + τ) = y + τ φ₁(τL) f + τ² φ₂(τL) w + ∫₀^τ e^{(τ−σ)L} g(σ) dσ,
+
+with φ_k the φ-functions (φ₀(z) = e^z, φ_{k+1}(z) = (φ_k(z) − 1/k!)/z), w = J f + ∂f/∂t − L f the first
+derivative of N along the solution (one directional difference, so the remainder g = N(t + σ) − N(t) − σ w is
+O(σ²) whatever L is) and the remainder interpolated by a cubic in σ through two stages. That is exprb43 of
+Hochbruck, Ostermann & Schweitzer (SIAM J. Numer. Anal. 47 (2009) 786; order 4, embedded order 3):
+
+    U₂ = y + ½h φ₁(½hL) f + ¼h² φ₂(½hL) w,              D₂ = f(t + ½h, U₂) − f − L (U₂ − y) − ½h w,
+    U₃ = y + h φ₁(hL) (f + D₂) + h² φ₂(hL) w,            D₃ = f(t + h, U₃) − f − L (U₃ − y) − h w,
+    y₊ = y + h φ₁ f + h² φ₂ w + h φ₃ (16 D₂ − 2 D₃) + h φ₄ (12 D₃ − 48 D₂),
+
+the φ_k at hL; the φ₄ term is the error estimate (the order-3 solution lacks it). An output time t + θh inside
+a step is the same quadrature to θh (θh for h in every term, the cubic's coefficients kept). L is the
+forward-difference Jacobian J of f, recomputed every :data:`LINEAR_REFRESH_S`; between refreshes it is frozen,
+and the φ-functions act through its eigenbasis, L = V Λ V⁻¹: each step transforms f, w, D₂ and D₃ into it and
+U₂, U₃, y₊ and the outputs out of it, n complex exponentials and a complex matrix-vector product each.
+
+Measured (``python benchmarks/exponential.py``, docs/speed.md): at rtol 1e-5 it is about as accurate as DOP853 at
+1e-6, with 5–17 times fewer evaluations on the reduced 4-element models and 2–9 times fewer at one element per link.
+It is not the default: its tolerance does not mean what DOP853's does, under ``joint_pd`` it gains nothing, and
+its eigenbasis must be well conditioned (a run whose L has cond(V) above :data:`MAX_EIGENBASIS_CONDITION` stops
+with status ``STATUS_ILL_CONDITIONED``).
+
+Same calling convention, carry and statuses as :func:`dlcc.integrator.dop853`. The carry holds L and the time it
+was computed, and a resumed call recomputes L's eigenbasis from it, so a paused run takes the same steps and
+evaluations, to the bit, as one integrated at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from dlcc.control import rate_kind
+from dlcc.integrator import (
+    CARRY_ERR_OLD,
+    CARRY_ERR_OLDER,
+    CARRY_FILLED,
+    CARRY_H,
+    CARRY_LINEAR,
+    CARRY_PAUSE_AT,
+    CARRY_REJECTED,
+    CARRY_STARTED,
+    CARRY_STEPS,
+    CARRY_T,
+    CARRY_T_LINEAR,
+    STATUS_DIVERGED,
+    STATUS_DONE,
+    STATUS_ILL_CONDITIONED,
+    beyond_small_deflection,
+    stage_rate,
+    step_guard,
+    step_scratch,
+)
+from dlcc.interpolation import reference_row
+
+#: The linear part is recomputed at the first step that starts this long [s] after it was last computed. 20 ms
+#: was the best or within 3 % of the best of 20 and 100 ms on five of the six models of the benchmark.
+LINEAR_REFRESH_S = 0.02
+
+#: Largest ‖V‖∞ ‖V⁻¹‖∞ of the linear part's eigenbasis a run integrates with (the shipped cases: 5e3–3e5).
+MAX_EIGENBASIS_CONDITION = 1e10
+
+#: Directional-difference increment [s] of w (along the solution, ε f in the state).
+DIRECTION_STEP_S = 1e-7
+
+_INVERSE_FACTORIAL_17 = 1.0 / 355687428096000.0  # 1/17!, the 14th term of φ₄'s series
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def phi_values(z, out):
+    """φ₁..φ₄(z) into ``out[0:4]`` (complex z): Taylor below |z| = 0.5 (φ₄'s series, then up by
+    φ_k = z φ_{k+1} + 1/k!), else down from e^z by φ_{k+1} = (φ_k − 1/k!)/z."""
+    if abs(z) < 0.5:  # 14 terms: the next is below 0.5^14 / 18! = 1e-20
+        acc = 0.0 + 0.0j
+        inv = _INVERSE_FACTORIAL_17
+        for j in range(13, -1, -1):
+            acc = acc * z + inv
+            inv *= j + 4  # 1/(j + 3)!, the next, lower term's
+        out[3] = acc
+        out[2] = z * out[3] + 1.0 / 6.0
+        out[1] = z * out[2] + 0.5
+        out[0] = z * out[1] + 1.0
+    else:
+        e = np.exp(z)
+        out[0] = (e - 1.0) / z
+        out[1] = (out[0] - 1.0) / z
+        out[2] = (out[1] - 0.5) / z
+        out[3] = (out[2] - 1.0 / 6.0) / z
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _to_modes(vinv, x, out):
+    """out = V⁻¹ x (x real, out complex)."""
+    n = x.shape[0]
+    for i in range(n):
+        acc = 0.0 + 0.0j
+        for j in range(n):
+            acc += vinv[i, j] * x[j]
+        out[i] = acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _from_modes(vec, c, base, out):
+    """out = base + Re(V c)."""
+    n = base.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += vec[i, j].real * c[j].real - vec[i, j].imag * c[j].imag
+        out[i] = base[i] + acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _remainder(f_stage, f0, lin, u, y, w, s, out):
+    """out = f_stage − f0 − L (u − y) − s w: the nonlinear remainder g at a stage."""
+    n = y.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += lin[i, j] * (u[j] - y[j])
+        out[i] = f_stage[i] - f0[i] - acc - s * w[i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, df, lin):
+    """The forward-difference Jacobian of f at (t, y), f(t, y) = ``f0``, into ``lin`` (ny evaluations; increment
+    1e-7 max(1, |y_k|), as :func:`dlcc.control.flexural_jacobian`)."""
+    n = y.shape[0]
+    reference_row(t, segment, interp, t_ref)
+    for k in range(n):
+        d = 1e-7 * max(1.0, abs(y[k]))
+        y_tmp[:] = y
+        y_tmp[k] += d
+        stage_rate(kind, mode, t, t_ref, y_tmp, law, arm, payload, work, df)
+        for i in range(n):
+            lin[i, k] = (df[i] - f0[i]) / d
+
+
+@njit(cache=True, error_model="numpy")
+def _eigenbasis(lin):
+    """L = V Λ V⁻¹: (Λ, V, V⁻¹, ‖V‖∞ ‖V⁻¹‖∞), complex."""
+    lam, vec = np.linalg.eig(lin.astype(np.complex128))
+    vinv = np.linalg.inv(vec)
+    norm_v = 0.0
+    norm_vinv = 0.0
+    for i in range(lin.shape[0]):
+        norm_v = max(norm_v, np.abs(vec[i]).sum())
+        norm_vinv = max(norm_vinv, np.abs(vinv[i]).sum())
+    return lam, vec, vinv, norm_v * norm_vinv
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
+    """Integrate the arm as :func:`dlcc.integrator.dop853` does, with exprb43 and a frozen linear part.
+
+    Per step: the directional difference for w, two stages and the rate at the step's end (4 evaluations); per
+    refresh of L, one more per state. The step grows by 0.9 e^(−1/4) within [0.2, 5], e the largest error norm
+    of the last three accepted steps (DOP853's window), not right after a rejection; a rejected step shrinks by
+    0.9 err^(−1/4), at least 0.2. The error norm is scipy's RMS norm of the φ₄ term. Parameters and returns:
+    :func:`dlcc.integrator.dopri5`; besides its statuses, ``STATUS_ILL_CONDITIONED`` (module docstring).
+    """
+    rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
+    tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
+    ny = y0.shape[0]
+    work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
+    kind, payload = rate_kind(mode, law), arm.payload
+    lin = np.empty((ny, ny))
+    f0, f_stage, w, d2, d3, u = (np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny),
+                                 np.empty(ny))
+    cf, cw, c2, c3, acc = (np.empty(ny, np.complex128), np.empty(ny, np.complex128), np.empty(ny, np.complex128),
+                           np.empty(ny, np.complex128), np.empty(ny, np.complex128))
+    phi_h = np.empty((ny, 4), np.complex128)
+    phi_half = np.empty(4, np.complex128)
+    phi_out = np.empty(4, np.complex128)
+    zeros = np.zeros(ny)
+    y = y0.copy()
+    h_min = 1e-14 * max(1.0, abs(t_end))
+    pause_at = carry.values[CARRY_PAUSE_AT]
+    n_rhs = 0
+    v = carry.values
+    if v[CARRY_STARTED] == 0.0:
+        t = segment.t_start_s
+        reference_row(t, segment, interp, t_ref)
+        stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, f0)
+        n_rhs += 1
+        h = min(1e-4, t_end - t)
+        i_out, steps, err_old, err_older, rejected_last = 0, 0, 0.0, 0.0, False
+        t_lin = t
+        _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage, lin)
+        n_rhs += ny
+    else:  # where the call before stopped, with the same L (its eigenbasis recomputed from it, to the bit)
+        t, h, i_out, steps = v[CARRY_T], v[CARRY_H], int(v[CARRY_FILLED]), int(v[CARRY_STEPS])
+        err_old, err_older, rejected_last = v[CARRY_ERR_OLD], v[CARRY_ERR_OLDER], v[CARRY_REJECTED] != 0.0
+        f0[:] = carry.rate
+        t_lin = v[CARRY_T_LINEAR]
+        for i in range(ny):
+            for j in range(ny):
+                lin[i, j] = v[CARRY_LINEAR + i * ny + j]
+    lam, vec, vinv, cond = _eigenbasis(lin)
+    while t < t_end:
+        stop = step_guard(steps, max_steps, h, h_min)
+        if stop >= 0:
+            return stop, i_out, t, y, n_rhs
+        if t - t_lin >= LINEAR_REFRESH_S:
+            t_lin = t
+            _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage,
+                           lin)
+            n_rhs += ny
+            lam, vec, vinv, cond = _eigenbasis(lin)
+        if not cond <= MAX_EIGENBASIS_CONDITION:
+            return STATUS_ILL_CONDITIONED, i_out, t, y, n_rhs
+        # w = J f + ∂f/∂t − L f along the solution, backwards at the segment's end
+        eps = DIRECTION_STEP_S if t + DIRECTION_STEP_S <= t_end else -DIRECTION_STEP_S
+        for i in range(ny):
+            y_tmp[i] = y[i] + eps * f0[i]
+        reference_row(t + eps, segment, interp, t_ref)
+        stage_rate(kind, mode, t + eps, t_ref, y_tmp, law, arm, payload, work, f_stage)
+        n_rhs += 1
+        for i in range(ny):
+            acc_l = 0.0
+            for j in range(ny):
+                acc_l += lin[i, j] * f0[j]
+            w[i] = (f_stage[i] - f0[i]) / eps - acc_l
+        _to_modes(vinv, f0, cf)
+        _to_modes(vinv, w, cw)
+        while True:
+            if t + h > t_end:
+                h = t_end - t
+            for i in range(ny):
+                phi_values(0.5 * h * lam[i], phi_half)
+                acc[i] = phi_half[0] * (0.5 * h) * cf[i] + phi_half[1] * (0.25 * h * h) * cw[i]
+                phi_values(h * lam[i], phi_h[i])
+            _from_modes(vec, acc, y, u)
+            reference_row(t + 0.5 * h, segment, interp, t_ref)
+            stage_rate(kind, mode, t + 0.5 * h, t_ref, u, law, arm, payload, work, f_stage)
+            _remainder(f_stage, f0, lin, u, y, w, 0.5 * h, d2)
+            _to_modes(vinv, d2, c2)
+            for i in range(ny):
+                acc[i] = phi_h[i, 0] * h * (cf[i] + c2[i]) + phi_h[i, 1] * (h * h) * cw[i]
+            _from_modes(vec, acc, y, u)
+            t_new = t + h if t + h < t_end else t_end
+            reference_row(t_new, segment, interp, t_ref)
+            stage_rate(kind, mode, t_new, t_ref, u, law, arm, payload, work, f_stage)
+            _remainder(f_stage, f0, lin, u, y, w, h, d3)
+            _to_modes(vinv, d3, c3)
+            n_rhs += 2
+            for i in range(ny):  # c2, c3 become the cubic's coefficients 16 D₂ − 2 D₃ and 12 D₃ − 48 D₂, times h
+                a3 = h * (16.0 * c2[i] - 2.0 * c3[i])
+                a4 = h * (12.0 * c3[i] - 48.0 * c2[i])
+                c2[i], c3[i] = a3, a4
+                acc[i] = phi_h[i, 3] * a4
+            _from_modes(vec, acc, zeros, d3)  # the error estimate, into d3
+            for i in range(ny):
+                acc[i] = (phi_h[i, 0] * h * cf[i] + phi_h[i, 1] * (h * h) * cw[i] + phi_h[i, 2] * c2[i]
+                          + phi_h[i, 3] * c3[i])
+            _from_modes(vec, acc, y, y_new)
+            err = 0.0
+            finite = True
+            for i in range(ny):
+                sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+                err += (d3[i] / sc) ** 2
+                if not np.isfinite(y_new[i]):
+                    finite = False
+            err = np.sqrt(err / ny) if finite else np.inf
+            if err <= 1.0:
+                break
+            h *= max(0.2, 0.9 * err ** -0.25) if np.isfinite(err) else 0.2
+            rejected_last = True
+            stop = step_guard(steps, max_steps, h, h_min)
+            if stop >= 0:
+                return stop, i_out, t, y, n_rhs
+        while i_out < t_out.shape[0] and t_out[i_out] <= t_new:
+            theta = (t_out[i_out] - t) / h
+            if t_out[i_out] == t_new:
+                y_out[i_out, :] = y_new
+            else:
+                th_h = theta * h
+                for i in range(ny):
+                    phi_values(th_h * lam[i], phi_out)
+                    acc[i] = (phi_out[0] * th_h * cf[i] + phi_out[1] * (th_h * th_h) * cw[i]
+                              + phi_out[2] * theta ** 3 * c2[i] + phi_out[3] * theta ** 4 * c3[i])
+                _from_modes(vec, acc, y, y_out[i_out])
+            i_out += 1
+        t = t_new
+        y[:] = y_new
+        steps += 1
+        reference_row(t, segment, interp, t_ref)
+        stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, f0)
+        n_rhs += 1
+        if beyond_small_deflection(y, tip_state_idx, tip_limit_m) or not np.all(np.isfinite(f0)):
+            return STATUS_DIVERGED, i_out, t, y, n_rhs
+        e_window = max(err, err_old, err_older)
+        factor = 5.0 if e_window == 0.0 else min(5.0, 0.9 * e_window ** -0.25)
+        err_older, err_old = err_old, err
+        if rejected_last:
+            factor = min(factor, 1.0)
+        rejected_last = False
+        h *= max(0.2, factor)
+        if i_out >= pause_at:
+            break
+    v[CARRY_T], v[CARRY_H], v[CARRY_FILLED], v[CARRY_STEPS] = t, h, i_out, steps
+    v[CARRY_ERR_OLD], v[CARRY_ERR_OLDER], v[CARRY_REJECTED] = err_old, err_older, 1.0 if rejected_last else 0.0
+    v[CARRY_STARTED] = 1.0
+    v[CARRY_T_LINEAR] = t_lin
+    for i in range(ny):
+        for j in range(ny):
+            v[CARRY_LINEAR + i * ny + j] = lin[i, j]
+    carry.rate[:] = f0
+    return STATUS_DONE, i_out, t, y, n_rhs
