@@ -1,4 +1,4 @@
-"""Would an exponential integrator pay on this arm? A counting prototype, not an integrator of the package.
+"""Would an exponential integrator pay on this arm? A counting prototype, then the compiled one (``--compiled``).
 
 The compiled DOP853 steps at hω ≈ 1.4 (one element per link) to 2.3 (reduced models), set by the accuracy of the
 undamped ringing of the model's top modes (``benchmarks/bench.py --stability``). An exponential integrator
@@ -8,6 +8,8 @@ instead is linear algebra: a Jacobian and an eigendecomposition whenever L is re
 closed-loop right-hand side (``dlcc.control.system_rate``), the steps, evaluations, Jacobians and φ products an
 exponential method takes against DOP853 at the same accuracy, and projects its compiled cost from unit costs
 measured with numba on this machine. The integration itself runs in Python, so its wall time means nothing.
+``--compiled`` times the package's compiled version of the same method instead (:mod:`dlcc.exponential`,
+``[simulation] method = "exprb43"``, L refreshed every 20 ms) against DOP853, one run each, best of 5.
 
 The method, an exponential Rosenbrock-type step of order 4 with an embedded order 3 (exprb43 of Hochbruck,
 Ostermann & Schweitzer, SIAM J. Numer. Anal. 47 (2009) 786), with L frozen between refreshes:
@@ -29,6 +31,7 @@ deviation, the peak torques and the largest torque difference at the output samp
     python benchmarks/exponential.py                  # cases 1-3 at one element and reduced 4-element (10 min)
     python benchmarks/exponential.py --case case2 --elements 4 --cutoff 1000
     python benchmarks/exponential.py --case case2 --controller joint_pd
+    python benchmarks/exponential.py --compiled       # the compiled exprb43 against DOP853, measured
 """
 
 from __future__ import annotations
@@ -285,6 +288,23 @@ def model_rows(name: str, elements: int | None, cutoff_hz: float | None,
 
 VARIANTS = ((1e-5, 0.0), (1e-5, 0.02), (1e-5, 0.1))
 
+#: (method, rtol) of the compiled table: DOP853 at its default, the compiled exprb43 at 1e-5 and at 1e-6.
+COMPILED = (("dop853", 1e-6), ("exprb43", 1e-5), ("exprb43", 1e-6))
+
+
+def compiled_rows(name: str, elements: int | None, cutoff_hz: float | None) -> None:
+    """Rows of the compiled table: one run of :func:`dlcc.simulation.simulate` per method (best of 5, warm),
+    against DOP853 at rtol 1e-12."""
+    model = f"{elements or 1} el." + (f", cut-off {cutoff_hz:g} Hz" if cutoff_hz else "")
+    ref_loop = ClosedLoop(name, elements, cutoff_hz, 1e-12, 1e-14, None, "dop853")
+    ref = simulate(ref_loop.problem, ref_loop.payload_kg)
+    for method, rtol in COMPILED:
+        loop = ClosedLoop(name, elements, cutoff_hz, rtol, rtol / 100, None, method)
+        run = simulate(loop.problem, loop.payload_kg)
+        best = min(simulate(loop.problem, loop.payload_kg).wall_time_s for _ in range(5))
+        print(f"| {name} | {model} | {method}, rtol {rtol:.0e} | {run.n_rhs:,} | "
+              f"{_errors(loop, run.torque_nm, run.tip_m, ref)} | {best * 1e3:.1f} |", flush=True)
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -292,10 +312,19 @@ def main() -> None:
     ap.add_argument("--elements", type=int)
     ap.add_argument("--cutoff", type=float)
     ap.add_argument("--controller", help="the controller instead of the case's (for example joint_pd)")
+    ap.add_argument("--compiled", action="store_true",
+                    help="time the package's compiled exprb43 (method = \"exprb43\") against DOP853 instead")
     args = ap.parse_args()
     models = ([(c, args.elements, args.cutoff) for c in args.case] if args.case else
               [("case1", None, None), ("case2", None, None), ("case3", None, None), ("case1", 4, 1000.0),
                ("case2", 4, 1000.0), ("case3", 4, 1000.0)])
+    if args.compiled:
+        print("| case | model | integrator | evaluations | peak deviation | peak torques | max abs(Δτ) [N·m] | "
+              "one run [ms] |")
+        print("|---|---|---|---|---|---|---|---|")
+        for name, elements, cutoff in models:
+            compiled_rows(name, elements, cutoff)
+        return
     print("| case | model | integrator | steps (rejected) | evaluations | Jacobians | transforms | peak deviation | "
           "peak torques | max abs(Δτ) [N·m] | one run [ms] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

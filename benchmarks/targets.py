@@ -7,6 +7,8 @@ caches, and then alternates the two trees (old, new, old, new, ...) on each meas
 * one closed-loop run of case 1 at m_e, the best of 7 in one process after a warm-up (of 3 on a full 4-element
   mesh), at 1 element per link and at 4 (the older tree's full 4-element mesh if it has no component-mode
   reduction, else both reduced below 1000 Hz);
+* in a tree that has it, the same 4-element run under ``[simulation] method = "exprb43"`` at rtol 1e-5, against
+  the older tree's 4-element run;
 * ``dlcc run case1 --no-exact`` and ``dlcc run case1`` as whole processes (wall time);
 * with ``--report``, ``dlcc report`` as a whole process (about half an hour for the code of the issue's start).
 
@@ -55,10 +57,26 @@ for elements in (1, 4):
         simulate(p, m)
         times.append(time.perf_counter() - t)
     print(elements, min(times), "reduced" if kw and reduces else "full")
+import importlib.util
+if importlib.util.find_spec("dlcc.exponential") is not None:  # the exponential method, at its matching tolerance
+    sim = case.simulation.model_copy(update={"method": "exprb43", "rtol": 1e-5, "atol": 1e-7})
+    p = build_problem(case.model_copy(update={"simulation": sim}), text, n_elements=4, component_cutoff_hz=1000.0)
+    simulate(p, m)
+    times = []
+    for _ in range(7):
+        t = time.perf_counter()
+        simulate(p, m)
+        times.append(time.perf_counter() - t)
+    print("4-exprb43", min(times), "reduced")
 """
+
+#: The 4-element run under ``[simulation] method = "exprb43"`` at rtol 1e-5 (about DOP853's accuracy at 1e-6), in a
+#: tree that has it; compared with the older tree's 4-element run at its defaults.
+EXPRB43_RUN = "one run, 4 elements, exprb43 at rtol 1e-5"
 
 #: The targets of issue 13 and the issue's own figures (measured on the day it was filed) [s].
 TARGETS = {"one run, 1 element": (0.05, "0.13–0.17"), "one run, 4 elements": (0.15, "3.5"),
+           EXPRB43_RUN: (0.15, "3.5"),
            "dlcc run case1 --no-exact": (2.0, "3.6"), "dlcc run case1": (3.0, "5.7"), "dlcc report": (180.0, "651")}
 
 
@@ -84,7 +102,9 @@ def _one_run(tree: Path, cwd: Path) -> dict[str, tuple[float, str]]:
     rows = {}
     for line in out.splitlines():
         elements, best, model = line.split()
-        rows[f"one run, {elements} element{'s' if elements != '1' else ''}"] = (float(best), model)
+        plural = "s" if elements != "1" else ""
+        label = EXPRB43_RUN if elements == "4-exprb43" else f"one run, {elements} element{plural}"
+        rows[label] = (float(best), model)
     return rows
 
 
@@ -137,8 +157,9 @@ def _measure(old: Path, new: Path, work: Path, rounds: int, report: bool) -> Non
     for label, (target, issue) in TARGETS.items():
         if label not in times["new"]:
             continue
-        o, n = times["old"][label], times["new"][label]
-        note = f" ({models['old'][label]} / {models['new'][label]})" if label in models["new"] else ""
+        old_label = label if label in times["old"] else "one run, 4 elements"  # the older tree has no exprb43
+        o, n = times["old"][old_label], times["new"][label]
+        note = f" ({models['old'][old_label]} / {models['new'][label]})" if label in models["new"] else ""
         issue_s = [float(v) for v in issue.split("–")]
         goal = "–".join(f"{target / v:.2f}" for v in sorted(issue_s, reverse=True))
         print(f"| {label}{note}, ≤ {target:g} s | {issue} | {', '.join(f'{v:.3f}' for v in o)} | "
