@@ -160,11 +160,12 @@ def _eigenbasis(lin):
 def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     """Integrate the arm as :func:`dlcc.integrator.dop853` does, with exprb43 and a frozen linear part.
 
-    Per step: the directional difference for w, two stages and the rate at the step's end (4 evaluations); per
-    refresh of L, one more per state. The step grows by 0.9 e^(−1/4) within [0.2, 5], e the largest error norm
-    of the last three accepted steps (DOP853's window), not right after a rejection; a rejected step shrinks by
-    0.9 err^(−1/4), at least 0.2. The error norm is scipy's RMS norm of the φ₄ term. Parameters and returns:
-    :func:`dlcc.integrator.dopri5`; besides its statuses, ``STATUS_ILL_CONDITIONED`` (module docstring).
+    Per step: the directional difference for w, two stages and the rate at the step's end (4 evaluations; a step
+    whose state or end rate is not finite fails, as in DOP853); per refresh of L, one more per state. The step
+    grows by 0.9 e^(−1/4) within [0.2, 5], e the largest error norm of the last three accepted steps (DOP853's
+    window), not right after a rejection; a rejected step shrinks by 0.9 err^(−1/4), at least 0.2. The error norm
+    is scipy's RMS norm of the φ₄ term. Parameters and returns: :func:`dlcc.integrator.dopri5`; besides its
+    statuses, ``STATUS_ILL_CONDITIONED`` (module docstring).
     """
     rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
@@ -269,8 +270,15 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
                 if not np.isfinite(y_new[i]):
                     finite = False
             err = np.sqrt(err / ny) if finite else np.inf
-            if err <= 1.0:
-                break
+            if err <= 1.0:  # the rate at the step's end, the next step's f: a non-finite one fails the step
+                reference_row(t_new, segment, interp, t_ref)
+                stage_rate(kind, mode, t_new, t_ref, y_new, law, arm, payload, work, f_stage)
+                n_rhs += 1
+                for i in range(ny):
+                    if not np.isfinite(f_stage[i]):
+                        err = np.inf
+                if err <= 1.0:
+                    break
             h *= max(0.2, 0.9 * err ** -0.25) if np.isfinite(err) else 0.2
             rejected_last = True
             stop = step_guard(steps, max_steps, h, h_min)
@@ -290,11 +298,9 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             i_out += 1
         t = t_new
         y[:] = y_new
+        f0[:] = f_stage
         steps += 1
-        reference_row(t, segment, interp, t_ref)
-        stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, f0)
-        n_rhs += 1
-        if beyond_small_deflection(y, tip_state_idx, tip_limit_m) or not np.all(np.isfinite(f0)):
+        if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
             return STATUS_DIVERGED, i_out, t, y, n_rhs
         e_window = max(err, err_old, err_older)
         factor = 5.0 if e_window == 0.0 else min(5.0, 0.9 * e_window ** -0.25)
