@@ -288,18 +288,21 @@ def model_rows(name: str, elements: int | None, cutoff_hz: float | None,
 
 VARIANTS = ((1e-5, 0.0), (1e-5, 0.02), (1e-5, 0.1))
 
-#: (method, rtol) of the compiled table: DOP853 at its default, the compiled exprb43 at 1e-5 and at 1e-6.
+#: (method, rtol) of the compiled table: DOP853 at its default (under joint_pd: DOPRI5, its method), the compiled
+#: exprb43 at 1e-5 and at 1e-6.
 COMPILED = (("dop853", 1e-6), ("exprb43", 1e-5), ("exprb43", 1e-6))
 
 
-def compiled_rows(name: str, elements: int | None, cutoff_hz: float | None) -> None:
+def compiled_rows(name: str, elements: int | None, cutoff_hz: float | None, controller: str | None = None) -> None:
     """Rows of the compiled table: one run of :func:`dlcc.simulation.simulate` per method (best of 5, warm),
-    against DOP853 at rtol 1e-12."""
+    against the reference of :func:`model_rows`; the controller's own method (``auto``) first."""
     model = f"{elements or 1} el." + (f", cut-off {cutoff_hz:g} Hz" if cutoff_hz else "")
-    ref_loop = ClosedLoop(name, elements, cutoff_hz, 1e-12, 1e-14, None, "dop853")
+    auto = integration_method(ClosedLoop(name, elements, cutoff_hz, controller=controller).problem.case)
+    ref_rtol = 1e-12 if auto == "dop853" else 1e-10
+    ref_loop = ClosedLoop(name, elements, cutoff_hz, ref_rtol, ref_rtol / 100, controller, auto)
     ref = simulate(ref_loop.problem, ref_loop.payload_kg)
-    for method, rtol in COMPILED:
-        loop = ClosedLoop(name, elements, cutoff_hz, rtol, rtol / 100, None, method)
+    for method, rtol in ((auto, 1e-6), *COMPILED[1:]):
+        loop = ClosedLoop(name, elements, cutoff_hz, rtol, rtol / 100, controller, method)
         run = simulate(loop.problem, loop.payload_kg)
         best = min(simulate(loop.problem, loop.payload_kg).wall_time_s for _ in range(5))
         print(f"| {name} | {model} | {method}, rtol {rtol:.0e} | {run.n_rhs:,} | "
@@ -323,7 +326,7 @@ def main() -> None:
               "one run [ms] |")
         print("|---|---|---|---|---|---|---|---|")
         for name, elements, cutoff in models:
-            compiled_rows(name, elements, cutoff)
+            compiled_rows(name, elements, cutoff, args.controller)
         return
     print("| case | model | integrator | steps (rejected) | evaluations | Jacobians | transforms | peak deviation | "
           "peak torques | max abs(Δτ) [N·m] | one run [ms] |")

@@ -21,11 +21,11 @@ forward-difference Jacobian J of f, recomputed every :data:`LINEAR_REFRESH_S`; b
 and the φ-functions act through its eigenbasis, L = V Λ V⁻¹: each step transforms f, w, D₂ and D₃ into it and
 U₂, U₃, y₊ and the outputs out of it, n complex exponentials and a complex matrix-vector product each.
 
-Measured (``python benchmarks/exponential.py``, docs/speed.md): at rtol 1e-5 it is about as accurate as DOP853 at
-1e-6, with 5–17 times fewer evaluations on the reduced 4-element models and 2–9 times fewer at one element per link.
-It is not the default: its tolerance does not mean what DOP853's does, under ``joint_pd`` it gains nothing, and
-its eigenbasis must be well conditioned (a run whose L has cond(V) above :data:`MAX_EIGENBASIS_CONDITION` stops
-with status ``STATUS_ILL_CONDITIONED``).
+Measured (``python benchmarks/exponential.py --compiled``, docs/speed.md): at rtol 1e-5 it is about as accurate as
+DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element models and 2.8–8.5 times fewer at one
+element per link (1.7–3.1 and 1.2–2.3 times less time). It is not the default: its tolerance does not mean what
+DOP853's does, under ``joint_pd`` it is slower than DOPRI5, and its eigenbasis must be well conditioned (a run
+whose L has ‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` stops with status ``STATUS_ILL_CONDITIONED``).
 
 Same calling convention, carry and statuses as :func:`dlcc.integrator.dop853`. The carry holds L and the time it
 was computed, and a resumed call recomputes L's eigenbasis from it, so a paused run takes the same steps and
