@@ -39,29 +39,26 @@ from numba import njit
 
 from dlcc.control import rate_kind
 from dlcc.integrator import (
-    CARRY_ERR_OLD,
-    CARRY_ERR_OLDER,
-    CARRY_FILLED,
-    CARRY_H,
     CARRY_LINEAR,
     CARRY_PAUSE_AT,
-    CARRY_REJECTED,
     CARRY_STARTED,
-    CARRY_STEPS,
-    CARRY_T,
     CARRY_T_LINEAR,
     STATUS_DIVERGED,
     STATUS_DONE,
     STATUS_ILL_CONDITIONED,
     beyond_small_deflection,
+    pause_carry,
+    resume_carry,
     stage_rate,
     step_guard,
     step_scratch,
+    window_growth,
 )
 from dlcc.interpolation import reference_row
 
 #: The linear part is recomputed at the first step that starts this long [s] after it was last computed. 20 ms
-#: was the best or within 3 % of the best of 20 and 100 ms on five of the six models of the benchmark.
+#: was the better of 20 and 100 ms, or within 3 % of it, on four of the six models of the benchmark (case 2 prefers
+#: 100 ms; docs/speed.md).
 LINEAR_REFRESH_S = 0.02
 
 #: Largest ‖V‖∞ ‖V⁻¹‖∞ of the linear part's eigenbasis a run integrates with (the shipped cases: 5e3–3e5).
@@ -197,9 +194,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage, lin)
         n_rhs += ny
     else:  # where the call before stopped, with the same L (its eigenbasis recomputed from it, to the bit)
-        t, h, i_out, steps = v[CARRY_T], v[CARRY_H], int(v[CARRY_FILLED]), int(v[CARRY_STEPS])
-        err_old, err_older, rejected_last = v[CARRY_ERR_OLD], v[CARRY_ERR_OLDER], v[CARRY_REJECTED] != 0.0
-        f0[:] = carry.rate
+        t, h, i_out, steps, err_old, err_older, rejected_last = resume_carry(carry, f0)
         t_lin = v[CARRY_T_LINEAR]
         for i in range(ny):
             for j in range(ny):
@@ -302,21 +297,14 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         steps += 1
         if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
             return STATUS_DIVERGED, i_out, t, y, n_rhs
-        e_window = max(err, err_old, err_older)
-        factor = 5.0 if e_window == 0.0 else min(5.0, 0.9 * e_window ** -0.25)
+        h *= window_growth(err, err_old, err_older, rejected_last, 0.25, 5.0)
         err_older, err_old = err_old, err
-        if rejected_last:
-            factor = min(factor, 1.0)
         rejected_last = False
-        h *= max(0.2, factor)
         if i_out >= pause_at:
             break
-    v[CARRY_T], v[CARRY_H], v[CARRY_FILLED], v[CARRY_STEPS] = t, h, i_out, steps
-    v[CARRY_ERR_OLD], v[CARRY_ERR_OLDER], v[CARRY_REJECTED] = err_old, err_older, 1.0 if rejected_last else 0.0
-    v[CARRY_STARTED] = 1.0
+    pause_carry(carry, t, h, i_out, steps, err_old, err_older, rejected_last, f0)
     v[CARRY_T_LINEAR] = t_lin
     for i in range(ny):
         for j in range(ny):
             v[CARRY_LINEAR + i * ny + j] = lin[i, j]
-    carry.rate[:] = f0
     return STATUS_DONE, i_out, t, y, n_rhs

@@ -202,7 +202,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         err_old = 1e-4  # previous accepted error norm (PI step control)
         rejected_last = False
     else:  # where the call before stopped
-        t, h, i_out, steps, err_old, _, rejected_last = _resume(carry, k_st[0])
+        t, h, i_out, steps, err_old, _, rejected_last = resume_carry(carry, k_st[0])
         n_rhs = 0
     while t < t_end:
         stop = step_guard(steps, max_steps, h, h_min)
@@ -270,7 +270,7 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         else:
             h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
             rejected_last = True
-    _pause(carry, t, h, i_out, steps, err_old, 0.0, rejected_last, k_st[0])
+    pause_carry(carry, t, h, i_out, steps, err_old, 0.0, rejected_last, k_st[0])
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
@@ -329,7 +329,7 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         err_old = err_older = 0.0  # the error norms of the two accepted steps before (none yet)
         rejected_last = False
     else:  # where the call before stopped
-        t, h, i_out, steps, err_old, err_older, rejected_last = _resume(carry, k_st[0])
+        t, h, i_out, steps, err_old, err_older, rejected_last = resume_carry(carry, k_st[0])
         n_rhs = 0
     while t < t_end:
         stop = step_guard(steps, max_steps, h, h_min)
@@ -378,19 +378,15 @@ def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             steps += 1
             if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
                 return STATUS_DIVERGED, i_out, t, y, n_rhs
-            e_window = max(err, err_old, err_older)  # the step grows by the largest of the last three
-            factor = 10.0 if e_window == 0.0 else min(10.0, 0.9 * e_window ** -0.125)
+            h *= window_growth(err, err_old, err_older, rejected_last, 0.125, 10.0)
             err_older, err_old = err_old, err
-            if rejected_last:
-                factor = min(factor, 1.0)
             rejected_last = False
-            h *= max(0.2, factor)
             if i_out >= pause_at:
                 break
         else:
             h *= max(0.2, 0.9 * err ** -0.125) if np.isfinite(err) else 0.2
             rejected_last = True
-    _pause(carry, t, h, i_out, steps, err_old, err_older, rejected_last, k_st[0])
+    pause_carry(carry, t, h, i_out, steps, err_old, err_older, rejected_last, k_st[0])
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
@@ -404,7 +400,7 @@ def step_scratch(arm, ny):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _resume(carry, rate):
+def resume_carry(carry, rate):
     """(t, h, samples filled, steps, previous error norm, the one before it, last step rejected) where a call
     stopped; ``rate`` gets the state's rate there."""
     v = carry.values
@@ -414,8 +410,8 @@ def _resume(carry, rate):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pause(carry, t, h, filled, steps, err_old, err_older, rejected, rate):
-    """Keep in ``carry`` what the next call on the segment resumes from (:func:`_resume`)."""
+def pause_carry(carry, t, h, filled, steps, err_old, err_older, rejected, rate):
+    """Keep in ``carry`` what the next call on the segment resumes from (:func:`resume_carry`)."""
     v = carry.values
     v[CARRY_T] = t
     v[CARRY_H] = h
@@ -426,6 +422,18 @@ def _pause(carry, t, h, filled, steps, err_old, err_older, rejected, rate):
     v[CARRY_REJECTED] = 1.0 if rejected else 0.0
     v[CARRY_STARTED] = 1.0
     carry.rate[:] = rate
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def window_growth(err, err_old, err_older, rejected_last, exponent, max_factor):
+    """The factor by which an accepted step grows: 0.9 e^(−exponent) within [0.2, ``max_factor``], e the largest
+    error norm of this step and the two accepted before it (``err_old``, ``err_older``), at most 1 right after a
+    rejected step (:func:`dop853`, with exponent 1/8, and :func:`dlcc.exponential.exprb43`, 1/4)."""
+    e_window = max(err, err_old, err_older)
+    factor = max_factor if e_window == 0.0 else min(max_factor, 0.9 * e_window ** -exponent)
+    if rejected_last:
+        factor = min(factor, 1.0)
+    return max(0.2, factor)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
