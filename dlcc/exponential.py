@@ -26,6 +26,8 @@ DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element m
 element per link (1.7–3.1 and 1.2–2.3 times less time). It is not the default: its tolerance does not mean what
 DOP853's does, under ``joint_pd`` it is slower than DOPRI5, and its eigenbasis must be well conditioned (a run
 whose L has ‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` stops with status ``STATUS_ILL_CONDITIONED``).
+On the rigid feed-forward's open loop it is less accurate and slower than DOP853, which that source keeps
+(:func:`dlcc.simulation.integration_method`).
 
 Same calling convention, carry and statuses as :func:`dlcc.integrator.dop853`. The carry holds L and the time it
 was computed, and a resumed call recomputes L's eigenbasis from it, so a paused run takes the same steps and

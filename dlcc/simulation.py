@@ -374,8 +374,14 @@ JUDGE_MIN_SAMPLES = 50
 def integration_method(case, control: str = "closed_loop") -> str:
     """The integrator a run of ``case`` under torque source ``control`` uses: ``[simulation] method``, or under
     ``"auto"`` (the default) the controller's for the closed loop (``METHOD`` of its module in
-    :mod:`dlcc.controllers`) and DOP853 for the open-loop sources, which no controller's gain makes stiff."""
+    :mod:`dlcc.controllers`) and DOP853 for the open-loop sources, which no controller's gain makes stiff.
+    Under ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs with DOP853, where the
+    exponential method is both less accurate and slower."""
     method = case.simulation.method
+    if method == "exprb43" and control == "rigid_feedforward":
+        # the rigid open loop's free joints: exprb43 at rtol 1e-5 put case 1's peak deviation 0.35 % off with 30 %
+        # more evaluations than DOP853 at 1e-6, while DOP853 at 1e-5 is within 8e-5 (docs/speed.md)
+        return "dop853"
     if method != "auto":
         return method
     return module_of(case.control.type).METHOD if control == "closed_loop" else "dop853"

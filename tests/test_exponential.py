@@ -75,7 +75,8 @@ def test_the_method_is_a_case_setting_and_is_logged():
     from dlcc.app import log_settings
 
     p = reduced_problem("case1", 0.2, simulation={"method": "exprb43", "rtol": 1e-5, "atol": 1e-7})
-    assert integration_method(p.case) == "exprb43"
+    assert integration_method(p.case) == "exprb43" == integration_method(p.case, "fe_feedforward")
+    assert integration_method(p.case, "rigid_feedforward") == "dop853"  # where exprb43 is worse (docs/speed.md)
     assert "exprb43" in log_settings(p)["integrator"]
     run = simulate(p, 0.5)
     assert run.completed and run.peak_deviation_m > 0.0
