@@ -16,7 +16,8 @@ Ostermann & Schweitzer, SIAM J. Numer. Anal. 47 (2009) 786), with L frozen betwe
 
 * u' = f(t, u) = L u + N(t, u); w = J f_n + ∂f/∂t − L f_n, the remainder's first derivative along the solution,
   from one directional difference (f(t + ε, u + ε f) − f) / ε − L f, so that the remainder
-  g(s) = N(t_n + s h) − N_n − s h w is O(s²) whatever L is (with L = J at every step this is exprb43 itself);
+  g(s) = N(t_n + s h) − N_n − s h w is O(s²) whatever L is (with L = J at every step this is exprb43 itself, of
+  order 4; with L frozen the stages' errors enter through J − L and the step is of order 3);
 * U₂ = u_n + ½h φ₁(½hL) f_n + ¼h² φ₂(½hL) w, D₂ = g(½); U₃ = u_n + h φ₁ f_n + h² φ₂ w + h φ₁ D₂, D₃ = g(1);
   u_{n+1} = u_n + h φ₁ f_n + h² φ₂ w + h φ₃ (16 D₂ − 2 D₃) + h φ₄ (12 D₃ − 48 D₂), all φ at hL; the error
   estimate is the φ₄ term (the order-3 solution lacks it); the step grows as 0.9 err^(−1/4) within [0.2, 5];

@@ -46,6 +46,7 @@ _API = {
     "CaseFileError": "dlcc.errors",
     "ModelError": "dlcc.errors",
     "SimulationDivergedError": "dlcc.errors",
+    "IntegrationError": "dlcc.errors",
 }
 
 __all__ = [
@@ -54,6 +55,7 @@ __all__ = [
     "CaseFileError",
     "DlccError",
     "ExactCapacity",
+    "IntegrationError",
     "LoadCoefficients",
     "ModelError",
     "Problem",
@@ -95,7 +97,7 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     from dlcc.capacity import ExactCapacity, LoadCoefficients, Verification, exact_capacity, verify
     from dlcc.case import Case, load_case, parse_case, with_controller
     from dlcc.comparison import compare
-    from dlcc.errors import CaseFileError, DlccError, ModelError, SimulationDivergedError
+    from dlcc.errors import CaseFileError, DlccError, IntegrationError, ModelError, SimulationDivergedError
     from dlcc.log.reader import read_log
     from dlcc.log.writer import RunLog
     from dlcc.problem import Problem, build_problem

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from fem_model.errors import DlccError, ModelError, SingularConfigurationError, UnreachablePathError
 
-__all__ = ["CaseFileError", "DlccError", "ModelError", "SimulationDivergedError", "SingularConfigurationError",
-           "UnreachablePathError"]
+__all__ = ["CaseFileError", "DlccError", "IntegrationError", "ModelError", "SimulationDivergedError",
+           "SingularConfigurationError", "UnreachablePathError"]
 
 
 class CaseFileError(DlccError):
@@ -14,3 +14,8 @@ class CaseFileError(DlccError):
 
 class SimulationDivergedError(DlccError):
     """A simulation blew up or left the model's range of validity."""
+
+
+class IntegrationError(DlccError):
+    """The chosen integrator cannot integrate a run: a property of the numerical method, not of the arm (so never
+    scored as an infeasible payload)."""

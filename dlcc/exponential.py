@@ -9,7 +9,9 @@ exactly, so the ringing of the modes L holds no longer sets its step:
 with φ_k the φ-functions (φ₀(z) = e^z, φ_{k+1}(z) = (φ_k(z) − 1/k!)/z), w = J f + ∂f/∂t − L f the first
 derivative of N along the solution (one directional difference, so the remainder g = N(t + σ) − N(t) − σ w is
 O(σ²) whatever L is) and the remainder interpolated by a cubic in σ through two stages. That is exprb43 of
-Hochbruck, Ostermann & Schweitzer (SIAM J. Numer. Anal. 47 (2009) 786; order 4, embedded order 3):
+Hochbruck, Ostermann & Schweitzer (SIAM J. Numer. Anal. 47 (2009) 786; order 4, embedded order 3) when L = J; with
+L frozen it is of order 3, since the stages' own O(h³) errors enter D₂ and D₃ through J − L, which the error
+estimate below does not see, so its accuracy at a tolerance is measured (docs/speed.md), not implied:
 
     U₂ = y + ½h φ₁(½hL) f + ¼h² φ₂(½hL) w,              D₂ = f(t + ½h, U₂) − f − L (U₂ − y) − ½h w,
     U₃ = y + h φ₁(hL) (f + D₂) + h² φ₂(hL) w,            D₃ = f(t + h, U₃) − f − L (U₃ − y) − h w,
@@ -25,7 +27,8 @@ Measured (``python benchmarks/exponential.py --compiled``, docs/speed.md): at rt
 DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element models and 2.8–8.5 times fewer at one
 element per link (1.7–3.1 and 1.2–2.3 times less time). It is not the default: its tolerance does not mean what
 DOP853's does, under ``joint_pd`` it is slower than DOPRI5, and its eigenbasis must be well conditioned (a run
-whose L has ‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` stops with status ``STATUS_ILL_CONDITIONED``).
+whose L has ‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` returns status ``STATUS_ILL_CONDITIONED``, which
+:func:`dlcc.simulation.simulate` raises as :class:`dlcc.errors.IntegrationError`).
 On the rigid feed-forward's open loop it is less accurate and slower than DOP853, which that source keeps
 (:func:`dlcc.simulation.integration_method`).
 
@@ -63,7 +66,8 @@ from dlcc.interpolation import reference_row
 #: 100 ms; docs/speed.md).
 LINEAR_REFRESH_S = 0.02
 
-#: Largest ‖V‖∞ ‖V⁻¹‖∞ of the linear part's eigenbasis a run integrates with (the shipped cases: 5e3–3e5).
+#: Largest ‖V‖∞ ‖V⁻¹‖∞ of the linear part's eigenbasis a run integrates with (the shipped cases: 5e3–3e5); above,
+#: the run raises :class:`dlcc.errors.IntegrationError`.
 MAX_EIGENBASIS_CONDITION = 1e10
 
 #: Directional-difference increment [s] of w (along the solution, ε f in the state).
@@ -114,6 +118,23 @@ def _from_modes(vec, c, base, out):
         for j in range(n):
             acc += vec[i, j].real * c[j].real - vec[i, j].imag * c[j].imag
         out[i] = base[i] + acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def quadrature_output(theta, h, lam, cf, cw, a3, a4, vec, y, phi_buf, acc, out):
+    """The state at t + θh from a step's quadrature into ``out`` (θ = 1: the step's result):
+
+    out = y + Re V [θh φ₁(θhΛ) cf + (θh)² φ₂(θhΛ) cw + θ³ φ₃(θhΛ) a3 + θ⁴ φ₄(θhΛ) a4],
+
+    with the modal (V⁻¹) coefficients cf of f, cw of w, and a3, a4 of h (16 D₂ − 2 D₃) and h (12 D₃ − 48 D₂): the
+    variation-of-constants integral to θh with the remainder g(s) = a s² + b s³ (a3 = 2h a, a4 = 6h b). Shapes
+    (n,); ``phi_buf`` (4,) and ``acc`` (n,) complex scratch."""
+    th_h = theta * h
+    for i in range(lam.shape[0]):
+        phi_values(th_h * lam[i], phi_buf)
+        acc[i] = (phi_buf[0] * th_h * cf[i] + phi_buf[1] * (th_h * th_h) * cw[i] + phi_buf[2] * theta ** 3 * a3[i]
+                  + phi_buf[3] * theta ** 4 * a4[i])
+    _from_modes(vec, acc, y, out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -255,10 +276,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
                 c2[i], c3[i] = a3, a4
                 acc[i] = phi_h[i, 3] * a4
             _from_modes(vec, acc, zeros, d3)  # the error estimate, into d3
-            for i in range(ny):
-                acc[i] = (phi_h[i, 0] * h * cf[i] + phi_h[i, 1] * (h * h) * cw[i] + phi_h[i, 2] * c2[i]
-                          + phi_h[i, 3] * c3[i])
-            _from_modes(vec, acc, y, y_new)
+            quadrature_output(1.0, h, lam, cf, cw, c2, c3, vec, y, phi_out, acc, y_new)
             err = 0.0
             finite = True
             for i in range(ny):
@@ -286,12 +304,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             if t_out[i_out] == t_new:
                 y_out[i_out, :] = y_new
             else:
-                th_h = theta * h
-                for i in range(ny):
-                    phi_values(th_h * lam[i], phi_out)
-                    acc[i] = (phi_out[0] * th_h * cf[i] + phi_out[1] * (th_h * th_h) * cw[i]
-                              + phi_out[2] * theta ** 3 * c2[i] + phi_out[3] * theta ** 4 * c3[i])
-                _from_modes(vec, acc, y, y_out[i_out])
+                quadrature_output(theta, h, lam, cf, cw, c2, c3, vec, y, phi_out, acc, y_out[i_out])
             i_out += 1
         t = t_new
         y[:] = y_new

@@ -34,6 +34,7 @@ from dlcc.controllers import (
     own_model_run,
 )
 from dlcc.controllers.law import JOINT_PD, without_table
+from dlcc.errors import IntegrationError
 from dlcc.exponential import MAX_EIGENBASIS_CONDITION, exprb43
 from dlcc.integrator import (
     CARRY_PAUSE_AT,
@@ -315,7 +316,8 @@ def simulate(
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
     options = StepControl(sim.rtol, sim.atol, MAX_STEPS, tip_idx, limits)
-    integrate = INTEGRATORS[integration_method(problem.case, control)]
+    method = integration_method(problem.case, control)
+    integrate = INTEGRATORS[method]
     t_grid = problem.t_s
     states = np.zeros((len(t_grid), copies * n_u))
     th = plant.theta_index - 2
@@ -339,8 +341,14 @@ def simulate(
             if judge is not None:  # pause every judge.every samples, unless that is the segment's end
                 pause_at = n_out + judge.every
                 carry.values[CARRY_PAUSE_AT] = pause_at if pause_at < len(sel) else len(sel) + 1
-            code, n_out, t_reached, y, evals = integrate(
-                mode, y, seg, t_stop, t_grid[sel], options, law, plant.arrays, rows, carry)
+            try:
+                code, n_out, t_reached, y, evals = integrate(
+                    mode, y, seg, t_stop, t_grid[sel], options, law, plant.arrays, rows, carry)
+            except np.linalg.LinAlgError as exc:  # exprb43's eigenbasis of a defective or non-finite Jacobian
+                raise IntegrationError(_unusable_linear_part(method, seg.t_start_s, t_stop, str(exc))) from None
+            if code == STATUS_ILL_CONDITIONED:
+                raise IntegrationError(_unusable_linear_part(method, t_reached, t_stop, "its eigenbasis is "
+                                                             f"ill-conditioned (above {MAX_EIGENBASIS_CONDITION:.0e})"))
             n_rhs += evals
             if judge is not None:
                 last_kept = judge.check(filled + n_out)
@@ -400,6 +408,12 @@ def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "c
                       workers or os.cpu_count() or 1)
 
 
+def _unusable_linear_part(method: str, t_from_s: float, t_to_s: float, why: str) -> str:
+    """The message of an :class:`IntegrationError` of the exponential method, between ``t_from_s`` and ``t_to_s``."""
+    return (f"[simulation] method {method!r} cannot integrate this run at t = {t_from_s:.4g}–{t_to_s:.4g} s: the "
+            f"Jacobian it integrates exactly cannot be used ({why}); use method \"dop853\" or \"auto\"")
+
+
 def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip_idx: np.ndarray) -> str:
     if code == STATUS_DIVERGED:
         ratio = np.abs(y[tip_idx]) / limits
@@ -407,10 +421,6 @@ def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip
         return (f"the internal (flexural) dynamics diverged at t = {t:.4g} s: link {i + 1} tip "
                 f"deflection {y[tip_idx[i]]:.4g} m exceeds {limits[i]:.4g} m, the range of the "
                 "small-deflection model")
-    if code == STATUS_ILL_CONDITIONED:
-        return (f"the exponential integrator stopped at t = {t:.4g} s: the eigenbasis of the linear part is "
-                f"ill-conditioned (condition above {MAX_EIGENBASIS_CONDITION:.0e}); use [simulation] method "
-                '"dop853"')
     if code == STATUS_STEP_TOO_SMALL:
         what = "the state is no longer finite" if not np.all(np.isfinite(y)) else "the step size vanished"
         return f"the simulation diverged at t = {t:.4g} s: {what}"

@@ -6,10 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import quad_vec
 from scipy.linalg import expm
 
 from dlcc.case import parse_case
-from dlcc.exponential import phi_values
+from dlcc.errors import IntegrationError
+from dlcc.exponential import phi_values, quadrature_output
 from dlcc.problem import build_problem
 from dlcc.simulation import integration_method, simulate
 from tests.cases import case_dict, reduced_problem
@@ -37,10 +39,55 @@ def _phi_closed_form(k: int, z: complex) -> complex:
     return (np.exp(z) - sum(z ** j / math.factorial(j) for j in range(k))) / z ** k
 
 
+@pytest.mark.parametrize("theta", [0.3, 1.0])
+def test_the_step_and_its_outputs_are_the_variation_of_constants_integral(theta):
+    """:func:`quadrature_output` (the step's result at θ = 1, an output time inside it below) against the integral
+    it stands for, y + ∫₀^{θh} e^{(θh−σ)L} [f + σ w + a (σ/h)² + b (σ/h)³] dσ by adaptive quadrature, on an
+    underdamped oscillator (hω = 1.5, so the φ-functions of both branches enter) with a remainder of both
+    powers: to 1e-12 relative. Catches a wrong power of θ or a dropped term, which on a whole run hide below the
+    integrator's own error."""
+    omega, zeta, h = 150.0, 0.05, 0.01
+    lin = np.array([[0.0, 1.0], [-omega ** 2, -2 * zeta * omega]])
+    y, f, w = np.array([0.3, -2.0]), np.array([-2.0, 40.0]), np.array([5.0, -300.0])
+    a, b = np.array([1e-3, 0.2]), np.array([-2e-3, 0.5])
+    lam, vec = np.linalg.eig(lin)
+    vinv = np.linalg.inv(vec)
+    out = np.empty(2)
+    quadrature_output(theta, h, lam, vinv @ f, vinv @ w, vinv @ (2 * h * a), vinv @ (6 * h * b), vec, y,
+                      np.empty(4, complex), np.empty(2, complex), out)
+    tau = theta * h
+    integral, _ = quad_vec(lambda s: expm((tau - s) * lin) @ (f + s * w + a * (s / h) ** 2 + b * (s / h) ** 3),
+                           0.0, tau, epsabs=1e-15, epsrel=1e-13)
+    np.testing.assert_allclose(out, y + integral, rtol=1e-12, atol=1e-14)
+
+
+def test_an_unusable_jacobian_is_an_integration_error_not_a_diverged_arm(monkeypatch):
+    """The exponential method's eigenbasis too ill-conditioned (its status) or not computable (LAPACK's error on a
+    defective or non-finite Jacobian) is the method's failure, not the arm's: :class:`IntegrationError`, naming the
+    method and the time, never a diverged run that a capacity search would score infeasible. The kernel's own
+    paths to it need a case no shipped one is near (cond 5e3–3e5 against 1e10), so the kernel is replaced."""
+    import dlcc.simulation as simulation
+    from dlcc.integrator import STATUS_ILL_CONDITIONED
+
+    p = reduced_problem("case1", 0.1, simulation={"method": "exprb43"})
+
+    def ill_conditioned(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
+        return STATUS_ILL_CONDITIONED, 0, segment.t_start_s + 0.01, y0, 1
+
+    def defective(*args):
+        raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+
+    for kernel, words in ((ill_conditioned, "ill-conditioned"), (defective, "singular")):
+        monkeypatch.setitem(simulation.INTEGRATORS, "exprb43", kernel)
+        with pytest.raises(IntegrationError, match=f"'exprb43'.*t = 0.*{words}.*dop853"):
+            simulate(p, 0.5)
+
+
 def test_exprb43_agrees_with_dop853_at_tight_tolerances():
     """The same closed loop (case 1, reduced 4-element model, 0.3 s) by both methods at tight tolerances: the states
-    on the output grid agree to 1e-9 (q in rad and m; exprb43 at rtol 1e-9, DOP853 at 1e-10; measured 1.1e-11, and
-    7.9e-9 in q̇), which checks the stages, the φ products and the output quadrature."""
+    on the output grid agree to 1e-10 (q in rad and m; exprb43 at rtol 1e-9, DOP853 at 1e-10; measured 1.1e-11, and
+    7.9e-9 in q̇). Its evaluations are pinned within 15 % of the 66,965 measured: the method's order shows in them
+    (a wrong stage coefficient took 95,209, w without ∂f/∂t 756,291)."""
     runs = {}
     for method, rtol in (("exprb43", 1e-9), ("dop853", 1e-10)):
         data = case_dict("case1")
@@ -49,15 +96,17 @@ def test_exprb43_agrees_with_dop853_at_tight_tolerances():
         runs[method] = simulate(build_problem(parse_case(data), n_elements=4, component_cutoff_hz=1000.0), 0.5)
     a, b = runs["exprb43"], runs["dop853"]
     assert a.completed and b.completed
-    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-10)
     np.testing.assert_allclose(a.qd, b.qd, rtol=0, atol=1e-6)  # rates up to ~1e3 times the coordinates (kHz modes)
+    assert 0.85 * 66_965 < a.n_rhs < 1.15 * 66_965
 
 
 def test_exprb43_needs_a_fraction_of_dop853s_evaluations_at_the_same_accuracy():
     """What the method is for (docs/speed.md): on case 2's reduced 4-element model, exprb43 at rtol 1e-5 against
     DOP853 at its default 1e-6, both against DOP853 at rtol 1e-10. Over the first 0.8 s it takes under a quarter of
     the evaluations (measured: 17,801 against 93,567), and its peak deviation and peak torques are as close to the
-    converged run's: within 3e-5 relative (measured 6.6e-7 and 1.8e-6; DOP853's 4.9e-8 and 1.7e-5)."""
+    converged run's: within 3e-5 relative (measured 6.6e-7 and 1.8e-6; DOP853's 4.9e-8 and 1.7e-5). Its states on
+    the output grid are within 1e-8 of the converged run's (measured 3.6e-9; a wrong stage coefficient 3.1e-8)."""
     def run(method, rtol):
         data = case_dict("case2")
         data["path"]["duration_s"] = 0.8
@@ -66,6 +115,7 @@ def test_exprb43_needs_a_fraction_of_dop853s_evaluations_at_the_same_accuracy():
 
     exp, rk, ref = run("exprb43", 1e-5), run("dop853", 1e-6), run("dop853", 1e-10)
     assert exp.completed and exp.n_rhs < 0.25 * rk.n_rhs
+    assert np.abs(exp.q - ref.q).max() < 1e-8
     for r in (exp, rk):
         assert r.peak_deviation_m == pytest.approx(ref.peak_deviation_m, rel=3e-5)
         np.testing.assert_allclose(np.abs(r.torque_nm).max(axis=0), np.abs(ref.torque_nm).max(axis=0), rtol=3e-5)
