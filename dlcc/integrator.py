@@ -276,9 +276,9 @@ def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
-    """The right-hand side at a stage of :func:`dop853`: the direct function of ``kind`` (:func:`rate_kind`), the
-    paper's law's (:func:`dlcc.control.linearized_rate`) or the servo laws' and the rigid open loop's
-    (:func:`dlcc.control.measured_rate`), else :func:`dlcc.control.system_rate`."""
+    """The right-hand side at a stage of :func:`dop853` or :func:`dlcc.exponential.exprb43`: the direct function of
+    ``kind`` (:func:`rate_kind`), the paper's law's (:func:`dlcc.control.linearized_rate`) or the servo laws' and
+    the rigid open loop's (:func:`dlcc.control.measured_rate`), else :func:`dlcc.control.system_rate`."""
     if kind == RATE_LINEARIZED:
         linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
     elif kind == RATE_MEASURED:
