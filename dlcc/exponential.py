@@ -121,19 +121,25 @@ def _from_modes(vec, c, base, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def quadrature_output(theta, h, lam, cf, cw, a3, a4, vec, y, phi_buf, acc, out):
+def phi_rows(s, lam, out):
+    """φ₁..φ₄(s λ_i) of every eigenvalue into ``out[i, 0:4]`` (shape (n, 4), complex)."""
+    for i in range(lam.shape[0]):
+        phi_values(s * lam[i], out[i])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def quadrature_output(theta, h, phis, cf, cw, a3, a4, vec, y, acc, out):
     """The state at t + θh from a step's quadrature into ``out`` (θ = 1: the step's result):
 
     out = y + Re V [θh φ₁(θhΛ) cf + (θh)² φ₂(θhΛ) cw + θ³ φ₃(θhΛ) a3 + θ⁴ φ₄(θhΛ) a4],
 
-    with the modal (V⁻¹) coefficients cf of f, cw of w, and a3, a4 of h (16 D₂ − 2 D₃) and h (12 D₃ − 48 D₂): the
-    variation-of-constants integral to θh with the remainder g(s) = a s² + b s³ (a3 = 2h a, a4 = 6h b). Shapes
-    (n,); ``phi_buf`` (4,) and ``acc`` (n,) complex scratch."""
+    with ``phis`` the φ-functions at θhΛ (:func:`phi_rows`, shape (n, 4)), the modal (V⁻¹) coefficients cf of f,
+    cw of w, and a3, a4 of h (16 D₂ − 2 D₃) and h (12 D₃ − 48 D₂): the variation-of-constants integral to θh with
+    the remainder g(s) = a s² + b s³ (a3 = 2h a, a4 = 6h b). Shapes (n,); ``acc`` (n,) complex scratch."""
     th_h = theta * h
-    for i in range(lam.shape[0]):
-        phi_values(th_h * lam[i], phi_buf)
-        acc[i] = (phi_buf[0] * th_h * cf[i] + phi_buf[1] * (th_h * th_h) * cw[i] + phi_buf[2] * theta ** 3 * a3[i]
-                  + phi_buf[3] * theta ** 4 * a4[i])
+    for i in range(phis.shape[0]):
+        acc[i] = (phis[i, 0] * th_h * cf[i] + phis[i, 1] * (th_h * th_h) * cw[i] + phis[i, 2] * theta ** 3 * a3[i]
+                  + phis[i, 3] * theta ** 4 * a4[i])
     _from_modes(vec, acc, y, out)
 
 
@@ -199,7 +205,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
                            np.empty(ny, np.complex128), np.empty(ny, np.complex128))
     phi_h = np.empty((ny, 4), np.complex128)
     phi_half = np.empty(4, np.complex128)
-    phi_out = np.empty(4, np.complex128)
+    phi_out = np.empty((ny, 4), np.complex128)  # at an output time's θh
     zeros = np.zeros(ny)
     y = y0.copy()
     h_min = 1e-14 * max(1.0, abs(t_end))
@@ -276,7 +282,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
                 c2[i], c3[i] = a3, a4
                 acc[i] = phi_h[i, 3] * a4
             _from_modes(vec, acc, zeros, d3)  # the error estimate, into d3
-            quadrature_output(1.0, h, lam, cf, cw, c2, c3, vec, y, phi_out, acc, y_new)
+            quadrature_output(1.0, h, phi_h, cf, cw, c2, c3, vec, y, acc, y_new)
             err = 0.0
             finite = True
             for i in range(ny):
@@ -304,7 +310,8 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             if t_out[i_out] == t_new:
                 y_out[i_out, :] = y_new
             else:
-                quadrature_output(theta, h, lam, cf, cw, c2, c3, vec, y, phi_out, acc, y_out[i_out])
+                phi_rows(theta * h, lam, phi_out)
+                quadrature_output(theta, h, phi_out, cf, cw, c2, c3, vec, y, acc, y_out[i_out])
             i_out += 1
         t = t_new
         y[:] = y_new

@@ -11,7 +11,7 @@ from scipy.linalg import expm
 
 from dlcc.case import parse_case
 from dlcc.errors import IntegrationError
-from dlcc.exponential import phi_values, quadrature_output
+from dlcc.exponential import phi_rows, phi_values, quadrature_output
 from dlcc.problem import build_problem
 from dlcc.simulation import integration_method, simulate
 from tests.cases import case_dict, reduced_problem
@@ -53,8 +53,10 @@ def test_the_step_and_its_outputs_are_the_variation_of_constants_integral(theta)
     lam, vec = np.linalg.eig(lin)
     vinv = np.linalg.inv(vec)
     out = np.empty(2)
-    quadrature_output(theta, h, lam, vinv @ f, vinv @ w, vinv @ (2 * h * a), vinv @ (6 * h * b), vec, y,
-                      np.empty(4, complex), np.empty(2, complex), out)
+    phis = np.empty((2, 4), complex)
+    phi_rows(theta * h, lam.astype(complex), phis)
+    quadrature_output(theta, h, phis, vinv @ f, vinv @ w, vinv @ (2 * h * a), vinv @ (6 * h * b), vec, y,
+                      np.empty(2, complex), out)
     tau = theta * h
     integral, _ = quad_vec(lambda s: expm((tau - s) * lin) @ (f + s * w + a * (s / h) ** 2 + b * (s / h) ** 3),
                            0.0, tau, epsabs=1e-15, epsrel=1e-13)
