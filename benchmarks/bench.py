@@ -58,11 +58,12 @@ def _with_integration(case, method: str, rtol: float, atol: float):
 
 #: (method, rtol, atol) of the tolerance study; atol is in metres and m/s (and rad, rad/s) of the state
 TOLERANCES = [("dopri5", 1e-6, 1e-8), ("dopri5", 1e-7, 1e-9), ("dopri5", 1e-8, 1e-10),
-              ("dop853", 1e-5, 1e-7), ("dop853", 1e-6, 1e-8), ("dop853", 1e-7, 1e-9), ("dop853", 1e-8, 1e-10)]
+              ("dop853", 1e-5, 1e-7), ("dop853", 1e-6, 1e-8), ("dop853", 1e-7, 1e-9), ("dop853", 1e-8, 1e-10),
+              ("exprb43", 1e-4, 1e-6), ("exprb43", 1e-5, 1e-7), ("exprb43", 1e-6, 1e-8), ("exprb43", 1e-7, 1e-9)]
 
 
 def convergence() -> None:
-    """Tolerance study of both integrators against DOP853 at rtol 1e-12, then the element-count study."""
+    """Tolerance study of the integrators against DOP853 at rtol 1e-12, then the element-count study."""
     import numpy as np
 
     for name in ("case1", "case2", "case3"):

@@ -14,7 +14,7 @@ from dlcc.integrator import METHOD_LABELS
 from dlcc.log.writer import LOG_STEP_S, LogStatus, RunLog
 from dlcc.problem import Problem
 from dlcc.report import result_dict, write_result
-from dlcc.simulation import SimulationResult, integration_method
+from dlcc.simulation import SimulationResult, integration_method, integration_tolerances
 from dlcc.study import EXACT_SEARCH_PREFIX, RunLabel, StudyResult, run_study
 
 
@@ -22,8 +22,10 @@ def log_settings(problem: Problem, elements: int | None = None, cutoff_hz: float
     """The integrator and model settings a run log records (and replay rebuilds the model from)."""
     sim = problem.case.simulation
     closed = integration_method(problem.case)  # "method" is the setting, which replay resolves the same way
-    return {"integrator": METHOD_LABELS[closed], "method": sim.method, "closed_loop_method": closed, "rtol": sim.rtol,
-            "atol": sim.atol, "output_step_s": sim.output_step_s,
+    rtol, atol = integration_tolerances(problem.case, closed)  # the closed loop's; "*_setting": the case's
+    return {"integrator": METHOD_LABELS[closed], "method": sim.method, "closed_loop_method": closed, "rtol": rtol,
+            "atol": atol, "rtol_setting": "default" if sim.rtol is None else sim.rtol,
+            "atol_setting": "default" if sim.atol is None else sim.atol, "output_step_s": sim.output_step_s,
             "divergence_deflection_fraction": sim.divergence_deflection_fraction,
             "n_elements_override": elements, "n_elements": [s.n_elements for s in problem.arm.links],
             "component_cutoff_hz_override": cutoff_hz,

@@ -182,24 +182,27 @@ class DlccSpec(_Strict):
 class SimulationSpec(_Strict):
     """Integration settings, chosen by the tolerance study of ``benchmarks/bench.py --convergence``.
 
-    Against DOP853 at rtol 1e-12, the default (rtol 1e-6, atol 1e-8; DOP853 under the paper's law) puts C within
-    2.1e-5 (case 1) and 1.8e-4 (case 2) and the peak deviation and peak torques within 1e-4 relative, with torque errors
-    ≤ 9e-4 N·m: within a factor 2.3 of DOPRI5 at rtol 1e-7 (2.0e-5, 8.1e-5, ≤ 9e-4 N·m), with 22–29 % fewer
-    right-hand sides (81,613 vs 115,657 on case 1; 105,807 vs 135,999 on case 2). DOP853 at rtol 1e-5 would
-    save another 30–60 %, but C then moves by 5e-4 and torques by up to 1.8e-2 N·m: C, a ratio of small torque
-    differences τ_e, is the sensitive output. Case 3's C (−8583 converged: the load barely changes the
-    torque that binds) is 5.6 % off at the default and was 9 % off under DOPRI5 at rtol 1e-7; it needs rtol
-    1e-8 for 0.2 %. Its sign, and so its DLCC (0 kg: the arm exceeds a bound even without load), is the same at every
+    The default under the paper's law is the exponential method exprb43 at rtol 1e-5, atol 1e-7 (the Runge-Kutta
+    pairs' default is rtol 1e-6, atol 1e-8: :data:`dlcc.simulation.DEFAULT_TOLERANCES`). Against DOP853 at rtol
+    1e-12 it puts C within 2.1e-7 (case 1), the peak deviation within 2.8e-8 and the peak torques within 2.4e-7
+    relative, with torque errors ≤ 1.6e-4 N·m, in 0.72 of DOP853's time at rtol 1e-6 (14,667 right-hand sides
+    against 51,133), whose errors are 2.1e-5, 5.9e-8, 5.1e-6 and 9.0e-4 N·m; the other cases in docs/speed.md.
+    C, a ratio of small torque differences τ_e, is the sensitive output. Case 3's C (−8583 converged: the load
+    barely changes the torque that binds) was 5.6 % off under DOP853 at rtol 1e-6; DOP853 needs rtol 1e-8 for
+    0.2 %. Its sign, and so its DLCC (0 kg: the arm exceeds a bound even without load), is the same at every
     tolerance."""
 
     output_step_s: Positive = 5e-4
-    #: the compiled integrator (dlcc.integrator): "dop853" (Dormand-Prince 8(5,3)), "dopri5" (5(4)), or "auto":
-    #: the controller's choice (its module's METHOD: DOP853 for the paper's law, DOPRI5 for joint_pd, whose stiff
-    #: joint gain makes the step stability-bound); or "exprb43" (dlcc.exponential), the exponential Rosenbrock
-    #: method, whose rtol 1e-5 is about DOP853's 1e-6 (docs/speed.md)
+    #: the compiled integrator: "dop853" (Dormand-Prince 8(5,3), dlcc.integrator), "dopri5" (5(4)), "exprb43"
+    #: (dlcc.exponential: the exponential Rosenbrock method, with the stiff linear part's Jacobian refreshed every
+    #: 20 ms), or "auto": the controller's choice (its module's METHOD: exprb43 for the paper's law, falling back to
+    #: DOP853 for a run whose Jacobian it cannot use; DOPRI5 for joint_pd, whose stiff joint gain makes the step
+    #: stability-bound; DOP853 for fe_feedforward_pd and for the open-loop sources)
     method: Literal["auto", "dopri5", "dop853", "exprb43"] = "auto"
-    rtol: Positive = 1e-6
-    atol: Positive = 1e-8
+    #: relative and absolute tolerances of the step control (atol in metres and radians, and per second);
+    #: unset: the method's default (dlcc.simulation.DEFAULT_TOLERANCES)
+    rtol: Positive | None = None
+    atol: Positive | None = None
     divergence_deflection_fraction: Positive = 0.1
     #: Reduce each link to its fixed-interface modes below this frequency [Hz] plus its tip displacement and
     #: slope (Craig-Bampton, fem_model.reduction); unset: every finite-element coordinate. With 8 elements per

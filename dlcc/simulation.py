@@ -26,6 +26,7 @@ import numpy as np
 
 from dlcc.control import MODES
 from dlcc.controllers import (
+    MODULES,
     ControlLaw,
     control_law,
     feedback_linearization,
@@ -293,7 +294,26 @@ def simulate(
     Returns
     -------
     SimulationResult
+        Under ``[simulation] method = "auto"``, a run whose exponential integrator cannot use its Jacobian
+        (:class:`dlcc.errors.IntegrationError`) is run again with DOP853 at DOP853's default tolerances, and
+        ``extras["integration_fallback"]`` says why; a method the case names raises instead.
     """
+    start = time.perf_counter()
+    try:
+        return _simulate(problem, payload_kg, controller_payload_kg, arm, control, law, stop_at_violation, None)
+    except IntegrationError as err:
+        if problem.case.simulation.method != "auto":
+            raise
+        run = _simulate(problem, payload_kg, controller_payload_kg, arm, control, law, stop_at_violation, "dop853")
+        return replace(run, wall_time_s=time.perf_counter() - start,  # the attempt included
+                       extras={**run.extras, "integration_fallback": f"{err}; ran with DOP853 instead"})
+
+
+def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float | None, arm: ArmModel | None,
+              control: str, law: ControlLaw | None, stop_at_violation: bool, method: str | None) -> SimulationResult:
+    """:func:`simulate` with ``method``, if given, in place of the case's (the fallback's DOP853, at its default
+    tolerances unless the case sets its own)."""
+
     start = time.perf_counter()
     if control not in MODES:
         raise ValueError(f"control must be one of {sorted(MODES)}, got {control!r}")
@@ -315,8 +335,8 @@ def simulate(
     tip_idx = _tip_state_index(plant) + (copies - 1) * n_u
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
-    options = StepControl(sim.rtol, sim.atol, MAX_STEPS, tip_idx, limits)
-    method = integration_method(problem.case, control)
+    method = method or integration_method(problem.case, control, law.kind)
+    options = StepControl(*integration_tolerances(problem.case, method), MAX_STEPS, tip_idx, limits)
     integrate = INTEGRATORS[method]
     t_grid = problem.t_s
     states = np.zeros((len(t_grid), copies * n_u))
@@ -379,12 +399,13 @@ JUDGEMENTS_PER_RUN = 16
 JUDGE_MIN_SAMPLES = 50
 
 
-def integration_method(case, control: str = "closed_loop") -> str:
+def integration_method(case, control: str = "closed_loop", law_kind: int | None = None) -> str:
     """The integrator a run of ``case`` under torque source ``control`` uses: ``[simulation] method``, or under
     ``"auto"`` (the default) the controller's for the closed loop (``METHOD`` of its module in
-    :mod:`dlcc.controllers`) and DOP853 for the open-loop sources, which no controller's gain makes stiff.
-    Under ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs with DOP853, where the
-    exponential method is both less accurate and slower."""
+    :mod:`dlcc.controllers`; of the module whose compiled law is ``law_kind`` if given, as for the paper's law that
+    the finite-element feed-forward integrates on its model) and DOP853 for the open-loop sources, which no
+    controller's gain makes stiff. Under ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``)
+    runs with DOP853, where the exponential method is both less accurate and slower."""
     method = case.simulation.method
     if method == "exprb43" and control == "rigid_feedforward":
         # the rigid open loop's free joints: exprb43 at rtol 1e-5 put case 1's peak deviation 0.35 % off with 30 %
@@ -392,7 +413,25 @@ def integration_method(case, control: str = "closed_loop") -> str:
         return "dop853"
     if method != "auto":
         return method
-    return module_of(case.control.type).METHOD if control == "closed_loop" else "dop853"
+    if control != "closed_loop":
+        return "dop853"
+    if law_kind is None:
+        return module_of(case.control.type).METHOD
+    return next(m.METHOD for m in MODULES if m.KIND == law_kind)
+
+
+#: The tolerances (rtol, atol) of each method where the case sets none, from the tolerance study of
+#: ``benchmarks/bench.py --convergence`` (the case's ``SimulationSpec``): the Runge-Kutta pairs at rtol 1e-6, the
+#: exponential method at 1e-5, where it is as accurate as DOP853 at 1e-6 or more, at 0.5-0.8 of DOP853's time.
+DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-8), "dop853": (1e-6, 1e-8), "exprb43": (1e-5, 1e-7)}
+
+
+def integration_tolerances(case, method: str) -> tuple[float, float]:
+    """(rtol, atol) of a run of ``case`` with ``method``: the case's ``[simulation]`` values where it sets them,
+    the method's :data:`DEFAULT_TOLERANCES` where it does not (atol in metres and radians, and per second)."""
+    sim = case.simulation
+    rtol, atol = DEFAULT_TOLERANCES[method]
+    return (rtol if sim.rtol is None else sim.rtol, atol if sim.atol is None else sim.atol)
 
 
 def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "closed_loop",

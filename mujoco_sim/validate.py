@@ -35,13 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from dlcc.case import Case, SimulationSpec
+from dlcc.case import Case
 from dlcc.controllers import runs_in_drive
 from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
 from dlcc.problem import Problem, build_problem
 from dlcc.report import controller_dict
-from dlcc.simulation import SimulationResult, integration_method, simulate
+from dlcc.simulation import SimulationResult, integration_method, integration_tolerances, simulate
 from dlcc.study import RunLabel, StudyResult, expected_simulations, run_study
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
@@ -119,15 +119,15 @@ class ValidationResult:
             if key != "analytic" and val["exact_dlcc_kg"] is not None and analytic["exact_dlcc_kg"]:
                 val["exact_dlcc_rel"] = (val["exact_dlcc_kg"] - analytic["exact_dlcc_kg"]) / analytic["exact_dlcc_kg"]
         s = self.settings
+        method = integration_method(self.problem.case)
+        rtol, atol = integration_tolerances(self.problem.case, method)
         return {
             "case": self.case.name,
             "controller": controller_dict(self.problem),
             "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
             "analytic_component_modes": [lk.component_modes for lk in self.problem.arm.links],
             "analytic_component_cutoff_hz": self.problem.component_cutoff_hz,
-            "analytic_integration": {"method": integration_method(self.problem.case),
-                                     "rtol": self.problem.case.simulation.rtol,
-                                     "atol": self.problem.case.simulation.atol},
+            "analytic_integration": {"method": method, "rtol": rtol, "atol": atol},
             "case_elements_per_link": [lk.n_elements for lk in self.case.links],
             "mujoco": {"link_model": s.link_model, "segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
                        "control_period_s": s.control_period_s, "integrator": s.integrator,
@@ -226,13 +226,16 @@ ANALYTIC_ATOL = 1e-9
 
 
 def validation_case(case: Case) -> Case:
-    """``case`` with :data:`ANALYTIC_RTOL` and :data:`ANALYTIC_ATOL` in place of the default tolerances.
+    """``case`` with :data:`ANALYTIC_RTOL` and :data:`ANALYTIC_ATOL` where it sets no tolerances, and DOP853 where
+    ``"auto"`` would choose the exponential method.
 
-    A tolerance the case sets to anything but the default is its author's choice and is kept (compared by value,
-    so that a case rebuilt from a dump, where every field looks set, is treated the same)."""
-    sim, default = case.simulation, SimulationSpec()
-    update = {k: v for k, v in (("rtol", ANALYTIC_RTOL), ("atol", ANALYTIC_ATOL))
-              if getattr(sim, k) == getattr(default, k)}
+    A tolerance the case sets is its author's choice and is kept. The tolerances were chosen for DOP853, and at
+    rtol 1e-7 DOP853 is the faster (case 1: 73,117 evaluations and 0.073 s against exprb43's 46,659 and 0.091 s,
+    ``benchmarks/bench.py --convergence``), so the validation's analytic side keeps it under the paper's law."""
+    sim = case.simulation
+    update: dict = {k: v for k, v in (("rtol", ANALYTIC_RTOL), ("atol", ANALYTIC_ATOL)) if getattr(sim, k) is None}
+    if sim.method == "auto" and integration_method(case) == "exprb43":
+        update["method"] = "dop853"
     return case.model_copy(update={"simulation": sim.model_copy(update=update)}) if update else case
 
 

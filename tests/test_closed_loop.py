@@ -348,10 +348,14 @@ def test_fe_feedforward_at_the_nominal_payload_is_the_closed_loop():
     p = reduced_problem("case1", duration_s=0.5)
     closed = simulate(p, 0.5)
     replay = simulate(p, 0.5, control="fe_feedforward")
-    np.testing.assert_allclose(replay.q, closed.q, atol=1e-9)
+    # to the two integrations' errors: the closed loop runs exprb43 at rtol 1e-5, the open loop DOP853 at 1e-6, whose
+    # states are within about 4e-9 of a converged run's here (exprb43's grid states on case 2's reduced model 3.6e-9,
+    # test_exponential): measured 4.2e-9
+    np.testing.assert_allclose(replay.q, closed.q, atol=1e-8)
     # the torques agree to the two integrations' errors (each takes its own steps; max |Δτ| against a converged run
-    # 9e-4 N·m at the default tolerances, docs/speed.md): measured 2.6e-5 N·m
-    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-4)
+    # on this reduced model 2.8e-4 N·m under exprb43 at rtol 1e-5, 9.1e-4 under DOP853 at 1e-6, docs/speed.md):
+    # measured 2.9e-4 N·m
+    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-3)
     heavy = simulate(p, 0.8, controller_payload_kg=0.5, control="fe_feedforward")
     # the same torque history to integration accuracy (the nominal arm rides in another ODE with its
     # own steps; at the default tolerances torques carry errors up to about 1e-3 N·m, see
@@ -411,24 +415,37 @@ def test_dop853_tableau_is_scipys():
 
 
 def test_auto_method_is_the_controllers_choice():
-    """``method = "auto"`` (the default) integrates the paper's law with DOP853 (accuracy-bound) and joint_pd
-    with DOPRI5 (its stiff joint gain makes the step stability-bound, where DOPRI5 needs fewer evaluations), the
-    open-loop sources with DOP853 whatever the controller; a method the case names is kept; the run log records
-    the setting and the closed loop's method."""
+    """``method = "auto"`` (the default) integrates the paper's law with exprb43 (accuracy-bound, its stiff linear
+    part integrated exactly) and joint_pd with DOPRI5 (its stiff joint gain makes the step stability-bound, where
+    DOPRI5 needs fewer evaluations), the open-loop sources with DOP853 whatever the controller, each at its own
+    default tolerances unless the case sets them; the paper's law keeps its method when another controller
+    integrates it (the finite-element feed-forward's table); a method the case names is kept; the run log records
+    the setting, the closed loop's method and its tolerances."""
     from dlcc.app import log_settings
     from dlcc.case import load_case, with_controller
+    from dlcc.controllers.law import FEEDBACK_LINEARIZATION
     from dlcc.problem import build_problem
-    from dlcc.simulation import integration_method
+    from dlcc.simulation import integration_method, integration_tolerances
 
     case, text = load_case("case1")
-    assert case.simulation.method == "auto" and integration_method(case) == "dop853"
+    assert case.simulation.method == "auto" and integration_method(case) == "exprb43"
+    assert integration_tolerances(case, "exprb43") == (1e-5, 1e-7)
+    assert integration_tolerances(case, "dop853") == integration_tolerances(case, "dopri5") == (1e-6, 1e-8)
+    logged = log_settings(build_problem(case, text))
+    assert (logged["closed_loop_method"], logged["rtol"], logged["atol"], logged["rtol_setting"]) == (
+        "exprb43", 1e-5, 1e-7, "default")
     pd_case, pd_text = with_controller(case, text, "joint_pd")
     assert integration_method(pd_case) == "dopri5"
     logged = log_settings(build_problem(pd_case, pd_text))
     assert (logged["method"], logged["closed_loop_method"]) == ("auto", "dopri5") and "5(4)" in logged["integrator"]
     assert integration_method(pd_case, "rigid_feedforward") == "dop853"  # an open loop: no stiff gain
-    named = pd_case.model_copy(update={"simulation": pd_case.simulation.model_copy(update={"method": "dop853"})})
-    assert integration_method(named) == "dop853"
+    assert integration_method(pd_case, "fe_feedforward") == integration_method(case, "fe_feedforward") == "dop853"
+    assert integration_method(pd_case, law_kind=FEEDBACK_LINEARIZATION) == "exprb43"
+    ff_case, _ = with_controller(case, text, "fe_feedforward_pd")
+    assert integration_method(ff_case) == "dop853"
+    named = pd_case.model_copy(update={"simulation": pd_case.simulation.model_copy(
+        update={"method": "dop853", "rtol": 1e-7})})
+    assert integration_method(named) == "dop853" and integration_tolerances(named, "dop853") == (1e-7, 1e-8)
 
 
 @pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "auto"), ("joint_pd", "auto"),

@@ -85,6 +85,29 @@ def test_an_unusable_jacobian_is_an_integration_error_not_a_diverged_arm(monkeyp
             simulate(p, 0.5)
 
 
+def test_under_auto_an_unusable_jacobian_falls_back_to_dop853(monkeypatch):
+    """The default ("auto", exprb43 for the paper's law) must not fail where DOP853 would not: the run is made again
+    with DOP853 at DOP853's default tolerances, the same run as a case naming DOP853 gets, and says why. A stopped
+    search run falls back too (the capacity search sees the same run either way)."""
+    import dlcc.simulation as simulation
+    from dlcc.integrator import STATUS_ILL_CONDITIONED
+
+    auto = reduced_problem("case1", 0.1)
+    named = reduced_problem("case1", 0.1, simulation={"method": "dop853"})
+
+    def ill_conditioned(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
+        return STATUS_ILL_CONDITIONED, 0, segment.t_start_s + 0.01, y0, 1
+
+    monkeypatch.setitem(simulation.INTEGRATORS, "exprb43", ill_conditioned)
+    for stop in (False, True):
+        run, dop = simulate(auto, 0.5, stop_at_violation=stop), simulate(named, 0.5, stop_at_violation=stop)
+        assert run.completed and run.n_rhs == dop.n_rhs
+        np.testing.assert_array_equal(run.q, dop.q)
+        assert "ill-conditioned" in run.extras["integration_fallback"]
+        assert "DOP853 instead" in run.extras["integration_fallback"]
+        assert "integration_fallback" not in dop.extras
+
+
 def test_exprb43_agrees_with_dop853_at_tight_tolerances():
     """The same closed loop (case 1, reduced 4-element model, 0.3 s) by both methods at tight tolerances: the states
     on the output grid agree to 1e-10 (q in rad and m; exprb43 at rtol 1e-9, DOP853 at 1e-10; measured 1.1e-11, and

@@ -343,19 +343,27 @@ def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
 
 
 def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them():
-    """The torque replay drives MuJoCo open loop with the analytic torques: validate integrates the analytic side at
-    rtol 1e-7 / atol 1e-9 (case 2's no-load replay drifted to +80 % at the default 1e-6, +1.2 % at 1e-7), but
-    tolerances other than the defaults are the case author's choice and are kept."""
+    """The torque replay drives MuJoCo open loop with the analytic torques: validate integrates the analytic side with
+    DOP853 at rtol 1e-7 / atol 1e-9 (case 2's no-load replay drifted to +80 % at 1e-6, +1.2 % at 1e-7), also where
+    ``"auto"`` would choose the exponential method (at 1e-7 DOP853 is the faster), but tolerances the case sets are
+    the case author's choice and are kept; a method the case names is kept too."""
     from dlcc.case import parse_case
+    from dlcc.simulation import integration_method
     from mujoco_sim.validate import ANALYTIC_ATOL, ANALYTIC_RTOL, validation_case
     from tests.cases import case_dict
 
-    plain = validation_case(load_case("case2")[0]).simulation
-    assert (plain.method, plain.rtol, plain.atol) == ("auto", ANALYTIC_RTOL, ANALYTIC_ATOL) == ("auto", 1e-7, 1e-9)
+    plain = validation_case(load_case("case2")[0])
+    assert (plain.simulation.method, plain.simulation.rtol, plain.simulation.atol) == (
+        "dop853", ANALYTIC_RTOL, ANALYTIC_ATOL) == ("dop853", 1e-7, 1e-9)
     data = case_dict("case2")
     data["simulation"] = {"rtol": 1e-5}
     own = validation_case(parse_case(data)).simulation
     assert (own.rtol, own.atol) == (1e-5, ANALYTIC_ATOL)
+    data["simulation"] = {"method": "exprb43"}
+    named = validation_case(parse_case(data)).simulation
+    assert (named.method, named.rtol) == ("exprb43", ANALYTIC_RTOL)
     # a case rebuilt from a dump (every field looks set, as in `--controller` on a changed case) is the same
     dumped = parse_case(load_case("case2")[0].model_dump(mode="json", exclude_none=True))
     assert validation_case(dumped).simulation.rtol == ANALYTIC_RTOL
+    pd = parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}})
+    assert integration_method(validation_case(pd)) == "dopri5"  # the joint PD keeps its own method

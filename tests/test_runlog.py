@@ -135,23 +135,37 @@ def test_figures_from_the_log_alone_and_resimulation(logged, tmp_path):
 
 def test_replay_rebuilds_the_integrator_the_log_records():
     """A log names its method and tolerances; one written before the method was recorded ran DOPRI5 (a MuJoCo log
-    of that time too: its ``integrator`` names MuJoCo's, its analytic torques came from DOPRI5)."""
-    from dlcc.case import SimulationSpec
+    of that time too: its ``integrator`` names MuJoCo's, its analytic torques came from DOPRI5); one whose "auto"
+    chose DOP853 for the paper's law (before exprb43 was its method) replays DOP853; tolerances left to the method
+    stay unset, so that a run that fell back from exprb43 to DOP853 does so again."""
+    from dlcc.case import load_case
+    from dlcc.integrator import METHOD_LABELS
     from dlcc.log.reader import logged_integration
 
-    default = SimulationSpec()
-    assert (default.method, default.rtol, default.atol) == ("auto", 1e-6, 1e-8)
-    tight = logged_integration(default, {"integrator": "Dormand-Prince 8(5,3) (DOP853), compiled", "method": "dop853",
-                                         "rtol": "1e-07", "atol": "1e-09"})
+    case = load_case("case1")[0]
+    default = case.simulation
+    assert (default.method, default.rtol, default.atol) == ("auto", None, None)
+    tight = logged_integration(case, {"integrator": "Dormand-Prince 8(5,3) (DOP853), compiled", "method": "dop853",
+                                      "rtol": "1e-07", "atol": "1e-09"})
     assert (tight.method, tight.rtol, tight.atol) == ("dop853", 1e-7, 1e-9)
-    old = logged_integration(default, {"integrator": "Dormand-Prince 5(4), compiled, dense output",
-                                       "rtol": "1e-07", "atol": "1e-09"})
+    old = logged_integration(case, {"integrator": "Dormand-Prince 5(4), compiled, dense output",
+                                    "rtol": "1e-07", "atol": "1e-09"})
     assert (old.method, old.rtol, old.atol) == ("dopri5", 1e-7, 1e-9)
-    old_mujoco = logged_integration(default, {"integrator": "MuJoCo implicitfast", "rtol": "1e-07", "atol": "1e-09",
-                                              "mujoco.timestep_s": "2.5e-05"})
+    old_mujoco = logged_integration(case, {"integrator": "MuJoCo implicitfast", "rtol": "1e-07", "atol": "1e-09",
+                                           "mujoco.timestep_s": "2.5e-05"})
     assert (old_mujoco.method, old_mujoco.rtol, old_mujoco.atol) == ("dopri5", 1e-7, 1e-9)
-    assert logged_integration(default, {"method": "auto", "rtol": "1e-06"}).method == "auto"
-    odd = logged_integration(default, {"method": "dop853", "rtol": "inf", "atol": "-1"})
+    before = logged_integration(case, {"method": "auto", "closed_loop_method": "dop853", "rtol": "1e-06",
+                                       "atol": "1e-08"})
+    assert (before.method, before.rtol, before.atol) == ("dop853", 1e-6, 1e-8)
+    by_label = logged_integration(case, {"method": "auto", "integrator": METHOD_LABELS["dop853"], "rtol": "1e-06"})
+    assert by_label.method == "dop853"
+    now = logged_integration(case, {"method": "auto", "closed_loop_method": "exprb43", "rtol": "1e-05",
+                                    "atol": "1e-07", "rtol_setting": "default", "atol_setting": "default"})
+    assert (now.method, now.rtol, now.atol) == ("auto", None, None)
+    set_by_case = logged_integration(case, {"method": "auto", "closed_loop_method": "exprb43", "rtol": "1e-06",
+                                            "atol": "1e-07", "rtol_setting": "1e-06", "atol_setting": "default"})
+    assert (set_by_case.method, set_by_case.rtol, set_by_case.atol) == ("auto", 1e-6, None)
+    odd = logged_integration(case, {"method": "dop853", "rtol": "inf", "atol": "-1"})
     assert (odd.rtol, odd.atol) == (default.rtol, default.atol)
 
 

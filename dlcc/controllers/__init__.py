@@ -4,7 +4,7 @@ A controller module provides
 
 * ``NAME``, the ``type`` of its ``[control]`` table, and ``KIND``, its compiled law
   (:mod:`dlcc.controllers.law`);
-* ``METHOD``, the integrator (``"dop853"`` or ``"dopri5"``) its closed loop runs with under
+* ``METHOD``, the integrator (``"exprb43"``, ``"dop853"`` or ``"dopri5"``) its closed loop runs with under
   ``[simulation] method = "auto"`` (:func:`dlcc.simulation.integration_method`);
 * ``USES_INITIAL_PAYLOAD``, whether the law depends on ``[dlcc] initial_payload_kg`` (drive gains tuned
   for it); if not, designs that differ only in it move alike (:func:`dlcc.shared_runs.case_motion_key`);

@@ -28,8 +28,9 @@ if TYPE_CHECKING:
 NAME = "feedback_linearization"
 KIND = FEEDBACK_LINEARIZATION  # its compiled law (dlcc.controllers.law)
 #: integration method under ``[simulation] method = "auto"``: the matched loop is accuracy-bound (the undamped
-#: link modes must be resolved), where DOP853 needs 22–39 % fewer evaluations than DOPRI5 (docs/speed.md)
-METHOD = "dop853"
+#: link modes must be resolved), which the exponential method integrates exactly in their linear part: at its
+#: default rtol 1e-5 it is as accurate as DOP853 at 1e-6 or more, at 0.4-0.8 of its time (docs/speed.md)
+METHOD = "exprb43"
 #: whether the law depends on ``[dlcc] initial_payload_kg``: no, eq. 9's model carries each run's payload (or the
 #: one it is told) and λ1, λ2 are the case's; designs differing only in m_e run alike (:mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = False

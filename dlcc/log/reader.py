@@ -18,11 +18,11 @@ from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from dlcc.capacity import Binding, ExactCapacity, LoadCoefficients, Verification
-from dlcc.case import SimulationSpec, parse_case
+from dlcc.case import Case, SimulationSpec, parse_case
 from dlcc.errors import DlccError
 from dlcc.integrator import METHOD_LABELS
 from dlcc.problem import Problem, build_problem
-from dlcc.simulation import RunStatus, SimulationResult, TorqueSource
+from dlcc.simulation import RunStatus, SimulationResult, TorqueSource, integration_method
 from dlcc.study import StudyResult, StudyStatus
 
 _SIGNALS = ("joints", "flexural", "end_effector", "base")
@@ -148,23 +148,35 @@ def problem_from_log(log: LogContents) -> Problem:
 
     case = parse_case(tomllib.loads(case_meta["toml"]), f"embedded in {log.path}")
     settings = log.metadata.get("settings", {})
-    case = case.model_copy(update={"simulation": logged_integration(case.simulation, settings)})
+    case = case.model_copy(update={"simulation": logged_integration(case, settings)})
     n_el = settings.get("n_elements_override")
     cutoff = settings.get("component_cutoff_hz_override")  # absent in logs written before the reduction existed
     return build_problem(case, case_meta["toml"], n_elements=int(n_el) if n_el not in (None, "", "None") else None,
                          component_cutoff_hz=float(cutoff) if cutoff not in (None, "", "None") else None)
 
 
-def logged_integration(sim: SimulationSpec, settings: dict) -> SimulationSpec:
-    """The case's integration settings with the method and tolerances the log says the runs used.
+def logged_integration(case: Case, settings: dict) -> SimulationSpec:
+    """``case``'s integration settings with the method and tolerances the log says its runs used.
 
     Every log written before ``method`` was recorded ran DOPRI5 (the one integrator of that time), analytic and
-    MuJoCo logs alike (a MuJoCo log's ``integrator`` names MuJoCo's, its analytic torque source ran DOPRI5). So
-    a replay resimulates what ran, not today's default.
+    MuJoCo logs alike (a MuJoCo log's ``integrator`` names MuJoCo's, its analytic torque source ran DOPRI5). A log
+    whose ``"auto"`` resolved to another method than it does today (the paper's law ran DOP853 before it ran
+    exprb43) names the method it ran. So a replay resimulates what ran, not today's default. Tolerances are the
+    logged ones, except where the log says the case left them to the method (``rtol_setting = "default"``) and the
+    method is still ``"auto"``: then they stay unset, so that a run that fell back to DOP853 does so again.
     """
+    sim = case.simulation
     method = settings.get("method", "dopri5")
     update: dict = {"method": method} if method in METHOD_LABELS or method == "auto" else {}
+    ran = settings.get("closed_loop_method") or next(
+        (m for m, label in METHOD_LABELS.items() if label == settings.get("integrator")), None)
+    if update.get("method") == "auto" and ran in METHOD_LABELS and ran != integration_method(case.model_copy(
+            update={"simulation": sim.model_copy(update={"method": "auto"})})):
+        update["method"] = ran
     for key in ("rtol", "atol"):  # metadata values are strings
+        if settings.get(f"{key}_setting") == "default" and update.get("method", sim.method) == "auto":
+            update[key] = None
+            continue
         try:
             value = float(settings.get(key, "nan"))
         except (TypeError, ValueError):
