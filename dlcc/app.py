@@ -21,7 +21,7 @@ from dlcc.study import EXACT_SEARCH_PREFIX, RunLabel, StudyResult, run_study
 def log_settings(problem: Problem, elements: int | None = None, cutoff_hz: float | None = None) -> dict:
     """The integrator and model settings a run log records (and replay rebuilds the model from)."""
     sim = problem.case.simulation
-    closed = integration_method(problem.case)  # "method" is the setting, which replay resolves the same way
+    closed = integration_method(problem.case, arm=problem.arm)  # "method": the setting, replay resolves it alike
     rtol, atol = integration_tolerances(problem.case, closed)  # the closed loop's; "*_setting": the case's
     return {"integrator": METHOD_LABELS[closed], "method": sim.method, "closed_loop_method": closed, "rtol": rtol,
             "atol": atol, "rtol_setting": "default" if sim.rtol is None else sim.rtol,

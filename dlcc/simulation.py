@@ -53,6 +53,7 @@ from dlcc.integrator import (
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
 from fem_model.arm import ArmModel
+from fem_model.modes import link_frequencies_hz
 
 #: Safety cap on accepted steps per segment (a run needing more is reported, not hung).
 MAX_STEPS = 5_000_000
@@ -335,7 +336,7 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
     tip_idx = _tip_state_index(plant) + (copies - 1) * n_u
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
-    method = method or integration_method(problem.case, control, law.kind)
+    method = method or integration_method(problem.case, control, law.kind, plant)
     options = StepControl(*integration_tolerances(problem.case, method), MAX_STEPS, tip_idx, limits)
     integrate = INTEGRATORS[method]
     t_grid = problem.t_s
@@ -399,13 +400,29 @@ JUDGEMENTS_PER_RUN = 16
 JUDGE_MIN_SAMPLES = 50
 
 
-def integration_method(case, control: str = "closed_loop", law_kind: int | None = None) -> str:
+#: Under ``"auto"``, the exponential method integrates a model whose fastest clamped–free link mode
+#: (:func:`fastest_link_mode_hz`) is at least this [Hz]; a softer one runs DOP853. The explicit pair's steps follow
+#: that mode, the exponential method pays for its Jacobian and eigenbasis every 20 ms whatever the model: on the
+#: shipped cases with I varied, one run at m_e under exprb43 takes 0.42–0.93 of DOP853's time at 270–490 Hz, about
+#: the same at 190–210 Hz and 1.1–2.2 times it at 45–160 Hz (docs/speed.md).
+EXPONENTIAL_FROM_HZ = 200.0
+
+
+def fastest_link_mode_hz(arm: ArmModel) -> float:
+    """The highest clamped–free frequency [Hz] of any link's finite-element (or reduced) model, alone."""
+    return max(float(link_frequencies_hz(arm, i).max()) for i in range(arm.n_links))
+
+
+def integration_method(case, control: str = "closed_loop", law_kind: int | None = None,
+                       arm: ArmModel | None = None) -> str:
     """The integrator a run of ``case`` under torque source ``control`` uses: ``[simulation] method``, or under
     ``"auto"`` (the default) the controller's for the closed loop (``METHOD`` of its module in
     :mod:`dlcc.controllers`; of the module whose compiled law is ``law_kind`` if given, as for the paper's law that
     the finite-element feed-forward integrates on its model) and DOP853 for the open-loop sources, which no
-    controller's gain makes stiff. Under ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``)
-    runs with DOP853, where the exponential method is both less accurate and slower."""
+    controller's gain makes stiff. Where that choice is the exponential method and ``arm`` (the model the run
+    integrates) is given, DOP853 instead if the model is softer than :data:`EXPONENTIAL_FROM_HZ`. Under
+    ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs with DOP853, where the exponential
+    method is both less accurate and slower."""
     method = case.simulation.method
     if method == "exprb43" and control == "rigid_feedforward":
         # the rigid open loop's free joints: exprb43 at rtol 1e-5 put case 1's peak deviation 0.35 % off with 30 %
@@ -416,8 +433,12 @@ def integration_method(case, control: str = "closed_loop", law_kind: int | None 
     if control != "closed_loop":
         return "dop853"
     if law_kind is None:
-        return module_of(case.control.type).METHOD
-    return next(m.METHOD for m in MODULES if m.KIND == law_kind)
+        chosen = module_of(case.control.type).METHOD
+    else:
+        chosen = next(m.METHOD for m in MODULES if m.KIND == law_kind)
+    if chosen == "exprb43" and arm is not None and fastest_link_mode_hz(arm) < EXPONENTIAL_FROM_HZ:
+        return "dop853"
+    return chosen
 
 
 #: The tolerances (rtol, atol) of each method where the case sets none, from the tolerance study of

@@ -119,7 +119,7 @@ class ValidationResult:
             if key != "analytic" and val["exact_dlcc_kg"] is not None and analytic["exact_dlcc_kg"]:
                 val["exact_dlcc_rel"] = (val["exact_dlcc_kg"] - analytic["exact_dlcc_kg"]) / analytic["exact_dlcc_kg"]
         s = self.settings
-        method = integration_method(self.problem.case)
+        method = integration_method(self.problem.case, arm=self.problem.arm)
         rtol, atol = integration_tolerances(self.problem.case, method)
         return {
             "case": self.case.name,

@@ -448,6 +448,34 @@ def test_auto_method_is_the_controllers_choice():
     assert integration_method(named) == "dop853" and integration_tolerances(named, "dop853") == (1e-7, 1e-8)
 
 
+def test_auto_runs_a_soft_model_with_dop853():
+    """Under "auto" the paper's law runs exprb43 on a model whose fastest clamped–free link mode is at least 200 Hz
+    and DOP853 below, where the explicit pair's long steps cost less than the exponential method's 20 ms refreshes
+    (case 1 with I = 5.5e-9 m⁴: 143 Hz, 20.3 ms against 27.1 ms; docs/speed.md). The fastest mode is the finite-element
+    (or reduced) model's: on case 1 the one-element beam's second mode, 451 Hz (√10 lower at I / 10), and a
+    2-element mesh's fourth, 2,827 Hz. The run and its log say DOP853."""
+    from dlcc.app import log_settings
+    from dlcc.simulation import EXPONENTIAL_FROM_HZ, fastest_link_mode_hz, integration_method
+
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 0.3
+    stiff = build_problem(parse_case(data))
+    for lk in data["links"]:
+        lk["area_moment_m4"] = 5.5e-9
+    soft = build_problem(parse_case(data))
+    assert fastest_link_mode_hz(stiff.arm) == pytest.approx(451.1, abs=0.5)
+    assert fastest_link_mode_hz(soft.arm) == pytest.approx(451.1 / 10 ** 0.5, abs=0.5)
+    assert fastest_link_mode_hz(soft.arm) < EXPONENTIAL_FROM_HZ
+    assert fastest_link_mode_hz(build_problem(parse_case(data), n_elements=2).arm) > EXPONENTIAL_FROM_HZ
+    assert integration_method(stiff.case, arm=stiff.arm) == "exprb43"
+    assert integration_method(soft.case, arm=soft.arm) == "dop853" == log_settings(soft)["closed_loop_method"]
+    data["simulation"] = {"method": "dop853"}
+    named = build_problem(parse_case(data))
+    run, dop = simulate(soft, 0.5), simulate(named, 0.5)
+    assert run.n_rhs == dop.n_rhs
+    np.testing.assert_array_equal(run.q, dop.q)
+
+
 @pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "auto"), ("joint_pd", "auto"),
                                                      ("feedback_linearization", "exprb43")])  # DOP853, DOPRI5, exprb43
 def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_violation(controller, method,

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
 
@@ -24,6 +24,7 @@ from dlcc.integrator import METHOD_LABELS
 from dlcc.problem import Problem, build_problem
 from dlcc.simulation import RunStatus, SimulationResult, TorqueSource, integration_method
 from dlcc.study import StudyResult, StudyStatus
+from fem_model.arm import ArmModel
 
 _SIGNALS = ("joints", "flexural", "end_effector", "base")
 
@@ -148,14 +149,16 @@ def problem_from_log(log: LogContents) -> Problem:
 
     case = parse_case(tomllib.loads(case_meta["toml"]), f"embedded in {log.path}")
     settings = log.metadata.get("settings", {})
-    case = case.model_copy(update={"simulation": logged_integration(case, settings)})
     n_el = settings.get("n_elements_override")
     cutoff = settings.get("component_cutoff_hz_override")  # absent in logs written before the reduction existed
-    return build_problem(case, case_meta["toml"], n_elements=int(n_el) if n_el not in (None, "", "None") else None,
-                         component_cutoff_hz=float(cutoff) if cutoff not in (None, "", "None") else None)
+    problem = build_problem(case, case_meta["toml"], n_elements=int(n_el) if n_el not in (None, "", "None") else None,
+                            component_cutoff_hz=float(cutoff) if cutoff not in (None, "", "None") else None)
+    # the integration settings shape no part of the problem but its case: set them on the model they resolve with
+    return replace(problem, case=case.model_copy(update={"simulation": logged_integration(case, settings,
+                                                                                           problem.arm)}))
 
 
-def logged_integration(case: Case, settings: dict) -> SimulationSpec:
+def logged_integration(case: Case, settings: dict, arm: ArmModel | None = None) -> SimulationSpec:
     """``case``'s integration settings with the method and tolerances the log says its runs used.
 
     Every log written before ``method`` was recorded ran DOPRI5 (the one integrator of that time), analytic and
@@ -163,7 +166,8 @@ def logged_integration(case: Case, settings: dict) -> SimulationSpec:
     whose ``"auto"`` resolved to another method than it does today (the paper's law ran DOP853 before it ran
     exprb43) names the method it ran. So a replay resimulates what ran, not today's default. Tolerances are the
     logged ones, except where the log says the case left them to the method (``rtol_setting = "default"``) and the
-    method is still ``"auto"``: then they stay unset, so that a run that fell back to DOP853 does so again.
+    method is still ``"auto"``: then they stay unset, so that a run that fell back to DOP853 does so again. ``arm``:
+    the model the log's runs integrated, on which ``"auto"`` is resolved (:func:`dlcc.simulation.integration_method`).
     """
     sim = case.simulation
     method = settings.get("method", "dopri5")
@@ -171,7 +175,7 @@ def logged_integration(case: Case, settings: dict) -> SimulationSpec:
     ran = settings.get("closed_loop_method") or next(
         (m for m, label in METHOD_LABELS.items() if label == settings.get("integrator")), None)
     if update.get("method") == "auto" and ran in METHOD_LABELS and ran != integration_method(case.model_copy(
-            update={"simulation": sim.model_copy(update={"method": "auto"})})):
+            update={"simulation": sim.model_copy(update={"method": "auto"})}), arm=arm):
         update["method"] = ran
     for key in ("rtol", "atol"):  # metadata values are strings
         if settings.get(f"{key}_setting") == "default" and update.get("method", sim.method) == "auto":
