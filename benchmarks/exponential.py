@@ -50,7 +50,7 @@ from dlcc.control import make_work, system_rate
 from dlcc.integrator import Outputs, closed_loop_outputs
 from dlcc.interpolation import reference_row
 from dlcc.problem import build_problem
-from dlcc.simulation import integration_method, run_law, simulate
+from dlcc.simulation import integration_method, integration_tolerances, run_law, simulate
 
 _FACTORIAL = [float(math.factorial(k)) for k in range(40)]
 
@@ -97,6 +97,13 @@ class Counts:
     evaluations: int = 0
     jacobians: int = 0
     transforms: int = 0  # complex (n, n) products with V or V⁻¹, each with its n φ values
+
+
+def _runge_kutta(case) -> str:
+    """The Runge–Kutta pair the exponential method is measured against: the controller's under ``"auto"``, DOP853
+    where that is the exponential method itself (the paper's law since it became its default)."""
+    method = integration_method(case)
+    return "dop853" if method == "exprb43" else method
 
 
 class ClosedLoop:
@@ -259,8 +266,8 @@ def model_rows(name: str, elements: int | None, cutoff_hz: float | None,
     variant of the prototype."""
     base_name = name
     model = f"{elements or 1} el." + (f", cut-off {cutoff_hz:g} Hz" if cutoff_hz else "")
-    base = ClosedLoop(name, elements, cutoff_hz, controller=controller)
-    method = integration_method(base.problem.case)
+    method = _runge_kutta(ClosedLoop(name, elements, cutoff_hz, controller=controller).problem.case)
+    base = ClosedLoop(name, elements, cutoff_hz, controller=controller, method=method)
     ref_rtol = 1e-12 if method == "dop853" else 1e-10  # DOP853 at 1e-12 under joint_pd: rounding noise, step limit
     ref_loop = ClosedLoop(name, elements, cutoff_hz, ref_rtol, ref_rtol / 100, controller, method)
     ref = simulate(ref_loop.problem, ref_loop.payload_kg)
@@ -270,7 +277,8 @@ def model_rows(name: str, elements: int | None, cutoff_hz: float | None,
     per_eval_s = best / run.n_rhs
     eig_s, transform_s = unit_costs_s(base.n_state)
     name = f"{name}, {base.problem.case.control.type}"
-    default = f"{method.upper()}, rtol {base.problem.case.simulation.rtol:.0e} (default; reference rtol {ref_rtol:.0e})"
+    rtol = integration_tolerances(base.problem.case, method)[0]
+    default = f"{method.upper()}, rtol {rtol:.0e} (its default; reference rtol {ref_rtol:.0e})"
     print(f"| {name} | {model} | {default} | – | {run.n_rhs:,} | – | – | "
           f"{_errors(base, run.torque_nm, run.tip_m, ref)} | {best * 1e3:.0f} (measured) |", flush=True)
     for rtol, refresh_s in variants:
@@ -296,9 +304,9 @@ COMPILED = (("dop853", 1e-6), ("exprb43", 1e-5), ("exprb43", 1e-6))
 
 def compiled_rows(name: str, elements: int | None, cutoff_hz: float | None, controller: str | None = None) -> None:
     """Rows of the compiled table: one run of :func:`dlcc.simulation.simulate` per method (best of 5, warm),
-    against the reference of :func:`model_rows`; the controller's own method (``auto``) first."""
+    against the reference of :func:`model_rows`; the controller's Runge–Kutta pair first (:func:`_runge_kutta`)."""
     model = f"{elements or 1} el." + (f", cut-off {cutoff_hz:g} Hz" if cutoff_hz else "")
-    auto = integration_method(ClosedLoop(name, elements, cutoff_hz, controller=controller).problem.case)
+    auto = _runge_kutta(ClosedLoop(name, elements, cutoff_hz, controller=controller).problem.case)
     ref_rtol = 1e-12 if auto == "dop853" else 1e-10
     ref_loop = ClosedLoop(name, elements, cutoff_hz, ref_rtol, ref_rtol / 100, controller, auto)
     ref = simulate(ref_loop.problem, ref_loop.payload_kg)

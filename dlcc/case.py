@@ -188,9 +188,10 @@ class SimulationSpec(_Strict):
     relative, with torque errors ≤ 1.6e-4 N·m, in 0.72 of DOP853's time at rtol 1e-6 (14,667 right-hand sides
     against 51,133), whose errors are 2.1e-5, 5.9e-8, 5.1e-6 and 9.0e-4 N·m; the other cases in docs/speed.md.
     C, a ratio of small torque differences τ_e, is the sensitive output. Case 3's C (−8583 converged: the load
-    barely changes the torque that binds) was 5.6 % off under DOP853 at rtol 1e-6; DOP853 needs rtol 1e-8 for
-    0.2 %. Its sign, and so its DLCC (0 kg: the arm exceeds a bound even without load), is the same at every
-    tolerance."""
+    barely changes the torque that binds) is 1.1e-3 off under exprb43 at rtol 1e-5 and 7.4e-2 under DOP853 at 1e-6.
+    Its sign, and so its DLCC (0 kg: the arm exceeds a bound even without load), is the same at every tolerance. On a
+    model whose fastest link mode is below 200 Hz (soft links) the paper's law runs DOP853, which is faster there
+    (:data:`dlcc.simulation.EXPONENTIAL_FROM_HZ`)."""
 
     output_step_s: Positive = 5e-4
     #: the compiled integrator: "dop853" (Dormand-Prince 8(5,3), dlcc.integrator), "dopri5" (5(4)), "exprb43"

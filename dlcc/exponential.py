@@ -1,4 +1,4 @@
-"""Compiled exponential Rosenbrock integration (exprb43) with a frozen linear part: ``[simulation] method = "exprb43"``.
+"""Compiled exponential Rosenbrock integration (exprb43) with a frozen linear part: the paper's law's method.
 
 The explicit Runge–Kutta pairs of :mod:`dlcc.integrator` step at hω ≈ 1.4–2.3 of the model's top mode, which
 rings undamped (docs/speed.md). An exponential integrator integrates a linear part L of the right-hand side
@@ -25,12 +25,15 @@ U₂, U₃, y₊ and the outputs out of it, n complex exponentials and a complex
 
 Measured (``python benchmarks/exponential.py --compiled``, docs/speed.md): at rtol 1e-5 it is about as accurate as
 DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element models and 2.8–8.5 times fewer at one
-element per link (1.7–3.1 and 1.2–2.3 times less time). It is not the default: its tolerance does not mean what
-DOP853's does, under ``joint_pd`` it is slower than DOPRI5, and its eigenbasis must be well conditioned (a run
-whose L has ‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` returns status ``STATUS_ILL_CONDITIONED``, which
-:func:`dlcc.simulation.simulate` raises as :class:`dlcc.errors.IntegrationError`).
-On the rigid feed-forward's open loop it is less accurate and slower than DOP853, which that source keeps
-(:func:`dlcc.simulation.integration_method`).
+element per link (1.7–3.1 and 1.3–2.3 times less time). So ``[simulation] method = "auto"`` runs the paper's law
+with it, at its own default tolerances (rtol 1e-5, atol 1e-7: ``dlcc.simulation.DEFAULT_TOLERANCES``, from the
+tolerance study of ``benchmarks/bench.py --convergence``), on a model whose fastest link mode is at least
+``dlcc.simulation.EXPONENTIAL_FROM_HZ`` (below, DOP853's long steps cost less than its refreshes). Under
+``joint_pd`` it is slower than DOPRI5, and its eigenbasis must be well conditioned: a run whose L has
+‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` returns status ``STATUS_ILL_CONDITIONED``, which
+:func:`dlcc.simulation.simulate` runs again with DOP853 under ``"auto"`` and raises as
+:class:`dlcc.errors.IntegrationError` when the case names this method. On the rigid feed-forward's open loop it is
+less accurate and slower than DOP853, which that source keeps (:func:`dlcc.simulation.integration_method`).
 
 Same calling convention, carry and statuses as :func:`dlcc.integrator.dop853`. The carry holds L and the time it
 was computed, and a resumed call recomputes L's eigenbasis from it, so a paused run takes the same steps and

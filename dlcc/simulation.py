@@ -314,7 +314,6 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
               control: str, law: ControlLaw | None, stop_at_violation: bool, method: str | None) -> SimulationResult:
     """:func:`simulate` with ``method``, if given, in place of the case's (the fallback's DOP853, at its default
     tolerances unless the case sets its own)."""
-
     start = time.perf_counter()
     if control not in MODES:
         raise ValueError(f"control must be one of {sorted(MODES)}, got {control!r}")
@@ -443,7 +442,7 @@ def integration_method(case, control: str = "closed_loop", law_kind: int | None 
 
 #: The tolerances (rtol, atol) of each method where the case sets none, from the tolerance study of
 #: ``benchmarks/bench.py --convergence`` (the case's ``SimulationSpec``): the Runge-Kutta pairs at rtol 1e-6, the
-#: exponential method at 1e-5, where it is as accurate as DOP853 at 1e-6 or more, at 0.5-0.8 of DOP853's time.
+#: exponential method at 1e-5, where it is about as accurate as DOP853 at 1e-6 or more, in 0.44-0.75 of its time.
 DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-8), "dop853": (1e-6, 1e-8), "exprb43": (1e-5, 1e-7)}
 
 
