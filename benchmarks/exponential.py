@@ -33,6 +33,7 @@ deviation, the peak torques and the largest torque difference at the output samp
     python benchmarks/exponential.py --case case2 --elements 4 --cutoff 1000
     python benchmarks/exponential.py --case case2 --controller joint_pd
     python benchmarks/exponential.py --compiled       # the compiled exprb43 against DOP853, measured
+    python benchmarks/exponential.py --crossover      # the same over the links' stiffness (EXPONENTIAL_FROM_HZ)
 """
 
 from __future__ import annotations
@@ -318,6 +319,38 @@ def compiled_rows(name: str, elements: int | None, cutoff_hz: float | None, cont
               f"{_errors(loop, run.torque_nm, run.tip_m, ref)} | {best * 1e3:.1f} |", flush=True)
 
 
+#: Second moments of area [m⁴] of the crossover table: the cases' own 5.5e-8 down to 5.5e-10.
+CROSSOVER_I_M4 = (5.5e-8, 3e-8, 2e-8, 1e-8, 5.5e-9, 5.5e-10)
+
+
+def crossover_rows(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
+    """Where exprb43 stops paying (``dlcc.simulation.EXPONENTIAL_FROM_HZ``): one run at m_e of each case with every
+    link's I replaced, exprb43 at rtol 1e-5 against DOP853 at 1e-6 (best of 3, warm), against the model's fastest
+    clamped–free link mode."""
+    from dlcc.case import parse_case
+    from dlcc.simulation import fastest_link_mode_hz
+
+    print("| case | I [m⁴] | fastest link mode [Hz] | DOP853 [ms] (evaluations) | exprb43 [ms] (evaluations) | "
+          "exprb43 / DOP853 |")
+    print("|---|---|---|---|---|---|")
+    for name in names:
+        case, text = load_case(name)
+        for second_moment in CROSSOVER_I_M4:
+            data = case.model_dump(mode="json", exclude_none=True)
+            for link in data["links"]:
+                link["area_moment_m4"] = second_moment
+            timed = {}
+            for method in ("dop853", "exprb43"):
+                data["simulation"] = {**data.get("simulation", {}), "method": method}
+                problem = build_problem(parse_case(data, "crossover"), text)
+                m = problem.case.dlcc.initial_payload_kg
+                run = simulate(problem, m)
+                timed[method] = (min(simulate(problem, m).wall_time_s for _ in range(3)), run.n_rhs)
+            (t_rk, n_rk), (t_exp, n_exp) = timed["dop853"], timed["exprb43"]
+            print(f"| {name} | {second_moment:.2g} | {fastest_link_mode_hz(problem.arm):.0f} | {t_rk * 1e3:.1f} "
+                  f"({n_rk:,}) | {t_exp * 1e3:.1f} ({n_exp:,}) | {t_exp / t_rk:.2f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", action="append", help="case name (repeatable); default: the table's models")
@@ -326,7 +359,12 @@ def main() -> None:
     ap.add_argument("--controller", help="the controller instead of the case's (for example joint_pd)")
     ap.add_argument("--compiled", action="store_true",
                     help="time the package's compiled exprb43 (method = \"exprb43\") against DOP853 instead")
+    ap.add_argument("--crossover", action="store_true",
+                    help="exprb43 against DOP853 over the links' second moment of area (EXPONENTIAL_FROM_HZ)")
     args = ap.parse_args()
+    if args.crossover:
+        crossover_rows(tuple(args.case) if args.case else ("case1", "case2", "case3"))
+        return
     models = ([(c, args.elements, args.cutoff) for c in args.case] if args.case else
               [("case1", None, None), ("case2", None, None), ("case3", None, None), ("case1", 4, 1000.0),
                ("case2", 4, 1000.0), ("case3", 4, 1000.0)])

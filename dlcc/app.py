@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from dlcc.controllers.law import FEEDBACK_LINEARIZATION
 from dlcc.errors import DlccError
 from dlcc.integrator import METHOD_LABELS
 from dlcc.log.writer import LOG_STEP_S, LogStatus, RunLog
@@ -23,7 +24,9 @@ def log_settings(problem: Problem, elements: int | None = None, cutoff_hz: float
     sim = problem.case.simulation
     closed = integration_method(problem.case, arm=problem.arm)  # "method": the setting, replay resolves it alike
     rtol, atol = integration_tolerances(problem.case, closed)  # the closed loop's; "*_setting": the case's
-    return {"integrator": METHOD_LABELS[closed], "method": sim.method, "closed_loop_method": closed, "rtol": rtol,
+    paper_law = integration_method(problem.case, law_kind=FEEDBACK_LINEARIZATION, arm=problem.arm)  # its table's
+    return {"integrator": METHOD_LABELS[closed], "method": sim.method, "closed_loop_method": closed,
+            "paper_law_method": paper_law, "rtol": rtol,
             "atol": atol, "rtol_setting": "default" if sim.rtol is None else sim.rtol,
             "atol_setting": "default" if sim.atol is None else sim.atol, "output_step_s": sim.output_step_s,
             "divergence_deflection_fraction": sim.divergence_deflection_fraction,

@@ -183,7 +183,7 @@ class SimulationSpec(_Strict):
     """Integration settings, chosen by the tolerance study of ``benchmarks/bench.py --convergence``.
 
     The default under the paper's law is the exponential method exprb43 at rtol 1e-5, atol 1e-7 (the Runge-Kutta
-    pairs' default is rtol 1e-6, atol 1e-8: :data:`dlcc.simulation.DEFAULT_TOLERANCES`). Against DOP853 at rtol
+    pairs' default is rtol 1e-6, atol 1e-8: :data:`dlcc.simulation.DEFAULT_RTOL`). Against DOP853 at rtol
     1e-12 it puts C within 2.1e-7 (case 1), the peak deviation within 2.8e-8 and the peak torques within 2.4e-7
     relative, with torque errors ≤ 1.6e-4 N·m, in 0.72 of DOP853's time at rtol 1e-6 (14,667 right-hand sides
     against 51,133), whose errors are 2.1e-5, 5.9e-8, 5.1e-6 and 9.0e-4 N·m; the other cases in docs/speed.md.
@@ -201,7 +201,8 @@ class SimulationSpec(_Strict):
     #: stability-bound; DOP853 for fe_feedforward_pd and for the open-loop sources)
     method: Literal["auto", "dopri5", "dop853", "exprb43"] = "auto"
     #: relative and absolute tolerances of the step control (atol in metres and radians, and per second);
-    #: unset: the method's default (dlcc.simulation.DEFAULT_TOLERANCES)
+    #: rtol unset: the method's default (dlcc.simulation.DEFAULT_RTOL: 1e-5 for exprb43, 1e-6 for the Runge-Kutta
+    #: pairs); atol unset: rtol / 100
     rtol: Positive | None = None
     atol: Positive | None = None
     divergence_deflection_fraction: Positive = 0.1

@@ -186,9 +186,9 @@ _SIMULATING = {"run", "compare", "report", "sweep", "validate", "controllers"}
 _COMPILATION_ANNOUNCED: list[bool] = []  # the notice is given once per process
 
 
-def _announce_compilation(method: str = "dop853") -> None:
+def _announce_compilation(method: str = "exprb43") -> None:
     """One line on stderr when the kernel of integration ``method`` is not cached yet (first run, after an upgrade,
-    or a case whose controller runs with the other method); ``dop853`` is the paper's law's."""
+    or a case whose controller runs with another method); ``exprb43`` is the paper's law's."""
     from dlcc.simulation import INTEGRATORS
     from fem_model.kernel_cache import is_compiled
 

@@ -74,7 +74,9 @@ def result_dict(study: StudyResult) -> dict:
             k: {"status": r.status, "message": r.message, "payload_kg": r.payload_kg,
                 "peak_deviation_m": r.peak_deviation_m if r.completed else None,
                 "peak_torque_usage": r.torque_usage.max(axis=0).tolist() if r.completed else None,
-                "wall_time_s": r.wall_time_s, "rhs_evaluations": r.n_rhs}
+                "wall_time_s": r.wall_time_s, "rhs_evaluations": r.n_rhs,
+                **({"integration_fallback": r.extras["integration_fallback"]}
+                   if "integration_fallback" in r.extras else {})}
             for k, r in study.runs.items() if not k.startswith("exact_search")
         },
         "timing_s": study.timing_s,

@@ -296,8 +296,9 @@ def simulate(
     -------
     SimulationResult
         Under ``[simulation] method = "auto"``, a run whose exponential integrator cannot use its Jacobian
-        (:class:`dlcc.errors.IntegrationError`) is run again with DOP853 at DOP853's default tolerances, and
-        ``extras["integration_fallback"]`` says why; a method the case names raises instead.
+        (:class:`dlcc.errors.IntegrationError`) is run again with DOP853 (at DOP853's default tolerances unless the
+        case sets its own), and ``extras["integration_fallback"]`` says why; a method the case names raises
+        instead.
     """
     start = time.perf_counter()
     try:
@@ -399,11 +400,15 @@ JUDGEMENTS_PER_RUN = 16
 JUDGE_MIN_SAMPLES = 50
 
 
+#: Each compiled law's method under ``"auto"`` (``ControlLaw.kind`` -> its controller module's ``METHOD``).
+_METHOD_OF_LAW = {m.KIND: m.METHOD for m in MODULES}
+
 #: Under ``"auto"``, the exponential method integrates a model whose fastest clamped–free link mode
 #: (:func:`fastest_link_mode_hz`) is at least this [Hz]; a softer one runs DOP853. The explicit pair's steps follow
 #: that mode, the exponential method pays for its Jacobian and eigenbasis every 20 ms whatever the model: on the
-#: shipped cases with I varied, one run at m_e under exprb43 takes 0.42–0.93 of DOP853's time at 270–490 Hz, about
-#: the same at 190–210 Hz and 1.1–2.2 times it at 45–160 Hz (docs/speed.md).
+#: shipped cases with I varied, one run at m_e under exprb43 takes 0.42–0.93 of DOP853's time at 270–490 Hz,
+#: 0.54–1.08 at 190–210 Hz and 1.08–2.2 times it at 45–160 Hz (``python benchmarks/exponential.py --crossover``,
+#: docs/speed.md). A sweep over the links' stiffness across it changes method along the sweep.
 EXPONENTIAL_FROM_HZ = 200.0
 
 
@@ -431,27 +436,31 @@ def integration_method(case, control: str = "closed_loop", law_kind: int | None 
         return method
     if control != "closed_loop":
         return "dop853"
-    if law_kind is None:
-        chosen = module_of(case.control.type).METHOD
-    else:
-        chosen = next(m.METHOD for m in MODULES if m.KIND == law_kind)
+    chosen = module_of(case.control.type).METHOD if law_kind is None else _METHOD_OF_LAW[law_kind]
     if chosen == "exprb43" and arm is not None and fastest_link_mode_hz(arm) < EXPONENTIAL_FROM_HZ:
         return "dop853"
     return chosen
 
 
-#: The tolerances (rtol, atol) of each method where the case sets none, from the tolerance study of
-#: ``benchmarks/bench.py --convergence`` (the case's ``SimulationSpec``): the Runge-Kutta pairs at rtol 1e-6, the
-#: exponential method at 1e-5, where it is about as accurate as DOP853 at 1e-6 or more, in 0.44-0.75 of its time.
-DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-8), "dop853": (1e-6, 1e-8), "exprb43": (1e-5, 1e-7)}
+#: The relative tolerance of each method where the case sets none, from the tolerance study of
+#: ``benchmarks/bench.py --convergence`` (the case's ``SimulationSpec``): the Runge-Kutta pairs at 1e-6, the
+#: exponential method at 1e-5, where it is about as accurate as DOP853 at 1e-6, in 0.44-0.75 of its time.
+DEFAULT_RTOL = {"dopri5": 1e-6, "dop853": 1e-6, "exprb43": 1e-5}
+#: An unset atol is rtol divided by this (the tolerance study's pairs: coordinates of 1e-4 m and more resolved);
+#: with rtol unset too, the method's :data:`DEFAULT_ATOL`, the same figure written exactly.
+ATOL_PER_RTOL = 100.0
+DEFAULT_ATOL = {"dopri5": 1e-8, "dop853": 1e-8, "exprb43": 1e-7}
 
 
 def integration_tolerances(case, method: str) -> tuple[float, float]:
-    """(rtol, atol) of a run of ``case`` with ``method``: the case's ``[simulation]`` values where it sets them,
-    the method's :data:`DEFAULT_TOLERANCES` where it does not (atol in metres and radians, and per second)."""
+    """(rtol, atol) of a run of ``case`` with ``method``: the case's ``[simulation]`` rtol, or the method's
+    :data:`DEFAULT_RTOL`; the case's atol, or that rtol / :data:`ATOL_PER_RTOL` (atol in metres and radians, and
+    per second: rtol 1e-5 gives atol 1e-7)."""
     sim = case.simulation
-    rtol, atol = DEFAULT_TOLERANCES[method]
-    return (rtol if sim.rtol is None else sim.rtol, atol if sim.atol is None else sim.atol)
+    rtol = DEFAULT_RTOL[method] if sim.rtol is None else sim.rtol
+    if sim.atol is not None:
+        return rtol, sim.atol
+    return rtol, DEFAULT_ATOL[method] if sim.rtol is None else rtol / ATOL_PER_RTOL
 
 
 def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "closed_loop",

@@ -381,8 +381,9 @@ def run_sweep(
 
 def design_key(base_case: dict, overrides: dict[str, Any], exact: bool = True) -> str | None:
     """What makes a design's row: its parsed case but its name, as canonical JSON (a field set to its default is
-    the same design as one left out), and whether the exact search runs; None for a design that does not parse
-    (its row says why, each time)."""
+    the same design as one left out, but for ``simulation.rtol`` and ``atol``, whose default is unset: the method's
+    own; set to that value they are another key for the same runs), and whether the exact search runs; None for a
+    design that does not parse (its row says why, each time)."""
     from dlcc.case import parse_case
 
     try:

@@ -227,14 +227,15 @@ ANALYTIC_ATOL = 1e-9
 
 def validation_case(case: Case) -> Case:
     """``case`` with :data:`ANALYTIC_RTOL` and :data:`ANALYTIC_ATOL` where it sets no tolerances, and DOP853 where
-    ``"auto"`` would choose the exponential method.
+    ``"auto"`` would choose the exponential method for any run (the paper's law, and the paper's-law table of the
+    finite-element feed-forward); the joint PD keeps DOPRI5.
 
     A tolerance the case sets is its author's choice and is kept. The tolerances were chosen for DOP853, and at
     rtol 1e-7 DOP853 is the faster (case 1: 73,117 evaluations and 0.073 s against exprb43's 46,659 and 0.091 s,
-    ``benchmarks/bench.py --convergence``), so the validation's analytic side keeps it under the paper's law."""
+    ``benchmarks/bench.py --convergence``), so the validation's analytic side keeps it."""
     sim = case.simulation
     update: dict = {k: v for k, v in (("rtol", ANALYTIC_RTOL), ("atol", ANALYTIC_ATOL)) if getattr(sim, k) is None}
-    if sim.method == "auto" and integration_method(case) == "exprb43":
+    if sim.method == "auto" and integration_method(case) != "dopri5":
         update["method"] = "dop853"
     return case.model_copy(update={"simulation": sim.model_copy(update=update)}) if update else case
 

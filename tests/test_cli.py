@@ -82,7 +82,7 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     assert main(["controllers", "--json"]) == 0
     assert capsys.readouterr().err.count("compiling the numerical kernels (first run only") == 1  # once
     monkeypatch.setattr(cli, "_COMPILATION_ANNOUNCED", [])
-    monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: dispatcher is dop853)  # only the paper's kernel
+    monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: dispatcher is dop853)  # only one kernel
     cli._load_case("case1", "joint_pd")  # joint_pd runs with DOPRI5, which is not compiled yet
     assert "compiling the numerical kernels" in capsys.readouterr().err
 

@@ -344,24 +344,29 @@ def test_open_loop_torques_reproduce_the_desired_motion_on_a_rigid_arm():
 
 def test_fe_feedforward_at_the_nominal_payload_is_the_closed_loop():
     """Computed-torque of the FE model replayed open loop on the same arm: identical motion;
-    on a heavier arm the joints drift (no feedback)."""
-    p = reduced_problem("case1", duration_s=0.5)
+    on a heavier arm the joints drift (no feedback). Under DOP853 for both (the method the open-loop sources run) the
+    two integrations agree to 1e-9 in the states (measured 3.0e-10); under the default, the closed loop by exprb43
+    at rtol 1e-5, to the two methods' errors."""
+    p = reduced_problem("case1", duration_s=0.5, simulation={"method": "dop853"})
     closed = simulate(p, 0.5)
     replay = simulate(p, 0.5, control="fe_feedforward")
-    # to the two integrations' errors: the closed loop runs exprb43 at rtol 1e-5, the open loop DOP853 at 1e-6, whose
-    # states are within about 4e-9 of a converged run's here (exprb43's grid states on case 2's reduced model 3.6e-9,
-    # test_exponential): measured 4.2e-9
-    np.testing.assert_allclose(replay.q, closed.q, atol=1e-8)
+    np.testing.assert_allclose(replay.q, closed.q, atol=1e-9)
     # the torques agree to the two integrations' errors (each takes its own steps; max |Δτ| against a converged run
-    # on this reduced model 2.8e-4 N·m under exprb43 at rtol 1e-5, 9.1e-4 under DOP853 at 1e-6, docs/speed.md):
-    # measured 2.9e-4 N·m
-    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-3)
+    # 9e-4 N·m at the default tolerances, docs/speed.md): measured 2.6e-5 N·m
+    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-4)
     heavy = simulate(p, 0.8, controller_payload_kg=0.5, control="fe_feedforward")
     # the same torque history to integration accuracy (the nominal arm rides in another ODE with its
     # own steps; at the default tolerances torques carry errors up to about 1e-3 N·m, see
     # benchmarks/bench.py --convergence)
     np.testing.assert_allclose(heavy.torque_nm, closed.torque_nm, atol=2e-3)
     assert np.abs(heavy.q[:, p.arm.theta_index] - p.joint_ref[:, 0]).max() > 1e-3
+    auto = reduced_problem("case1", duration_s=0.5)
+    closed, replay = simulate(auto, 0.5), simulate(auto, 0.5, control="fe_feedforward")
+    # exprb43 at rtol 1e-5 against DOP853 at 1e-6 on this one-element model: their max |Δτ| against a converged run
+    # 1.6e-4 and 9.0e-4 N·m (benchmarks/bench.py --convergence), the states within about 4e-9: measured 2.9e-4 N·m
+    # and 4.2e-9
+    np.testing.assert_allclose(replay.q, closed.q, atol=1e-8)
+    np.testing.assert_allclose(replay.torque_nm, closed.torque_nm, atol=1e-3)
 
 
 def test_internal_dynamics_are_bounded_undamped_and_decay_with_damping():
@@ -445,7 +450,10 @@ def test_auto_method_is_the_controllers_choice():
     assert integration_method(ff_case) == "dop853"
     named = pd_case.model_copy(update={"simulation": pd_case.simulation.model_copy(
         update={"method": "dop853", "rtol": 1e-7})})
-    assert integration_method(named) == "dop853" and integration_tolerances(named, "dop853") == (1e-7, 1e-8)
+    assert integration_method(named) == "dop853"
+    assert integration_tolerances(named, "dop853") == pytest.approx((1e-7, 1e-9), rel=1e-12)  # atol follows rtol
+    both = named.model_copy(update={"simulation": named.simulation.model_copy(update={"atol": 3e-8})})
+    assert integration_tolerances(both, "exprb43") == (1e-7, 3e-8)
 
 
 def test_auto_runs_a_soft_model_with_dop853():
@@ -476,8 +484,8 @@ def test_auto_runs_a_soft_model_with_dop853():
     np.testing.assert_array_equal(run.q, dop.q)
 
 
-@pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "auto"), ("joint_pd", "auto"),
-                                                     ("feedback_linearization", "exprb43")])  # DOP853, DOPRI5, exprb43
+@pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "dop853"), ("joint_pd", "auto"),
+                                                     ("feedback_linearization", "auto")])  # DOP853, DOPRI5, exprb43
 def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_violation(controller, method,
                                                                                        monkeypatch):
     """``stop_at_violation`` pauses the integrator every few samples to judge the run (here every 7, hundreds of

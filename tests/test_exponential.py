@@ -87,8 +87,8 @@ def test_an_unusable_jacobian_is_an_integration_error_not_a_diverged_arm(monkeyp
 
 def test_under_auto_an_unusable_jacobian_falls_back_to_dop853(monkeypatch):
     """The default ("auto", exprb43 for the paper's law) must not fail where DOP853 would not: the run is made again
-    with DOP853 at DOP853's default tolerances, the same run as a case naming DOP853 gets, and says why. A stopped
-    search run falls back too (the capacity search sees the same run either way)."""
+    with DOP853 at DOP853's default tolerances (the case sets none), the same run as a case naming DOP853 gets, and
+    says why. A stopped search run falls back too (the capacity search sees the same run either way)."""
     import dlcc.simulation as simulation
     from dlcc.integrator import STATUS_ILL_CONDITIONED
 

@@ -348,6 +348,7 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     ``"auto"`` would choose the exponential method (at 1e-7 DOP853 is the faster), but tolerances the case sets are
     the case author's choice and are kept; a method the case names is kept too."""
     from dlcc.case import parse_case
+    from dlcc.controllers.law import FEEDBACK_LINEARIZATION
     from dlcc.simulation import integration_method
     from mujoco_sim.validate import ANALYTIC_ATOL, ANALYTIC_RTOL, validation_case
     from tests.cases import case_dict
@@ -367,3 +368,5 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     assert validation_case(dumped).simulation.rtol == ANALYTIC_RTOL
     pd = parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}})
     assert integration_method(validation_case(pd)) == "dopri5"  # the joint PD keeps its own method
+    ff = validation_case(parse_case({**case_dict("case2"), "control": {"type": "fe_feedforward_pd"}}))
+    assert integration_method(ff, law_kind=FEEDBACK_LINEARIZATION) == "dop853"  # its paper's-law table too

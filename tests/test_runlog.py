@@ -138,7 +138,7 @@ def test_replay_rebuilds_the_integrator_the_log_records():
     of that time too: its ``integrator`` names MuJoCo's, its analytic torques came from DOPRI5); one whose "auto"
     chose DOP853 for the paper's law (before exprb43 was its method) replays DOP853; tolerances left to the method
     stay unset, so that a run that fell back from exprb43 to DOP853 does so again."""
-    from dlcc.case import load_case
+    from dlcc.case import load_case, with_controller
     from dlcc.integrator import METHOD_LABELS
     from dlcc.log.reader import logged_integration
 
@@ -159,12 +159,23 @@ def test_replay_rebuilds_the_integrator_the_log_records():
     assert (before.method, before.rtol, before.atol) == ("dop853", 1e-6, 1e-8)
     by_label = logged_integration(case, {"method": "auto", "integrator": METHOD_LABELS["dop853"], "rtol": "1e-06"})
     assert by_label.method == "dop853"
-    now = logged_integration(case, {"method": "auto", "closed_loop_method": "exprb43", "rtol": "1e-05",
-                                    "atol": "1e-07", "rtol_setting": "default", "atol_setting": "default"})
+    now = logged_integration(case, {"method": "auto", "closed_loop_method": "exprb43", "paper_law_method": "exprb43",
+                                    "rtol": "1e-05", "atol": "1e-07", "rtol_setting": "default",
+                                    "atol_setting": "default"})
     assert (now.method, now.rtol, now.atol) == ("auto", None, None)
-    set_by_case = logged_integration(case, {"method": "auto", "closed_loop_method": "exprb43", "rtol": "1e-06",
-                                            "atol": "1e-07", "rtol_setting": "1e-06", "atol_setting": "default"})
+    set_by_case = logged_integration(case, {"method": "auto", "closed_loop_method": "exprb43",
+                                            "paper_law_method": "exprb43", "rtol": "1e-06", "atol": "1e-07",
+                                            "rtol_setting": "1e-06", "atol_setting": "default"})
     assert (set_by_case.method, set_by_case.rtol, set_by_case.atol) == ("auto", 1e-6, None)
+    # the finite-element feed-forward's own loop ran DOP853 before and does now, but its paper's-law table ran DOP853
+    # only before: an older log of it replays DOP853 throughout; the joint PD's "auto" (DOPRI5) is as it was
+    ff_case, _ = with_controller(*load_case("case1"), "fe_feedforward_pd")
+    assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853", "rtol": "1e-06"}
+                              ).method == "dop853"
+    assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853",
+                                        "paper_law_method": "exprb43"}).method == "auto"
+    pd_case, _ = with_controller(*load_case("case1"), "joint_pd")
+    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "dopri5"}).method == "auto"
     odd = logged_integration(case, {"method": "dop853", "rtol": "inf", "atol": "-1"})
     assert (odd.rtol, odd.atol) == (default.rtol, default.atol)
 

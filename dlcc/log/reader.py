@@ -164,7 +164,8 @@ def logged_integration(case: Case, settings: dict, arm: ArmModel | None = None) 
     Every log written before ``method`` was recorded ran DOPRI5 (the one integrator of that time), analytic and
     MuJoCo logs alike (a MuJoCo log's ``integrator`` names MuJoCo's, its analytic torque source ran DOPRI5). A log
     whose ``"auto"`` resolved to another method than it does today (the paper's law ran DOP853 before it ran
-    exprb43) names the method it ran. So a replay resimulates what ran, not today's default. Tolerances are the
+    exprb43; the table of ``fe_feedforward_pd`` too, which a log records as ``paper_law_method`` since) names the
+    method it ran. So a replay resimulates what ran, not today's default. Tolerances are the
     logged ones, except where the log says the case left them to the method (``rtol_setting = "default"``) and the
     method is still ``"auto"``: then they stay unset, so that a run that fell back to DOP853 does so again. ``arm``:
     the model the log's runs integrated, on which ``"auto"`` is resolved (:func:`dlcc.simulation.integration_method`).
@@ -177,6 +178,10 @@ def logged_integration(case: Case, settings: dict, arm: ArmModel | None = None) 
     if update.get("method") == "auto" and ran in METHOD_LABELS and ran != integration_method(case.model_copy(
             update={"simulation": sim.model_copy(update={"method": "auto"})}), arm=arm):
         update["method"] = ran
+    elif update.get("method") == "auto" and "paper_law_method" not in settings and case.control.type != "joint_pd":
+        # before the paper's law ran exprb43, "auto" ran it with DOP853 everywhere, in the finite-element
+        # feed-forward's table too (a log that records the paper's law's method is from after)
+        update["method"] = "dop853"
     for key in ("rtol", "atol"):  # metadata values are strings
         if settings.get(f"{key}_setting") == "default" and update.get("method", sim.method) == "auto":
             update[key] = None

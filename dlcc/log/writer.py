@@ -372,7 +372,9 @@ class RunLog:
                 "source": self.source, "engine": result.engine, "control": result.control,
                 "payload_kg": repr(result.payload_kg),
                 "controller_payload_kg": repr(result.controller_payload_kg), "status": result.status,
-                "message": result.message, "wall_time_s": repr(result.wall_time_s), "n_rhs": str(result.n_rhs)})
+                "message": result.message, "wall_time_s": repr(result.wall_time_s), "n_rhs": str(result.n_rhs),
+                **({"integration_fallback": str(result.extras["integration_fallback"])}
+                   if "integration_fallback" in result.extras else {})})
 
         self._do(job)
 
