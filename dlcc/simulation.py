@@ -406,8 +406,8 @@ _METHOD_OF_LAW = {m.KIND: m.METHOD for m in MODULES}
 #: Under ``"auto"``, the exponential method integrates a model whose fastest clamped–free link mode
 #: (:func:`fastest_link_mode_hz`) is at least this [Hz]; a softer one runs DOP853. The explicit pair's steps follow
 #: that mode, the exponential method pays for its Jacobian and eigenbasis every 20 ms whatever the model: on the
-#: shipped cases with I varied, one run at m_e under exprb43 takes 0.42–0.93 of DOP853's time at 270–490 Hz,
-#: 0.54–1.08 at 190–210 Hz and 1.08–2.2 times it at 45–160 Hz (``python benchmarks/exponential.py --crossover``,
+#: shipped cases with I varied, one run at m_e under exprb43 takes 0.45–0.95 of DOP853's time at 270–490 Hz,
+#: 0.89–1.14 at 190–210 Hz and 1.06–2.3 times it at 45–160 Hz (``python benchmarks/exponential.py --crossover``,
 #: docs/speed.md). A sweep over the links' stiffness across it changes method along the sweep.
 EXPONENTIAL_FROM_HZ = 200.0
 

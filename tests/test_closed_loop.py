@@ -459,7 +459,7 @@ def test_auto_method_is_the_controllers_choice():
 def test_auto_runs_a_soft_model_with_dop853():
     """Under "auto" the paper's law runs exprb43 on a model whose fastest clamped–free link mode is at least 200 Hz
     and DOP853 below, where the explicit pair's long steps cost less than the exponential method's 20 ms refreshes
-    (case 1 with I = 5.5e-9 m⁴: 143 Hz, 20.3 ms against 27.1 ms; docs/speed.md). The fastest mode is the finite-element
+    (case 1 with I = 5.5e-9 m⁴: 143 Hz, 21.4 ms against 32.7 ms; docs/speed.md). The fastest mode is the finite-element
     (or reduced) model's: on case 1 the one-element beam's second mode, 451 Hz (√10 lower at I / 10), and a
     2-element mesh's fourth, 2,827 Hz. The run and its log say DOP853."""
     from dlcc.app import log_settings
