@@ -45,12 +45,23 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
+def figure_shares(costs: list[float], shares: int) -> list[list[int]]:
+    """The figures (indices into ``costs``) of each of ``shares`` workers: the costliest first, each to the share
+    with the least so far (longest processing time first), so that the last worker done is soon done."""
+    loads, out = [0.0] * shares, [[] for _ in range(shares)]
+    for i in sorted(range(len(costs)), key=lambda k: (-costs[k], k)):
+        k = min(range(shares), key=lambda s: (loads[s], s))
+        out[k].append(i)
+        loads[k] += costs[i]
+    return [sorted(share) for share in out]
+
+
 def _draw_share(study: StudyResult, share: int, shares: int, out_dir: Path) -> list[tuple[int, Path]]:
-    """Draw the figures share, share + shares, … of ``study`` into ``out_dir``: (index, file) pairs."""
-    from dlcc.plots import figure_drawers
+    """Draw share ``share`` of :func:`figure_shares` of ``study``'s figures into ``out_dir``: (index, file) pairs."""
+    from dlcc.plots import figure_costs, figure_drawers
 
     drawers = figure_drawers(study)
-    return [(i, drawers[i](study, out_dir)) for i in range(share, len(drawers), shares)]
+    return [(i, drawers[i](study, out_dir)) for i in figure_shares(figure_costs(study), shares)[share]]
 
 
 class FigureWorkers:

@@ -65,6 +65,13 @@ def figure_drawers(study: StudyResult) -> list[Callable[[StudyResult, Path], Pat
     return drawers
 
 
+def figure_costs(study: StudyResult) -> list[float]:
+    """The relative drawing time of each of :func:`figure_drawers`' figures: the flexural figure (two axes per
+    link) about as much as one single-axes figure per link (case 1: 0.37–0.52 s against 0.20–0.27 s), the others
+    alike."""
+    return [float(study.problem.arm.n_links) if d is _flexural else 1.0 for d in figure_drawers(study)]
+
+
 def save_figure(fig, path: Path) -> Path:
     """Lay out (constrained: legends outside the axes included), write at 120 dpi and close a figure."""
     fig.set_layout_engine("constrained")

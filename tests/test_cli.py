@@ -170,3 +170,23 @@ def test_figures_drawn_on_forked_workers_are_those_drawn_here(tmp_path):
     assert [f.name for f in forked] == [f.name for f in serial] and len(serial) == 7
     for a, b in zip(serial, forked, strict=True):
         assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_figure_shares_balance_the_drawing_time():
+    """Each figure is drawn once, by one worker; the costliest go first to the least loaded worker, so that two workers
+    on case 1's seven figures (the flexural one about twice the others) get 4 and 4 units, not round robin's 5 and 3;
+    one worker draws them all, in order."""
+    from dlcc.figure_workers import figure_shares
+    from dlcc.plots import figure_costs
+    from dlcc.study import run_study
+    from tests.cases import reduced_problem
+
+    costs = figure_costs(run_study(reduced_problem("case1", duration_s=0.2), exact=False))
+    assert costs == [1.0, 1.0, 2.0, 1.0, 1.0, 1.0, 1.0]  # path, deviation, flexural (2 links), coefficients, ...
+    for n in (1, 2, 3, 7, 9):
+        shares = figure_shares(costs, n)
+        assert sorted(i for share in shares for i in share) == list(range(len(costs)))
+        loads = [sum(costs[i] for i in share) for share in shares]
+        assert max(loads) - min(loads) <= max(costs)
+    assert [sum(costs[i] for i in s) for s in figure_shares(costs, 2)] == [4.0, 4.0]
+    assert figure_shares(costs, 1) == [list(range(7))]
