@@ -71,8 +71,8 @@ def validate(case: Case, case_text: str, out: Path, n_elements: int = ANALYTIC_E
     after every simulation of either engine (progress). Figures: :func:`mujoco_sim.validate.plot_validation`.
     """
     cutoff_hz = ANALYTIC_CUTOFF_HZ if component_cutoff_hz is None else component_cutoff_hz
-    case = validation_case(case)  # the analytic tolerances of a validation, which its log records
     with_overrides(case, n_elements, cutoff_hz)  # a bad element count or cut-off: one message naming the field
+    case = validation_case(case, n_elements, cutoff_hz)  # the analytic integration, which the log records
     settings = settings or settings_for(case)
     mjcf_text = build_mjcf(case, case.dlcc.initial_payload_kg, settings)  # bad settings fail here, before any log
     check_case_stability(case, settings)  # and a step too long for the integrator

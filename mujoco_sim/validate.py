@@ -39,10 +39,11 @@ from dlcc.case import Case
 from dlcc.controllers import runs_in_drive
 from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
-from dlcc.problem import Problem, build_problem
+from dlcc.problem import Problem, build_problem, link_specs
 from dlcc.report import controller_dict
 from dlcc.simulation import SimulationResult, integration_method, integration_tolerances, simulate
 from dlcc.study import RunLabel, StudyResult, expected_simulations, run_study
+from fem_model.arm import build_arm
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import MujocoSettings
@@ -217,26 +218,41 @@ def expected_validation_runs(case: Case, exact: bool = True, mujoco_dlcc: bool =
 ANALYTIC_ELEMENTS = 8
 ANALYTIC_CUTOFF_HZ = 1000.0
 
-#: Integration tolerances of the analytic side of a validation, unless the case file sets its own. The torque
-#: replay drives MuJoCo open loop with the analytic torques, whose error integrates into the joint angles: at the
-#: default rtol 1e-6 (atol 1e-8) case 2's no-load replay drifted to +80 % of its 0.12 mm peak deviation, at rtol
-#: 1e-7 (atol 1e-9) it is +1.2 %, as under DOPRI5 at 1e-7. The closed-loop comparisons do not need it.
-ANALYTIC_RTOL = 1e-7
-ANALYTIC_ATOL = 1e-9
+#: Integration tolerances (rtol, atol) of the analytic side of a validation for each method, unless the case file
+#: sets its own. The torque replay drives MuJoCo open loop with the analytic torques, whose error integrates into
+#: the joint angles, so the validation integrates tighter than a design run. Measured on the validation model
+#: (8 elements per link reduced below 1000 Hz), the no-load and initial-load replays of the three cases against the
+#: replay of a reference run (DOP853 at rtol 1e-11): DOP853 at rtol 1e-6 (atol 1e-8) drifted case 3's no-load
+#: replay by +0.69 % of its peak deviation, at 1e-7 (atol 1e-9) by at most 0.06 %; the exponential method at 1e-6
+#: (atol 1e-8) by at most 0.03 %, with torques within 2.3e-5 N·m of the reference (DOP853 at 1e-7: 9.9e-5 N·m)
+#: in 0.2-0.6 of DOP853's time at 1e-7 (docs/speed.md, "The validation's analytic side").
+VALIDATION_TOLERANCES = {"dopri5": (1e-7, 1e-9), "dop853": (1e-7, 1e-9), "exprb43": (1e-6, 1e-8)}
 
 
-def validation_case(case: Case) -> Case:
-    """``case`` with :data:`ANALYTIC_RTOL` and :data:`ANALYTIC_ATOL` where it sets no tolerances, and DOP853 where
-    ``"auto"`` would choose the exponential method for any run (the paper's law, and the paper's-law table of the
-    finite-element feed-forward); the joint PD keeps DOPRI5.
+def validation_case(case: Case, n_elements: int = ANALYTIC_ELEMENTS,
+                    component_cutoff_hz: float = ANALYTIC_CUTOFF_HZ) -> Case:
+    """``case`` with the validation's integration (:data:`VALIDATION_TOLERANCES`) for the analytic model of
+    ``n_elements`` per link reduced below ``component_cutoff_hz`` (``inf``: the full mesh).
 
-    A tolerance the case sets is its author's choice and is kept. The tolerances were chosen for DOP853, and at
-    rtol 1e-7 DOP853 is the faster (case 1: 73,117 evaluations and 0.073 s against exprb43's 46,659 and 0.091 s,
-    ``benchmarks/bench.py --convergence``), so the validation's analytic side keeps it."""
+    The method is the one ``"auto"`` chooses for the closed loop on that model
+    (:func:`dlcc.simulation.integration_method`) or the one the case names, and the tolerances that method's where
+    the case sets none. Under ``"auto"``, where that choice is the exponential method (the paper's law on a model
+    whose fastest link mode is above ``EXPONENTIAL_FROM_HZ``), the case keeps ``"auto"``, so that a Jacobian the
+    method cannot use still falls back to DOP853 (at the exponential method's tolerances, which the run notes).
+    Any other choice is written into the case: DOP853 where the controller's loop is DOP853's (the finite-element
+    feed-forward, whose paper's-law table then integrates with DOP853 at its tolerances too, not with the
+    exponential method at looser ones), DOPRI5 for the joint PD. A tolerance the case sets is its author's choice
+    and is kept."""
     sim = case.simulation
-    update: dict = {k: v for k, v in (("rtol", ANALYTIC_RTOL), ("atol", ANALYTIC_ATOL)) if getattr(sim, k) is None}
-    if sim.method == "auto" and integration_method(case) != "dopri5":
-        update["method"] = "dop853"
+    method = sim.method
+    update: dict = {}
+    if method == "auto":
+        arm = build_arm(link_specs(case, n_elements, component_cutoff_hz), base_mass_kg=case.base.mass_kg)
+        method = integration_method(case, arm=arm)
+        if method != "exprb43":
+            update["method"] = method
+    rtol, atol = VALIDATION_TOLERANCES[method]
+    update.update({k: v for k, v in (("rtol", rtol), ("atol", atol)) if getattr(sim, k) is None})
     return case.model_copy(update={"simulation": sim.model_copy(update=update)}) if update else case
 
 
@@ -270,9 +286,9 @@ def run_validation(case: Case, case_text: str, n_elements: int = ANALYTIC_ELEMEN
         from several threads (MuJoCo runs overlap the analytic study), one call at a time.
     """
     t0 = time.perf_counter()
-    case = validation_case(case)
-    settings = settings or settings_for(case)
     cutoff_hz = ANALYTIC_CUTOFF_HZ if component_cutoff_hz is None else component_cutoff_hz
+    case = validation_case(case, n_elements, cutoff_hz)
+    settings = settings or settings_for(case)
     problem = build_problem(case, case_text, n_elements=n_elements, component_cutoff_hz=cutoff_hz)
     report = on_simulation or (lambda label, r: None)
     lock = threading.Lock()  # runs finish on several threads (the overlapped and side-by-side work below)

@@ -343,30 +343,52 @@ def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
 
 
 def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them():
-    """The torque replay drives MuJoCo open loop with the analytic torques: validate integrates the analytic side with
-    DOP853 at rtol 1e-7 / atol 1e-9 (case 2's no-load replay drifted to +80 % at 1e-6, +1.2 % at 1e-7), also where
-    ``"auto"`` would choose the exponential method (at 1e-7 DOP853 is the faster), but tolerances the case sets are
-    the case author's choice and are kept; a method the case names is kept too."""
+    """The torque replay drives MuJoCo open loop with the analytic torques, so validate integrates its analytic side
+    tighter than a design run, with the method "auto" chooses on the validation model: the exponential method at
+    rtol 1e-6 / atol 1e-8 for the paper's law, still under "auto" (its fallback kept), DOP853 at 1e-7 / 1e-9 on a
+    model too soft for it and for the finite-element feed-forward (whose paper's-law table then runs DOP853 too),
+    DOPRI5 at 1e-7 for the joint PD. Tolerances the case sets are the case author's choice and are kept; a method the
+    case names is kept too and gets its own tolerances."""
     from dlcc.case import parse_case
     from dlcc.controllers.law import FEEDBACK_LINEARIZATION
-    from dlcc.simulation import integration_method
-    from mujoco_sim.validate import ANALYTIC_ATOL, ANALYTIC_RTOL, validation_case
+    from dlcc.problem import build_problem
+    from dlcc.simulation import EXPONENTIAL_FROM_HZ, fastest_link_mode_hz, integration_method
+    from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS, VALIDATION_TOLERANCES, validation_case
     from tests.cases import case_dict
 
+    def validation_arm(case):
+        return build_problem(case, n_elements=ANALYTIC_ELEMENTS, component_cutoff_hz=ANALYTIC_CUTOFF_HZ).arm
+
+    assert VALIDATION_TOLERANCES == {"dopri5": (1e-7, 1e-9), "dop853": (1e-7, 1e-9), "exprb43": (1e-6, 1e-8)}
     plain = validation_case(load_case("case2")[0])
-    assert (plain.simulation.method, plain.simulation.rtol, plain.simulation.atol) == (
-        "dop853", ANALYTIC_RTOL, ANALYTIC_ATOL) == ("dop853", 1e-7, 1e-9)
+    assert (plain.simulation.method, plain.simulation.rtol, plain.simulation.atol) == ("auto", 1e-6, 1e-8)
+    assert integration_method(plain, arm=validation_arm(plain)) == "exprb43"
     data = case_dict("case2")
     data["simulation"] = {"rtol": 1e-5}
     own = validation_case(parse_case(data)).simulation
-    assert (own.rtol, own.atol) == (1e-5, ANALYTIC_ATOL)
+    assert (own.method, own.rtol, own.atol) == ("auto", 1e-5, 1e-8)
     data["simulation"] = {"method": "exprb43"}
     named = validation_case(parse_case(data)).simulation
-    assert (named.method, named.rtol) == ("exprb43", ANALYTIC_RTOL)
+    assert (named.method, named.rtol, named.atol) == ("exprb43", 1e-6, 1e-8)
+    data["simulation"] = {"method": "dop853"}
+    named = validation_case(parse_case(data)).simulation
+    assert (named.method, named.rtol, named.atol) == ("dop853", 1e-7, 1e-9)
     # a case rebuilt from a dump (every field looks set, as in `--controller` on a changed case) is the same
     dumped = parse_case(load_case("case2")[0].model_dump(mode="json", exclude_none=True))
-    assert validation_case(dumped).simulation.rtol == ANALYTIC_RTOL
-    pd = parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}})
-    assert integration_method(validation_case(pd)) == "dopri5"  # the joint PD keeps its own method
+    assert validation_case(dumped).simulation == plain.simulation
+    pd = validation_case(parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}}))
+    assert (integration_method(pd), pd.simulation.rtol) == ("dopri5", 1e-7)  # the joint PD keeps its own method
     ff = validation_case(parse_case({**case_dict("case2"), "control": {"type": "fe_feedforward_pd"}}))
     assert integration_method(ff, law_kind=FEEDBACK_LINEARIZATION) == "dop853"  # its paper's-law table too
+    assert ff.simulation.rtol == 1e-7
+    # links 10 times softer (case 1 at I = 5.5e-9 m⁴): one element per link, unreduced, has its fastest mode at
+    # 143 Hz, below the exponential method's range; the validation model, 8 elements reduced below 1000 Hz, does not
+    soft_data = case_dict("case1")
+    for lk in soft_data["links"]:
+        lk["area_moment_m4"] = 5.5e-9
+    soft_case = parse_case(soft_data)
+    one = build_problem(soft_case, n_elements=1, component_cutoff_hz=float("inf")).arm
+    assert fastest_link_mode_hz(one) < EXPONENTIAL_FROM_HZ < fastest_link_mode_hz(validation_arm(soft_case))
+    soft = validation_case(soft_case, 1, float("inf")).simulation
+    assert (soft.method, soft.rtol, soft.atol) == ("dop853", 1e-7, 1e-9)
+    assert validation_case(soft_case).simulation.method == "auto"
