@@ -471,15 +471,21 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         xa = sorted({num(r[a]) for r in rows})
         xb = sorted({num(r[b]) for r in rows})
         grid = np.full((len(xb), len(xa)), np.nan)
-        for r in rows:
-            grid[xb.index(num(r[b])), xa.index(num(r[a]))] = num(r["exact_dlcc_kg"] or r["dlcc_kg"])
-        fig, ax = plt.subplots(figsize=(6.4, 4.8))
+        for r in rows:  # an exact capacity of 0 kg (infeasible without load) is a capacity, not a missing one
+            has_exact = r["exact_dlcc_kg"] not in (None, "")
+            grid[xb.index(num(r[b])), xa.index(num(r[a]))] = num(r["exact_dlcc_kg" if has_exact else "dlcc_kg"])
+        exact = {r["exact_dlcc_kg"] not in (None, "") for r in rows}
+        shown = ("exact DLCC" if exact == {True} else "paper-method DLCC, C m_e" if exact == {False} else
+                 "exact DLCC (paper method's C m_e where none)")
+        # laid out by the constrained engine from the start: a colorbar made without it takes its room from the
+        # axes' grid, which that engine cannot lay out afterwards (matplotlib divides by the grid's zero margins)
+        fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
         ax.set_xticks(range(len(xa)), [f"{x:.3g}" for x in xa], rotation=45)
         ax.set_yticks(range(len(xb)), [f"{x:.3g}" for x in xb])
         ax.set_xlabel(a)
         ax.set_ylabel(b)
-        fig.colorbar(im, label="exact DLCC [kg]")
-        ax.set_title("exact DLCC")
+        fig.colorbar(im, label=f"{shown} [kg]")
+        ax.set_title(shown)
         files.append(save_figure(fig, out_dir / "heatmap.png"))
     return files

@@ -172,6 +172,34 @@ def test_figures_drawn_on_forked_workers_are_those_drawn_here(tmp_path):
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
+def test_a_figure_laid_out_once_has_the_pixels_of_matplotlibs_own_constrained_layout(tmp_path, monkeypatch):
+    """save_figure computes the constrained layout once and takes the engine off before writing, so that savefig
+    draws each figure once instead of twice: every figure of a study (single axes, grids, legends under the axes and
+    under the figure) has the same pixels as when savefig lays it out itself."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from PIL import Image
+
+    import dlcc.plots as plots
+    from dlcc.study import run_study
+    from tests.cases import reduced_problem
+
+    def matplotlibs_own(fig, path):
+        fig.set_layout_engine("constrained")
+        fig.savefig(path, dpi=plots.FIGURE_DPI)
+        plt.close(fig)
+        return path
+
+    study = run_study(reduced_problem("case1", duration_s=0.2), exact=False)
+    ours = plots.plot_study(study, tmp_path / "once", workers=1)
+    monkeypatch.setattr(plots, "save_figure", matplotlibs_own)
+    theirs = plots.plot_study(study, tmp_path / "twice", workers=1)
+    assert [f.name for f in ours] == [f.name for f in theirs] and len(ours) == 7
+    for a, b in zip(ours, theirs, strict=True):
+        pa, pb = np.asarray(Image.open(a)), np.asarray(Image.open(b))
+        assert pa.shape == pb.shape and np.array_equal(pa, pb), a.name
+
+
 def test_figure_shares_balance_the_drawing_time():
     """Each figure is drawn once, by one worker; the costliest go first to the least loaded worker, so that two workers
     on case 1's seven figures (the flexural one about twice the others) get 4 and 4 units, not round robin's 5 and 3;

@@ -117,3 +117,31 @@ def test_sweeps_sharing_known_rows_evaluate_a_common_design_once(base, tmp_path,
     evaluated.clear()
     run_sweep(base, [("path.elbow", ["up"])], tmp_path / "c.csv", workers=1, exact=True, known_rows=known)
     assert evaluated == [{"path.elbow": "up"}]
+
+
+def test_a_two_field_sweep_draws_each_field_and_the_heat_map(base, tmp_path, monkeypatch):
+    """plot_sweep draws the DLCC against each varied field and, with two fields, the heat map of the exact DLCC
+    (its colorbar laid out with the axes): one cell per design, coloured by that design's capacity, and titled by
+    what it shows (the paper method's C m_e without the exact search)."""
+    import numpy as np
+    from PIL import Image
+
+    from dlcc.sweep import plot_sweep
+
+    res = run_sweep(base, FIELDS, tmp_path / "s.csv", workers=1)
+    (tmp_path / "figures").mkdir()
+    files = plot_sweep(res, tmp_path / "figures")
+    assert [f.name for f in files] == ["dlcc_vs_links_all_area_moment_m4.png",
+                                       "dlcc_vs_links_1_motor_stall_torque_nm.png", "heatmap.png"]
+    heat = np.asarray(Image.open(files[-1]).convert("RGB")).astype(int)
+    capacities = {float(r["exact_dlcc_kg"] or r["dlcc_kg"]) for r in res.rows}
+    assert len(capacities) > 1  # the designs differ, so the map has more than one colour of viridis
+    saturated = (heat.max(axis=2) - heat.min(axis=2)) > 60  # viridis, not the grey of text and frames
+    assert saturated.mean() > 0.3
+    import matplotlib.pyplot as plt
+
+    titles = []
+    monkeypatch.setattr("dlcc.plots.save_figure", lambda fig, path: (titles.append(fig.axes[0].get_title()),
+                                                                     plt.close(fig), path)[-1])
+    plot_sweep(run_sweep(base, FIELDS, tmp_path / "paper.csv", workers=1, exact=False), tmp_path / "figures")
+    assert titles[-1] == "paper-method DLCC, C m_e"
