@@ -225,7 +225,8 @@ ANALYTIC_CUTOFF_HZ = 1000.0
 #: replay of a reference run (DOP853 at rtol 1e-11): DOP853 at rtol 1e-6 (atol 1e-8) drifted case 3's no-load
 #: replay by +0.69 % of its peak deviation, at 1e-7 (atol 1e-9) by at most 0.06 %; the exponential method at 1e-6
 #: (atol 1e-8) by at most 0.03 %, with torques within 2.3e-5 N·m of the reference (DOP853 at 1e-7: 9.9e-5 N·m)
-#: in 0.2-0.6 of DOP853's time at 1e-7 (docs/speed.md, "The validation's analytic side").
+#: in 0.15-0.7 of DOP853's time at 1e-7 (docs/speed.md, "The validation's analytic side under the exponential
+#: method").
 VALIDATION_TOLERANCES = {"dopri5": (1e-7, 1e-9), "dop853": (1e-7, 1e-9), "exprb43": (1e-6, 1e-8)}
 
 
