@@ -96,7 +96,8 @@ TABLE_SETTINGS = [("flex", "discrete", 10, 2e-5),
 
 def table(cases: list[str]) -> None:
     """Markdown table: every setting of :data:`TABLE_SETTINGS` on every case, no load and initial load, against the
-    analytic closed loop of ``dlcc validate`` (the ideal closed loop, joint servos along θ_d)."""
+    analytic closed loop on ``dlcc validate``'s model (8 elements reduced below 1000 Hz; at the case's tolerances,
+    not the validation's tighter ones) (the ideal closed loop, joint servos along θ_d)."""
     from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS, Comparison
 
     print("| case | payload | link model | integrator | segments | h [s] | peak deviation | deviation NRMSE | "

@@ -84,14 +84,18 @@ def save_figure(fig, path: Path) -> Path:
 
     The constrained layout is computed once, at the file's resolution, and then taken off the figure before it is
     written: ``savefig`` on a figure that still has a layout engine draws it twice, once without rendering to lay
-    it out and once to write it. The pixels are the same (tested); the drawing takes about 13 % less time.
+    it out and once to write it. The pixels are the same (tested); the drawing takes about 13 % less time. A figure
+    with a colorbar must be made with ``layout="constrained"`` (the constrained engine cannot lay out a colorbar
+    that took its room from the axes' grid). The figure is closed even if writing it fails.
     """
-    fig.set_dpi(FIGURE_DPI)
-    fig.set_layout_engine("constrained")
-    fig.get_layout_engine().execute(fig)
-    fig.set_layout_engine(None)
-    fig.savefig(path, dpi=FIGURE_DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
-    plt.close(fig)
+    try:
+        fig.set_dpi(FIGURE_DPI)
+        fig.set_layout_engine("constrained")
+        fig.get_layout_engine().execute(fig)
+        fig.set_layout_engine(None)
+        fig.savefig(path, dpi=FIGURE_DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    finally:
+        plt.close(fig)
     return path
 
 

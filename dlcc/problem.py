@@ -187,6 +187,12 @@ def rigid_tip(base_xy: np.ndarray, theta: np.ndarray, lengths_m: np.ndarray) -> 
     return base_xy + np.stack([(lengths_m * np.cos(phi)).sum(-1), (lengths_m * np.sin(phi)).sum(-1)], -1)
 
 
+def case_arm(case: Case, n_elements: int | None = None, component_cutoff_hz: float | None = None) -> ArmModel:
+    """The arm, without payload, of ``case`` with the element-count and cut-off overrides of :func:`build_problem`
+    (the model a problem built with them integrates)."""
+    return build_arm(link_specs(case, n_elements, component_cutoff_hz), base_mass_kg=case.base.mass_kg)
+
+
 def build_problem(case: Case, case_text: str = "", n_elements: int | None = None,
                   component_cutoff_hz: float | None = None) -> Problem:
     """Build the problem of a validated case.
@@ -207,7 +213,7 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
         If the desired path leaves the workspace or crosses a singularity.
     """
     duration = case.path.duration_s
-    arm = build_arm(link_specs(case, n_elements, component_cutoff_hz), base_mass_kg=case.base.mass_kg)
+    arm = case_arm(case, n_elements, component_cutoff_hz)
     base = planar_path(case.path.base, duration)
     ee = planar_path(case.path.end_effector, duration) if case.path.end_effector is not None else None
     if ee is not None:

@@ -307,8 +307,10 @@ def simulate(
         if problem.case.simulation.method != "auto":
             raise
         run = _simulate(problem, payload_kg, controller_payload_kg, arm, control, law, stop_at_violation, "dop853")
+        rtol, atol = integration_tolerances(problem.case, "dop853")
+        note = f"{err}; ran with DOP853 instead, at rtol {rtol:g}, atol {atol:g}"
         return replace(run, wall_time_s=time.perf_counter() - start,  # the attempt included
-                       extras={**run.extras, "integration_fallback": f"{err}; ran with DOP853 instead"})
+                       extras={**run.extras, "integration_fallback": note})
 
 
 def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float | None, arm: ArmModel | None,

@@ -432,7 +432,8 @@ def execute_designs(base_case: dict, pending: list[dict], exact: bool = True, wo
 
 # ---------------------------------------------------------------------------- figures
 def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
-    """DLCC against each varied field, and a heat map of the exact DLCC when two fields vary."""
+    """The DLCC figures against each varied field, and, when two fields vary, a heat map of each design's exact
+    DLCC (the paper method's C m_e where the sweep ran without the exact search; its title says which)."""
     import matplotlib.pyplot as plt
 
     from dlcc.plots import save_figure
@@ -443,22 +444,27 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         except (TypeError, ValueError):
             return float("nan")
 
+    def numeric(name: str) -> bool:
+        return all(isinstance(_number(str(r[name])), (int, float)) for r in rows)
+
+    def has_exact(r: dict) -> bool:  # an exact capacity of 0 kg (infeasible without load) is a capacity
+        return r["exact_dlcc_kg"] not in (None, "")
+
     rows = [r for r in result.rows if r["status"] != "failed"]  # infeasible designs still have values
     files: list[Path] = []
     if not rows:
         return files
     for name in result.fields:
         xs = [r[name] for r in rows]
-        numeric = all(isinstance(_number(str(x)), (int, float)) for x in xs)
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         for key, label, style in (("exact_dlcc_kg", "exact DLCC", "o"), ("dlcc_kg", "paper method, C m_e", "s"),
                                   ("dlcc_additional_kg", "paper method, (1 + C) m_e", "^")):
             ys = [num(r[key]) for r in rows]
-            if numeric:
-                ax.plot([num(x) for x in xs], ys, style, ms=4, label=label, alpha=0.8)
-            else:
-                ax.plot([str(x) for x in xs], ys, style, ms=4, label=label, alpha=0.8)
-        if numeric and len({num(x) for x in xs}) > 2 and min(num(x) for x in xs) > 0 and \
+            if all(np.isnan(ys)):  # e.g. no exact search: no empty legend entry
+                continue
+            ax.plot([num(x) for x in xs] if numeric(name) else [str(x) for x in xs], ys, style, ms=4, label=label,
+                    alpha=0.8)
+        if numeric(name) and len({num(x) for x in xs}) > 2 and min(num(x) for x in xs) > 0 and \
                 max(num(x) for x in xs) / min(num(x) for x in xs) > 20:
             ax.set_xscale("log")
         ax.set_xlabel(name)
@@ -468,21 +474,23 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         files.append(save_figure(fig, out_dir / f"dlcc_vs_{name.replace('.', '_').replace('*', 'all')}.png"))
     if len(result.fields) == 2:
         a, b = result.fields
-        xa = sorted({num(r[a]) for r in rows})
-        xb = sorted({num(r[b]) for r in rows})
+        # a numeric field's values in order, a text field's (path.elbow) as they come
+        key = {f: (num if numeric(f) else str) for f in (a, b)}
+        xa = sorted({key[a](r[a]) for r in rows}) if numeric(a) else list(dict.fromkeys(str(r[a]) for r in rows))
+        xb = sorted({key[b](r[b]) for r in rows}) if numeric(b) else list(dict.fromkeys(str(r[b]) for r in rows))
         grid = np.full((len(xb), len(xa)), np.nan)
-        for r in rows:  # an exact capacity of 0 kg (infeasible without load) is a capacity, not a missing one
-            has_exact = r["exact_dlcc_kg"] not in (None, "")
-            grid[xb.index(num(r[b])), xa.index(num(r[a]))] = num(r["exact_dlcc_kg" if has_exact else "dlcc_kg"])
-        exact = {r["exact_dlcc_kg"] not in (None, "") for r in rows}
+        for r in rows:
+            grid[xb.index(key[b](r[b])), xa.index(key[a](r[a]))] = num(r["exact_dlcc_kg" if has_exact(r) else
+                                                                          "dlcc_kg"])
+        exact = {has_exact(r) for r in rows}
         shown = ("exact DLCC" if exact == {True} else "paper-method DLCC, C m_e" if exact == {False} else
                  "exact DLCC (paper method's C m_e where none)")
         # laid out by the constrained engine from the start: a colorbar made without it takes its room from the
         # axes' grid, which that engine cannot lay out afterwards (matplotlib divides by the grid's zero margins)
         fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-        ax.set_xticks(range(len(xa)), [f"{x:.3g}" for x in xa], rotation=45)
-        ax.set_yticks(range(len(xb)), [f"{x:.3g}" for x in xb])
+        ax.set_xticks(range(len(xa)), [f"{x:.3g}" if numeric(a) else x for x in xa], rotation=45)
+        ax.set_yticks(range(len(xb)), [f"{x:.3g}" if numeric(b) else x for x in xb])
         ax.set_xlabel(a)
         ax.set_ylabel(b)
         fig.colorbar(im, label=f"{shown} [kg]")

@@ -39,11 +39,10 @@ from dlcc.case import Case
 from dlcc.controllers import runs_in_drive
 from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
-from dlcc.problem import Problem, build_problem, link_specs
+from dlcc.problem import Problem, build_problem, case_arm
 from dlcc.report import controller_dict
 from dlcc.simulation import SimulationResult, integration_method, integration_tolerances, simulate
 from dlcc.study import RunLabel, StudyResult, expected_simulations, run_study
-from fem_model.arm import build_arm
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
 from mujoco_sim import settings_for
 from mujoco_sim.mjcf import MujocoSettings
@@ -122,13 +121,18 @@ class ValidationResult:
         s = self.settings
         method = integration_method(self.problem.case, arm=self.problem.arm)
         rtol, atol = integration_tolerances(self.problem.case, method)
+        analytic_runs = {**self.analytic_study.runs,
+                         **{c.label: c.analytic for comps in self.comparisons.values() for c in comps}}
+        fallbacks = {str(label): r.extras["integration_fallback"] for label, r in analytic_runs.items()
+                     if "integration_fallback" in r.extras}
         return {
             "case": self.case.name,
             "controller": controller_dict(self.problem),
             "analytic_elements_per_link": [lk.n_elements for lk in self.problem.arm.links],
             "analytic_component_modes": [lk.component_modes for lk in self.problem.arm.links],
             "analytic_component_cutoff_hz": self.problem.component_cutoff_hz,
-            "analytic_integration": {"method": method, "rtol": rtol, "atol": atol},
+            # runs whose exponential method fell back to DOP853 (run label: why, and at which tolerances)
+            "analytic_integration": {"method": method, "rtol": rtol, "atol": atol, "fallbacks": fallbacks},
             "case_elements_per_link": [lk.n_elements for lk in self.case.links],
             "mujoco": {"link_model": s.link_model, "segments_per_link": s.segments_per_link, "timestep_s": s.timestep_s,
                        "control_period_s": s.control_period_s, "integrator": s.integrator,
@@ -239,21 +243,24 @@ def validation_case(case: Case, n_elements: int = ANALYTIC_ELEMENTS,
     (:func:`dlcc.simulation.integration_method`) or the one the case names, and the tolerances that method's where
     the case sets none. Under ``"auto"``, where that choice is the exponential method (the paper's law on a model
     whose fastest link mode is above ``EXPONENTIAL_FROM_HZ``), the case keeps ``"auto"``, so that a Jacobian the
-    method cannot use still falls back to DOP853 (at the exponential method's tolerances, which the run notes).
-    Any other choice is written into the case: DOP853 where the controller's loop is DOP853's (the finite-element
-    feed-forward, whose paper's-law table then integrates with DOP853 at its tolerances too, not with the
-    exponential method at looser ones), DOPRI5 for the joint PD. A tolerance the case sets is its author's choice
-    and is kept."""
+    method cannot use still falls back to DOP853 (then at the exponential method's rtol 1e-6, looser than DOP853's
+    1e-7: the run's ``integration_fallback`` note and ``validation.json``'s ``analytic_integration.fallbacks`` say
+    so). Any other choice is written into the case: DOP853 where the controller's loop is DOP853's (the
+    finite-element feed-forward, whose paper's-law table then integrates with DOP853 at its tolerances too, not
+    with the exponential method at looser ones), DOPRI5 for the joint PD. A tolerance the case sets is its
+    author's choice and is kept; where it sets only rtol, atol is rtol / ``ATOL_PER_RTOL``, as in every run."""
     sim = case.simulation
     method = sim.method
     update: dict = {}
     if method == "auto":
-        arm = build_arm(link_specs(case, n_elements, component_cutoff_hz), base_mass_kg=case.base.mass_kg)
-        method = integration_method(case, arm=arm)
+        method = integration_method(case, arm=case_arm(case, n_elements, component_cutoff_hz))
         if method != "exprb43":
             update["method"] = method
     rtol, atol = VALIDATION_TOLERANCES[method]
-    update.update({k: v for k, v in (("rtol", rtol), ("atol", atol)) if getattr(sim, k) is None})
+    if sim.rtol is None:  # a case that sets only rtol gets rtol / ATOL_PER_RTOL, as in every run
+        update["rtol"] = rtol
+        if sim.atol is None:
+            update["atol"] = atol
     return case.model_copy(update={"simulation": sim.model_copy(update=update)}) if update else case
 
 

@@ -104,7 +104,7 @@ def test_under_auto_an_unusable_jacobian_falls_back_to_dop853(monkeypatch):
         assert run.completed and run.n_rhs == dop.n_rhs
         np.testing.assert_array_equal(run.q, dop.q)
         assert "ill-conditioned" in run.extras["integration_fallback"]
-        assert "DOP853 instead" in run.extras["integration_fallback"]
+        assert "DOP853 instead, at rtol 1e-06, atol 1e-08" in run.extras["integration_fallback"]
         assert "integration_fallback" not in dop.extras
 
 

@@ -258,6 +258,9 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
     assert abs(f["mujoco_rel"]) < 0.01 and abs(f["analytic_rel"]) < 0.01
     assert {"analytic", "mujoco_joint_servo", "mujoco_closed_loop"} <= set(res["dlcc"])
     assert (out / "validation_initial_load.png").stat().st_size > 10_000
+    # the integration chosen on the model validated (1 element per link: fastest mode 451 Hz, the exponential
+    # method), at its validation tolerances; no run fell back
+    assert res["analytic_integration"] == {"method": "exprb43", "rtol": 1e-6, "atol": 1e-8, "fallbacks": {}}
 
     from dlcc.log.reader import read_log
 
@@ -272,6 +275,9 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
 
     with pytest.raises(DlccError, match="ran on 'mujoco': re-running it needs that engine's resimulator"):
         resimulate_analytic_only(log)
+    # the analytic log records that integration: its runs re-run from the log alone, to the bit
+    for label, d in resimulate_analytic_only(read_log(out / "analytic.mcap")).items():
+        assert d["theta_rad"] == 0.0 and d["torque_nm"] == 0.0, (label, d)
     assert "first clamped frequency [Hz]" in describe(log, SUMMARY_FORMATTERS)
     diffs = resimulate(log)
     assert {"initial_load", "torque_replay_initial_load", "closed_loop_initial_load"} <= set(diffs)
@@ -281,6 +287,23 @@ def test_validate_command_writes_json_figures_and_logs(tmp_path):
     assert main(["replay", str(out / "analytic.mcap"), str(out / "mujoco.mcap"), "--out", str(out / "ov")]) == 0
     assert (out / "ov" / "deviation_overlay.png").is_file()
     assert any(a.endswith(".xml") for a in log.attachments)
+
+
+@pytest.mark.slow
+def test_validate_integrates_the_model_it_validates_with_that_models_method(tmp_path):
+    """The analytic integration of `dlcc validate` is chosen on the model given by --elements and --cutoff: on case 1
+    with links 10 times softer (I = 5.5e-9 m⁴), one unreduced element per link has its fastest mode at 143 Hz, below
+    the exponential method's range, so the paper's law runs DOP853 at the validation's 1e-7 (the default 8-element
+    model would run the exponential method, test above)."""
+    src = (models_dir() / "case1.toml").read_text().replace("duration_s = 2.0", "duration_s = 0.2")
+    assert src.count("area_moment_m4 = 5.5e-8") == 2
+    case_file = tmp_path / "soft.toml"
+    case_file.write_text(src.replace("area_moment_m4 = 5.5e-8", "area_moment_m4 = 5.5e-9"))
+    out = tmp_path / "val"
+    assert main(["validate", str(case_file), "--out", str(out), "--elements", "1", "--cutoff", "inf", "--no-exact",
+                 "--no-mujoco-dlcc", "--no-plots"]) == 0
+    res = json.loads((out / "validation.json").read_text())
+    assert res["analytic_integration"] == {"method": "dop853", "rtol": 1e-7, "atol": 1e-9, "fallbacks": {}}
 
 
 def test_closed_loop_base_force_agrees_with_the_analytic_model(case1):
@@ -348,11 +371,12 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     rtol 1e-6 / atol 1e-8 for the paper's law, still under "auto" (its fallback kept), DOP853 at 1e-7 / 1e-9 on a
     model too soft for it and for the finite-element feed-forward (whose paper's-law table then runs DOP853 too),
     DOPRI5 at 1e-7 for the joint PD. Tolerances the case sets are the case author's choice and are kept; a method the
-    case names is kept too and gets its own tolerances."""
+    case names is kept too and gets its own tolerances; a case that sets only rtol gets atol = rtol / 100, as in
+    every run."""
     from dlcc.case import parse_case
     from dlcc.controllers.law import FEEDBACK_LINEARIZATION
     from dlcc.problem import build_problem
-    from dlcc.simulation import EXPONENTIAL_FROM_HZ, fastest_link_mode_hz, integration_method
+    from dlcc.simulation import EXPONENTIAL_FROM_HZ, fastest_link_mode_hz, integration_method, integration_tolerances
     from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS, VALIDATION_TOLERANCES, validation_case
     from tests.cases import case_dict
 
@@ -365,8 +389,12 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     assert integration_method(plain, arm=validation_arm(plain)) == "exprb43"
     data = case_dict("case2")
     data["simulation"] = {"rtol": 1e-5}
+    own = validation_case(parse_case(data))
+    assert (own.simulation.method, own.simulation.rtol, own.simulation.atol) == ("auto", 1e-5, None)
+    assert integration_tolerances(own, "exprb43") == pytest.approx((1e-5, 1e-7))  # rtol / 100, as in every run
+    data["simulation"] = {"atol": 3e-9}
     own = validation_case(parse_case(data)).simulation
-    assert (own.method, own.rtol, own.atol) == ("auto", 1e-5, 1e-8)
+    assert (own.method, own.rtol, own.atol) == ("auto", 1e-6, 3e-9)
     data["simulation"] = {"method": "exprb43"}
     named = validation_case(parse_case(data)).simulation
     assert (named.method, named.rtol, named.atol) == ("exprb43", 1e-6, 1e-8)

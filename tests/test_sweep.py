@@ -120,28 +120,44 @@ def test_sweeps_sharing_known_rows_evaluate_a_common_design_once(base, tmp_path,
 
 
 def test_a_two_field_sweep_draws_each_field_and_the_heat_map(base, tmp_path, monkeypatch):
-    """plot_sweep draws the DLCC against each varied field and, with two fields, the heat map of the exact DLCC
-    (its colorbar laid out with the axes): one cell per design, coloured by that design's capacity, and titled by
-    what it shows (the paper method's C m_e without the exact search)."""
+    """plot_sweep draws the DLCC against each varied field and, with two fields, the heat map (its colorbar laid out
+    with the axes, a text field such as path.elbow as categories): one cell per design holding that design's exact
+    DLCC, 0 kg where the arm is infeasible without load (not the paper method's negative C m_e), titled by what it
+    shows (the paper method's C m_e without the exact search)."""
+    import matplotlib.pyplot as plt
     import numpy as np
-    from PIL import Image
 
+    import dlcc.plots as plots
     from dlcc.sweep import plot_sweep
 
-    res = run_sweep(base, FIELDS, tmp_path / "s.csv", workers=1)
+    drawn: dict[str, tuple[str, np.ndarray | None, list[str]]] = {}
+    save = plots.save_figure
+
+    def keep(fig, path):
+        ax = fig.axes[0]
+        cells = np.asarray(ax.images[0].get_array()) if ax.images else None
+        drawn[path.name] = (ax.get_title(), cells, ax.get_legend_handles_labels()[1])
+        return save(fig, path)
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    fields = [("links.0.motor.stall_torque_nm", [5.0, 160.0]), ("path.elbow", ["up", "down"])]
+    res = run_sweep(base, fields, tmp_path / "s.csv", workers=1)
     (tmp_path / "figures").mkdir()
     files = plot_sweep(res, tmp_path / "figures")
-    assert [f.name for f in files] == ["dlcc_vs_links_all_area_moment_m4.png",
-                                       "dlcc_vs_links_1_motor_stall_torque_nm.png", "heatmap.png"]
-    heat = np.asarray(Image.open(files[-1]).convert("RGB")).astype(int)
-    capacities = {float(r["exact_dlcc_kg"] or r["dlcc_kg"]) for r in res.rows}
-    assert len(capacities) > 1  # the designs differ, so the map has more than one colour of viridis
-    saturated = (heat.max(axis=2) - heat.min(axis=2)) > 60  # viridis, not the grey of text and frames
-    assert saturated.mean() > 0.3
-    import matplotlib.pyplot as plt
-
-    titles = []
-    monkeypatch.setattr("dlcc.plots.save_figure", lambda fig, path: (titles.append(fig.axes[0].get_title()),
-                                                                     plt.close(fig), path)[-1])
-    plot_sweep(run_sweep(base, FIELDS, tmp_path / "paper.csv", workers=1, exact=False), tmp_path / "figures")
-    assert titles[-1] == "paper-method DLCC, C m_e"
+    assert [f.name for f in files] == ["dlcc_vs_links_0_motor_stall_torque_nm.png", "dlcc_vs_path_elbow.png",
+                                       "heatmap.png"]
+    assert all(f.stat().st_size > 10_000 for f in files)
+    exact = {(r["links.0.motor.stall_torque_nm"], r["path.elbow"]): r["exact_dlcc_kg"] for r in res.rows}
+    assert exact[(5.0, "up")] == exact[(5.0, "down")] == 0.0 and exact[(160.0, "up")] > 0.5  # 5 N·m: no load fails
+    title, cells, _ = drawn["heatmap.png"]
+    assert title == "exact DLCC"
+    np.testing.assert_array_equal(cells, [[exact[(5.0, "up")], exact[(160.0, "up")]],
+                                          [exact[(5.0, "down")], exact[(160.0, "down")]]])
+    assert "exact DLCC" in drawn["dlcc_vs_path_elbow.png"][2]
+    plt.close("all")
+    paper = run_sweep(base, fields, tmp_path / "paper.csv", workers=1, exact=False)
+    plot_sweep(paper, tmp_path / "figures")
+    title, cells, _ = drawn["heatmap.png"]
+    assert title == "paper-method DLCC, C m_e"
+    assert cells.min() < 0.0  # the infeasible designs' negative C m_e: what the paper method gives there
+    assert "exact DLCC" not in drawn["dlcc_vs_path_elbow.png"][2]  # no empty legend entry without the search
