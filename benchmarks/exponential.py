@@ -34,6 +34,7 @@ deviation, the peak torques and the largest torque difference at the output samp
     python benchmarks/exponential.py --case case2 --controller joint_pd
     python benchmarks/exponential.py --compiled       # the compiled exprb43 against DOP853, measured
     python benchmarks/exponential.py --crossover      # the same over the links' stiffness (EXPONENTIAL_FROM_HZ)
+    python benchmarks/exponential.py --pd             # the PD controllers: their pair against exprb43 by mesh
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ from numba import njit
 
 from dlcc.case import load_case, with_controller
 from dlcc.control import make_work, system_rate
+from dlcc.controllers import module_of
 from dlcc.integrator import Outputs, closed_loop_outputs
 from dlcc.interpolation import reference_row
 from dlcc.problem import build_problem
@@ -351,6 +353,46 @@ def crossover_rows(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None
                   f"({n_rk:,}) | {t_exp * 1e3:.1f} ({n_exp:,}) | {t_exp / t_rk:.2f} |", flush=True)
 
 
+PD_MODELS = ((1, float("inf")), (4, 1000.0), (8, 1000.0))
+
+
+def pd_rows(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
+    """Where the PD controllers' loops change method (their ``EXPONENTIAL_FROM_HZ``): one run at m_e under
+    ``joint_pd`` on one unreduced element per link and on the reduced 4- and 8-element models, its Runge-Kutta pair
+    (DOPRI5) against exprb43, both at their default tolerances (best of 2, warm), and the finite-element
+    feed-forward's loop on the reduced plants (its controller's model the case's); exprb43's peaks against the
+    pair's (whose tighter steps make it the more accurate)."""
+    from dlcc.simulation import fastest_link_mode_hz
+
+    print("| controller | case | model (plant) | fastest mode [Hz] | pair [s] (evaluations) | exprb43 [s] "
+          "(evaluations) | exprb43 / pair | peak deviation, peak torques, max abs(Δτ) [N·m] against the pair |")
+    print("|---|---|---|---|---|---|---|---|")
+    for controller in ("joint_pd", "fe_feedforward_pd"):
+        for name in names:
+            case, text = with_controller(*load_case(name), controller)
+            m = case.dlcc.initial_payload_kg
+            for elements, cutoff in PD_MODELS:
+                if controller == "fe_feedforward_pd" and elements == 1:
+                    continue  # on its own model the loop is the paper's closed loop, integrated as that is
+                runs = {}
+                for method in ("pair", "exprb43"):
+                    named = case.model_copy(update={"simulation": case.simulation.model_copy(
+                        update={"method": module_of(controller).RUNGE_KUTTA if method == "pair" else
+                                method})})
+                    plant = build_problem(named, text, n_elements=elements, component_cutoff_hz=cutoff)
+                    own = build_problem(named, text) if controller == "fe_feedforward_pd" else plant
+                    arm = plant.arm_with_payload(m)
+                    run = simulate(own, m, arm=arm)
+                    runs[method] = (min(run.wall_time_s, simulate(own, m, arm=arm).wall_time_s), run)
+                (t_rk, rk), (t_exp, exp) = runs["pair"], runs["exprb43"]
+                dev = exp.deviation_norm_m.max() / rk.deviation_norm_m.max() - 1.0
+                tau = np.abs(np.abs(exp.torque_nm).max(0) / np.abs(rk.torque_nm).max(0) - 1.0).max()
+                model = f"{elements} el." + (f" < {cutoff:g} Hz" if np.isfinite(cutoff) else ", full")
+                print(f"| {controller} | {name} | {model} | {fastest_link_mode_hz(plant.arm):.0f} | {t_rk:.3f} "
+                      f"({rk.n_rhs:,}) | {t_exp:.3f} ({exp.n_rhs:,}) | {t_exp / t_rk:.2f} | {dev:+.1e}, {tau:.1e}, "
+                      f"{np.abs(exp.torque_nm - rk.torque_nm).max():.1e} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", action="append", help="case name (repeatable); default: the table's models")
@@ -361,7 +403,12 @@ def main() -> None:
                     help="time the package's compiled exprb43 (method = \"exprb43\") against DOP853 instead")
     ap.add_argument("--crossover", action="store_true",
                     help="exprb43 against DOP853 over the links' second moment of area (EXPONENTIAL_FROM_HZ)")
+    ap.add_argument("--pd", action="store_true",
+                    help="the PD controllers' Runge-Kutta pairs against exprb43 by mesh (their EXPONENTIAL_FROM_HZ)")
     args = ap.parse_args()
+    if args.pd:
+        pd_rows(tuple(args.case) if args.case else ("case1", "case2", "case3"))
+        return
     if args.crossover:
         crossover_rows(tuple(args.case) if args.case else ("case1", "case2", "case3"))
         return

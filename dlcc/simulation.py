@@ -402,16 +402,14 @@ JUDGEMENTS_PER_RUN = 16
 JUDGE_MIN_SAMPLES = 50
 
 
-#: Each compiled law's method under ``"auto"`` (``ControlLaw.kind`` -> its controller module's ``METHOD``).
-_METHOD_OF_LAW = {m.KIND: m.METHOD for m in MODULES}
+#: Each compiled law's controller module (``ControlLaw.kind`` -> its module: ``METHOD``, ``RUNGE_KUTTA``,
+#: ``EXPONENTIAL_FROM_HZ``).
+_MODULE_OF_LAW = {m.KIND: m for m in MODULES}
 
-#: Under ``"auto"``, the exponential method integrates a model whose fastest clamped–free link mode
-#: (:func:`fastest_link_mode_hz`) is at least this [Hz]; a softer one runs DOP853. The explicit pair's steps follow
-#: that mode, the exponential method pays for its Jacobian and eigenbasis every 20 ms whatever the model: on the
-#: shipped cases with I varied, one run at m_e under exprb43 takes 0.45–0.95 of DOP853's time at 270–490 Hz,
-#: 0.89–1.14 at 190–210 Hz and 1.06–2.3 times it at 45–160 Hz (``python benchmarks/exponential.py --crossover``,
-#: docs/speed.md). A sweep over the links' stiffness across it changes method along the sweep.
-EXPONENTIAL_FROM_HZ = 200.0
+#: Under ``"auto"``, the paper's law runs the exponential method on a model whose fastest clamped–free link mode
+#: (:func:`fastest_link_mode_hz`) is at least this [Hz], DOP853 on a softer one
+#: (:data:`dlcc.controllers.feedback_linearization.EXPONENTIAL_FROM_HZ`; the PD controllers' limits are theirs).
+EXPONENTIAL_FROM_HZ = feedback_linearization.EXPONENTIAL_FROM_HZ
 
 
 def fastest_link_mode_hz(arm: ArmModel) -> float:
@@ -425,8 +423,10 @@ def integration_method(case, control: str = "closed_loop", law_kind: int | None 
     ``"auto"`` (the default) the controller's for the closed loop (``METHOD`` of its module in
     :mod:`dlcc.controllers`; of the module whose compiled law is ``law_kind`` if given, as for the paper's law that
     the finite-element feed-forward integrates on its model) and DOP853 for the open-loop sources, which no
-    controller's gain makes stiff. Where that choice is the exponential method and ``arm`` (the model the run
-    integrates) is given, DOP853 instead if the model is softer than :data:`EXPONENTIAL_FROM_HZ`. Under
+    controller's gain makes stiff. Where ``arm`` (the model the run integrates) is given, the closed loop's choice
+    is made on it: the exponential method where its fastest clamped–free link mode (:func:`fastest_link_mode_hz`)
+    is at least the module's ``EXPONENTIAL_FROM_HZ`` (the paper's law: 200 Hz; the PD controllers: 1000 Hz, a finer
+    or reduced mesh), else the module's ``RUNGE_KUTTA`` pair (DOP853; DOPRI5 for the joint PD). Under
     ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs with DOP853, where the exponential
     method is both less accurate and slower."""
     method = case.simulation.method
@@ -438,10 +438,10 @@ def integration_method(case, control: str = "closed_loop", law_kind: int | None 
         return method
     if control != "closed_loop":
         return "dop853"
-    chosen = module_of(case.control.type).METHOD if law_kind is None else _METHOD_OF_LAW[law_kind]
-    if chosen == "exprb43" and arm is not None and fastest_link_mode_hz(arm) < EXPONENTIAL_FROM_HZ:
-        return "dop853"
-    return chosen
+    module = module_of(case.control.type) if law_kind is None else _MODULE_OF_LAW[law_kind]
+    if arm is None:
+        return module.METHOD
+    return "exprb43" if fastest_link_mode_hz(arm) >= module.EXPONENTIAL_FROM_HZ else module.RUNGE_KUTTA
 
 
 #: The relative tolerance of each method where the case sets none, from the tolerance study of

@@ -484,6 +484,42 @@ def test_auto_runs_a_soft_model_with_dop853():
     np.testing.assert_array_equal(run.q, dop.q)
 
 
+@pytest.mark.parametrize(("controller", "slow_method"), [("joint_pd", "dopri5"), ("fe_feedforward_pd", "dop853")])
+def test_auto_runs_the_pd_controllers_exponentially_on_a_fine_mesh(controller, slow_method):
+    """Under "auto" a PD controller keeps its Runge-Kutta pair on the case files' one element per link (451 Hz on
+    case 1), where the exponential method does not always pay, and runs the exponential method on a model whose
+    fastest link mode is at least 1000 Hz (a finer or reduced mesh: its constraint modes, near 3 kHz, bind the
+    explicit pair's step; 0.12-0.49 of DOPRI5's time, docs/speed.md). The finite-element feed-forward is judged on
+    its plant. The run is the one a case naming exprb43 gets, to the bit, and its peaks are those of the Runge-Kutta
+    pair within 1e-4 (its own tolerance, rtol 1e-5, against the pair's tighter steps)."""
+    from dlcc.app import log_settings
+    from dlcc.case import with_controller
+    from dlcc.simulation import integration_method
+
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 0.3
+    case, text = with_controller(parse_case(data), "", controller)
+    coarse = build_problem(case, text)
+    assert integration_method(case, arm=coarse.arm) == slow_method == log_settings(coarse)["closed_loop_method"]
+    runs = {}
+    for method in ("auto", "exprb43", slow_method):
+        named = case.model_copy(update={"simulation": case.simulation.model_copy(update={"method": method})})
+        fine = build_problem(named, text, n_elements=4, component_cutoff_hz=1000.0)
+        if method == "auto":
+            assert integration_method(named, arm=fine.arm) == "exprb43" == log_settings(fine, 4, 1000.0)[
+                "closed_loop_method"]
+        if controller == "fe_feedforward_pd":  # a plant finer than the controller's one-element model
+            coarse_named = build_problem(named, text)
+            runs[method] = simulate(coarse_named, 0.5, arm=fine.arm_with_payload(0.5))
+        else:
+            runs[method] = simulate(fine, 0.5)
+    auto, exp, rk = runs["auto"], runs["exprb43"], runs[slow_method]
+    assert auto.completed and auto.n_rhs == exp.n_rhs < rk.n_rhs
+    np.testing.assert_array_equal(auto.q, exp.q)
+    assert auto.deviation_norm_m.max() == pytest.approx(rk.deviation_norm_m.max(), rel=1e-4)
+    np.testing.assert_allclose(np.abs(auto.torque_nm).max(0), np.abs(rk.torque_nm).max(0), rtol=1e-4)
+
+
 @pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "dop853"), ("joint_pd", "auto"),
                                                      ("feedback_linearization", "auto")])  # DOP853, DOPRI5, exprb43
 def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_violation(controller, method,

@@ -47,6 +47,10 @@ KIND = FE_FEEDFORWARD_PD  # its compiled law (dlcc.controllers.law)
 #: integration method under ``[simulation] method = "auto"``: DOP853 (one run of case 1 at 4 elements: 1.13 s,
 #: DOPRI5 3.2 s; docs/speed.md)
 METHOD = "dop853"
+RUNGE_KUTTA = "dop853"
+#: from this fastest clamped–free link mode [Hz] of the plant on, the exponential method instead, as for
+#: :mod:`dlcc.controllers.joint_pd` (on its own model the loop is the paper's closed loop, integrated as that is)
+EXPONENTIAL_FROM_HZ = 1000.0
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, through the joint PD's gains
 #: (:mod:`dlcc.controllers.joint_pd`; :mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = True

@@ -31,6 +31,13 @@ KIND = FEEDBACK_LINEARIZATION  # its compiled law (dlcc.controllers.law)
 #: link modes must be resolved), which the exponential method integrates exactly in their linear part: at its
 #: default rtol 1e-5 it is as accurate as DOP853 at 1e-6 or more, at 0.4-0.8 of its time (docs/speed.md)
 METHOD = "exprb43"
+#: below this fastest clamped–free link mode [Hz], DOP853 instead (``RUNGE_KUTTA``): the explicit pair's steps follow
+#: that mode, the exponential method pays for its Jacobian and eigenbasis every 20 ms whatever the model: on the
+#: shipped cases with I varied, one run at m_e under exprb43 takes 0.45–0.95 of DOP853's time at 270–490 Hz,
+#: 0.89–1.14 at 190–210 Hz and 1.06–2.3 times it at 45–160 Hz (``python benchmarks/exponential.py --crossover``,
+#: docs/speed.md). A sweep over the links' stiffness across it changes method along the sweep.
+EXPONENTIAL_FROM_HZ = 200.0
+RUNGE_KUTTA = "dop853"
 #: whether the law depends on ``[dlcc] initial_payload_kg``: no, eq. 9's model carries each run's payload (or the
 #: one it is told) and λ1, λ2 are the case's; designs differing only in m_e run alike (:mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = False
