@@ -49,7 +49,8 @@ KIND = FE_FEEDFORWARD_PD  # its compiled law (dlcc.controllers.law)
 METHOD = "dop853"
 RUNGE_KUTTA = "dop853"
 #: from this fastest clamped–free link mode [Hz] of the plant on, the exponential method instead, as for
-#: :mod:`dlcc.controllers.joint_pd` (on its own model the loop is the paper's closed loop, integrated as that is)
+#: :mod:`dlcc.controllers.joint_pd`: on plants of 4 and 8 elements reduced below 1000 Hz 0.29–0.34 of DOP853's time
+#: (``benchmarks/exponential.py --pd``; on its own model the loop is the paper's closed loop, integrated as that is)
 EXPONENTIAL_FROM_HZ = 1000.0
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, through the joint PD's gains
 #: (:mod:`dlcc.controllers.joint_pd`; :mod:`dlcc.shared_runs`)

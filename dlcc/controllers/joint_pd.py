@@ -46,8 +46,8 @@ METHOD = "dopri5"
 RUNGE_KUTTA = "dopri5"
 #: from this fastest clamped–free link mode [Hz] on, the exponential method instead: on a finer or reduced mesh
 #: (constraint modes near 3 kHz) the explicit pair's step follows those modes, and exprb43 at its default tolerances
-#: takes 0.12–0.49 of DOPRI5's time (the reduced 4- and 8-element models of the three cases), its peaks within
-#: 6.3e-5 of DOPRI5's; at one element per link (451–489 Hz) it is 0.47 of it on case 1 but 1.38 on case 2, so the
+#: takes 0.11–0.49 of DOPRI5's time (the reduced 4- and 8-element models of the three cases), its peaks within
+#: 6.3e-5 of DOPRI5's; at one element per link (451–494 Hz) it is 0.57 of it on case 1 but 1.61 on case 2, so the
 #: case files' one-element models keep DOPRI5 (``benchmarks/exponential.py --pd``, docs/speed.md)
 EXPONENTIAL_FROM_HZ = 1000.0
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, the gains are tuned for the arm carrying it
