@@ -476,8 +476,12 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         a, b = result.fields
         # a numeric field's values in order, a text field's (path.elbow) as they come
         key = {f: (num if numeric(f) else str) for f in (a, b)}
-        xa = sorted({key[a](r[a]) for r in rows}) if numeric(a) else list(dict.fromkeys(str(r[a]) for r in rows))
-        xb = sorted({key[b](r[b]) for r in rows}) if numeric(b) else list(dict.fromkeys(str(r[b]) for r in rows))
+
+        def categories(f: str) -> list:
+            values = [key[f](r[f]) for r in rows]
+            return sorted(set(values)) if key[f] is num else list(dict.fromkeys(values))
+
+        xa, xb = categories(a), categories(b)
         grid = np.full((len(xb), len(xa)), np.nan)
         for r in rows:
             grid[xb.index(key[b](r[b])), xa.index(key[a](r[a]))] = num(r["exact_dlcc_kg" if has_exact(r) else
@@ -489,8 +493,8 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         # axes' grid, which that engine cannot lay out afterwards (matplotlib divides by the grid's zero margins)
         fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-        ax.set_xticks(range(len(xa)), [f"{x:.3g}" if numeric(a) else x for x in xa], rotation=45)
-        ax.set_yticks(range(len(xb)), [f"{x:.3g}" if numeric(b) else x for x in xb])
+        ax.set_xticks(range(len(xa)), [f"{x:.3g}" if key[a] is num else x for x in xa], rotation=45)
+        ax.set_yticks(range(len(xb)), [f"{x:.3g}" if key[b] is num else x for x in xb])
         ax.set_xlabel(a)
         ax.set_ylabel(b)
         fig.colorbar(im, label=f"{shown} [kg]")
