@@ -354,24 +354,27 @@ def crossover_rows(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None
 
 
 PD_MODELS = ((1, float("inf")), (4, 1000.0), (8, 1000.0))
+#: Payloads of the PD rows [kg]: None is the case's m_e; 16 kg is near case 2's capacity under the joint PD.
+PD_PAYLOADS_KG = (None, 16.0)
 
 
 def pd_rows(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
-    """Where the PD controllers' loops change method (their ``EXPONENTIAL_FROM_HZ``): one run at m_e under
-    ``joint_pd`` on one unreduced element per link and on the reduced 4- and 8-element models, its Runge-Kutta pair
-    (DOPRI5) against exprb43, both at their default tolerances (best of 2, warm), and the finite-element
-    feed-forward's loop on the reduced plants (its controller's model the case's); exprb43's peaks against the
-    pair's (whose tighter steps make it the more accurate)."""
+    """Why the PD controllers' loops keep their Runge-Kutta pair (their ``EXPONENTIAL_FROM_HZ`` is infinite): one
+    run at each of :data:`PD_PAYLOADS_KG` under ``joint_pd`` on one unreduced element per link and on the reduced
+    4- and 8-element models, its pair (DOPRI5) against exprb43, both at their default tolerances (best of 2, warm),
+    and the finite-element feed-forward's loop on the reduced plants (its controller's model the case's); exprb43's
+    peaks against the pair's (whose tighter steps make it the more accurate)."""
     from dlcc.simulation import fastest_link_mode_hz
 
-    print("| controller | case | model (plant) | fastest mode [Hz] | pair [s] (evaluations) | exprb43 [s] "
-          "(evaluations) | exprb43 / pair | peak deviation, peak torques, max abs(Δτ) [N·m] against the pair |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| controller | case | model (plant) | payload [kg] | fastest mode [Hz] | pair [s] (evaluations) | "
+          "exprb43 [s] (evaluations) | exprb43 / pair | peak deviation, peak torques, max abs(Δτ) [N·m] against "
+          "the pair |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for controller in ("joint_pd", "fe_feedforward_pd"):
         for name in names:
             case, text = with_controller(*load_case(name), controller)
-            m = case.dlcc.initial_payload_kg
-            for elements, cutoff in PD_MODELS:
+            for (elements, cutoff), payload in ((model, p) for model in PD_MODELS for p in PD_PAYLOADS_KG):
+                m = case.dlcc.initial_payload_kg if payload is None else payload
                 if controller == "fe_feedforward_pd" and elements == 1:
                     continue  # on its own model the loop is the paper's closed loop, integrated as that is
                 runs = {}
@@ -388,7 +391,7 @@ def pd_rows(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
                 dev = exp.deviation_norm_m.max() / rk.deviation_norm_m.max() - 1.0
                 tau = np.abs(np.abs(exp.torque_nm).max(0) / np.abs(rk.torque_nm).max(0) - 1.0).max()
                 model = f"{elements} el." + (f" < {cutoff:g} Hz" if np.isfinite(cutoff) else ", full")
-                print(f"| {controller} | {name} | {model} | {fastest_link_mode_hz(plant.arm):.0f} | {t_rk:.3f} "
+                print(f"| {controller} | {name} | {model} | {m:g} | {fastest_link_mode_hz(plant.arm):.0f} | {t_rk:.3f} "
                       f"({rk.n_rhs:,}) | {t_exp:.3f} ({exp.n_rhs:,}) | {t_exp / t_rk:.2f} | {dev:+.1e}, {tau:.1e}, "
                       f"{np.abs(exp.torque_nm - rk.torque_nm).max():.1e} |", flush=True)
 
@@ -404,7 +407,7 @@ def main() -> None:
     ap.add_argument("--crossover", action="store_true",
                     help="exprb43 against DOP853 over the links' second moment of area (EXPONENTIAL_FROM_HZ)")
     ap.add_argument("--pd", action="store_true",
-                    help="the PD controllers' Runge-Kutta pairs against exprb43 by mesh (their EXPONENTIAL_FROM_HZ)")
+                    help="the PD controllers' Runge-Kutta pairs against exprb43 by mesh and payload")
     args = ap.parse_args()
     if args.pd:
         pd_rows(tuple(args.case) if args.case else ("case1", "case2", "case3"))

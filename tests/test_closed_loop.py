@@ -484,14 +484,13 @@ def test_auto_runs_a_soft_model_with_dop853():
     np.testing.assert_array_equal(run.q, dop.q)
 
 
-@pytest.mark.parametrize(("controller", "slow_method"), [("joint_pd", "dopri5"), ("fe_feedforward_pd", "dop853")])
-def test_auto_runs_the_pd_controllers_exponentially_on_a_fine_mesh(controller, slow_method):
-    """Under "auto" a PD controller keeps its Runge-Kutta pair on the case files' one element per link (451 Hz on
-    case 1), where the exponential method does not always pay, and runs the exponential method on a model whose
-    fastest link mode is at least 1000 Hz (a finer or reduced mesh: its constraint modes, near 3 kHz, bind the
-    explicit pair's step; 0.12-0.49 of DOPRI5's time, docs/speed.md). The finite-element feed-forward is judged on
-    its plant. The run is the one a case naming exprb43 gets, to the bit, and its peaks are those of the Runge-Kutta
-    pair within 1e-4 (its own tolerance, rtol 1e-5, against the pair's tighter steps)."""
+@pytest.mark.parametrize(("controller", "pair"), [("joint_pd", "dopri5"), ("fe_feedforward_pd", "dop853")])
+def test_auto_keeps_the_pd_controllers_on_their_runge_kutta_pair_on_every_mesh(controller, pair):
+    """Under "auto" a PD controller runs its Runge-Kutta pair on the case files' one element per link and on a finer
+    or reduced mesh alike (the finite-element feed-forward judged on its plant): the exponential method, faster there
+    at m_e, loses at heavier payloads (docs/speed.md, "The PD controllers on fine meshes"). The log records the pair;
+    under the joint PD the run is the one a case naming it gets, to the bit (the feed-forward's table, the paper's
+    law on its model, follows the paper's law's method instead)."""
     from dlcc.app import log_settings
     from dlcc.case import with_controller
     from dlcc.simulation import integration_method
@@ -499,25 +498,20 @@ def test_auto_runs_the_pd_controllers_exponentially_on_a_fine_mesh(controller, s
     data = case_dict("case1")
     data["path"]["duration_s"] = 0.3
     case, text = with_controller(parse_case(data), "", controller)
-    coarse = build_problem(case, text)
-    assert integration_method(case, arm=coarse.arm) == slow_method == log_settings(coarse)["closed_loop_method"]
     runs = {}
-    for method in ("auto", "exprb43", slow_method):
+    for method in ("auto", pair):
         named = case.model_copy(update={"simulation": case.simulation.model_copy(update={"method": method})})
+        coarse = build_problem(named, text)
         fine = build_problem(named, text, n_elements=4, component_cutoff_hz=1000.0)
-        if method == "auto":
-            assert integration_method(named, arm=fine.arm) == "exprb43" == log_settings(fine, 4, 1000.0)[
-                "closed_loop_method"]
-        if controller == "fe_feedforward_pd":  # a plant finer than the controller's one-element model
-            coarse_named = build_problem(named, text)
-            runs[method] = simulate(coarse_named, 0.5, arm=fine.arm_with_payload(0.5))
-        else:
-            runs[method] = simulate(fine, 0.5)
-    auto, exp, rk = runs["auto"], runs["exprb43"], runs[slow_method]
-    assert auto.completed and auto.n_rhs == exp.n_rhs < rk.n_rhs
-    np.testing.assert_array_equal(auto.q, exp.q)
-    assert auto.deviation_norm_m.max() == pytest.approx(rk.deviation_norm_m.max(), rel=1e-4)
-    np.testing.assert_allclose(np.abs(auto.torque_nm).max(0), np.abs(rk.torque_nm).max(0), rtol=1e-4)
+        for model in (coarse, fine):
+            assert integration_method(named, arm=model.arm) == pair
+        assert log_settings(fine, 4, 1000.0)["closed_loop_method"] == pair
+        own = coarse if controller == "fe_feedforward_pd" else fine  # the feed-forward on a plant finer than its model
+        runs[method] = simulate(own, 0.5, arm=fine.arm_with_payload(0.5))
+    assert runs["auto"].completed
+    if controller == "joint_pd":  # the feed-forward's table (the paper's law) follows the paper's law's method
+        assert runs["auto"].n_rhs == runs[pair].n_rhs
+        np.testing.assert_array_equal(runs["auto"].q, runs[pair].q)
 
 
 @pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "dop853"), ("joint_pd", "auto"),

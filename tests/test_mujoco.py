@@ -368,10 +368,9 @@ def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
 def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them():
     """The torque replay drives MuJoCo open loop with the analytic torques, so validate integrates its analytic side
     tighter than a design run, with the method "auto" chooses on the validation model: the exponential method at
-    rtol 1e-6 / atol 1e-8 for the paper's law, and for the PD controllers on a fine or reduced mesh, still under
-    "auto" (its fallback kept); DOP853 at 1e-7 / 1e-9 on a model too soft for it, and for the finite-element
-    feed-forward on a coarse one (whose paper's-law table then runs DOP853 too), DOPRI5 at 1e-7 for the joint PD
-    there. Tolerances the case sets are the case author's choice and are kept; a method the
+    rtol 1e-6 / atol 1e-8 for the paper's law, still under "auto" (its fallback kept); DOP853 at 1e-7 / 1e-9 on a
+    model too soft for it and for the finite-element feed-forward (whose paper's-law table then runs DOP853 too),
+    DOPRI5 at 1e-7 for the joint PD. Tolerances the case sets are the case author's choice and are kept; a method the
     case names is kept too and gets its own tolerances; a case that sets only rtol gets atol = rtol / 100, as in
     every run."""
     from dlcc.case import parse_case
@@ -405,18 +404,10 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     # a case rebuilt from a dump (every field looks set, as in `--controller` on a changed case) is the same
     dumped = parse_case(load_case("case2")[0].model_dump(mode="json", exclude_none=True))
     assert validation_case(dumped).simulation == plain.simulation
-    # the PD controllers: the exponential method on the 8-element model (constraint modes near 3 kHz), their
-    # Runge-Kutta pair on one unreduced element per link (451 Hz), written down, at 1e-7
-    pd_case = parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}})
-    pd = validation_case(pd_case)
-    assert (pd.simulation.method, integration_method(pd, arm=validation_arm(pd)), pd.simulation.rtol) == (
-        "auto", "exprb43", 1e-6)
-    pd = validation_case(pd_case, 1, float("inf"))
+    # the PD controllers keep their Runge-Kutta pair, written down, at 1e-7
+    pd = validation_case(parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}}))
     assert (pd.simulation.method, pd.simulation.rtol) == ("dopri5", 1e-7)
-    ff_case = parse_case({**case_dict("case2"), "control": {"type": "fe_feedforward_pd"}})
-    ff = validation_case(ff_case)
-    assert (ff.simulation.method, ff.simulation.rtol) == ("auto", 1e-6)
-    ff = validation_case(ff_case, 1, float("inf"))
+    ff = validation_case(parse_case({**case_dict("case2"), "control": {"type": "fe_feedforward_pd"}}))
     assert (ff.simulation.method, ff.simulation.rtol) == ("dop853", 1e-7)
     assert integration_method(ff, law_kind=FEEDBACK_LINEARIZATION) == "dop853"  # its paper's-law table too
     # links 10 times softer (case 1 at I = 5.5e-9 m⁴): one element per link, unreduced, has its fastest mode at

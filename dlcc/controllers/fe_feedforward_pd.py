@@ -31,6 +31,7 @@ which is the same torque on the model, and the measured state only enters throug
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -48,10 +49,11 @@ KIND = FE_FEEDFORWARD_PD  # its compiled law (dlcc.controllers.law)
 #: DOPRI5 3.2 s; docs/speed.md)
 METHOD = "dop853"
 RUNGE_KUTTA = "dop853"
-#: from this fastest clamped–free link mode [Hz] of the plant on, the exponential method instead, as for
-#: :mod:`dlcc.controllers.joint_pd`: on plants of 4 and 8 elements reduced below 1000 Hz 0.29–0.34 of DOP853's time
-#: (``benchmarks/exponential.py --pd``; on its own model the loop is the paper's closed loop, integrated as that is)
-EXPONENTIAL_FROM_HZ = 1000.0
+#: never the exponential method under "auto", as for :mod:`dlcc.controllers.joint_pd`, whose PD loop it shares: on
+#: plants of 4 and 8 elements reduced below 1000 Hz it takes 0.29-0.34 of DOP853's time at m_e, but heavier
+#: payloads were measured only under the joint PD, where it loses (``benchmarks/exponential.py --pd``; on its own
+#: model the loop is the paper's closed loop, integrated as that is)
+EXPONENTIAL_FROM_HZ = math.inf
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, through the joint PD's gains
 #: (:mod:`dlcc.controllers.joint_pd`; :mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = True

@@ -24,6 +24,7 @@ separation), and a faster one buys little, since the feed-forward carries the mo
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -44,12 +45,13 @@ KIND = JOINT_PD  # its compiled law (dlcc.controllers.law)
 #: against 52.0 s; docs/speed.md)
 METHOD = "dopri5"
 RUNGE_KUTTA = "dopri5"
-#: from this fastest clamped–free link mode [Hz] on, the exponential method instead: on a finer or reduced mesh
-#: (constraint modes near 3 kHz) the explicit pair's step follows those modes, and exprb43 at its default tolerances
-#: takes 0.11–0.49 of DOPRI5's time (the reduced 4- and 8-element models of the three cases), its peaks within
-#: 6.3e-5 of DOPRI5's; at one element per link (451–494 Hz) it is 0.57 of it on case 1 but 1.61 on case 2, so the
-#: case files' one-element models keep DOPRI5 (``benchmarks/exponential.py --pd``, docs/speed.md)
-EXPONENTIAL_FROM_HZ = 1000.0
+#: never the exponential method under "auto" (its fastest-link-mode limit is infinite). On the reduced 4- and
+#: 8-element meshes it takes 0.11-0.49 of DOPRI5's time at m_e, but more at heavier payloads, where something other
+#: than the linear part bounds its steps: case 2 on 8 elements reduced below 1000 Hz at 16 kg (near its capacity)
+#: takes 1.9 million evaluations against DOPRI5's 1.46 million at the default tolerances, 6.2 million against 2.1
+#: million at the validation's, and a rule that chose it from 1000 Hz made ``dlcc validate case2 --controller
+#: joint_pd`` take 222 s instead of 79 s (``benchmarks/exponential.py --pd``, docs/speed.md)
+EXPONENTIAL_FROM_HZ = math.inf
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, the gains are tuned for the arm carrying it
 #: (the joint inertia and the default bandwidth; :mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = True
