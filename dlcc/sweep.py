@@ -456,15 +456,16 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         return files
     for name in result.fields:
         xs = [r[name] for r in rows]
+        is_numeric = numeric(name)
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         for key, label, style in (("exact_dlcc_kg", "exact DLCC", "o"), ("dlcc_kg", "paper method, C m_e", "s"),
                                   ("dlcc_additional_kg", "paper method, (1 + C) m_e", "^")):
             ys = [num(r[key]) for r in rows]
             if all(np.isnan(ys)):  # e.g. no exact search: no empty legend entry
                 continue
-            ax.plot([num(x) for x in xs] if numeric(name) else [str(x) for x in xs], ys, style, ms=4, label=label,
+            ax.plot([num(x) for x in xs] if is_numeric else [str(x) for x in xs], ys, style, ms=4, label=label,
                     alpha=0.8)
-        if numeric(name) and len({num(x) for x in xs}) > 2 and min(num(x) for x in xs) > 0 and \
+        if is_numeric and len({num(x) for x in xs}) > 2 and min(num(x) for x in xs) > 0 and \
                 max(num(x) for x in xs) / min(num(x) for x in xs) > 20:
             ax.set_xscale("log")
         ax.set_xlabel(name)

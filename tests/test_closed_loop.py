@@ -488,9 +488,9 @@ def test_auto_runs_a_soft_model_with_dop853():
 def test_auto_keeps_the_pd_controllers_on_their_runge_kutta_pair_on_every_mesh(controller, pair):
     """Under "auto" a PD controller runs its Runge-Kutta pair on the case files' one element per link and on a finer
     or reduced mesh alike (the finite-element feed-forward judged on its plant): the exponential method, faster there
-    at m_e, loses at heavier payloads (docs/speed.md, "The PD controllers on fine meshes"). The log records the pair;
-    under the joint PD the run is the one a case naming it gets, to the bit (the feed-forward's table, the paper's
-    law on its model, follows the paper's law's method instead)."""
+    at m_e, loses at heavier payloads (docs/speed.md, "The PD controllers on fine meshes (tried, withdrawn)"). The
+    log records the pair; under the joint PD the run is the one a case naming it gets, to the bit (the
+    feed-forward's table, the paper's law on its model, follows the paper's law's method instead)."""
     from dlcc.app import log_settings
     from dlcc.case import with_controller
     from dlcc.simulation import integration_method

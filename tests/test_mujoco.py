@@ -375,13 +375,13 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     every run."""
     from dlcc.case import parse_case
     from dlcc.controllers.law import FEEDBACK_LINEARIZATION
-    from dlcc.problem import build_problem
+    from dlcc.problem import case_arm
     from dlcc.simulation import EXPONENTIAL_FROM_HZ, fastest_link_mode_hz, integration_method, integration_tolerances
     from mujoco_sim.validate import ANALYTIC_CUTOFF_HZ, ANALYTIC_ELEMENTS, VALIDATION_TOLERANCES, validation_case
     from tests.cases import case_dict
 
     def validation_arm(case):
-        return build_problem(case, n_elements=ANALYTIC_ELEMENTS, component_cutoff_hz=ANALYTIC_CUTOFF_HZ).arm
+        return case_arm(case, ANALYTIC_ELEMENTS, ANALYTIC_CUTOFF_HZ)
 
     assert VALIDATION_TOLERANCES == {"dopri5": (1e-7, 1e-9), "dop853": (1e-7, 1e-9), "exprb43": (1e-6, 1e-8)}
     plain = validation_case(load_case("case2")[0])
@@ -416,7 +416,7 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     for lk in soft_data["links"]:
         lk["area_moment_m4"] = 5.5e-9
     soft_case = parse_case(soft_data)
-    one = build_problem(soft_case, n_elements=1, component_cutoff_hz=float("inf")).arm
+    one = case_arm(soft_case, 1, float("inf"))
     assert fastest_link_mode_hz(one) < EXPONENTIAL_FROM_HZ < fastest_link_mode_hz(validation_arm(soft_case))
     soft = validation_case(soft_case, 1, float("inf")).simulation
     assert (soft.method, soft.rtol, soft.atol) == ("dop853", 1e-7, 1e-9)
