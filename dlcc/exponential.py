@@ -103,22 +103,20 @@ def phi_values(z, out):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _to_modes(vinv, x, out):
-    """out = V⁻¹ x (x real, out complex)."""
-    n = x.shape[0]
-    for i in range(n):
+    """out = V⁻¹ x (x real, out complex; ``vinv`` of shape (m, n), m ≤ n: the rows of :func:`half_basis`)."""
+    for i in range(vinv.shape[0]):
         acc = 0.0 + 0.0j
-        for j in range(n):
+        for j in range(x.shape[0]):
             acc += vinv[i, j] * x[j]
         out[i] = acc
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _from_modes(vec, c, base, out):
-    """out = base + Re(V c)."""
-    n = base.shape[0]
-    for i in range(n):
+    """out = base + Re(V c) (``vec`` of shape (n, m), m ≤ n: the columns of :func:`half_basis`)."""
+    for i in range(base.shape[0]):
         acc = 0.0
-        for j in range(n):
+        for j in range(vec.shape[1]):
             acc += vec[i, j].real * c[j].real - vec[i, j].imag * c[j].imag
         out[i] = base[i] + acc
 
@@ -185,6 +183,80 @@ def _eigenbasis(lin):
     return lam, vec, vinv, norm_v * norm_vinv
 
 
+#: Imaginary part, relative to |λ|, above which :func:`half_basis` takes an eigenvalue for one of a conjugate pair
+#: (the arm's modes: about 1; the paper's joint gains: real eigenvalues), and the largest distance, relative to |λ|,
+#: between its conjugate and its partner (LAPACK's conjugate eigenvalues of a real L agree to about 1e-16 ‖L‖ cond).
+PAIR_TOLERANCE = 1e-6
+PARTNER_TOLERANCE = 1e-9
+#: Largest entry of Re(V_h V_h⁻¹) − I a half basis may have (:func:`half_basis`): the full basis's own is about
+#: 1e-16 cond(V), at most 1e-10 on the shipped cases (cond ≤ 1.2e6); a near-defective eigenvalue (the critically
+#: damped gains λ1² = 4 λ2 give a double one) splits into a "pair" whose halves are not conjugate to that accuracy.
+HALF_BASIS_RESIDUAL = 1e-8
+
+
+@njit(cache=True, error_model="numpy")
+def half_basis(lam, vec, vinv):
+    """The eigenbasis with one eigenvalue of each complex-conjugate pair: (Λ_h, V_h, V_h⁻¹), shapes (m,), (n, m),
+    (m, n).
+
+    L is real, so its non-real eigenvalues come in conjugate pairs whose terms in Re(V φ(hΛ) V⁻¹ x) are
+    conjugate (x real): a pair's two terms are twice the real part of one. The eigenvalues with imaginary part above
+    :data:`PAIR_TOLERANCE` |λ| are kept with their column of V doubled, their partners dropped, and the others
+    (real ones) kept as they are; so every modal operation of a step costs about half. Where a kept eigenvalue's
+    partner is not within :data:`PARTNER_TOLERANCE`, or the half basis does not give Re(V_h V_h⁻¹) = I to
+    :data:`HALF_BASIS_RESIDUAL` (a near-defective L), the whole basis is returned: never a pair that is not one.
+    """
+    n = lam.shape[0]
+    keep = np.empty(n, np.int64)
+    weight = np.empty(n)
+    taken = np.zeros(n, np.bool_)
+    m = 0
+    for i in range(n):
+        z = lam[i]
+        if z.imag > PAIR_TOLERANCE * abs(z):
+            best, gap = -1, PARTNER_TOLERANCE * abs(z)
+            for j in range(n):
+                d = abs(lam[j] - z.conjugate())
+                if j != i and not taken[j] and lam[j].imag < 0.0 and d <= gap:
+                    best, gap = j, d
+            if best < 0:
+                return lam.copy(), vec.copy(), vinv.copy()
+            taken[best] = True
+            keep[m], weight[m] = i, 2.0
+            m += 1
+        elif z.imag >= -PAIR_TOLERANCE * abs(z):
+            keep[m], weight[m] = i, 1.0
+            m += 1
+    for i in range(n):  # every dropped eigenvalue is the partner of a kept one
+        if lam[i].imag < -PAIR_TOLERANCE * abs(lam[i]) and not taken[i]:
+            return lam.copy(), vec.copy(), vinv.copy()
+    lam_h = np.empty(m, np.complex128)
+    vec_h = np.empty((n, m), np.complex128)
+    vinv_h = np.empty((m, n), np.complex128)
+    for k in range(m):
+        lam_h[k] = lam[keep[k]]
+        for r in range(n):
+            vec_h[r, k] = weight[k] * vec[r, keep[k]]
+            vinv_h[k, r] = vinv[keep[k], r]
+    for r in range(n):  # Re(V_h V_h⁻¹) = I, as the full basis's V V⁻¹
+        for c in range(n):
+            acc = 0.0
+            for k in range(m):
+                acc += vec_h[r, k].real * vinv_h[k, c].real - vec_h[r, k].imag * vinv_h[k, c].imag
+            if abs(acc - (1.0 if r == c else 0.0)) > HALF_BASIS_RESIDUAL:
+                return lam.copy(), vec.copy(), vinv.copy()
+    return lam_h, vec_h, vinv_h
+
+
+@njit(cache=True, error_model="numpy")
+def _modal_scratch(m):
+    """Complex scratch of a step in an eigenbasis of m eigenvalues: cf, cw, c2, c3, acc (m,), φ at h and at an
+    output time (m, 4)."""
+    return (np.empty(m, np.complex128), np.empty(m, np.complex128), np.empty(m, np.complex128),
+            np.empty(m, np.complex128), np.empty(m, np.complex128), np.empty((m, 4), np.complex128),
+            np.empty((m, 4), np.complex128))
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     """Integrate the arm as :func:`dlcc.integrator.dop853` does, with exprb43 and a frozen linear part.
@@ -204,11 +276,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
     lin = np.empty((ny, ny))
     f0, f_stage, w, d2, d3, u = (np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny),
                                  np.empty(ny))
-    cf, cw, c2, c3, acc = (np.empty(ny, np.complex128), np.empty(ny, np.complex128), np.empty(ny, np.complex128),
-                           np.empty(ny, np.complex128), np.empty(ny, np.complex128))
-    phi_h = np.empty((ny, 4), np.complex128)
     phi_half = np.empty(4, np.complex128)
-    phi_out = np.empty((ny, 4), np.complex128)  # at an output time's θh
     zeros = np.zeros(ny)
     y = y0.copy()
     h_min = 1e-14 * max(1.0, abs(t_end))
@@ -231,7 +299,9 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         for i in range(ny):
             for j in range(ny):
                 lin[i, j] = v[CARRY_LINEAR + i * ny + j]
-    lam, vec, vinv, cond = _eigenbasis(lin)
+    lam_full, vec_full, vinv_full, cond = _eigenbasis(lin)
+    lam, vec, vinv = half_basis(lam_full, vec_full, vinv_full)
+    cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
     while t < t_end:
         stop = step_guard(steps, max_steps, h, h_min)
         if stop >= 0:
@@ -241,7 +311,10 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage,
                            lin)
             n_rhs += ny
-            lam, vec, vinv, cond = _eigenbasis(lin)
+            lam_full, vec_full, vinv_full, cond = _eigenbasis(lin)
+            lam, vec, vinv = half_basis(lam_full, vec_full, vinv_full)
+            if lam.shape[0] != cf.shape[0]:
+                cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
         if not cond <= MAX_EIGENBASIS_CONDITION:
             return STATUS_ILL_CONDITIONED, i_out, t, y, n_rhs
         # w = J f + ∂f/∂t − L f along the solution, backwards at the segment's end
@@ -261,7 +334,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         while True:
             if t + h > t_end:
                 h = t_end - t
-            for i in range(ny):
+            for i in range(lam.shape[0]):
                 phi_values(0.5 * h * lam[i], phi_half)
                 acc[i] = phi_half[0] * (0.5 * h) * cf[i] + phi_half[1] * (0.25 * h * h) * cw[i]
                 phi_values(h * lam[i], phi_h[i])
@@ -270,7 +343,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             stage_rate(kind, mode, t + 0.5 * h, t_ref, u, law, arm, payload, work, f_stage)
             _remainder(f_stage, f0, lin, u, y, w, 0.5 * h, d2)
             _to_modes(vinv, d2, c2)
-            for i in range(ny):
+            for i in range(lam.shape[0]):
                 acc[i] = phi_h[i, 0] * h * (cf[i] + c2[i]) + phi_h[i, 1] * (h * h) * cw[i]
             _from_modes(vec, acc, y, u)
             t_new = t + h if t + h < t_end else t_end
@@ -279,7 +352,8 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             _remainder(f_stage, f0, lin, u, y, w, h, d3)
             _to_modes(vinv, d3, c3)
             n_rhs += 2
-            for i in range(ny):  # c2, c3 become the cubic's coefficients 16 D₂ − 2 D₃ and 12 D₃ − 48 D₂, times h
+            # c2, c3 become the cubic's coefficients 16 D₂ − 2 D₃ and 12 D₃ − 48 D₂, times h
+            for i in range(lam.shape[0]):
                 a3 = h * (16.0 * c2[i] - 2.0 * c3[i])
                 a4 = h * (12.0 * c3[i] - 48.0 * c2[i])
                 c2[i], c3[i] = a3, a4

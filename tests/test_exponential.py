@@ -11,7 +11,7 @@ from scipy.linalg import expm
 
 from dlcc.case import parse_case
 from dlcc.errors import IntegrationError
-from dlcc.exponential import phi_rows, phi_values, quadrature_output
+from dlcc.exponential import half_basis, phi_rows, phi_values, quadrature_output
 from dlcc.problem import build_problem
 from dlcc.simulation import integration_method, simulate
 from tests.cases import case_dict, reduced_problem
@@ -61,6 +61,78 @@ def test_the_step_and_its_outputs_are_the_variation_of_constants_integral(theta)
     integral, _ = quad_vec(lambda s: expm((tau - s) * lin) @ (f + s * w + a * (s / h) ** 2 + b * (s / h) ** 3),
                            0.0, tau, epsabs=1e-15, epsrel=1e-13)
     np.testing.assert_allclose(out, y + integral, rtol=1e-12, atol=1e-14)
+
+
+def test_the_half_basis_gives_the_full_bases_step():
+    """:func:`half_basis` keeps one eigenvalue of each conjugate pair of a real L (its column of V doubled) and
+    every real one: on a real 8×8 L with three undamped-to-damped pairs and two real eigenvalues (a repeated one
+    among them, as the paper's gains give on two joints), 5 of 8 kept, and the step's quadrature
+    (:func:`quadrature_output`) in it equals the full basis's to 1e-12 relative, at θ = 1 and inside the step."""
+    rng = np.random.default_rng(3)
+    blocks = [np.array([[0.0, w], [-w, -2 * z * w]]) for w, z in ((150.0, 0.0), (900.0, 0.02), (3e3, 0.3))]
+    d = np.zeros((8, 8))
+    for k, b in enumerate(blocks):
+        d[2 * k:2 * k + 2, 2 * k:2 * k + 2] = b
+    d[6, 6] = d[7, 7] = -1.0  # a repeated real eigenvalue with two eigenvectors
+    s = rng.standard_normal((8, 8)) + 4 * np.eye(8)
+    lin = s @ d @ np.linalg.inv(s)
+    lam, vec = np.linalg.eig(lin)
+    vinv = np.linalg.inv(vec)
+    lam_h, vec_h, vinv_h = half_basis(lam, vec, vinv)
+    assert lam_h.shape == (5,) and vec_h.shape == (8, 5) and vinv_h.shape == (5, 8)
+    y, f, w, a3, a4 = (rng.standard_normal(8) for _ in range(5))
+    h = 2e-3
+    for theta in (0.37, 1.0):
+        outs = []
+        for lm, v, vi in ((lam, vec, vinv), (lam_h, vec_h, vinv_h)):
+            phis = np.empty((lm.shape[0], 4), complex)
+            phi_rows(theta * h, lm, phis)
+            out = np.empty(8)
+            quadrature_output(theta, h, phis, vi @ f, vi @ w, vi @ a3, vi @ a4, v, y, np.empty(lm.shape[0], complex),
+                              out)
+            outs.append(out)
+        np.testing.assert_allclose(outs[1], outs[0], rtol=1e-12, atol=1e-12 * np.abs(outs[0]).max())
+
+
+def test_the_half_basis_never_pairs_what_is_not_a_pair():
+    """An eigenvalue whose conjugate is not among the others (here 1 + 1j beside 2 − 1j, and a lone −3 − 2j):
+    :func:`half_basis` returns the whole basis, which every step can use, instead of a wrong pair."""
+    vec = np.eye(2, dtype=complex)
+    for lam in (np.array([1 + 1j, 2 - 1j]), np.array([-3 - 2j, -1.0 + 0j])):
+        lam_h, vec_h, vinv_h = half_basis(lam, vec, vec)
+        np.testing.assert_array_equal(lam_h, lam)
+        np.testing.assert_array_equal(vec_h, vec)
+
+
+@pytest.mark.parametrize(("seed", "scale"), [(0, 1.0), (3, 1e4), (3, 1e5), (2, 1e5)])
+def test_the_half_basis_of_a_near_defective_linear_part_gives_the_exact_step(seed, scale):
+    """A double real eigenvalue with one eigenvector (−20, a Jordan block: what the critically damped gains λ1² =
+    4 λ2 give) beside an undamped pair, in a badly scaled basis. LAPACK splits the double eigenvalue into two real
+    ones or into −20 ± 5e-5j, a "pair" whose halves are not conjugate to the accuracy a half basis needs (this
+    broke the matched-model mismatch run, ``tests/test_reproduce.py``, until :func:`half_basis` checked
+    Re(V_h V_h⁻¹) = I). Whichever basis it returns, the step y + h φ₁(hL) f is the exact one (by ``expm`` of the
+    augmented matrix) to 1e-8 relative (measured: at most 1.9e-11). Halving the split "pair" without that check
+    was 7e-2, 6.0 and 0.11 off on the last three (ad hoc); the first keeps a real split and halves the true pair."""
+    rng = np.random.default_rng(seed)
+    d = np.zeros((6, 6))
+    d[0:2, 0:2] = [[0.0, 300.0], [-300.0, 0.0]]
+    d[2:4, 2:4] = [[-20.0, 1.0], [0.0, -20.0]]
+    d[4, 4], d[5, 5] = -3.0, -7.0
+    s = rng.standard_normal((6, 6)) + 3 * np.eye(6)
+    s[:, :3] *= scale
+    lin = s @ d @ np.linalg.inv(s)
+    lam, vec = np.linalg.eig(lin.astype(complex))
+    lam_h, vec_h, vinv_h = half_basis(lam, vec, np.linalg.inv(vec))
+    y, f, h = rng.standard_normal(6), rng.standard_normal(6), 5e-3
+    phis = np.empty((lam_h.shape[0], 4), complex)
+    phi_rows(h, lam_h, phis)
+    zero = np.zeros(lam_h.shape[0], complex)
+    out = np.empty(6)
+    quadrature_output(1.0, h, phis, vinv_h @ f, zero, zero, zero, vec_h, y, np.empty(lam_h.shape[0], complex), out)
+    augmented = np.zeros((7, 7))
+    augmented[:6, :6], augmented[:6, 6] = h * lin, h * f
+    exact = y + expm(augmented)[:6, 6]
+    np.testing.assert_allclose(out, exact, rtol=0, atol=1e-8 * np.abs(exact).max())
 
 
 def test_an_unusable_jacobian_is_an_integration_error_not_a_diverged_arm(monkeypatch):
