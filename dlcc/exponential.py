@@ -188,10 +188,14 @@ def _eigenbasis(lin):
 #: between its conjugate and its partner (LAPACK's conjugate eigenvalues of a real L agree to about 1e-16 ‖L‖ cond).
 PAIR_TOLERANCE = 1e-6
 PARTNER_TOLERANCE = 1e-9
-#: Largest entry of Re(V_h V_h⁻¹) − I a half basis may have (:func:`half_basis`): the full basis's own is about
-#: 1e-16 cond(V), at most 1e-10 on the shipped cases (cond ≤ 1.2e6); a near-defective eigenvalue (the critically
-#: damped gains λ1² = 4 λ2 give a double one) splits into a "pair" whose halves are not conjugate to that accuracy.
+#: A half basis is used where the largest entry of Re(V_h V_h⁻¹) − I is at most this, or at most
+#: :data:`HALF_BASIS_RESIDUAL_RATIO` times that of the full basis's V V⁻¹ − I (:func:`half_basis`). A repeated or
+#: near-defective real eigenvalue (two joints with the same gains give a repeated one, the critically damped gains
+#: λ1² = 4 λ2 a double one) can come out of LAPACK as a "pair" ± a tiny imaginary part whose halves are not
+#: conjugate: measured along case 3's reduced 4- and 8-element runs, such a half basis's residual was up to 1.3e4
+#: times the full one's (1e-10 to 1.2e-7 there); on test matrices with genuine pairs only, within 6 times it (ad hoc).
 HALF_BASIS_RESIDUAL = 1e-8
+HALF_BASIS_RESIDUAL_RATIO = 10.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -203,8 +207,9 @@ def half_basis(lam, vec, vinv):
     conjugate (x real): a pair's two terms are twice the real part of one. The eigenvalues with imaginary part above
     :data:`PAIR_TOLERANCE` |λ| are kept with their column of V doubled, their partners dropped, and the others
     (real ones) kept as they are; so every modal operation of a step costs about half. Where a kept eigenvalue's
-    partner is not within :data:`PARTNER_TOLERANCE`, or the half basis does not give Re(V_h V_h⁻¹) = I to
-    :data:`HALF_BASIS_RESIDUAL` (a near-defective L), the whole basis is returned: never a pair that is not one.
+    partner is not within :data:`PARTNER_TOLERANCE`, or the half basis gives Re(V_h V_h⁻¹) = I less accurately than
+    :data:`HALF_BASIS_RESIDUAL` allows (a repeated or near-defective real eigenvalue split into a "pair"), the whole
+    basis is returned: never a pair that is not one.
     """
     n = lam.shape[0]
     keep = np.empty(n, np.int64)
@@ -238,14 +243,24 @@ def half_basis(lam, vec, vinv):
         for r in range(n):
             vec_h[r, k] = weight[k] * vec[r, keep[k]]
             vinv_h[k, r] = vinv[keep[k], r]
-    for r in range(n):  # Re(V_h V_h⁻¹) = I, as the full basis's V V⁻¹
+    if _identity_residual(vec_h, vinv_h) > max(HALF_BASIS_RESIDUAL,
+                                               HALF_BASIS_RESIDUAL_RATIO * _identity_residual(vec, vinv)):
+        return lam.copy(), vec.copy(), vinv.copy()
+    return lam_h, vec_h, vinv_h
+
+
+@njit(cache=True, error_model="numpy")
+def _identity_residual(vec, vinv):
+    """max |Re(V V⁻¹) − I| of a basis's (n, m) columns and (m, n) rows."""
+    n = vec.shape[0]
+    worst = 0.0
+    for r in range(n):
         for c in range(n):
             acc = 0.0
-            for k in range(m):
-                acc += vec_h[r, k].real * vinv_h[k, c].real - vec_h[r, k].imag * vinv_h[k, c].imag
-            if abs(acc - (1.0 if r == c else 0.0)) > HALF_BASIS_RESIDUAL:
-                return lam.copy(), vec.copy(), vinv.copy()
-    return lam_h, vec_h, vinv_h
+            for k in range(vec.shape[1]):
+                acc += vec[r, k].real * vinv[k, c].real - vec[r, k].imag * vinv[k, c].imag
+            worst = max(worst, abs(acc - (1.0 if r == c else 0.0)))
+    return worst
 
 
 @njit(cache=True, error_model="numpy")
