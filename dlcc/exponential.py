@@ -21,7 +21,9 @@ the φ_k at hL; the φ₄ term is the error estimate (the order-3 solution lacks
 a step is the same quadrature to θh (θh for h in every term, the cubic's coefficients kept). L is the
 forward-difference Jacobian J of f, recomputed every :data:`LINEAR_REFRESH_S`; between refreshes it is frozen,
 and the φ-functions act through its eigenbasis, L = V Λ V⁻¹: each step transforms f, w, D₂ and D₃ into it and
-U₂, U₃, y₊ and the outputs out of it, n complex exponentials and a complex matrix-vector product each.
+U₂, U₃, y₊ and the outputs out of it, m complex exponentials and an (n × m) complex matrix-vector product each,
+where m ≤ n counts one eigenvalue of each conjugate pair of the real L (:func:`half_basis`: 8 of 12 at one element
+per link, 12 of 20 on the reduced 4-element models).
 
 Measured (``python benchmarks/exponential.py --compiled``, docs/speed.md): at rtol 1e-5 it is about as accurate as
 DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element models and 2.8–8.5 times fewer at one
@@ -193,7 +195,7 @@ PARTNER_TOLERANCE = 1e-9
 #: near-defective real eigenvalue (two joints with the same gains give a repeated one, the critically damped gains
 #: λ1² = 4 λ2 a double one) can come out of LAPACK as a "pair" ± a tiny imaginary part whose halves are not
 #: conjugate: measured along case 3's reduced 4- and 8-element runs, such a half basis's residual was up to 1.3e4
-#: times the full one's (1e-10 to 1.2e-7 there); on test matrices with genuine pairs only, within 6 times it (ad hoc).
+#: times the full one's (up to 1.7e-7 there); on test matrices with genuine pairs only, within 6 times it (ad hoc).
 HALF_BASIS_RESIDUAL = 1e-8
 HALF_BASIS_RESIDUAL_RATIO = 10.0
 

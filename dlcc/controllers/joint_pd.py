@@ -50,7 +50,8 @@ RUNGE_KUTTA = "dopri5"
 #: than the linear part bounds its steps: case 2 on 8 elements reduced below 1000 Hz at 16 kg (near its capacity)
 #: takes 1.9 million evaluations against DOPRI5's 1.46 million at the default tolerances, 6.2 million against 2.1
 #: million at the validation's, and a rule that chose it from 1000 Hz made ``dlcc validate case2 --controller
-#: joint_pd`` take 222 s instead of 79 s (``benchmarks/exponential.py --pd``, docs/speed.md)
+#: joint_pd`` take 222 s instead of 79 s (``benchmarks/exponential.py --pd``, docs/speed.md). Not the frozen linear
+#: part: refreshed every 2 ms instead of 20 ms, the same 16 kg run takes the same 436 thousand steps (18.5 % rejected)
 EXPONENTIAL_FROM_HZ = math.inf
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, the gains are tuned for the arm carrying it
 #: (the joint inertia and the default bandwidth; :mod:`dlcc.shared_runs`)
