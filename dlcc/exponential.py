@@ -216,26 +216,30 @@ def half_basis(lam, vec, vinv):
     n = lam.shape[0]
     keep = np.empty(n, np.int64)
     weight = np.empty(n)
-    taken = np.zeros(n, np.bool_)
+    used = np.zeros(n, np.bool_)  # kept, or the partner of a kept one
     m = 0
     for i in range(n):
+        if used[i]:
+            continue
         z = lam[i]
         if z.imag > PAIR_TOLERANCE * abs(z):
             best, gap = -1, PARTNER_TOLERANCE * abs(z)
             for j in range(n):
                 d = abs(lam[j] - z.conjugate())
-                if j != i and not taken[j] and lam[j].imag < 0.0 and d <= gap:
+                if j != i and not used[j] and lam[j].imag < 0.0 and d <= gap:
                     best, gap = j, d
             if best < 0:
                 return lam.copy(), vec.copy(), vinv.copy()
-            taken[best] = True
+            used[best] = True
             keep[m], weight[m] = i, 2.0
-            m += 1
         elif z.imag >= -PAIR_TOLERANCE * abs(z):
             keep[m], weight[m] = i, 1.0
-            m += 1
-    for i in range(n):  # every dropped eigenvalue is the partner of a kept one
-        if lam[i].imag < -PAIR_TOLERANCE * abs(lam[i]) and not taken[i]:
+        else:  # the partner of one not yet seen: taken when that one is
+            continue
+        used[i] = True
+        m += 1
+    for i in range(n):  # every eigenvalue kept or dropped as a partner
+        if not used[i]:
             return lam.copy(), vec.copy(), vinv.copy()
     lam_h = np.empty(m, np.complex128)
     vec_h = np.empty((n, m), np.complex128)
