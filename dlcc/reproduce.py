@@ -84,7 +84,8 @@ def _load(name: str, duration_override_s: float | None) -> tuple[Case, str, dict
 def report_stages(cases: tuple[str, ...], reading_search: bool = True, controllers: bool = True) -> int:
     """Number of stages :func:`build_report` announces through ``on_stage``."""
     per_case = 1 + len(SENSITIVITY) + int(reading_search) + int(controllers)
-    return len(cases) * per_case + 1  # + the mismatch study of all cases
+    # + the mismatch study of all cases, and the claim under the readings nearest the paper
+    return len(cases) * per_case + 1 + int(reading_search and bool(cases))
 
 
 def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "case3"), workers: int | None = None,
@@ -176,6 +177,9 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             controller_rows += controller_study(case, text, known_studies=[closed])  # its own controller's
     stage("controller payload mismatch")
     mismatch = _mismatch_section(cases, duration_override_s)
+    if searches:  # a closed- and open-loop study of each case's reading nearest the paper
+        stage("the paper's claim under the readings nearest it")
+        reading_verdicts = [_verdict_under_reading(search, case_data) for search, case_data in searches]
     md += ["## Does the paper's conclusion hold here?", "",
            "The paper: closed-loop control raises the DLCC when accuracy binds (case 3, +43 %) and leaves it "
            "unchanged when torque binds (case 2). In this reproduction (exact DLCC, closed loop over open loop):", ""]
@@ -185,7 +189,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
                "matched: a design of the reading search matched by a paper-method figure (the paper compares eq.-19 "
                "values), else one matched by its exact DLCC, else the design whose exact DLCC is nearest the "
                "published value with the published binding constraint:", ""]
-        md += [_verdict_under_reading(search, case_data) for search, case_data in searches]
+        md += reading_verdicts
     md += ["", "A claim is counted as holding when, for a torque-bound case, the exact closed-loop DLCC is within "
            "±5 % of the open-loop one, and for an accuracy-bound case, more than 5 % above it.", "",
            *(_readings_summary([search for search, _ in searches]) if searches else []),

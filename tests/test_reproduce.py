@@ -11,8 +11,14 @@ from dlcc.reproduce import build_report, report_stages
 def test_report_on_a_reduced_case(tmp_path):
     import re
 
-    path = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, controllers=False)
+    stages: list[str] = []
+    path = build_report(tmp_path, ("case1",), workers=1, duration_override_s=0.3, controllers=False,
+                        on_stage=stages.append)
     text = path.read_text()
+    # the progress bar's N is the stages announced; the closed- and open-loop study of the reading nearest the
+    # paper is one (it ran unannounced under the mismatch study's name: 1 s of that stage's 10-16 s in the report)
+    assert len(stages) == len(set(stages)) == report_stages(("case1",), controllers=False)
+    assert stages[-2:] == ["controller payload mismatch", "the paper's claim under the readings nearest it"]
     assert "| exact DLCC (simulation, ±1e-3 kg) |" in text and "modal damping ratio" in text
     assert "- case1: torque binds" in text or "- case1: accuracy binds" in text or "not testable" in text
     assert "`elbow`: ASSUMPTION" in text or "ASSUMPTION" in text
