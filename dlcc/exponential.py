@@ -27,12 +27,12 @@ per link, 12 of 20 on the reduced 4-element models).
 
 Measured (``python benchmarks/exponential.py --compiled``, docs/speed.md): at rtol 1e-5 it is about as accurate as
 DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element models and 2.8–8.5 times fewer at one
-element per link (1.7–3.1 and 1.2–2.3 times less time). So ``[simulation] method = "auto"`` runs the paper's law
-with it, at its own default tolerances (rtol 1e-5, atol 1e-7: ``dlcc.simulation.DEFAULT_RTOL``, from the
-tolerance study of ``benchmarks/bench.py --convergence``), on a model whose fastest link mode is at least
-``dlcc.simulation.EXPONENTIAL_FROM_HZ`` (below, DOP853's long steps cost less than its refreshes). Under
-``joint_pd`` it is slower than DOPRI5, and its eigenbasis must be well conditioned: a run whose L has
-‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` returns status ``STATUS_ILL_CONDITIONED``, which
+element per link (1.7–3.1 and 1.2–2.3 times less time, before the half basis, which saves another 4–16 %). So
+``[simulation] method = "auto"`` runs the paper's law with it, at its own default tolerances (rtol 1e-5, atol 1e-7:
+``dlcc.simulation.DEFAULT_RTOL``, from the tolerance study of ``benchmarks/bench.py --convergence``), on a model
+whose fastest link mode is at least ``dlcc.simulation.EXPONENTIAL_FROM_HZ`` (below, DOP853's long steps cost less
+than its refreshes). Under ``joint_pd`` it is slower than DOPRI5, and its eigenbasis must be well conditioned: a run
+whose L has ‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` returns status ``STATUS_ILL_CONDITIONED``, which
 :func:`dlcc.simulation.simulate` runs again with DOP853 under ``"auto"`` and raises as
 :class:`dlcc.errors.IntegrationError` when the case names this method. On the rigid feed-forward's open loop it is
 less accurate and slower than DOP853, which that source keeps (:func:`dlcc.simulation.integration_method`).
@@ -125,7 +125,7 @@ def _from_modes(vec, c, base, out):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def phi_rows(s, lam, out):
-    """φ₁..φ₄(s λ_i) of every eigenvalue into ``out[i, 0:4]`` (shape (n, 4), complex)."""
+    """φ₁..φ₄(s λ_i) of every eigenvalue into ``out[i, 0:4]`` (shape (m, 4), complex; m eigenvalues)."""
     for i in range(lam.shape[0]):
         phi_values(s * lam[i], out[i])
 
@@ -136,9 +136,11 @@ def quadrature_output(theta, h, phis, cf, cw, a3, a4, vec, y, acc, out):
 
     out = y + Re V [θh φ₁(θhΛ) cf + (θh)² φ₂(θhΛ) cw + θ³ φ₃(θhΛ) a3 + θ⁴ φ₄(θhΛ) a4],
 
-    with ``phis`` the φ-functions at θhΛ (:func:`phi_rows`, shape (n, 4)), the modal (V⁻¹) coefficients cf of f,
+    with ``phis`` the φ-functions at θhΛ (:func:`phi_rows`, shape (m, 4)), the modal (V⁻¹) coefficients cf of f,
     cw of w, and a3, a4 of h (16 D₂ − 2 D₃) and h (12 D₃ − 48 D₂): the variation-of-constants integral to θh with
-    the remainder g(s) = a s² + b s³ (a3 = 2h a, a4 = 6h b). Shapes (n,); ``acc`` (n,) complex scratch."""
+    the remainder g(s) = a s² + b s³ (a3 = 2h a, a4 = 6h b). The modal arrays cf, cw, a3, a4 and the complex
+    scratch ``acc`` have shape (m,), ``vec`` (n, m) (the full basis, m = n, or :func:`half_basis`), y and ``out``
+    (n,)."""
     th_h = theta * h
     for i in range(phis.shape[0]):
         acc[i] = (phis[i, 0] * th_h * cf[i] + phis[i, 1] * (th_h * th_h) * cw[i] + phis[i, 2] * theta ** 3 * a3[i]
@@ -186,17 +188,22 @@ def _eigenbasis(lin):
 
 
 #: Imaginary part, relative to |λ|, above which :func:`half_basis` takes an eigenvalue for one of a conjugate pair
-#: (the arm's modes: about 1; the paper's joint gains: real eigenvalues), and the largest distance, relative to |λ|,
-#: between its conjugate and its partner (LAPACK's conjugate eigenvalues of a real L agree to about 1e-16 ‖L‖ cond).
-PAIR_TOLERANCE = 1e-6
+#: to halve: the arm's modes have about 1 (any damping ratio below 0.9999995). Below it the eigenvalue is kept as it
+#: is, with its partner, as in the full basis: so are the real ones and a repeated or near-defective real eigenvalue
+#: that LAPACK returns as a "pair" ± a tiny imaginary part whose halves are not conjugate (two joints with the same
+#: gains give a repeated one, the critically damped gains λ1² = 4 λ2 a double one: −20 ± 2e-4j to ± 2e-3j along
+#: case 1's run under (40, 400), halved with a residual up to 0.24; ad hoc).
+PAIR_TOLERANCE = 1e-3
+#: Largest distance, relative to |λ|, between an eigenvalue's conjugate and its partner (LAPACK's conjugate
+#: eigenvalues of a real L agree to about 1e-16 ‖L‖ cond).
 PARTNER_TOLERANCE = 1e-9
-#: A half basis is used where the largest entry of Re(V_h V_h⁻¹) − I is at most this, or at most
-#: :data:`HALF_BASIS_RESIDUAL_RATIO` times that of the full basis's V V⁻¹ − I (:func:`half_basis`). A repeated or
-#: near-defective real eigenvalue (two joints with the same gains give a repeated one, the critically damped gains
-#: λ1² = 4 λ2 a double one) can come out of LAPACK as a "pair" ± a tiny imaginary part whose halves are not
-#: conjugate: measured along case 3's reduced 4- and 8-element runs, such a half basis's residual was up to 1.3e4
-#: times the full one's (up to 1.7e-7 there); on test matrices with genuine pairs only, within 6 times it (ad hoc).
-HALF_BASIS_RESIDUAL = 1e-8
+#: A backstop: a half basis is used where the largest entry of Re(V_h V_h⁻¹) − I is at most this, or at most
+#: :data:`HALF_BASIS_RESIDUAL_RATIO` times that of the full basis's V V⁻¹ − I (:func:`half_basis`). Genuine pairs,
+#: measured on 60 refreshes along each shipped case's run at 1 element and reduced 4 and 8 (ad hoc): up to 4.3e-10,
+#: or, on case 3's reduced models, whose full basis is itself up to 1.1e-7, up to 1.9e-7 (within ten times the full
+#: basis's at every refresh); their ratio to the full basis's alone reaches 2e4 where that is 1e-14, so it is no
+#: test by itself. A split "pair" halved: 6e-6 to 0.5 along cases 1 and 2 under the gains (40, 400).
+HALF_BASIS_RESIDUAL = 1e-9
 HALF_BASIS_RESIDUAL_RATIO = 10.0
 
 
@@ -209,9 +216,9 @@ def half_basis(lam, vec, vinv):
     conjugate (x real): a pair's two terms are twice the real part of one. The eigenvalues with imaginary part above
     :data:`PAIR_TOLERANCE` |λ| are kept with their column of V doubled, their partners dropped, and the others
     (real ones) kept as they are; so every modal operation of a step costs about half. Where a kept eigenvalue's
-    partner is not within :data:`PARTNER_TOLERANCE`, or the half basis gives Re(V_h V_h⁻¹) = I less accurately than
-    :data:`HALF_BASIS_RESIDUAL` allows (a repeated or near-defective real eigenvalue split into a "pair"), the whole
-    basis is returned: never a pair that is not one.
+    partner is not within :data:`PARTNER_TOLERANCE`, or the half basis's max |Re(V_h V_h⁻¹) − I| exceeds both
+    :data:`HALF_BASIS_RESIDUAL` and :data:`HALF_BASIS_RESIDUAL_RATIO` times the full basis's, the whole basis is
+    returned: never a pair that is not one.
     """
     n = lam.shape[0]
     keep = np.empty(n, np.int64)
@@ -249,8 +256,8 @@ def half_basis(lam, vec, vinv):
         for r in range(n):
             vec_h[r, k] = weight[k] * vec[r, keep[k]]
             vinv_h[k, r] = vinv[keep[k], r]
-    if _identity_residual(vec_h, vinv_h) > max(HALF_BASIS_RESIDUAL,
-                                               HALF_BASIS_RESIDUAL_RATIO * _identity_residual(vec, vinv)):
+    residual = _identity_residual(vec_h, vinv_h)
+    if residual > HALF_BASIS_RESIDUAL and residual > HALF_BASIS_RESIDUAL_RATIO * _identity_residual(vec, vinv):
         return lam.copy(), vec.copy(), vinv.copy()
     return lam_h, vec_h, vinv_h
 

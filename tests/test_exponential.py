@@ -76,7 +76,7 @@ def test_the_half_basis_gives_the_full_bases_step():
     d[6, 6] = d[7, 7] = -1.0  # a repeated real eigenvalue with two eigenvectors
     s = rng.standard_normal((8, 8)) + 4 * np.eye(8)
     lin = s @ d @ np.linalg.inv(s)
-    lam, vec = np.linalg.eig(lin)
+    lam, vec = np.linalg.eig(lin.astype(complex))  # as the kernel decomposes it (zgeev: pairs conjugate to rounding)
     vinv = np.linalg.inv(vec)
     lam_h, vec_h, vinv_h = half_basis(lam, vec, vinv)
     assert lam_h.shape == (5,) and vec_h.shape == (8, 5) and vinv_h.shape == (5, 8)
@@ -95,24 +95,40 @@ def test_the_half_basis_gives_the_full_bases_step():
 
 
 def test_the_half_basis_never_pairs_what_is_not_a_pair():
-    """An eigenvalue whose conjugate is not among the others (here 1 + 1j beside 2 − 1j, and a lone −3 − 2j):
-    :func:`half_basis` returns the whole basis, which every step can use, instead of a wrong pair."""
-    vec = np.eye(2, dtype=complex)
-    for lam in (np.array([1 + 1j, 2 - 1j]), np.array([-3 - 2j, -1.0 + 0j])):
-        lam_h, vec_h, vinv_h = half_basis(lam, vec, vec)
+    """:func:`half_basis` returns the whole basis where halving would be wrong, each check on its own:
+
+    * an eigenvalue whose conjugate is not among the others (1 + 1j beside 2 − 1j), with eigenvectors that are a
+      genuine conjugate pair, so that only the partner check can refuse (halved, Re(V_h V_h⁻¹) would be I);
+    * a lone eigenvalue of negative imaginary part (−3 − 2j beside −1): no kept one takes it as a partner;
+    * eigenvalues exactly conjugate and far enough from the real axis to be halved (−1 ± 0.01j) whose eigenvectors
+      are not conjugate, so that only the identity-residual check can refuse (halved, Re(V_h V_h⁻¹) − I would be 1).
+
+    (A split of a repeated real eigenvalue, ± 1e-5 |λ| j, is below ``PAIR_TOLERANCE`` and kept as it is.)"""
+    pair = np.array([[1.0, 1.0], [1j, -1j]]) / math.sqrt(2.0)
+    cases = [(np.array([1 + 1j, 2 - 1j]), pair), (np.array([-3 - 2j, -1.0 + 0j]), pair),
+             (np.array([-1 + 0.01j, -1 - 0.01j]), np.eye(2, dtype=complex)),
+             (np.array([-1 + 1e-5j, -1 - 1e-5j]), np.eye(2, dtype=complex))]
+    for lam, vec in cases:
+        vinv = np.linalg.inv(vec)
+        lam_h, vec_h, vinv_h = half_basis(lam, vec, vinv)
         np.testing.assert_array_equal(lam_h, lam)
         np.testing.assert_array_equal(vec_h, vec)
+        np.testing.assert_array_equal(vinv_h, vinv)
+    lam_h, vec_h, _ = half_basis(np.array([-1 + 1j, -1 - 1j]), pair, np.linalg.inv(pair))  # a true pair: halved
+    assert lam_h.shape == (1,) and vec_h[0, 0] == pytest.approx(math.sqrt(2.0))
 
 
 @pytest.mark.parametrize(("seed", "scale"), [(0, 1.0), (3, 1e4), (3, 1e5), (2, 1e5)])
 def test_the_half_basis_of_a_near_defective_linear_part_gives_the_exact_step(seed, scale):
     """A double real eigenvalue with one eigenvector (−20, a Jordan block: what the critically damped gains λ1² =
     4 λ2 give) beside an undamped pair, in a badly scaled basis. LAPACK splits the double eigenvalue into two real
-    ones or into −20 ± 5e-5j, a "pair" whose halves are not conjugate to the accuracy a half basis needs (this
-    broke the matched-model mismatch run, ``tests/test_reproduce.py``, until :func:`half_basis` checked
-    Re(V_h V_h⁻¹) = I). Whichever basis it returns, the step y + h φ₁(hL) f is the exact one (by ``expm`` of the
-    augmented matrix) to 1e-8 relative (measured: at most 1.9e-11). Halving the split "pair" without that check
-    was 7e-2, 6.0 and 0.11 off on the last three (ad hoc); the first keeps a real split and halves the true pair."""
+    ones or into −20 ± 5e-5j, a "pair" whose halves are not conjugate to the accuracy a half basis needs (halving it
+    broke the matched-model mismatch runs, ``tests/test_reproduce.py``). Whichever basis :func:`half_basis` returns,
+    the step y + h φ₁(hL) f is the exact one (by ``expm`` of the augmented matrix) to 1e-8 relative (measured here:
+    up to 5e-10, the full basis's own error on the split case). Halving the split "pair" was 7e-2, 6.0 and 0.11 off
+    on the last three (ad hoc); the first keeps a real split and halves the true pair. Which split LAPACK makes
+    depends on its build, so the basis returned is not asserted; the checks are tested on their own in
+    ``test_the_half_basis_never_pairs_what_is_not_a_pair``."""
     rng = np.random.default_rng(seed)
     d = np.zeros((6, 6))
     d[0:2, 0:2] = [[0.0, 300.0], [-300.0, 0.0]]
