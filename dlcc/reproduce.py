@@ -177,6 +177,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             controller_rows += controller_study(case, text, known_studies=[closed])  # its own controller's
     stage("controller payload mismatch")
     mismatch = _mismatch_section(cases, duration_override_s)
+    reading_verdicts: list[str] = []
     if searches:  # a closed- and open-loop study of each case's reading nearest the paper
         stage("the paper's claim under the readings nearest it")
         reading_verdicts = [_verdict_under_reading(search, case_data) for search, case_data in searches]
