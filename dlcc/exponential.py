@@ -215,7 +215,8 @@ def half_basis(lam, vec, vinv):
     L is real, so its non-real eigenvalues come in conjugate pairs whose terms in Re(V φ(hΛ) V⁻¹ x) are
     conjugate (x real): a pair's two terms are twice the real part of one. The eigenvalues with imaginary part above
     :data:`PAIR_TOLERANCE` |λ| are kept with their column of V doubled, their partners dropped, and the others
-    (real ones) kept as they are; so every modal operation of a step costs about half. Where a kept eigenvalue's
+    (real ones) kept as they are; so a step's modal operations run over m of the n eigenvalues (8 of 12 on the
+    shipped cases at one element per link, whose four joint eigenvalues are real). Where a kept eigenvalue's
     partner is not within :data:`PARTNER_TOLERANCE`, or the half basis's max |Re(V_h V_h⁻¹) − I| exceeds both
     :data:`HALF_BASIS_RESIDUAL` and :data:`HALF_BASIS_RESIDUAL_RATIO` times the full basis's, the whole basis is
     returned: never a pair that is not one.
