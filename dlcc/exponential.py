@@ -23,11 +23,13 @@ forward-difference Jacobian J of f, recomputed every :data:`LINEAR_REFRESH_S`; b
 and the φ-functions act through its eigenbasis, L = V Λ V⁻¹: each step transforms f, w, D₂ and D₃ into it and
 U₂, U₃, y₊ and the outputs out of it, m complex exponentials and an (n × m) complex matrix-vector product each,
 where m ≤ n counts one eigenvalue of each conjugate pair of the real L (:func:`half_basis`: 8 of 12 at one element
-per link, 12 of 20 on the reduced 4-element models).
+per link, 12 of 20 on the reduced 4-element models). The eigenbasis comes from LAPACK's real decomposition
+(``dgeev``, :mod:`dlcc.lapack`), whose pairs are exactly conjugate.
 
 Measured (``python benchmarks/exponential.py --compiled``, docs/speed.md): at rtol 1e-5 it is about as accurate as
 DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element models and 2.8–8.5 times fewer at one
-element per link (1.7–3.1 and 1.2–2.3 times less time, before the half basis, which saves another 4–16 %). So
+element per link (1.7–3.1 and 1.2–2.3 times less time, before the half basis and the real decomposition, which
+save another 4–16 % and 6–28 %). So
 ``[simulation] method = "auto"`` runs the paper's law with it, at its own default tolerances (rtol 1e-5, atol 1e-7:
 ``dlcc.simulation.DEFAULT_RTOL``, from the tolerance study of ``benchmarks/bench.py --convergence``), on a model
 whose fastest link mode is at least ``dlcc.simulation.EXPONENTIAL_FROM_HZ`` (below, DOP853's long steps cost less
@@ -65,6 +67,7 @@ from dlcc.integrator import (
     window_growth,
 )
 from dlcc.interpolation import reference_row
+from dlcc.lapack import real_eigenvectors
 
 #: The linear part is recomputed at the first step that starts this long [s] after it was last computed. 20 ms
 #: was the better of 20 and 100 ms, or within 3 % of it, on four of the six models of the benchmark (case 2 prefers
@@ -176,105 +179,83 @@ def _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, inter
 
 @njit(cache=True, error_model="numpy")
 def _eigenbasis(lin):
-    """L = V Λ V⁻¹: (Λ, V, V⁻¹, ‖V‖∞ ‖V⁻¹‖∞), complex."""
-    lam, vec = np.linalg.eig(lin.astype(np.complex128))
-    vinv = np.linalg.inv(vec)
-    norm_v = 0.0
-    norm_vinv = 0.0
-    for i in range(lin.shape[0]):
-        norm_v = max(norm_v, np.abs(vec[i]).sum())
-        norm_vinv = max(norm_vinv, np.abs(vinv[i]).sum())
-    return lam, vec, vinv, norm_v * norm_vinv
-
-
-#: Imaginary part, relative to |λ|, above which :func:`half_basis` takes an eigenvalue for one of a conjugate pair
-#: to halve: the arm's modes have about 1 (any damping ratio below 0.9999995). Below it the eigenvalue is kept as it
-#: is, with its partner, as in the full basis: so are the real ones and a repeated or near-defective real eigenvalue
-#: that LAPACK returns as a "pair" ± a tiny imaginary part whose halves are not conjugate (two joints with the same
-#: gains give a repeated one, the critically damped gains λ1² = 4 λ2 a double one: −20 ± 2e-4j to ± 2e-3j along
-#: case 1's run under (40, 400), halved with a residual up to 0.24; ad hoc).
-PAIR_TOLERANCE = 1e-3
-#: Largest distance, relative to |λ|, between an eigenvalue's conjugate and its partner (LAPACK's conjugate
-#: eigenvalues of a real L agree to about 1e-16 ‖L‖ cond).
-PARTNER_TOLERANCE = 1e-9
-#: A backstop: a half basis is used where the largest entry of Re(V_h V_h⁻¹) − I is at most this, or at most
-#: :data:`HALF_BASIS_RESIDUAL_RATIO` times that of the full basis's V V⁻¹ − I (:func:`half_basis`). Genuine pairs,
-#: measured on 60 refreshes along each shipped case's run at 1 element and reduced 4 and 8 (ad hoc): up to 4.3e-10,
-#: or, on case 3's reduced models, whose full basis is itself up to 1.1e-7, up to 1.9e-7 (within ten times the full
-#: basis's at every refresh); their ratio to the full basis's alone reaches 2e4 where that is 1e-14, so it is no
-#: test by itself. A split "pair" halved: 6e-6 to 0.5 along cases 1 and 2 under the gains (40, 400).
-HALF_BASIS_RESIDUAL = 1e-9
-HALF_BASIS_RESIDUAL_RATIO = 10.0
+    """L = V Λ V⁻¹ in its half form (:func:`half_basis`): (Λ_h, V_h, V_h⁻¹, ‖V‖∞ ‖V⁻¹‖∞), from LAPACK's real
+    decomposition (:func:`dlcc.lapack.real_eigenvectors`) and the real inverse of its basis."""
+    wr, wi, basis = real_eigenvectors(lin)
+    return half_basis(wr, wi, basis, np.linalg.inv(basis))
 
 
 @njit(cache=True, error_model="numpy")
-def half_basis(lam, vec, vinv):
-    """The eigenbasis with one eigenvalue of each complex-conjugate pair: (Λ_h, V_h, V_h⁻¹), shapes (m,), (n, m),
-    (m, n).
+def half_basis(wr, wi, basis, rows):
+    """The eigenbasis of a real L with one eigenvalue of each complex-conjugate pair, and its condition number.
 
-    L is real, so its non-real eigenvalues come in conjugate pairs whose terms in Re(V φ(hΛ) V⁻¹ x) are
-    conjugate (x real): a pair's two terms are twice the real part of one. The eigenvalues with imaginary part above
-    :data:`PAIR_TOLERANCE` |λ| are kept with their column of V doubled, their partners dropped, and the others
-    (real ones) kept as they are; so a step's modal operations run over m of the n eigenvalues (8 of 12 on the
-    shipped cases at one element per link, whose four joint eigenvalues are real). Where a kept eigenvalue's
-    partner is not within :data:`PARTNER_TOLERANCE`, or the half basis's max |Re(V_h V_h⁻¹) − I| exceeds both
-    :data:`HALF_BASIS_RESIDUAL` and :data:`HALF_BASIS_RESIDUAL_RATIO` times the full basis's, the whole basis is
-    returned: never a pair that is not one.
+    LAPACK's real decomposition (``dgeev``, :func:`dlcc.lapack.real_eigenvectors`) gives a pair's eigenvectors as
+    a ± i b from two real columns a, b of a real basis R, L R = R Λ_R with Λ_R block-diagonal. The rows of V⁻¹ for
+    that pair are then ½ (r_a ∓ i r_b), with r_a, r_b the two rows of R⁻¹, exactly conjugate as the columns are.
+    For real x the pair's two terms in V φ(hΛ) V⁻¹ x are conjugates, so their sum is Re((a + i b) φ(hλ) (r_a − i
+    r_b) x): each pair is kept once, as the column a + i b and the row r_a − i r_b, and each real eigenvalue as
+    its column and row of R and R⁻¹. A step's modal operations then run over m of the n eigenvalues (8 of 12 on
+    the shipped cases at one element per link, whose four joint eigenvalues are real; 12 of 20 on the reduced
+    4-element models), and Re(V_h φ(hΛ_h) V_h⁻¹) is V φ(hΛ) V⁻¹ to rounding whatever the pairs are: a repeated
+    or near-defective real eigenvalue that LAPACK returns as a pair ± a tiny imaginary part has exactly conjugate
+    halves too, so no pair is ever matched by its values.
+
+    Parameters
+    ----------
+    wr, wi : ndarray, shape (n,)
+        Real and imaginary parts of the eigenvalues, each pair consecutive with wi > 0 first (LAPACK's order).
+    basis : ndarray, shape (n, n)
+        R: the real eigenvector of each real eigenvalue, a and b of each pair.
+    rows : ndarray, shape (n, n)
+        R⁻¹.
+
+    Returns
+    -------
+    lam : ndarray, shape (m,), complex
+        Λ_h: the real eigenvalues and the pairs' members of positive imaginary part.
+    vec : ndarray, shape (n, m), complex
+        V_h, so that an (n,) state is Re(V_h c) of its (m,) modal coefficients c.
+    vinv : ndarray, shape (m, n), complex
+        V_h⁻¹ in the sense c = V_h⁻¹ x.
+    cond : float
+        ‖V‖∞ ‖V⁻¹‖∞ of the full complex basis V (unit-norm eigenvectors), against
+        :data:`MAX_EIGENBASIS_CONDITION`.
     """
-    n = lam.shape[0]
-    keep = np.empty(n, np.int64)
-    weight = np.empty(n)
-    used = np.zeros(n, np.bool_)  # kept, or the partner of a kept one
+    n = wr.shape[0]
     m = 0
-    for i in range(n):
-        if used[i]:
-            continue
-        z = lam[i]
-        if z.imag > PAIR_TOLERANCE * abs(z):
-            best, gap = -1, PARTNER_TOLERANCE * abs(z)
-            for j in range(n):
-                d = abs(lam[j] - z.conjugate())
-                if j != i and not used[j] and lam[j].imag < 0.0 and d <= gap:
-                    best, gap = j, d
-            if best < 0:
-                return lam.copy(), vec.copy(), vinv.copy()
-            used[best] = True
-            keep[m], weight[m] = i, 2.0
-        elif z.imag >= -PAIR_TOLERANCE * abs(z):
-            keep[m], weight[m] = i, 1.0
-        else:  # the partner of one not yet seen: taken when that one is
-            continue
-        used[i] = True
+    j = 0
+    while j < n:
+        j += 2 if wi[j] > 0.0 else 1
         m += 1
-    for i in range(n):  # every eigenvalue kept or dropped as a partner
-        if not used[i]:
-            return lam.copy(), vec.copy(), vinv.copy()
-    lam_h = np.empty(m, np.complex128)
-    vec_h = np.empty((n, m), np.complex128)
-    vinv_h = np.empty((m, n), np.complex128)
-    for k in range(m):
-        lam_h[k] = lam[keep[k]]
-        for r in range(n):
-            vec_h[r, k] = weight[k] * vec[r, keep[k]]
-            vinv_h[k, r] = vinv[keep[k], r]
-    residual = _identity_residual(vec_h, vinv_h)
-    if residual > HALF_BASIS_RESIDUAL and residual > HALF_BASIS_RESIDUAL_RATIO * _identity_residual(vec, vinv):
-        return lam.copy(), vec.copy(), vinv.copy()
-    return lam_h, vec_h, vinv_h
-
-
-@njit(cache=True, error_model="numpy")
-def _identity_residual(vec, vinv):
-    """max |Re(V V⁻¹) − I| of a basis's (n, m) columns and (m, n) rows."""
-    n = vec.shape[0]
-    worst = 0.0
-    for r in range(n):
-        for c in range(n):
-            acc = 0.0
-            for k in range(vec.shape[1]):
-                acc += vec[r, k].real * vinv[k, c].real - vec[r, k].imag * vinv[k, c].imag
-            worst = max(worst, abs(acc - (1.0 if r == c else 0.0)))
-    return worst
+    lam = np.empty(m, np.complex128)
+    vec = np.empty((n, m), np.complex128)
+    vinv = np.empty((m, n), np.complex128)
+    norm_v = np.zeros(n)  # the full basis's absolute row sums, a pair's column counted twice
+    norm_vinv = 0.0
+    k = 0
+    j = 0
+    while j < n:
+        if wi[j] > 0.0:
+            lam[k] = complex(wr[j], wi[j])
+            row_sum = 0.0
+            for r in range(n):
+                vec[r, k] = complex(basis[r, j], basis[r, j + 1])
+                vinv[k, r] = complex(rows[j, r], -rows[j + 1, r])
+                norm_v[r] += 2.0 * abs(vec[r, k])
+                row_sum += 0.5 * abs(vinv[k, r])
+            j += 2
+        else:
+            lam[k] = complex(wr[j], 0.0)
+            row_sum = 0.0
+            for r in range(n):
+                vec[r, k] = basis[r, j]
+                vinv[k, r] = rows[j, r]
+                norm_v[r] += abs(basis[r, j])
+                row_sum += abs(rows[j, r])
+            j += 1
+        norm_vinv = max(norm_vinv, row_sum)
+        k += 1
+    return lam, vec, vinv, norm_v.max() * norm_vinv
 
 
 @njit(cache=True, error_model="numpy")
@@ -328,8 +309,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
         for i in range(ny):
             for j in range(ny):
                 lin[i, j] = v[CARRY_LINEAR + i * ny + j]
-    lam_full, vec_full, vinv_full, cond = _eigenbasis(lin)
-    lam, vec, vinv = half_basis(lam_full, vec_full, vinv_full)
+    lam, vec, vinv, cond = _eigenbasis(lin)
     cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
     while t < t_end:
         stop = step_guard(steps, max_steps, h, h_min)
@@ -340,8 +320,7 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
             _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage,
                            lin)
             n_rhs += ny
-            lam_full, vec_full, vinv_full, cond = _eigenbasis(lin)
-            lam, vec, vinv = half_basis(lam_full, vec_full, vinv_full)
+            lam, vec, vinv, cond = _eigenbasis(lin)
             if lam.shape[0] != cf.shape[0]:
                 cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
         if not cond <= MAX_EIGENBASIS_CONDITION:

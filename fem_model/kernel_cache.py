@@ -29,7 +29,8 @@ _ROOT = Path(__file__).resolve().parent.parent
 #: that every file with an ``@njit`` is listed).
 KERNEL_FILES = tuple(_ROOT / p for p in ("fem_model/dynamics.py", "dlcc/control.py", "dlcc/integrator.py",
                                          "dlcc/interpolation.py", "dlcc/dop853_tableau.py",
-                                         "dlcc/controllers/law.py", "dlcc/exponential.py"))
+                                         "dlcc/controllers/law.py", "dlcc/exponential.py",
+                                         "dlcc/lapack.py"))
 
 
 def package_stamp(files: tuple[Path, ...] = KERNEL_FILES) -> tuple:

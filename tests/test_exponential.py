@@ -12,6 +12,7 @@ from scipy.linalg import expm
 from dlcc.case import parse_case
 from dlcc.errors import IntegrationError
 from dlcc.exponential import half_basis, phi_rows, phi_values, quadrature_output
+from dlcc.lapack import real_eigenvectors
 from dlcc.problem import build_problem
 from dlcc.simulation import integration_method, simulate
 from tests.cases import case_dict, reduced_problem
@@ -63,72 +64,97 @@ def test_the_step_and_its_outputs_are_the_variation_of_constants_integral(theta)
     np.testing.assert_allclose(out, y + integral, rtol=1e-12, atol=1e-14)
 
 
+def _arm_like_matrix(rng, pairs_omega_zeta, reals):
+    """A real L = S D S⁻¹ with D block-diagonal: one 2×2 block [[0, ω], [−ω, −2ζω]] per (ω, ζ) and the ``reals`` on
+    the diagonal, in a random, well-conditioned basis S."""
+    n = 2 * len(pairs_omega_zeta) + len(reals)
+    d = np.zeros((n, n))
+    for k, (w, z) in enumerate(pairs_omega_zeta):
+        d[2 * k:2 * k + 2, 2 * k:2 * k + 2] = [[0.0, w], [-w, -2 * z * w]]
+    for k, r in enumerate(reals):
+        d[2 * len(pairs_omega_zeta) + k, 2 * len(pairs_omega_zeta) + k] = r
+    s = rng.standard_normal((n, n)) + 4 * np.eye(n)
+    return s @ d @ np.linalg.inv(s)
+
+
+def test_real_eigenvectors_is_lapacks_real_decomposition():
+    """:func:`real_eigenvectors` (``dgeev`` called from compiled code): L a = α a − β b and L b = β a + α b for each
+    pair α ± iβ with columns a, b, L v = λ v for each real one, to 1e-12 of ‖L‖ (backward-stable QR: a few ulps of
+    ‖L‖ times n); the eigenvalues numpy's; pairs consecutive with the positive imaginary part first; unit-norm
+    eigenvectors; the input untouched; a non-finite matrix a LinAlgError, as numpy's. (Distinct real eigenvalues:
+    a repeated one may come out as a pair ± a tiny imaginary part, the next tests' subject.)"""
+    lin = _arm_like_matrix(np.random.default_rng(5), ((150.0, 0.0), (900.0, 0.02), (3e3, 0.3)), (-1.0, -2.0, -7.0))
+    copy = lin.copy()
+    wr, wi, basis = real_eigenvectors(lin)
+    np.testing.assert_array_equal(lin, copy)
+    np.testing.assert_allclose(np.sort_complex(wr + 1j * wi), np.sort_complex(np.linalg.eigvals(lin)),
+                               rtol=1e-10)
+    scale = np.abs(lin).max()
+    j, pairs = 0, 0
+    while j < lin.shape[0]:
+        if wi[j] != 0.0:
+            assert wi[j] > 0.0 and wi[j + 1] == -wi[j] and wr[j + 1] == wr[j]
+            a, b = basis[:, j], basis[:, j + 1]
+            np.testing.assert_allclose(lin @ a, wr[j] * a - wi[j] * b, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(lin @ b, wi[j] * a + wr[j] * b, rtol=0, atol=1e-12 * scale)
+            assert math.hypot(np.linalg.norm(a), np.linalg.norm(b)) == pytest.approx(1.0, rel=1e-12)
+            j, pairs = j + 2, pairs + 1
+        else:
+            v = basis[:, j]
+            np.testing.assert_allclose(lin @ v, wr[j] * v, rtol=0, atol=1e-12 * scale)
+            assert np.linalg.norm(v) == pytest.approx(1.0, rel=1e-12)
+            j += 1
+    assert pairs == 3
+    bad = lin.copy()
+    bad[2, 3] = np.nan
+    with pytest.raises(np.linalg.LinAlgError, match="infs or NaNs"):
+        real_eigenvectors(bad)
+
+
 def test_the_half_basis_gives_the_full_bases_step():
-    """:func:`half_basis` keeps one eigenvalue of each conjugate pair of a real L (its column of V doubled) and
-    every real one: on a real 8×8 L with three undamped-to-damped pairs and two real eigenvalues (a repeated one
-    among them, as the paper's gains give on two joints), 5 of 8 kept, and the step's quadrature
-    (:func:`quadrature_output`) in it equals the full basis's to 1e-12 relative, at θ = 1 and inside the step."""
+    """:func:`half_basis` keeps one eigenvalue of each conjugate pair of a real L and every real one: on a real 9×9
+    L with three undamped-to-damped pairs and three real eigenvalues (a repeated one among them, as the paper's
+    gains give on two joints), 6 of 9 kept (5 if the repeated one splits), and the step's quadrature
+    (:func:`quadrature_output`) in it equals the full complex basis's (numpy's ``eig``) to 1e-12 relative, at θ = 1
+    and inside the step: a wrong sign of the imaginary part or a wrong factor of a pair's row would be O(1) off. Its
+    condition number is ‖V‖∞ ‖V⁻¹‖∞ of the same eigenvectors as a full complex basis to 1e-10 (not numpy's basis: a
+    repeated eigenvalue's eigenvectors are any basis of its eigenspace)."""
     rng = np.random.default_rng(3)
-    blocks = [np.array([[0.0, w], [-w, -2 * z * w]]) for w, z in ((150.0, 0.0), (900.0, 0.02), (3e3, 0.3))]
-    d = np.zeros((8, 8))
-    for k, b in enumerate(blocks):
-        d[2 * k:2 * k + 2, 2 * k:2 * k + 2] = b
-    d[6, 6] = d[7, 7] = -1.0  # a repeated real eigenvalue with two eigenvectors
-    s = rng.standard_normal((8, 8)) + 4 * np.eye(8)
-    lin = s @ d @ np.linalg.inv(s)
-    lam, vec = np.linalg.eig(lin.astype(complex))  # as the kernel decomposes it (zgeev: pairs conjugate to rounding)
+    lin = _arm_like_matrix(rng, ((150.0, 0.0), (900.0, 0.02), (3e3, 0.3)), (-1.0, -1.0, -7.0))
+    wr, wi, basis = real_eigenvectors(lin)
+    lam_h, vec_h, vinv_h, cond = half_basis(wr, wi, basis, np.linalg.inv(basis))
+    m = lam_h.shape[0]  # 6, or 5 where LAPACK returns the repeated −1 as a split "pair"
+    assert m == 9 - np.count_nonzero(wi > 0) and m in (5, 6) and vec_h.shape == (9, m) and vinv_h.shape == (m, 9)
+    full = basis.astype(complex)  # the same eigenvectors as complex columns: a + ib, a − ib for each pair
+    for j in np.nonzero(wi > 0)[0]:
+        full[:, j], full[:, j + 1] = basis[:, j] + 1j * basis[:, j + 1], basis[:, j] - 1j * basis[:, j + 1]
+    assert cond == pytest.approx(np.abs(full).sum(axis=1).max() * np.abs(np.linalg.inv(full)).sum(axis=1).max(),
+                                 rel=1e-10)
+    lam, vec = np.linalg.eig(lin.astype(complex))
     vinv = np.linalg.inv(vec)
-    lam_h, vec_h, vinv_h = half_basis(lam, vec, vinv)
-    assert lam_h.shape == (5,) and vec_h.shape == (8, 5) and vinv_h.shape == (5, 8)
-    y, f, w, a3, a4 = (rng.standard_normal(8) for _ in range(5))
+    y, f, w, a3, a4 = (rng.standard_normal(9) for _ in range(5))
     h = 2e-3
     for theta in (0.37, 1.0):
         outs = []
         for lm, v, vi in ((lam, vec, vinv), (lam_h, vec_h, vinv_h)):
             phis = np.empty((lm.shape[0], 4), complex)
             phi_rows(theta * h, lm, phis)
-            out = np.empty(8)
+            out = np.empty(9)
             quadrature_output(theta, h, phis, vi @ f, vi @ w, vi @ a3, vi @ a4, v, y, np.empty(lm.shape[0], complex),
                               out)
             outs.append(out)
         np.testing.assert_allclose(outs[1], outs[0], rtol=1e-12, atol=1e-12 * np.abs(outs[0]).max())
 
 
-def test_the_half_basis_never_pairs_what_is_not_a_pair():
-    """:func:`half_basis` returns the whole basis where halving would be wrong, each check on its own:
-
-    * an eigenvalue whose conjugate is not among the others (1 + 1j beside 2 − 1j), with eigenvectors that are a
-      genuine conjugate pair, so that only the partner check can refuse (halved, Re(V_h V_h⁻¹) would be I);
-    * a lone eigenvalue of negative imaginary part (−3 − 2j beside −1): no kept one takes it as a partner;
-    * eigenvalues exactly conjugate and far enough from the real axis to be halved (−1 ± 0.01j) whose eigenvectors
-      are not conjugate, so that only the identity-residual check can refuse (halved, Re(V_h V_h⁻¹) − I would be 1).
-
-    (A split of a repeated real eigenvalue, ± 1e-5 |λ| j, is below ``PAIR_TOLERANCE`` and kept as it is.)"""
-    pair = np.array([[1.0, 1.0], [1j, -1j]]) / math.sqrt(2.0)
-    cases = [(np.array([1 + 1j, 2 - 1j]), pair), (np.array([-3 - 2j, -1.0 + 0j]), pair),
-             (np.array([-1 + 0.01j, -1 - 0.01j]), np.eye(2, dtype=complex)),
-             (np.array([-1 + 1e-5j, -1 - 1e-5j]), np.eye(2, dtype=complex))]
-    for lam, vec in cases:
-        vinv = np.linalg.inv(vec)
-        lam_h, vec_h, vinv_h = half_basis(lam, vec, vinv)
-        np.testing.assert_array_equal(lam_h, lam)
-        np.testing.assert_array_equal(vec_h, vec)
-        np.testing.assert_array_equal(vinv_h, vinv)
-    lam_h, vec_h, _ = half_basis(np.array([-1 + 1j, -1 - 1j]), pair, np.linalg.inv(pair))  # a true pair: halved
-    assert lam_h.shape == (1,) and vec_h[0, 0] == pytest.approx(math.sqrt(2.0))
-
-
 @pytest.mark.parametrize(("seed", "scale"), [(0, 1.0), (3, 1e4), (3, 1e5), (2, 1e5)])
 def test_the_half_basis_of_a_near_defective_linear_part_gives_the_exact_step(seed, scale):
     """A double real eigenvalue with one eigenvector (−20, a Jordan block: what the critically damped gains λ1² =
     4 λ2 give) beside an undamped pair, in a badly scaled basis. LAPACK splits the double eigenvalue into two real
-    ones or into −20 ± 5e-5j, a "pair" whose halves are not conjugate to the accuracy a half basis needs (halving it
-    broke the matched-model mismatch runs, ``tests/test_reproduce.py``). Whichever basis :func:`half_basis` returns,
-    the step y + h φ₁(hL) f is the exact one (by ``expm`` of the augmented matrix) to 1e-8 relative (measured here:
-    up to 5e-10, the full basis's own error on the split case). Halving the split "pair" was 7e-2, 6.0 and 0.11 off
-    on the last three (ad hoc); the first keeps a real split and halves the true pair. Which split LAPACK makes
-    depends on its build, so the basis returned is not asserted; the checks are tested on their own in
-    ``test_the_half_basis_never_pairs_what_is_not_a_pair``."""
+    ones or into −20 ± a tiny imaginary part; either way the step y + h φ₁(hL) f in :func:`half_basis` is the exact
+    one (by ``expm`` of the augmented matrix) to 1e-8 relative, since a split pair's halves are exactly conjugate
+    in the real decomposition. (Halving such a split taken from the complex decomposition, whose halves are
+    conjugate only to rounding, was 7e-2, 6.0 and 0.11 off on the last three; it broke the matched-model mismatch
+    runs, ``tests/test_reproduce.py``.)"""
     rng = np.random.default_rng(seed)
     d = np.zeros((6, 6))
     d[0:2, 0:2] = [[0.0, 300.0], [-300.0, 0.0]]
@@ -137,8 +163,8 @@ def test_the_half_basis_of_a_near_defective_linear_part_gives_the_exact_step(see
     s = rng.standard_normal((6, 6)) + 3 * np.eye(6)
     s[:, :3] *= scale
     lin = s @ d @ np.linalg.inv(s)
-    lam, vec = np.linalg.eig(lin.astype(complex))
-    lam_h, vec_h, vinv_h = half_basis(lam, vec, np.linalg.inv(vec))
+    wr, wi, basis = real_eigenvectors(lin)
+    lam_h, vec_h, vinv_h, _ = half_basis(wr, wi, basis, np.linalg.inv(basis))
     y, f, h = rng.standard_normal(6), rng.standard_normal(6), 5e-3
     phis = np.empty((lam_h.shape[0], 4), complex)
     phi_rows(h, lam_h, phis)

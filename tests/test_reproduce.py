@@ -54,9 +54,9 @@ def test_mismatch_study_matched_model_is_exact_and_mismatch_is_not():
         assert rows[(lam, 1.0)].status == "completed" and rows[(lam, 1.0)].peak_joint_error_rad < 1e-9
     assert rows[(1.1, 0.9)].peak_joint_error_rad > 1e-3
     assert rows[(40.0, 0.9)].peak_joint_error_rad < rows[(1.1, 0.9)].peak_joint_error_rad
-    # case 2 under the critically damped gains, whose double joint eigenvalue a half eigenbasis of the exponential
-    # method must not halve (dlcc.exponential.half_basis): 5e-9 rad over the whole path under a first, too lax
-    # check, 6e-11 with the full basis (case 1 over 0.3 s, above: 3.8e-9 under a second one)
+    # case 2 under the critically damped gains, whose double joint eigenvalue LAPACK may split into a "pair": halved
+    # from a complex decomposition (conjugate only to rounding) it gave 5e-9 rad over the whole path, 6e-11 with the
+    # full basis, 9e-11 in the real decomposition's half basis (dlcc.exponential.half_basis)
     (matched,) = mismatch_study(tomllib.loads(resolve_case_path("case2").read_text()), gains=((40.0, 400.0),),
                                 fractions=(1.0,))
     assert matched.status == "completed" and matched.peak_joint_error_rad < 1e-9
