@@ -89,6 +89,8 @@ def real_eigenvectors(a):
     work = np.empty(8 * n)  # dgeev needs 4n with right eigenvectors
     info = np.zeros(1, np.int32)
     _dgeev_right(fortran, wr, wi, vl, vr, work, info)
-    if info[0] != 0:
+    if info[0] > 0:
         raise np.linalg.LinAlgError("Eigenvalues did not converge.")
+    if info[0] < 0:
+        raise np.linalg.LinAlgError("LAPACK's dgeev rejected one of its arguments.")
     return wr, wi, vr.T.copy()  # vr holds the columns in Fortran order
