@@ -52,6 +52,7 @@ from dlcc.control import make_work, system_rate
 from dlcc.controllers import module_of
 from dlcc.integrator import Outputs, closed_loop_outputs
 from dlcc.interpolation import reference_row
+from dlcc.lapack import real_eigenvectors
 from dlcc.problem import build_problem
 from dlcc.simulation import integration_method, integration_tolerances, run_law, simulate
 
@@ -222,10 +223,12 @@ def exponential_run(loop: ClosedLoop, rtol: float, refresh_s: float, window_cont
 
 @njit(cache=False)
 def _eig_loop(a, reps):
+    """The kernel's refresh decomposition: LAPACK's real dgeev and the real inverse of its basis (the half basis
+    built from them costs O(n²) more)."""
     s = 0.0
     for _ in range(reps):
-        lam, v = np.linalg.eig(a.astype(np.complex128))
-        s += lam[0].real + np.linalg.inv(v)[0, 0].real
+        wr, _, basis = real_eigenvectors(a)
+        s += wr[0] + np.linalg.inv(basis)[0, 0]
     return s
 
 
@@ -241,7 +244,8 @@ def _transform_loop(v, lam, w, reps):
 
 
 def unit_costs_s(n: int, reps: int = 2000) -> tuple[float, float]:
-    """Compiled cost [s] of an eigendecomposition with its inverse, and of one transform, at size n."""
+    """Compiled cost [s] of a refresh's eigendecomposition with its inverse (the kernel's real one), and of one
+    transform, at size n."""
     rng = np.random.default_rng(0)
     a = rng.standard_normal((n, n))
     lam, v = np.linalg.eig(a.astype(complex))

@@ -16,6 +16,7 @@ import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.core import cgutils
+from numba.core.errors import TypingError
 from numba.extending import get_cython_function_address, intrinsic
 
 _DGEEV_SYMBOL = "dlcc_lapack_dgeev"
@@ -27,6 +28,11 @@ def _dgeev_right(typingctx, a, wr, wi, vl, vr, work, info):
     """``dgeev('N', 'V', n, a, n, wr, wi, vl, 1, vr, n, work, lwork, info)``: n from ``a``'s first dimension, lwork
     from ``work``'s length; every argument a C-contiguous array (``a``, ``vr`` (n, n) read as Fortran order, ``info``
     int32 (1,))."""
+    f64 = types.Array(types.float64, 1, "C")
+    if not (a == vr == types.Array(types.float64, 2, "C") and wr == wi == vl == work == f64
+            and info == types.Array(types.int32, 1, "C")):
+        raise TypingError("_dgeev_right takes C-contiguous float64 arrays a, vr (2-d) and wr, wi, vl, work (1-d), "
+                          "and an int32 (1,) info")
     sig = types.void(a, wr, wi, vl, vr, work, info)
 
     def codegen(context, builder, signature, args):
@@ -76,9 +82,13 @@ def real_eigenvectors(a):
     Raises
     ------
     numpy.linalg.LinAlgError
-        Where ``a`` is not finite or the QR algorithm does not converge.
+        Where ``a`` is not square or not finite, or the QR algorithm does not converge.
     """
     n = a.shape[0]
+    if a.shape[1] != n:
+        raise np.linalg.LinAlgError("Last 2 dimensions of the array must be square.")
+    if n == 0:  # LAPACK rejects N = 0 with LDA = 0
+        return np.empty(0), np.empty(0), np.empty((0, 0))
     for i in range(n):
         for j in range(n):
             if not np.isfinite(a[i, j]):

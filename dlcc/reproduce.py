@@ -360,7 +360,7 @@ def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None)
           f"Assumed / carried = {', '.join(f'{f:g}' for f in ASSUMED_FRACTIONS)}, gains (λ1, λ2) = "
           + ", ".join(f"({a:g}, {b:g})" for a, b in GAINS) + " (the paper's first; the others critically damped, "
           "λ1² = 4 λ2). With a matched model θ̈ = ν exactly and the gains only act on initial errors (joint error "
-          "about 1e-11 to 1e-10 rad, the integration's round-off). With a mismatched one the residual of the "
+          "about 1e-11 to 2e-10 rad, the integration's round-off). With a mismatched one the residual of the "
           "cancellation drives the joints and only the gains pull them back. *Peak joint error* is max |θ − θ_d|; "
           "a run that *diverged* left the small-deflection range (its peak values are up to that time).", ""]
     for name in cases:

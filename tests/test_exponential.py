@@ -77,11 +77,20 @@ def _arm_like_matrix(rng, pairs_omega_zeta, reals):
     return s @ d @ np.linalg.inv(s)
 
 
+def _full_basis_condition(wi, basis):
+    """‖V‖∞ ‖V⁻¹‖∞ of LAPACK's eigenvectors as a full complex basis: a + ib, a − ib for each pair."""
+    full = basis.astype(complex)
+    for j in np.nonzero(wi > 0)[0]:
+        full[:, j], full[:, j + 1] = basis[:, j] + 1j * basis[:, j + 1], basis[:, j] - 1j * basis[:, j + 1]
+    return np.abs(full).sum(axis=1).max() * np.abs(np.linalg.inv(full)).sum(axis=1).max()
+
+
 def test_real_eigenvectors_is_lapacks_real_decomposition():
     """:func:`real_eigenvectors` (``dgeev`` called from compiled code): L a = α a − β b and L b = β a + α b for each
     pair α ± iβ with columns a, b, L v = λ v for each real one, to 1e-12 of ‖L‖ (backward-stable QR: a few ulps of
     ‖L‖ times n); the eigenvalues numpy's; pairs consecutive with the positive imaginary part first; unit-norm
-    eigenvectors; the input untouched; a non-finite matrix a LinAlgError, as numpy's. (Distinct real eigenvalues:
+    eigenvectors; the input untouched; a non-finite or non-square matrix a LinAlgError, as numpy's; an empty one
+    empty arrays. (Distinct real eigenvalues:
     a repeated one may come out as a pair ± a tiny imaginary part, the next tests' subject.)"""
     lin = _arm_like_matrix(np.random.default_rng(5), ((150.0, 0.0), (900.0, 0.02), (3e3, 0.3)), (-1.0, -2.0, -7.0))
     copy = lin.copy()
@@ -109,6 +118,9 @@ def test_real_eigenvectors_is_lapacks_real_decomposition():
     bad[2, 3] = np.nan
     with pytest.raises(np.linalg.LinAlgError, match="infs or NaNs"):
         real_eigenvectors(bad)
+    with pytest.raises(np.linalg.LinAlgError, match="square"):  # LAPACK would read past a non-square array
+        real_eigenvectors(np.ones((4, 3)))
+    assert [x.shape for x in real_eigenvectors(np.empty((0, 0)))] == [(0,), (0,), (0, 0)]
 
 
 def test_the_half_basis_gives_the_full_bases_step():
@@ -125,11 +137,7 @@ def test_the_half_basis_gives_the_full_bases_step():
     lam_h, vec_h, vinv_h, cond = half_basis(wr, wi, basis, np.linalg.inv(basis))
     m = lam_h.shape[0]  # 6, or 5 where LAPACK returns the repeated −1 as a split "pair"
     assert m == 9 - np.count_nonzero(wi > 0) and m in (5, 6) and vec_h.shape == (9, m) and vinv_h.shape == (m, 9)
-    full = basis.astype(complex)  # the same eigenvectors as complex columns: a + ib, a − ib for each pair
-    for j in np.nonzero(wi > 0)[0]:
-        full[:, j], full[:, j + 1] = basis[:, j] + 1j * basis[:, j + 1], basis[:, j] - 1j * basis[:, j + 1]
-    assert cond == pytest.approx(np.abs(full).sum(axis=1).max() * np.abs(np.linalg.inv(full)).sum(axis=1).max(),
-                                 rel=1e-10)
+    assert cond == pytest.approx(_full_basis_condition(wi, basis), rel=1e-10)
     lam, vec = np.linalg.eig(lin.astype(complex))
     vinv = np.linalg.inv(vec)
     y, f, w, a3, a4 = (rng.standard_normal(9) for _ in range(5))
@@ -150,11 +158,12 @@ def test_the_half_basis_gives_the_full_bases_step():
 def test_the_half_basis_of_a_near_defective_linear_part_gives_the_exact_step(seed, scale):
     """A double real eigenvalue with one eigenvector (−20, a Jordan block: what the critically damped gains λ1² =
     4 λ2 give) beside an undamped pair, in a badly scaled basis. LAPACK splits the double eigenvalue into two real
-    ones or into −20 ± a tiny imaginary part; either way the step y + h φ₁(hL) f in :func:`half_basis` is the exact
-    one (by ``expm`` of the augmented matrix) to 1e-8 relative, since a split pair's halves are exactly conjugate
-    in the real decomposition. (Halving such a split taken from the complex decomposition, whose halves are
-    conjugate only to rounding, was 7e-2, 6.0 and 0.11 off on the last three; it broke the matched-model mismatch
-    runs, ``tests/test_reproduce.py``.)"""
+    ones or into −20 ± a tiny imaginary part (into a pair on all four below, on this build); either way the step
+    y + h φ₁(hL) f in :func:`half_basis` is the exact one (by ``expm`` of the augmented matrix) to 1e-10 relative,
+    since a split pair's halves are exactly conjugate in the real decomposition (measured: at most 2e-13; numpy's
+    full complex basis is only good to 5e-10 on these). Its condition number is the full basis's. (Halving such a
+    split taken from the complex decomposition, whose halves are conjugate only to rounding, was 7e-2, 6.0 and 0.11
+    off on the last three; it broke the matched-model mismatch runs, ``tests/test_reproduce.py``.)"""
     rng = np.random.default_rng(seed)
     d = np.zeros((6, 6))
     d[0:2, 0:2] = [[0.0, 300.0], [-300.0, 0.0]]
@@ -164,7 +173,10 @@ def test_the_half_basis_of_a_near_defective_linear_part_gives_the_exact_step(see
     s[:, :3] *= scale
     lin = s @ d @ np.linalg.inv(s)
     wr, wi, basis = real_eigenvectors(lin)
-    lam_h, vec_h, vinv_h, _ = half_basis(wr, wi, basis, np.linalg.inv(basis))
+    lam_h, vec_h, vinv_h, cond = half_basis(wr, wi, basis, np.linalg.inv(basis))
+    # here a pair's row of V⁻¹ is the largest (1e6–1e8 times a real one's), so this catches a lost ½ in it; to 1e-6,
+    # since either inverse of a basis of condition 1e9 is good to about cond × ε = 2e-7
+    assert cond == pytest.approx(_full_basis_condition(wi, basis), rel=1e-6)
     y, f, h = rng.standard_normal(6), rng.standard_normal(6), 5e-3
     phis = np.empty((lam_h.shape[0], 4), complex)
     phi_rows(h, lam_h, phis)
@@ -174,7 +186,7 @@ def test_the_half_basis_of_a_near_defective_linear_part_gives_the_exact_step(see
     augmented = np.zeros((7, 7))
     augmented[:6, :6], augmented[:6, 6] = h * lin, h * f
     exact = y + expm(augmented)[:6, 6]
-    np.testing.assert_allclose(out, exact, rtol=0, atol=1e-8 * np.abs(exact).max())
+    np.testing.assert_allclose(out, exact, rtol=0, atol=1e-10 * np.abs(exact).max())
 
 
 def test_an_unusable_jacobian_is_an_integration_error_not_a_diverged_arm(monkeypatch):
