@@ -29,7 +29,7 @@ per link, 12 of 20 on the reduced 4-element models). The eigenbasis comes from L
 Measured (``python benchmarks/exponential.py --compiled``, docs/speed.md): at rtol 1e-5 it is about as accurate as
 DOP853 at 1e-6, with 4.5–17 times fewer evaluations on the reduced 4-element models and 2.8–8.5 times fewer at one
 element per link (1.7–3.1 and 1.2–2.3 times less time, before the half basis and the real decomposition, which
-save another 4–16 % and 6–28 %). So
+save another 4–16 % and 8–29 %). So
 ``[simulation] method = "auto"`` runs the paper's law with it, at its own default tolerances (rtol 1e-5, atol 1e-7:
 ``dlcc.simulation.DEFAULT_RTOL``, from the tolerance study of ``benchmarks/bench.py --convergence``), on a model
 whose fastest link mode is at least ``dlcc.simulation.EXPONENTIAL_FROM_HZ`` (below, DOP853's long steps cost less
