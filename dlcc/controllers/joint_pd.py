@@ -52,6 +52,9 @@ RUNGE_KUTTA = "dopri5"
 #: million at the validation's, and a rule that chose it from 1000 Hz made ``dlcc validate case2 --controller
 #: joint_pd`` take 222 s instead of 79 s (``benchmarks/exponential.py --pd``, docs/speed.md). Not the frozen linear
 #: part: refreshed every 2 ms instead of 20 ms, the same 16 kg run takes the same 436 thousand steps (18.5 % rejected)
+#: -- it is the increment of exprb43's directional difference for w (1e-7 s): with 1e-4 s it takes 22,723 evaluations
+#: at 16 kg and 1.5-114 times fewer than DOPRI5 on cases 1-3 at the default rtol, as accurately, yet more than
+#: DOPRI5 at the validation's rtol 1e-7 (docs/speed.md, "The PD controllers on fine meshes"); not shipped yet
 EXPONENTIAL_FROM_HZ = math.inf
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, the gains are tuned for the arm carrying it
 #: (the joint inertia and the default bandwidth; :mod:`dlcc.shared_runs`)
