@@ -78,7 +78,13 @@ LINEAR_REFRESH_S = 0.02
 #: the run raises :class:`dlcc.errors.IntegrationError`.
 MAX_EIGENBASIS_CONDITION = 1e10
 
-#: Directional-difference increment [s] of w (along the solution, ε f in the state).
+#: Directional-difference increment [s] of w (along the solution, ε f in the state) where a controller module sets
+#: none: the paper's law's. A run takes its controller's (``StepControl.direction_step_s``), at most half the
+#: segment. The quotient's rounding error falls as 1/ε and its truncation error (the curvature of f along (1, f))
+#: grows as ε, and the error estimate sees neither: at 1e-7 s rounding bound the steps under the joint PD near its
+#: capacity (1.9 million evaluations on case 2's reduced model at 16 kg, 23 thousand at 1e-4 s, as accurate), while
+#: under the paper's law 1e-4 s moved the evaluations by −26 % to +0.2 % at the default tolerance but doubled them at
+#: rtol 1e-9 (docs/speed.md, "The PD controllers on fine meshes").
 DIRECTION_STEP_S = 1e-7
 
 _INVERSE_FACTORIAL_17 = 1.0 / 355687428096000.0  # 1/17!, the 14th term of φ₄'s series
@@ -325,8 +331,11 @@ def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
                 cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
         if not cond <= MAX_EIGENBASIS_CONDITION:
             return STATUS_ILL_CONDITIONED, i_out, t, y, n_rhs
-        # w = J f + ∂f/∂t − L f along the solution, backwards at the segment's end
-        eps = DIRECTION_STEP_S if t + DIRECTION_STEP_S <= t_end else -DIRECTION_STEP_S
+        # w = J f + ∂f/∂t − L f along the solution, backwards at the segment's end (ε ≤ half the segment, so one
+        # of the two stays inside it)
+        eps = min(options.direction_step_s, 0.5 * (t_end - segment.t_start_s))
+        if t + eps > t_end:
+            eps = -eps
         for i in range(ny):
             y_tmp[i] = y[i] + eps * f0[i]
         reference_row(t + eps, segment, interp, t_ref)

@@ -75,6 +75,9 @@ class StepControl(NamedTuple):
         Positions in the state y of each link's tip deflection.
     tip_limit_m : ndarray, shape (N,)
         Divergence threshold of each tip deflection [m] (the small-deflection range).
+    direction_step_s : float
+        The exponential method's directional-difference increment for w [s] (the controller module's
+        ``DIRECTION_STEP_S``, :mod:`dlcc.exponential`); the Runge–Kutta pairs do not read it.
     """
 
     rtol: float
@@ -82,6 +85,7 @@ class StepControl(NamedTuple):
     max_steps: int
     tip_state_index: np.ndarray
     tip_limit_m: np.ndarray
+    direction_step_s: float
 
 
 class Outputs(NamedTuple):

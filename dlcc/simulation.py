@@ -36,7 +36,7 @@ from dlcc.controllers import (
 )
 from dlcc.controllers.law import JOINT_PD, without_table
 from dlcc.errors import IntegrationError
-from dlcc.exponential import MAX_EIGENBASIS_CONDITION, exprb43
+from dlcc.exponential import DIRECTION_STEP_S, MAX_EIGENBASIS_CONDITION, exprb43
 from dlcc.integrator import (
     CARRY_PAUSE_AT,
     RUNGE_KUTTA,
@@ -339,7 +339,8 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
     limits = sim.divergence_deflection_fraction * np.array([s.length_m for s in plant.links])
 
     method = method or integration_method(problem.case, control, law.kind, plant)
-    options = StepControl(*integration_tolerances(problem.case, method), MAX_STEPS, tip_idx, limits)
+    options = StepControl(*integration_tolerances(problem.case, method), MAX_STEPS, tip_idx, limits,
+                          direction_step_s(law.kind) if mode == 0 else DIRECTION_STEP_S)
     integrate = INTEGRATORS[method]
     t_grid = problem.t_s
     states = np.zeros((len(t_grid), copies * n_u))
@@ -410,6 +411,13 @@ _MODULE_OF_LAW = {m.KIND: m for m in MODULES}
 #: (:func:`fastest_link_mode_hz`) is at least this [Hz], DOP853 on a softer one
 #: (:data:`dlcc.controllers.feedback_linearization.EXPONENTIAL_FROM_HZ`; the PD controllers' limits are theirs).
 EXPONENTIAL_FROM_HZ = feedback_linearization.EXPONENTIAL_FROM_HZ
+
+
+def direction_step_s(law_kind: int) -> float:
+    """The exponential method's directional-difference increment [s] for a closed loop under the compiled law
+    ``law_kind``: its controller module's ``DIRECTION_STEP_S``, else :data:`dlcc.exponential.DIRECTION_STEP_S`
+    (the paper's law's; the joint PD's is 1e-4 s, :mod:`dlcc.controllers.joint_pd`)."""
+    return getattr(_MODULE_OF_LAW[law_kind], "DIRECTION_STEP_S", DIRECTION_STEP_S)
 
 
 def fastest_link_mode_hz(arm: ArmModel) -> float:

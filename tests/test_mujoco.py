@@ -404,9 +404,10 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     # a case rebuilt from a dump (every field looks set, as in `--controller` on a changed case) is the same
     dumped = parse_case(load_case("case2")[0].model_dump(mode="json", exclude_none=True))
     assert validation_case(dumped).simulation == plain.simulation
-    # the PD controllers keep their Runge-Kutta pair, written down, at 1e-7
+    # the joint PD runs the exponential method, as the paper's law, at its 1e-6 ("auto" kept for the fallback); the
+    # feed-forward keeps its Runge-Kutta pair, written down, at 1e-7
     pd = validation_case(parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}}))
-    assert (pd.simulation.method, pd.simulation.rtol) == ("dopri5", 1e-7)
+    assert (pd.simulation.method, pd.simulation.rtol, pd.simulation.atol) == ("auto", 1e-6, 1e-8)
     ff = validation_case(parse_case({**case_dict("case2"), "control": {"type": "fe_feedforward_pd"}}))
     assert (ff.simulation.method, ff.simulation.rtol) == ("dop853", 1e-7)
     assert integration_method(ff, law_kind=FEEDBACK_LINEARIZATION) == "dop853"  # its paper's-law table too

@@ -24,7 +24,6 @@ separation), and a faster one buys little, since the feed-forward carries the mo
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -39,23 +38,26 @@ if TYPE_CHECKING:
 
 NAME = "joint_pd"
 KIND = JOINT_PD  # its compiled law (dlcc.controllers.law)
-#: integration method under ``[simulation] method = "auto"``: DOPRI5. The stiff collocated derivative gain puts a
-#: fast real eigenvalue in the loop, so the step is bound by stability on the negative real axis, where DOPRI5
-#: with its PI step control takes 30–50 % fewer evaluations per run than DOP853 (case 2 at 4 elements: 26.8 s
-#: against 52.0 s; docs/speed.md)
-METHOD = "dopri5"
+#: integration method under ``[simulation] method = "auto"``: the exponential method (on a known model, from
+#: ``EXPONENTIAL_FROM_HZ`` on). The stiff collocated derivative gain puts fast real eigenvalues in the loop (about
+#: −2.4e5 and −1.3e5 s⁻¹ on case 2's reduced 8-element model), which bound an explicit pair's step by stability and
+#: which exprb43 integrates exactly in its linear part. At the default tolerances it took 1.5–114 times fewer
+#: evaluations than DOPRI5 on cases 1–3 (one element and 8 elements reduced below 1000 Hz, m_e and a payload near
+#: the capacity), within DOPRI5's own error against a tight reference (5e-6 of the peaks), and at the validation's
+#: tolerances 4–16 times fewer on case 2's reduced model (docs/speed.md, "The PD controllers on fine meshes"). Until
+#: its directional-difference increment was raised from 1e-7 to 1e-4 s (``DIRECTION_STEP_S``, below)
+#: rounding bound its steps near the capacity (1.9 million evaluations at 16 kg on that model, against DOPRI5's
+#: 1.46 million), and the joint PD ran DOPRI5.
+METHOD = "exprb43"
+#: the exponential method's directional-difference increment [s] for this loop (the paper's law keeps 1e-7 s, where
+#: 1e-4 s changes little at the default tolerance and doubles the evaluations at rtol 1e-9; docs/speed.md)
+DIRECTION_STEP_S = 1e-4
+#: below this fastest clamped–free link mode [Hz], DOPRI5 (``RUNGE_KUTTA``): the exponential method was measured on
+#: the shipped cases' links only (489 Hz and up), as the paper's law's limit (200 Hz) was set
+EXPONENTIAL_FROM_HZ = 200.0
+#: DOPRI5 rather than DOP853 on soft links: on the negative real axis DOPRI5 with its PI step control takes 30–50 %
+#: fewer evaluations per run than DOP853 (case 2 at 4 elements: 26.8 s against 52.0 s; docs/speed.md)
 RUNGE_KUTTA = "dopri5"
-#: never the exponential method under "auto" (its fastest-link-mode limit is infinite). On the reduced 4- and
-#: 8-element meshes it takes 0.11-0.49 of DOPRI5's time at m_e, but more at heavier payloads, where something other
-#: than the linear part bounds its steps: case 2 on 8 elements reduced below 1000 Hz at 16 kg (near its capacity)
-#: takes 1.9 million evaluations against DOPRI5's 1.46 million at the default tolerances, 6.2 million against 2.1
-#: million at the validation's, and a rule that chose it from 1000 Hz made ``dlcc validate case2 --controller
-#: joint_pd`` take 222 s instead of 79 s (``benchmarks/exponential.py --pd``, docs/speed.md). Not the frozen linear
-#: part: refreshed every 2 ms instead of 20 ms, the same 16 kg run takes the same 436 thousand steps (18.5 % rejected)
-#: -- it is the increment of exprb43's directional difference for w (1e-7 s): with 1e-4 s it takes 22,723 evaluations
-#: at 16 kg and 1.5-114 times fewer than DOPRI5 on cases 1-3 at the default rtol, as accurately, yet more than
-#: DOPRI5 at the validation's rtol 1e-7 (docs/speed.md, "The PD controllers on fine meshes"); not shipped yet
-EXPONENTIAL_FROM_HZ = math.inf
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, the gains are tuned for the arm carrying it
 #: (the joint inertia and the default bandwidth; :mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = True
