@@ -305,7 +305,7 @@ def _load_case(case: str, controller: str | None = None):
     c, text = with_controller(c, text, controller) if controller else (c, text)
     from dlcc.simulation import integration_method
 
-    _announce_compilation(integration_method(c))  # joint_pd's DOPRI5 compiles on its own first use
+    _announce_compilation(integration_method(c))  # another method (DOPRI5, DOP853) compiles on its own first use
     return c, text
 
 

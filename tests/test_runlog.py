@@ -168,14 +168,16 @@ def test_replay_rebuilds_the_integrator_the_log_records():
                                             "rtol_setting": "1e-06", "atol_setting": "default"})
     assert (set_by_case.method, set_by_case.rtol, set_by_case.atol) == ("auto", 1e-6, None)
     # the finite-element feed-forward's own loop ran DOP853 before and does now, but its paper's-law table ran DOP853
-    # only before: an older log of it replays DOP853 throughout; the joint PD's "auto" (DOPRI5) is as it was
+    # only before: an older log of it replays DOP853 throughout; the joint PD's "auto" ran DOPRI5 until 2026-12-24
+    # (exprb43 since): an older log of it replays DOPRI5, a newer one "auto"
     ff_case, _ = with_controller(*load_case("case1"), "fe_feedforward_pd")
     assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853", "rtol": "1e-06"}
                               ).method == "dop853"
     assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853",
                                         "paper_law_method": "exprb43"}).method == "auto"
     pd_case, _ = with_controller(*load_case("case1"), "joint_pd")
-    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "dopri5"}).method == "auto"
+    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "dopri5"}).method == "dopri5"
+    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "exprb43"}).method == "auto"
     odd = logged_integration(case, {"method": "dop853", "rtol": "inf", "atol": "-1"})
     assert (odd.rtol, odd.atol) == (default.rtol, default.atol)
 
