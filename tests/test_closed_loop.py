@@ -519,8 +519,9 @@ def test_auto_runs_each_pd_controller_with_its_method_on_every_mesh(controller, 
         np.testing.assert_array_equal(runs["auto"].q, runs[pair].q)
 
 
-@pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "dop853"), ("joint_pd", "auto"),
-                                                     ("feedback_linearization", "auto")])  # DOP853, DOPRI5, exprb43
+# DOP853, DOPRI5, and exprb43 on the linearized and on the measured-state right-hand side
+@pytest.mark.parametrize(("controller", "method"), [("feedback_linearization", "dop853"), ("joint_pd", "dopri5"),
+                                                     ("feedback_linearization", "auto"), ("joint_pd", "auto")])
 def test_a_run_judged_as_it_goes_is_the_full_run_up_to_the_end_of_its_first_violation(controller, method,
                                                                                        monkeypatch):
     """``stop_at_violation`` pauses the integrator every few samples to judge the run (here every 7, hundreds of
