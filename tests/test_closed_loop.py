@@ -440,9 +440,9 @@ def test_auto_method_is_the_controllers_choice():
     assert (logged["closed_loop_method"], logged["rtol"], logged["atol"], logged["rtol_setting"]) == (
         "exprb43", 1e-5, 1e-7, "default")
     pd_case, pd_text = with_controller(case, text, "joint_pd")
-    assert integration_method(pd_case) == "exprb43"  # its stiff joint gain integrated exactly (docs/speed.md)
+    assert integration_method(pd_case) == "dopri5"
     logged = log_settings(build_problem(pd_case, pd_text))
-    assert (logged["method"], logged["closed_loop_method"]) == ("auto", "exprb43")
+    assert (logged["method"], logged["closed_loop_method"]) == ("auto", "dopri5") and "5(4)" in logged["integrator"]
     assert integration_method(pd_case, "rigid_feedforward") == "dop853"  # an open loop: no stiff gain
     assert integration_method(pd_case, "fe_feedforward") == integration_method(case, "fe_feedforward") == "dop853"
     assert integration_method(pd_case, law_kind=FEEDBACK_LINEARIZATION) == "exprb43"
@@ -484,13 +484,15 @@ def test_auto_runs_a_soft_model_with_dop853():
     np.testing.assert_array_equal(run.q, dop.q)
 
 
-@pytest.mark.parametrize(("controller", "pair"), [("joint_pd", "exprb43"), ("fe_feedforward_pd", "dop853")])
-def test_auto_runs_each_pd_controller_with_its_method_on_every_mesh(controller, pair):
-    """Under "auto" the joint PD runs the exponential method and the finite-element feed-forward DOP853, on the case
-    files' one element per link and on a reduced mesh alike (the feed-forward judged on its plant; docs/speed.md,
-    "The PD controllers on fine meshes"), and the joint PD DOPRI5 on links softer than its ``EXPONENTIAL_FROM_HZ``.
-    The log records the method; under the joint PD the run is the one a case naming it gets, to the bit (the
-    feed-forward's table, the paper's law on its model, follows the paper's law's method instead)."""
+@pytest.mark.parametrize(("controller", "coarse_method", "fine_method"),
+                         [("joint_pd", "dopri5", "exprb43"), ("fe_feedforward_pd", "dop853", "dop853")])
+def test_auto_runs_each_pd_controller_with_its_method_by_mesh(controller, coarse_method, fine_method):
+    """Under "auto" the joint PD runs DOPRI5 on the case files' one element per link and on links softer than its
+    ``EXPONENTIAL_FROM_HZ`` (1000 Hz), and the exponential method on a reduced mesh (its constraint modes near 3 kHz);
+    the finite-element feed-forward runs DOP853 on both (judged on its plant; docs/speed.md, "The PD controllers on
+    fine meshes"). The log records the method; under the joint PD the run on the reduced mesh is the one a case
+    naming the exponential method gets, to the bit (the feed-forward's table, the paper's law on its model, follows
+    the paper's law's method instead)."""
     from dlcc.app import log_settings
     from dlcc.case import with_controller
     from dlcc.simulation import integration_method
@@ -499,24 +501,19 @@ def test_auto_runs_each_pd_controller_with_its_method_on_every_mesh(controller, 
     data["path"]["duration_s"] = 0.3
     case, text = with_controller(parse_case(data), "", controller)
     runs = {}
-    for method in ("auto", pair):
+    for method in ("auto", fine_method):
         named = case.model_copy(update={"simulation": case.simulation.model_copy(update={"method": method})})
         coarse = build_problem(named, text)
         fine = build_problem(named, text, n_elements=4, component_cutoff_hz=1000.0)
-        for model in (coarse, fine):
-            assert integration_method(named, arm=model.arm) == pair
-        assert log_settings(fine, 4, 1000.0)["closed_loop_method"] == pair
+        assert integration_method(named, arm=coarse.arm) == (coarse_method if method == "auto" else method)
+        assert integration_method(named, arm=fine.arm) == fine_method
+        assert log_settings(fine, 4, 1000.0)["closed_loop_method"] == fine_method
         own = coarse if controller == "fe_feedforward_pd" else fine  # the feed-forward on a plant finer than its model
         runs[method] = simulate(own, 0.5, arm=fine.arm_with_payload(0.5))
     assert runs["auto"].completed
-    for lk in data["links"]:  # 143 Hz: below both PD controllers' exponential range
-        lk["area_moment_m4"] = 5.5e-9
-    soft_case, _ = with_controller(parse_case(data), "", controller)
-    soft = build_problem(soft_case, text)
-    assert integration_method(soft_case, arm=soft.arm) == ("dopri5" if controller == "joint_pd" else "dop853")
     if controller == "joint_pd":  # the feed-forward's table (the paper's law) follows the paper's law's method
-        assert runs["auto"].n_rhs == runs[pair].n_rhs
-        np.testing.assert_array_equal(runs["auto"].q, runs[pair].q)
+        assert runs["auto"].n_rhs == runs[fine_method].n_rhs
+        np.testing.assert_array_equal(runs["auto"].q, runs[fine_method].q)
 
 
 # DOP853, DOPRI5, and exprb43 on the linearized and on the measured-state right-hand side

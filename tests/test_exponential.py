@@ -274,7 +274,8 @@ def test_exprb43_needs_a_fraction_of_dop853s_evaluations_at_the_same_accuracy():
 
 def test_under_the_joint_pd_near_the_capacity_exprb43_is_as_accurate_as_dopri5_in_a_fraction_of_its_evaluations():
     """The joint PD's stiff joint gain (real eigenvalues near −2e5 s⁻¹) bounds DOPRI5's step by stability; exprb43,
-    its method under "auto", integrates it exactly. Case 2 at one element per link and 16 kg, near its capacity
+    its method under "auto" on reduced meshes, integrates it exactly. Case 2 at one element per link (named, for a
+    short test; "auto" keeps DOPRI5 there, and the reduced models gain more) and 16 kg, near its capacity
     (docs/speed.md, "The PD controllers on fine meshes"), against DOPRI5 at rtol 1e-9: both at their defaults are
     within 2e-5 of its peak deviation and peak torques (measured 5.4e-7 and 1.3e-7), and exprb43 takes under a
     quarter of DOPRI5's evaluations (measured 17,091 against 160,389). With the directional difference's increment
@@ -288,10 +289,11 @@ def test_under_the_joint_pd_near_the_capacity_exprb43_is_as_accurate_as_dopri5_i
         named = case.model_copy(update={"simulation": case.simulation.model_copy(update=update)})
         return simulate(build_problem(named, text), 16.0)
 
-    auto, rk, ref = run("auto"), run("dopri5"), run("dopri5", 1e-9)
-    assert integration_method(case, arm=build_problem(case, text).arm) == "exprb43"
-    assert auto.completed and auto.n_rhs < 0.25 * rk.n_rhs
-    for r in (auto, rk):
+    exp, rk, ref = run("exprb43"), run("dopri5"), run("dopri5", 1e-9)
+    assert integration_method(case, arm=build_problem(case, text, n_elements=4, component_cutoff_hz=1000.0).arm) == (
+        "exprb43")
+    assert exp.completed and exp.n_rhs < 0.25 * rk.n_rhs
+    for r in (exp, rk):
         assert r.peak_deviation_m == pytest.approx(ref.peak_deviation_m, rel=2e-5)
         np.testing.assert_allclose(np.abs(r.torque_nm).max(axis=0), np.abs(ref.torque_nm).max(axis=0), rtol=2e-5)
 

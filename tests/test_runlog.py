@@ -141,6 +141,7 @@ def test_replay_rebuilds_the_integrator_the_log_records():
     from dlcc.case import load_case, with_controller
     from dlcc.integrator import METHOD_LABELS
     from dlcc.log.reader import logged_integration
+    from dlcc.problem import build_problem
 
     case = load_case("case1")[0]
     default = case.simulation
@@ -168,16 +169,20 @@ def test_replay_rebuilds_the_integrator_the_log_records():
                                             "rtol_setting": "1e-06", "atol_setting": "default"})
     assert (set_by_case.method, set_by_case.rtol, set_by_case.atol) == ("auto", 1e-6, None)
     # the finite-element feed-forward's own loop ran DOP853 before and does now, but its paper's-law table ran DOP853
-    # only before: an older log of it replays DOP853 throughout; the joint PD's "auto" ran DOPRI5 until 2026-12-24
-    # (exprb43 since): an older log of it replays DOPRI5, a newer one "auto"
+    # only before: an older log of it replays DOP853 throughout; the joint PD's "auto" runs DOPRI5 on one element per
+    # link as it did, but exprb43 on a reduced mesh since 2026-12-24: an older log of such a run replays DOPRI5
     ff_case, _ = with_controller(*load_case("case1"), "fe_feedforward_pd")
     assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853", "rtol": "1e-06"}
                               ).method == "dop853"
     assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853",
                                         "paper_law_method": "exprb43"}).method == "auto"
     pd_case, _ = with_controller(*load_case("case1"), "joint_pd")
-    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "dopri5"}).method == "dopri5"
-    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "exprb43"}).method == "auto"
+    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "dopri5"}).method == "auto"
+    reduced = build_problem(pd_case, n_elements=4, component_cutoff_hz=1000.0).arm
+    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "dopri5"}, arm=reduced).method == (
+        "dopri5")
+    assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "exprb43"}, arm=reduced).method == (
+        "auto")
     odd = logged_integration(case, {"method": "dop853", "rtol": "inf", "atol": "-1"})
     assert (odd.rtol, odd.atol) == (default.rtol, default.atol)
 

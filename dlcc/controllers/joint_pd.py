@@ -38,26 +38,24 @@ if TYPE_CHECKING:
 
 NAME = "joint_pd"
 KIND = JOINT_PD  # its compiled law (dlcc.controllers.law)
-#: integration method under ``[simulation] method = "auto"``: the exponential method (on a known model, from
-#: ``EXPONENTIAL_FROM_HZ`` on). The stiff collocated derivative gain puts fast real eigenvalues in the loop (about
-#: −2.4e5 and −1.3e5 s⁻¹ on case 2's reduced 8-element model), which bound an explicit pair's step by stability and
-#: which exprb43 integrates exactly in its linear part. At the default tolerances it took 1.5–114 times fewer
-#: evaluations than DOPRI5 on cases 1–3 (one element and 8 elements reduced below 1000 Hz, m_e and a payload near
-#: the capacity), within DOPRI5's own error against a tight reference (5e-6 of the peaks), and at the validation's
-#: tolerances 4–16 times fewer on case 2's reduced model (docs/speed.md, "The PD controllers on fine meshes"). Until
-#: its directional-difference increment was raised from 1e-7 to 1e-4 s (``DIRECTION_STEP_S``, below)
-#: rounding bound its steps near the capacity (1.9 million evaluations at 16 kg on that model, against DOPRI5's
-#: 1.46 million), and the joint PD ran DOPRI5.
-METHOD = "exprb43"
+#: integration method under ``[simulation] method = "auto"`` where the model is not known: DOPRI5, as on the case
+#: files' one element per link (below). The stiff collocated derivative gain puts fast real eigenvalues in the loop
+#: (about −2.4e5 and −1.3e5 s⁻¹ on case 2's reduced 8-element model), so an explicit pair's step is bound by
+#: stability on the negative real axis, where DOPRI5 with its PI step control takes 30–50 % fewer evaluations per
+#: run than DOP853 (case 2 at 4 elements: 26.8 s against 52.0 s; docs/speed.md)
+METHOD = "dopri5"
+RUNGE_KUTTA = "dopri5"
+#: from this fastest clamped–free link mode [Hz] on, the exponential method, which integrates that gain exactly in
+#: its linear part: on the reduced 4- and 8-element models of cases 1–3 (3.3–3.6 kHz) one run took 0.03–0.53 of
+#: DOPRI5's time at m_e and at 16 kg, its peaks within 1.3e-4 of DOPRI5's (``python benchmarks/exponential.py
+#: --pd``); at one element per link (451–494 Hz) 0.19–1.22, so DOPRI5 stays there. Until its directional-difference
+#: increment was raised from 1e-7 to 1e-4 s (``DIRECTION_STEP_S``, below) rounding bound its steps near the
+#: capacity (1.9 million evaluations at 16 kg on case 2's reduced 8-element model, against DOPRI5's 1.46 million;
+#: 22,723 since), and the joint PD ran DOPRI5 on every mesh (docs/speed.md, "The PD controllers on fine meshes").
+EXPONENTIAL_FROM_HZ = 1000.0
 #: the exponential method's directional-difference increment [s] for this loop (the paper's law keeps 1e-7 s, where
 #: 1e-4 s changes little at the default tolerance and doubles the evaluations at rtol 1e-9; docs/speed.md)
 DIRECTION_STEP_S = 1e-4
-#: below this fastest clamped–free link mode [Hz], DOPRI5 (``RUNGE_KUTTA``): the exponential method was measured on
-#: the shipped cases' links only (489 Hz and up), as the paper's law's limit (200 Hz) was set
-EXPONENTIAL_FROM_HZ = 200.0
-#: DOPRI5 rather than DOP853 on soft links: on the negative real axis DOPRI5 with its PI step control takes 30–50 %
-#: fewer evaluations per run than DOP853 (case 2 at 4 elements: 26.8 s against 52.0 s; docs/speed.md)
-RUNGE_KUTTA = "dopri5"
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, the gains are tuned for the arm carrying it
 #: (the joint inertia and the default bandwidth; :mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = True
