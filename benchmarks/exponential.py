@@ -35,6 +35,7 @@ deviation, the peak torques and the largest torque difference at the output samp
     python benchmarks/exponential.py --compiled       # the compiled exprb43 against DOP853, measured
     python benchmarks/exponential.py --crossover      # the same over the links' stiffness (EXPONENTIAL_FROM_HZ)
     python benchmarks/exponential.py --pd             # the PD controllers: their pair against exprb43 by mesh
+    python benchmarks/exponential.py --pd --direction-step 1e-7   # ... with the increment of w before 2026-12-24
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ from numba import njit
 
 from dlcc.case import load_case, with_controller
 from dlcc.control import make_work, system_rate
-from dlcc.controllers import module_of
+from dlcc.controllers import MODULES, module_of
 from dlcc.integrator import Outputs, closed_loop_outputs
 from dlcc.interpolation import reference_row
 from dlcc.lapack import real_eigenvectors
@@ -413,7 +414,14 @@ def main() -> None:
                     help="exprb43 against DOP853 over the links' second moment of area (EXPONENTIAL_FROM_HZ)")
     ap.add_argument("--pd", action="store_true",
                     help="the PD controllers' Runge-Kutta pairs against exprb43 by mesh and payload")
+    ap.add_argument("--direction-step", type=float, metavar="S",
+                    help="exprb43's directional-difference increment for w [s] under every controller, for this "
+                         "measurement (default: each controller's DIRECTION_STEP_S; the joint PD's was 1e-7 s "
+                         "until 2026-12-24)")
     args = ap.parse_args()
+    if args.direction_step is not None:
+        for module in MODULES:  # read at each run by dlcc.simulation.direction_step_s
+            module.DIRECTION_STEP_S = args.direction_step
     if args.pd:
         pd_rows(tuple(args.case) if args.case else ("case1", "case2", "case3"))
         return
