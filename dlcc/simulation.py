@@ -26,17 +26,21 @@ import numpy as np
 
 from dlcc.control import MODES
 from dlcc.controllers import (
-    MODULES,
     ControlLaw,
     control_law,
     feedback_linearization,
     feedforward_failure,
-    module_of,
     own_model_run,
 )
 from dlcc.controllers.law import JOINT_PD, without_table
 from dlcc.errors import IntegrationError
 from dlcc.exponential import DIRECTION_STEP_S, MAX_EIGENBASIS_CONDITION, exprb43
+from dlcc.integration_choice import ATOL_PER_RTOL as ATOL_PER_RTOL  # re-exported: the integration choice's API
+from dlcc.integration_choice import DEFAULT_ATOL as DEFAULT_ATOL
+from dlcc.integration_choice import DEFAULT_RTOL as DEFAULT_RTOL
+from dlcc.integration_choice import EXPONENTIAL_FROM_HZ as EXPONENTIAL_FROM_HZ
+from dlcc.integration_choice import direction_step_s, integration_method, integration_tolerances
+from dlcc.integration_choice import fastest_link_mode_hz as fastest_link_mode_hz
 from dlcc.integrator import (
     CARRY_PAUSE_AT,
     RUNGE_KUTTA,
@@ -53,7 +57,6 @@ from dlcc.integrator import (
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
 from fem_model.arm import ArmModel
-from fem_model.modes import link_frequencies_hz
 
 #: Safety cap on accepted steps per segment (a run needing more is reported, not hung).
 MAX_STEPS = 5_000_000
@@ -401,76 +404,6 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
 #: the end of its first violation.
 JUDGEMENTS_PER_RUN = 16
 JUDGE_MIN_SAMPLES = 50
-
-
-#: Each compiled law's controller module (``ControlLaw.kind`` -> its module: ``METHOD``, ``RUNGE_KUTTA``,
-#: ``EXPONENTIAL_FROM_HZ``).
-_MODULE_OF_LAW = {m.KIND: m for m in MODULES}
-
-#: Under ``"auto"``, the paper's law runs the exponential method on a model whose fastest clamped–free link mode
-#: (:func:`fastest_link_mode_hz`) is at least this [Hz], DOP853 on a softer one
-#: (:data:`dlcc.controllers.feedback_linearization.EXPONENTIAL_FROM_HZ`; the PD controllers' limits are theirs).
-EXPONENTIAL_FROM_HZ = feedback_linearization.EXPONENTIAL_FROM_HZ
-
-
-def direction_step_s(law_kind: int) -> float:
-    """The exponential method's directional-difference increment [s] for a closed loop under the compiled law
-    ``law_kind``: its controller module's ``DIRECTION_STEP_S``, else :data:`dlcc.exponential.DIRECTION_STEP_S`
-    (the paper's law's; the joint PD's is 1e-4 s, :mod:`dlcc.controllers.joint_pd`)."""
-    return getattr(_MODULE_OF_LAW[law_kind], "DIRECTION_STEP_S", DIRECTION_STEP_S)
-
-
-def fastest_link_mode_hz(arm: ArmModel) -> float:
-    """The highest clamped–free frequency [Hz] of any link's finite-element (or reduced) model, alone."""
-    return max(float(link_frequencies_hz(arm, i).max()) for i in range(arm.n_links))
-
-
-def integration_method(case, control: str = "closed_loop", law_kind: int | None = None,
-                       arm: ArmModel | None = None) -> str:
-    """The integrator a run of ``case`` under torque source ``control`` uses: ``[simulation] method``, or under
-    ``"auto"`` (the default) the controller's for the closed loop (``METHOD`` of its module in
-    :mod:`dlcc.controllers`; of the module whose compiled law is ``law_kind`` if given, as for the paper's law that
-    the finite-element feed-forward integrates on its model) and DOP853 for the open-loop sources, which no
-    controller's gain makes stiff. Where ``arm`` (the model the run integrates) is given, the closed loop's choice
-    is made on it: the exponential method where its fastest clamped–free link mode (:func:`fastest_link_mode_hz`)
-    is at least the module's ``EXPONENTIAL_FROM_HZ`` (the paper's law: 200 Hz; the PD controllers: never, their
-    limit is infinite), else the module's ``RUNGE_KUTTA`` pair (DOP853; DOPRI5 for the joint PD). Under
-    ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs with DOP853, where the exponential
-    method is both less accurate and slower."""
-    method = case.simulation.method
-    if method == "exprb43" and control == "rigid_feedforward":
-        # the rigid open loop's free joints: exprb43 at rtol 1e-5 put case 1's peak deviation 0.35 % off with 30 %
-        # more evaluations than DOP853 at 1e-6, while DOP853 at 1e-5 is within 8e-5 (docs/speed.md)
-        return "dop853"
-    if method != "auto":
-        return method
-    if control != "closed_loop":
-        return "dop853"
-    module = module_of(case.control.type) if law_kind is None else _MODULE_OF_LAW[law_kind]
-    if arm is None:
-        return module.METHOD
-    return "exprb43" if fastest_link_mode_hz(arm) >= module.EXPONENTIAL_FROM_HZ else module.RUNGE_KUTTA
-
-
-#: The relative tolerance of each method where the case sets none, from the tolerance study of
-#: ``benchmarks/bench.py --convergence`` (the case's ``SimulationSpec``): the Runge-Kutta pairs at 1e-6, the
-#: exponential method at 1e-5, where it is about as accurate as DOP853 at 1e-6, in 0.44-0.75 of its time.
-DEFAULT_RTOL = {"dopri5": 1e-6, "dop853": 1e-6, "exprb43": 1e-5}
-#: An unset atol is rtol divided by this (the tolerance study's pairs: coordinates of 1e-4 m and more resolved);
-#: with rtol unset too, the method's :data:`DEFAULT_ATOL`, the same figure written exactly.
-ATOL_PER_RTOL = 100.0
-DEFAULT_ATOL = {"dopri5": 1e-8, "dop853": 1e-8, "exprb43": 1e-7}
-
-
-def integration_tolerances(case, method: str) -> tuple[float, float]:
-    """(rtol, atol) of a run of ``case`` with ``method``: the case's ``[simulation]`` rtol, or the method's
-    :data:`DEFAULT_RTOL`; the case's atol, or that rtol / :data:`ATOL_PER_RTOL` (atol in metres and radians, and
-    per second: rtol 1e-5 gives atol 1e-7)."""
-    sim = case.simulation
-    rtol = DEFAULT_RTOL[method] if sim.rtol is None else sim.rtol
-    if sim.atol is not None:
-        return rtol, sim.atol
-    return rtol, DEFAULT_ATOL[method] if sim.rtol is None else rtol / ATOL_PER_RTOL
 
 
 def simulate_batch(problem: Problem, payloads_kg: list[float], control: str = "closed_loop",
