@@ -49,11 +49,12 @@ KIND = FE_FEEDFORWARD_PD  # its compiled law (dlcc.controllers.law)
 #: DOPRI5 3.2 s; docs/speed.md)
 METHOD = "dop853"
 RUNGE_KUTTA = "dop853"
-#: never the exponential method under "auto", as for :mod:`dlcc.controllers.joint_pd`, whose PD loop it shares. On
-#: plants of 4 and 8 elements reduced below 1000 Hz it takes 0.29-0.34 of DOP853's time at m_e and, on case 2,
-#: 0.25-0.27 at 16 kg (``benchmarks/exponential.py --pd``), unlike the joint PD; not adopted: heavy payloads were
-#: measured on case 2 only, and its loop meets a plant finer than its model only in the controller study (on its own
-#: model the loop is the paper's closed loop, integrated as that is)
+#: never the exponential method under "auto" (the joint PD, whose PD loop it shares, runs it from 1000 Hz since
+#: 2026-12-24). On plants of 4 and 8 elements reduced below 1000 Hz it takes 0.22-0.34 of DOP853's time at m_e and,
+#: on case 2, 0.22-0.27 at 16 kg (``benchmarks/exponential.py --pd``, at the paper's law's directional-difference
+#: increment, 1e-7 s); not adopted: heavy payloads were measured on case 2 only, its torques differ by up to 8e-4 N·m,
+#: and its loop meets a plant finer than its model only in the controller study (on its own model the loop is the
+#: paper's closed loop, integrated as that is)
 EXPONENTIAL_FROM_HZ = math.inf
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, through the joint PD's gains
 #: (:mod:`dlcc.controllers.joint_pd`; :mod:`dlcc.shared_runs`)
