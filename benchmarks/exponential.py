@@ -420,7 +420,7 @@ def main() -> None:
                          "until 2026-12-24)")
     args = ap.parse_args()
     if args.direction_step is not None:
-        for module in MODULES:  # read at each run by dlcc.simulation.direction_step_s
+        for module in MODULES:  # read at each run by dlcc.integration_choice.direction_step_s
             module.DIRECTION_STEP_S = args.direction_step
     if args.pd:
         pd_rows(tuple(args.case) if args.case else ("case1", "case2", "case3"))

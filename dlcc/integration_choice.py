@@ -13,7 +13,7 @@ from fem_model.arm import ArmModel
 from fem_model.modes import link_frequencies_hz
 
 #: Each compiled law's controller module (``ControlLaw.kind`` -> its module: ``METHOD``, ``RUNGE_KUTTA``,
-#: ``EXPONENTIAL_FROM_HZ``).
+#: ``EXPONENTIAL_FROM_HZ``, ``DIRECTION_STEP_S``).
 _MODULE_OF_LAW = {m.KIND: m for m in MODULES}
 
 #: Under ``"auto"``, the paper's law runs the exponential method on a model whose fastest clamped–free link mode
@@ -44,9 +44,8 @@ def integration_method(case, control: str = "closed_loop", law_kind: int | None 
     is made on it: the exponential method where its fastest clamped–free link mode (:func:`fastest_link_mode_hz`)
     is at least the module's ``EXPONENTIAL_FROM_HZ`` (the paper's law: 200 Hz; the joint PD: 1000 Hz; the
     finite-element feed-forward: never, its limit is infinite), else the module's ``RUNGE_KUTTA`` pair (DOP853;
-    DOPRI5 for the joint PD). Under
-    ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs with DOP853, where the exponential
-    method is both less accurate and slower."""
+    DOPRI5 for the joint PD). Under ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs
+    with DOP853, where the exponential method is both less accurate and slower."""
     method = case.simulation.method
     if method == "exprb43" and control == "rigid_feedforward":
         # the rigid open loop's free joints: exprb43 at rtol 1e-5 put case 1's peak deviation 0.35 % off with 30 %

@@ -10,7 +10,7 @@ A controller module provides
   model's fastest clamped–free link mode is at least ``EXPONENTIAL_FROM_HZ``, the Runge–Kutta pair
   ``RUNGE_KUTTA`` (``"dop853"`` or ``"dopri5"``) below; optionally ``DIRECTION_STEP_S``, the exponential method's
   directional-difference increment [s] for its loop (default :data:`dlcc.exponential.DIRECTION_STEP_S`,
-  :func:`dlcc.simulation.direction_step_s`);
+  :func:`dlcc.integration_choice.direction_step_s`);
 * ``USES_INITIAL_PAYLOAD``, whether the law depends on ``[dlcc] initial_payload_kg`` (drive gains tuned
   for it); if not, designs that differ only in it move alike (:func:`dlcc.shared_runs.case_motion_key`);
 * ``Spec``, the pydantic model of that table (defaults derived from the arm where a gain has no
