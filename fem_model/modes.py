@@ -18,18 +18,25 @@ def locked_joint_frequencies_hz(model: ArmModel, q: np.ndarray) -> np.ndarray:
     idx = model.flexural_index
     mff = mass_matrix(model, q)[np.ix_(idx, idx)]
     kff = model.stiffness_matrix()[np.ix_(idx, idx)]
-    from scipy.linalg import eigh  # here, not at import: `dlcc run` on a one-element arm never needs scipy
-
-    w2 = eigh(kff, mff, eigvals_only=True)
-    return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
+    return _frequencies_hz(kff, mff)
 
 
 def link_frequencies_hz(model: ArmModel, i: int) -> np.ndarray:
     """Finite-element clamped–free frequencies [Hz] of link ``i`` alone."""
     g = model.integrals[i]
-    from scipy.linalg import eigh
+    return _frequencies_hz(g.stiffness_matrix, g.mass_matrix)
 
-    w2 = eigh(g.stiffness_matrix, g.mass_matrix, eigvals_only=True)
+
+def _frequencies_hz(stiffness: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """Frequencies [Hz] of K x = ω² M x, ascending, for symmetric K (n, n) and positive definite M (n, n).
+
+    With M = L Lᵀ (Cholesky), ω² are the eigenvalues of L⁻¹ K L⁻ᵀ, as LAPACK's ``dsygv`` computes them. In NumPy
+    rather than ``scipy.linalg.eigh`` because a ``dlcc run`` needs nothing else of ``scipy.linalg``, whose import
+    costs about 0.2 s (:mod:`fem_model.cython_linalg`).
+    """
+    lower = np.linalg.cholesky(mass)
+    half = np.linalg.solve(lower, stiffness)  # L⁻¹ K
+    w2 = np.linalg.eigvalsh(np.linalg.solve(lower, half.T))  # L⁻¹ (L⁻¹ K)ᵀ = L⁻¹ K L⁻ᵀ, K symmetric
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
 
 
@@ -47,7 +54,7 @@ def clamped_free_beta_l(
     which reduces to 1 + cos x cosh x = 0 (x = 1.8751, 4.6941, 7.8548, ...) without them.
     ω = (βL)² √(EI / (ρA L⁴)).
     """
-    from scipy.optimize import brentq  # here, not at import (see locked_joint_frequencies_hz)
+    from scipy.optimize import brentq  # here, not at import: a `dlcc run` never needs scipy.optimize
 
     mu, eta = tip_mass_ratio, tip_inertia_ratio
 

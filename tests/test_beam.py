@@ -70,6 +70,17 @@ def test_clamped_free_frequencies_converge_to_euler_bernoulli():
     assert np.all(ratios[1:] > 12)
 
 
+def test_link_frequencies_are_lapacks_generalized_symmetric_eigenvalues():
+    from scipy.linalg import eigh  # LAPACK's dsygv, which link_frequencies_hz replaces by NumPy (no scipy.linalg)
+
+    for ne in (1, 4, 16):
+        arm = build_arm([LinkSpec(L, RHO_A, 2.0e11, 5.5e-8, n_elements=ne)])
+        g = arm.integrals[0]
+        lapack_hz = np.sqrt(eigh(g.stiffness_matrix, g.mass_matrix, eigvals_only=True)) / (2 * np.pi)
+        # both backward stable; 16 elements' top mode (κ(M) about 1e3) leaves about 1e-11 relative
+        np.testing.assert_allclose(link_frequencies_hz(arm, 0), lapack_hz, rtol=1e-9)
+
+
 @pytest.mark.parametrize("mu, eta", [(0.5, 0.0), (1.3, 0.02), (0.0, 0.05)])
 def test_frequencies_with_tip_mass_and_rotary_inertia_match_the_frequency_equation(mu, eta):
     m_beam = RHO_A * L

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tomllib
 
+import numpy as np
 import pytest
 
 from dlcc.case import resolve_case_path
@@ -85,6 +86,34 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: dispatcher is dop853)  # only one kernel
     cli._load_case("case1", "joint_pd")  # joint_pd runs with DOPRI5, which is not compiled yet
     assert "compiling the numerical kernels" in capsys.readouterr().err
+
+
+def test_a_run_of_the_case_file_never_imports_scipy_linalg():
+    # fem_model.cython_linalg: importing scipy.linalg takes about 0.2 s, 7 % of a whole `dlcc run`; the run needs
+    # only its Cython BLAS and LAPACK (numba's np.linalg and dlcc.lapack), loaded on their own
+    code = ("import sys\n"
+            "from dlcc.case import load_case\nfrom dlcc.problem import build_problem\n"
+            "from dlcc.simulation import simulate\n"
+            "case, text = load_case('case1')\n"
+            "run = simulate(build_problem(case, text), case.dlcc.initial_payload_kg)\n"
+            "assert run.completed and run.n_rhs > 0, run.status\n"
+            "print(sorted(m for m in sys.modules if m.startswith('scipy.linalg')))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[-2] == "['scipy.linalg.cython_blas', 'scipy.linalg.cython_lapack']"
+
+
+def test_scipy_linalg_imported_after_the_preload_is_whole():
+    import scipy.linalg
+    import scipy.linalg.cython_lapack
+
+    from fem_model.cython_linalg import preload
+
+    preload()  # binds the preloaded modules to the package, as an import would have
+    assert scipy.linalg.cython_lapack is sys.modules["scipy.linalg.cython_lapack"]
+    assert "dgeev" in scipy.linalg.cython_lapack.__pyx_capi__
+    a = np.array([[2.0, 1.0], [1.0, 3.0]])
+    np.testing.assert_allclose(scipy.linalg.solve(a, a), np.eye(2), atol=1e-15)
 
 
 def test_input_and_output_problems_are_one_message_before_any_run(tmp_path, capsys, monkeypatch):
