@@ -365,7 +365,7 @@ PD_PAYLOADS_KG = (None, 16.0)
 
 def pd_rows(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
     """The PD controllers' loops, their Runge-Kutta pair against exprb43 (the joint PD's method under "auto" since
-    2026-12-24, with its directional-difference increment of 1e-4 s; the feed-forward's loop keeps DOP853): one
+    2026-12-24, with its directional-difference increment of 1e-4 s; the feed-forward's loop too since, at 1e-7 s): one
     run at each of :data:`PD_PAYLOADS_KG` under ``joint_pd`` on one unreduced element per link and on the reduced
     4- and 8-element models, its pair (DOPRI5) against exprb43, both at their default tolerances (best of 2, warm),
     and the finite-element feed-forward's loop on the reduced plants (its controller's model the case's); exprb43's

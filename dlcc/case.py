@@ -196,9 +196,11 @@ class SimulationSpec(_Strict):
     output_step_s: Positive = 5e-4
     #: the compiled integrator: "dop853" (Dormand-Prince 8(5,3), dlcc.integrator), "dopri5" (5(4)), "exprb43"
     #: (dlcc.exponential: the exponential Rosenbrock method, with the stiff linear part's Jacobian refreshed every
-    #: 20 ms), or "auto": the controller's choice (its module's METHOD: exprb43 for the paper's law, falling back to
-    #: DOP853 for a run whose Jacobian it cannot use; DOPRI5 for joint_pd, whose stiff joint gain makes the step
-    #: stability-bound; DOP853 for fe_feedforward_pd and for the open-loop sources)
+    #: 20 ms), or "auto": the controller's choice on the model a run integrates (dlcc.integration_choice): exprb43
+    #: for the paper's law on links of 200 Hz and more (DOP853 below) and for fe_feedforward_pd on every model,
+    #: falling back to DOP853 for a run whose Jacobian it cannot use; for joint_pd, whose stiff joint gain makes an
+    #: explicit step stability-bound, exprb43 from 1000 Hz (reduced meshes) and DOPRI5 below; DOP853 for the
+    #: open-loop sources
     method: Literal["auto", "dopri5", "dop853", "exprb43"] = "auto"
     #: relative and absolute tolerances of the step control (atol in metres and radians, and per second);
     #: rtol unset: the method's default (dlcc.simulation.DEFAULT_RTOL: 1e-5 for exprb43, 1e-6 for the Runge-Kutta

@@ -43,8 +43,8 @@ def integration_method(case, control: str = "closed_loop", law_kind: int | None 
     controller's gain makes stiff. Where ``arm`` (the model the run integrates) is given, the closed loop's choice
     is made on it: the exponential method where its fastest clamped–free link mode (:func:`fastest_link_mode_hz`)
     is at least the module's ``EXPONENTIAL_FROM_HZ`` (the paper's law: 200 Hz; the joint PD: 1000 Hz; the
-    finite-element feed-forward: never, its limit is infinite), else the module's ``RUNGE_KUTTA`` pair (DOP853;
-    DOPRI5 for the joint PD). Under ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs
+    finite-element feed-forward: 0, every model), else the module's ``RUNGE_KUTTA`` pair (DOP853; DOPRI5 for the
+    joint PD). Under ``"exprb43"`` the rigid feed-forward (the open loop of ``dlcc compare``) runs
     with DOP853, where the exponential method is both less accurate and slower."""
     method = case.simulation.method
     if method == "exprb43" and control == "rigid_feedforward":

@@ -242,12 +242,12 @@ def validation_case(case: Case, n_elements: int = ANALYTIC_ELEMENTS,
     The method is the one ``"auto"`` chooses for the closed loop on that model
     (:func:`dlcc.simulation.integration_method`) or the one the case names, and the tolerances that method's where
     the case sets none. Under ``"auto"``, where that choice is the exponential method (the paper's law on a model
-    whose fastest link mode is at least its ``EXPONENTIAL_FROM_HZ``, 200 Hz), the case keeps ``"auto"``, so that a
+    whose fastest link mode is at least its ``EXPONENTIAL_FROM_HZ``, 200 Hz; the joint PD's on a model of 1000 Hz and
+    more; the finite-element feed-forward's on every model), the case keeps ``"auto"``, so that a
     Jacobian the method cannot use still falls back to DOP853 (then at the exponential method's rtol 1e-6, looser
     than DOP853's 1e-7: the run's ``integration_fallback`` note and ``validation.json``'s
-    ``analytic_integration.fallbacks`` say so). Any other choice is written into the case: DOP853 where the
-    controller's loop is DOP853's (the finite-element feed-forward, whose paper's-law table then integrates with
-    DOP853 at its tolerances too, not with the exponential method at looser ones), DOPRI5 for the joint PD. A
+    ``analytic_integration.fallbacks`` say so). Any other choice is written into the case: DOP853 for the paper's law
+    on links softer than 200 Hz, DOPRI5 for the joint PD on links softer than 1000 Hz. A
     tolerance the case sets is its author's choice and is kept; where it sets only rtol, atol is rtol /
     ``ATOL_PER_RTOL``, as in every run."""
     sim = case.simulation

@@ -422,7 +422,8 @@ def test_dop853_tableau_is_scipys():
 def test_auto_method_is_the_controllers_choice():
     """``method = "auto"`` (the default) integrates the paper's law with exprb43 (accuracy-bound, its stiff linear
     part integrated exactly) and joint_pd with DOPRI5 (its stiff joint gain makes the step stability-bound, where
-    DOPRI5 needs fewer evaluations), the open-loop sources with DOP853 whatever the controller, each at its own
+    DOPRI5 needs fewer evaluations), fe_feedforward_pd with exprb43 (since 2026-12-24, on every model), the
+    open-loop sources with DOP853 whatever the controller, each at its own
     default tolerances unless the case sets them; the paper's law keeps its method when another controller
     integrates it (the finite-element feed-forward's table); a method the case names is kept; the run log records
     the setting, the closed loop's method and its tolerances."""
@@ -447,7 +448,7 @@ def test_auto_method_is_the_controllers_choice():
     assert integration_method(pd_case, "fe_feedforward") == integration_method(case, "fe_feedforward") == "dop853"
     assert integration_method(pd_case, law_kind=FEEDBACK_LINEARIZATION) == "exprb43"
     ff_case, _ = with_controller(case, text, "fe_feedforward_pd")
-    assert integration_method(ff_case) == "dop853"
+    assert integration_method(ff_case) == "exprb43"
     named = pd_case.model_copy(update={"simulation": pd_case.simulation.model_copy(
         update={"method": "dop853", "rtol": 1e-7})})
     assert integration_method(named) == "dop853"
@@ -485,14 +486,14 @@ def test_auto_runs_a_soft_model_with_dop853():
 
 
 @pytest.mark.parametrize(("controller", "coarse_method", "fine_method"),
-                         [("joint_pd", "dopri5", "exprb43"), ("fe_feedforward_pd", "dop853", "dop853")])
+                         [("joint_pd", "dopri5", "exprb43"), ("fe_feedforward_pd", "exprb43", "exprb43")])
 def test_auto_runs_each_pd_controller_with_its_method_by_mesh(controller, coarse_method, fine_method):
     """Under "auto" the joint PD runs DOPRI5 on the case files' one element per link and on links softer than its
     ``EXPONENTIAL_FROM_HZ`` (1000 Hz), and the exponential method on a reduced mesh (its constraint modes near 3 kHz);
-    the finite-element feed-forward runs DOP853 on both (judged on its plant; docs/speed.md, "The PD controllers on
-    fine meshes"). The log records the method; under the joint PD the run on the reduced mesh is the one a case
-    naming the exponential method gets, to the bit (the feed-forward's table, the paper's law on its model, follows
-    the paper's law's method instead)."""
+    the finite-element feed-forward runs the exponential method on both (judged on its plant; docs/speed.md, "The PD
+    controllers on fine meshes" and "The finite-element feed-forward on the exponential method"). The log records
+    the method; the run on the reduced mesh is the one a case naming the exponential method gets, to the bit (for the
+    feed-forward its table too, the paper's law on its one-element model, which "auto" runs with exprb43)."""
     from dlcc.app import log_settings
     from dlcc.case import with_controller
     from dlcc.simulation import integration_method
@@ -511,9 +512,8 @@ def test_auto_runs_each_pd_controller_with_its_method_by_mesh(controller, coarse
         own = coarse if controller == "fe_feedforward_pd" else fine  # the feed-forward on a plant finer than its model
         runs[method] = simulate(own, 0.5, arm=fine.arm_with_payload(0.5))
     assert runs["auto"].completed
-    if controller == "joint_pd":  # the feed-forward's table (the paper's law) follows the paper's law's method
-        assert runs["auto"].n_rhs == runs[fine_method].n_rhs
-        np.testing.assert_array_equal(runs["auto"].q, runs[fine_method].q)
+    assert runs["auto"].n_rhs == runs[fine_method].n_rhs
+    np.testing.assert_array_equal(runs["auto"].q, runs[fine_method].q)
 
 
 # DOP853, DOPRI5, and exprb43 on the linearized and on the measured-state right-hand side

@@ -298,6 +298,35 @@ def test_under_the_joint_pd_near_the_capacity_exprb43_is_as_accurate_as_dopri5_i
         np.testing.assert_allclose(np.abs(r.torque_nm).max(axis=0), np.abs(ref.torque_nm).max(axis=0), rtol=2e-5)
 
 
+def test_under_the_fe_feedforward_pd_on_a_finer_plant_exprb43_is_as_accurate_as_dop853_in_a_fraction_of_its_work():
+    """The finite-element feed-forward's loop (its controller's model the case's one element per link) on case 2's
+    reduced 8-element plant, its method under "auto" since 2026-12-24, at 16 kg: exprb43 and DOP853 at their
+    defaults against DOP853 at rtol 1e-10 over the first 0.6 s. Both are within 5e-5 of its peak deviation and within
+    1e-5 of its peak torques (measured 2.5e-5 and 1.1e-6 for exprb43, at its rtol 1e-5; DOP853's 1.2e-8 and 1.6e-7),
+    and exprb43 takes under a quarter of DOP853's evaluations (measured 59,061 against 375,687; docs/speed.md, "The
+    finite-element feed-forward on the exponential method")."""
+    from dlcc.case import with_controller
+
+    data = case_dict("case2")
+    data["path"]["duration_s"] = 0.6
+    case, text = with_controller(parse_case(data), "", "fe_feedforward_pd")
+
+    def run(method, rtol=None):
+        update = {"method": method} if rtol is None else {"method": method, "rtol": rtol, "atol": rtol / 100}
+        named = case.model_copy(update={"simulation": case.simulation.model_copy(update=update)})
+        plant = build_problem(named, text, n_elements=8, component_cutoff_hz=1000.0)
+        return simulate(build_problem(named, text), 16.0, arm=plant.arm_with_payload(16.0))
+
+    plant = build_problem(case, text, n_elements=8, component_cutoff_hz=1000.0)
+    assert integration_method(case, arm=plant.arm) == integration_method(case, arm=build_problem(case, text).arm) == (
+        "exprb43")
+    exp, rk, ref = run("auto"), run("dop853"), run("dop853", 1e-10)
+    assert exp.completed and exp.n_rhs < 0.25 * rk.n_rhs
+    for r in (exp, rk):
+        assert r.peak_deviation_m == pytest.approx(ref.peak_deviation_m, rel=5e-5)
+        np.testing.assert_allclose(np.abs(r.torque_nm).max(axis=0), np.abs(ref.torque_nm).max(axis=0), rtol=1e-5)
+
+
 def test_the_method_is_a_case_setting_and_is_logged():
     from dlcc.app import log_settings
 

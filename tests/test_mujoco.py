@@ -368,9 +368,9 @@ def test_comparison_of_a_run_stopped_before_its_first_sample_has_no_ratio():
 def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them():
     """The torque replay drives MuJoCo open loop with the analytic torques, so validate integrates its analytic side
     tighter than a design run, with the method "auto" chooses on the validation model: the exponential method at
-    rtol 1e-6 / atol 1e-8 for the paper's law, still under "auto" (its fallback kept); DOP853 at 1e-7 / 1e-9 on a
-    model too soft for it and for the finite-element feed-forward (whose paper's-law table then runs DOP853 too),
-    DOPRI5 at 1e-7 for the joint PD. Tolerances the case sets are the case author's choice and are kept; a method the
+    rtol 1e-6 / atol 1e-8 for the paper's law, the joint PD and the finite-element feed-forward (its paper's-law
+    table too), still under "auto" (its fallback kept); DOP853 at 1e-7 / 1e-9 on a model too soft for the paper's
+    law. Tolerances the case sets are the case author's choice and are kept; a method the
     case names is kept too and gets its own tolerances; a case that sets only rtol gets atol = rtol / 100, as in
     every run."""
     from dlcc.case import parse_case
@@ -409,8 +409,9 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     pd = validation_case(parse_case({**case_dict("case2"), "control": {"type": "joint_pd"}}))
     assert (pd.simulation.method, pd.simulation.rtol, pd.simulation.atol) == ("auto", 1e-6, 1e-8)
     ff = validation_case(parse_case({**case_dict("case2"), "control": {"type": "fe_feedforward_pd"}}))
-    assert (ff.simulation.method, ff.simulation.rtol) == ("dop853", 1e-7)
-    assert integration_method(ff, law_kind=FEEDBACK_LINEARIZATION) == "dop853"  # its paper's-law table too
+    assert (ff.simulation.method, ff.simulation.rtol, ff.simulation.atol) == ("auto", 1e-6, 1e-8)
+    assert integration_method(ff, arm=validation_arm(ff)) == "exprb43"
+    assert integration_method(ff, law_kind=FEEDBACK_LINEARIZATION) == "exprb43"  # its paper's-law table too
     # links 10 times softer (case 1 at I = 5.5e-9 m⁴): one element per link, unreduced, has its fastest mode at
     # 143 Hz, below the exponential method's range; the validation model, 8 elements reduced below 1000 Hz, does not
     soft_data = case_dict("case1")

@@ -168,14 +168,20 @@ def test_replay_rebuilds_the_integrator_the_log_records():
                                             "paper_law_method": "exprb43", "rtol": "1e-06", "atol": "1e-07",
                                             "rtol_setting": "1e-06", "atol_setting": "default"})
     assert (set_by_case.method, set_by_case.rtol, set_by_case.atol) == ("auto", 1e-6, None)
-    # the finite-element feed-forward's own loop ran DOP853 before and does now, but its paper's-law table ran DOP853
-    # only before: an older log of it replays DOP853 throughout; the joint PD's "auto" runs DOPRI5 on one element per
-    # link as it did, but exprb43 on a reduced mesh since 2026-12-24: an older log of such a run replays DOPRI5
+    # the finite-element feed-forward's loop ran DOP853 until 2026-12-24 (exprb43 since), its paper's-law table
+    # DOP853 before the paper's law ran exprb43: a log from before both replays DOP853 throughout; one that records
+    # its table's exprb43 keeps "auto" (its runs on its own model are the table's, replayed exactly); the joint PD's
+    # "auto" runs DOPRI5 on one element per link as it did, but exprb43 on a reduced mesh since 2026-12-24: an older
+    # log of such a run replays DOPRI5
     ff_case, _ = with_controller(*load_case("case1"), "fe_feedforward_pd")
     assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853", "rtol": "1e-06"}
                               ).method == "dop853"
     assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853",
                                         "paper_law_method": "exprb43"}).method == "auto"
+    assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "exprb43",
+                                        "paper_law_method": "exprb43"}).method == "auto"
+    assert logged_integration(ff_case, {"method": "auto", "closed_loop_method": "dop853",
+                                        "paper_law_method": "dop853"}).method == "dop853"
     pd_case, _ = with_controller(*load_case("case1"), "joint_pd")
     assert logged_integration(pd_case, {"method": "auto", "closed_loop_method": "dopri5"}).method == "auto"
     reduced = build_problem(pd_case, n_elements=4, component_cutoff_hz=1000.0).arm

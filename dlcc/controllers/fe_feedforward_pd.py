@@ -31,7 +31,6 @@ which is the same torque on the model, and the measured state only enters throug
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -45,17 +44,21 @@ if TYPE_CHECKING:
 
 NAME = "fe_feedforward_pd"
 KIND = FE_FEEDFORWARD_PD  # its compiled law (dlcc.controllers.law)
-#: integration method under ``[simulation] method = "auto"``: DOP853 (one run of case 1 at 4 elements: 1.13 s,
-#: DOPRI5 3.2 s; docs/speed.md)
-METHOD = "dop853"
+#: integration method under ``[simulation] method = "auto"``: the exponential method, on every model (since
+#: 2026-12-24; DOP853 before). The loop is the paper's closed loop on the controller's model plus the joint PD's
+#: stiff collocated gain, and exprb43 integrates both in their linear part: against DOP853 at rtol 1e-10, at their
+#: default tolerances, one run on the reduced 4- and 8-element plants of cases 1-3 (m_e and a heavy payload) took
+#: 0.17-0.35 of DOP853's time (190,229-264,581 evaluations against 1.45-2.10 million), its peaks within 3e-5 (DOP853:
+#: 1e-7); on one element per link with the controller told 20 % too much payload, 0.43-0.55 (peaks within 5e-6 but
+#: one torque of case 2 at m_e, 9e-5, where DOP853's is 1e-4 off); on links softened to 45-189 Hz, 0.35-0.80
+#: (docs/speed.md, "The finite-element feed-forward on the exponential method"). Its directional-difference
+#: increment is the paper's law's 1e-7 s: 1e-4 s, the joint PD's, took 2-3 times the evaluations here.
+METHOD = "exprb43"
+#: the Runge-Kutta pair below ``EXPONENTIAL_FROM_HZ``, which no model is (a Jacobian the exponential method cannot
+#: use falls back to DOP853 for every controller, :func:`dlcc.simulation.simulate`)
 RUNGE_KUTTA = "dop853"
-#: never the exponential method under "auto" (the joint PD, whose PD loop it shares, runs it from 1000 Hz since
-#: 2026-12-24). On plants of 4 and 8 elements reduced below 1000 Hz it takes 0.22-0.34 of DOP853's time at m_e and,
-#: on case 2, 0.22-0.27 at 16 kg (``benchmarks/exponential.py --pd``, at the paper's law's directional-difference
-#: increment, 1e-7 s); not adopted: heavy payloads were measured on case 2 only, its torques differ by up to 8e-4 N·m,
-#: and its loop meets a plant finer than its model only in the controller study (on its own model the loop is the
-#: paper's closed loop, integrated as that is)
-EXPONENTIAL_FROM_HZ = math.inf
+#: the exponential method on every model under "auto": no link was too soft for it (above)
+EXPONENTIAL_FROM_HZ = 0.0
 #: whether the law depends on ``[dlcc] initial_payload_kg``: yes, through the joint PD's gains
 #: (:mod:`dlcc.controllers.joint_pd`; :mod:`dlcc.shared_runs`)
 USES_INITIAL_PAYLOAD = True

@@ -19,6 +19,8 @@ from mcap.stream_reader import StreamReader
 
 from dlcc.capacity import Binding, ExactCapacity, LoadCoefficients, Verification
 from dlcc.case import Case, SimulationSpec, parse_case
+from dlcc.controllers import module_of
+from dlcc.controllers.law import FEEDBACK_LINEARIZATION
 from dlcc.errors import DlccError
 from dlcc.integrator import METHOD_LABELS
 from dlcc.problem import Problem, build_problem
@@ -165,7 +167,11 @@ def logged_integration(case: Case, settings: dict, arm: ArmModel | None = None) 
     MuJoCo logs alike (a MuJoCo log's ``integrator`` names MuJoCo's, its analytic torque source ran DOPRI5). A log
     whose ``"auto"`` resolved to another method than it does today (the paper's law ran DOP853 before it ran
     exprb43; the table of ``fe_feedforward_pd`` too, which a log records as ``paper_law_method`` since) names the
-    method it ran. So a replay resimulates what ran, not today's default. Tolerances are the
+    method it ran. So a replay resimulates what ran, not today's default. One method names both the loop and the
+    paper's-law table, so a log of ``fe_feedforward_pd`` whose loop ran DOP853 (before 2026-12-24) but whose table
+    ran as today's keeps ``"auto"``: its runs on the controller's own model are the table's run
+    (:func:`dlcc.controllers.own_model_run`) and replay exactly, and only a run whose plant is not that model
+    integrates its loop with exprb43 where it ran DOP853 (within the integrators' errors). Tolerances are the
     logged ones, except where the log says the case left them to the method (``rtol_setting = "default"``) and the
     method is still ``"auto"``: then they stay unset, so that a run that fell back to DOP853 does so again. ``arm``:
     the model the log's runs integrated, on which ``"auto"`` is resolved (:func:`dlcc.simulation.integration_method`).
@@ -175,9 +181,12 @@ def logged_integration(case: Case, settings: dict, arm: ArmModel | None = None) 
     update: dict = {"method": method} if method in METHOD_LABELS or method == "auto" else {}
     ran = settings.get("closed_loop_method") or next(
         (m for m, label in METHOD_LABELS.items() if label == settings.get("integrator")), None)
-    if update.get("method") == "auto" and ran in METHOD_LABELS and ran != integration_method(case.model_copy(
-            update={"simulation": sim.model_copy(update={"method": "auto"})}), arm=arm):
-        update["method"] = ran
+    auto = case.model_copy(update={"simulation": sim.model_copy(update={"method": "auto"})})
+    if update.get("method") == "auto" and ran in METHOD_LABELS and ran != integration_method(auto, arm=arm):
+        own_runs_are_the_table = getattr(module_of(case.control.type), "own_model_run", None) is not None
+        if not (own_runs_are_the_table and settings.get("paper_law_method") == integration_method(
+                auto, law_kind=FEEDBACK_LINEARIZATION, arm=arm)):
+            update["method"] = ran
     elif update.get("method") == "auto" and "paper_law_method" not in settings and case.control.type != "joint_pd":
         # before the paper's law ran exprb43, "auto" ran it with DOP853 everywhere, in the finite-element
         # feed-forward's table too (a log that records the paper's law's method is from after)
