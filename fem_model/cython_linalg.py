@@ -11,8 +11,8 @@ them under their full names, where every later import of them (numba's, Cython's
 Only one thing differs from a normal import: if ``scipy.linalg`` is imported afterwards, the package has no
 attributes ``cython_blas`` and ``cython_lapack`` until :func:`preload` binds them again; ``import
 scipy.linalg.cython_lapack``, ``from scipy.linalg import cython_lapack`` and ``importlib.import_module`` all work, as
-does all of ``scipy.linalg``. Where SciPy's files are not where this expects them, nothing is preloaded and the
-imports happen the usual way.
+does all of ``scipy.linalg``. Where SciPy's files are not where this expects them, or a module fails to load from
+its file, it is not preloaded and its import happens the usual way.
 """
 
 from __future__ import annotations
@@ -51,9 +51,11 @@ def preload() -> tuple[str, ...]:
             sys.modules[full] = module
             try:
                 spec.loader.exec_module(module)
-            except BaseException:
+            except BaseException as exc:  # a build this does not know: leave the import to Python
                 del sys.modules[full]
-                raise
+                if not isinstance(exc, Exception):
+                    raise
+                continue
             loaded.append(full)
         if linalg is not None and not hasattr(linalg, name):
             setattr(linalg, name, sys.modules[full])

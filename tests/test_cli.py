@@ -103,6 +103,24 @@ def test_a_run_of_the_case_file_never_imports_scipy_linalg():
     assert done.stdout.split("\n")[-2] == "['scipy.linalg.cython_blas', 'scipy.linalg.cython_lapack']"
 
 
+def test_where_scipys_modules_are_not_found_a_run_imports_scipy_linalg_as_before():
+    code = ("import importlib.machinery as m, sys\n"
+            "find = m.PathFinder.find_spec\n"
+            "m.PathFinder.find_spec = classmethod(lambda cls, name, path=None, target=None: None if name.startswith("
+            "'scipy.linalg.cython_') else find(name, path, target))\n"
+            "from fem_model.cython_linalg import preload\n"
+            "assert preload() == ()\n"
+            "m.PathFinder.find_spec = find\n"
+            "from dlcc.case import load_case\nfrom dlcc.problem import build_problem\n"
+            "from dlcc.simulation import simulate\n"
+            "case, text = load_case('case1')\n"
+            "assert simulate(build_problem(case, text), case.dlcc.initial_payload_kg).completed\n"
+            "print('scipy.linalg' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[-2] == "True"
+
+
 def test_scipy_linalg_imported_after_the_preload_is_whole():
     import scipy.linalg
     import scipy.linalg.cython_lapack
