@@ -88,37 +88,36 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     assert "compiling the numerical kernels" in capsys.readouterr().err
 
 
-def test_a_run_of_the_case_file_never_imports_scipy_linalg():
-    # fem_model.cython_linalg: importing scipy.linalg takes about 0.2 s, 7 % of a whole `dlcc run`; the run needs
-    # only its Cython BLAS and LAPACK (numba's np.linalg and dlcc.lapack), loaded on their own
-    code = ("import sys\n"
+def _run_case1_in_a_fresh_process(prelude: str, printed: str) -> str:
+    """One run of case 1 at m_e in a new interpreter after ``prelude``; the value of ``printed`` after it."""
+    code = (f"import sys\n{prelude}\n"
             "from dlcc.case import load_case\nfrom dlcc.problem import build_problem\n"
             "from dlcc.simulation import simulate\n"
             "case, text = load_case('case1')\n"
             "run = simulate(build_problem(case, text), case.dlcc.initial_payload_kg)\n"
             "assert run.completed and run.n_rhs > 0, run.status\n"
-            "print(sorted(m for m in sys.modules if m.startswith('scipy.linalg')))\n")
+            f"print({printed})\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split("\n")[-2] == "['scipy.linalg.cython_blas', 'scipy.linalg.cython_lapack']"
+    return done.stdout.split("\n")[-2]
+
+
+def test_a_run_of_the_case_file_never_imports_scipy_linalg():
+    # fem_model.cython_linalg: importing scipy.linalg takes about 0.2 s, 7 % of a whole `dlcc run`; the run needs
+    # only its Cython BLAS and LAPACK (numba's np.linalg and dlcc.lapack), loaded on their own
+    assert _run_case1_in_a_fresh_process("", "sorted(m for m in sys.modules if m.startswith('scipy.linalg'))") == (
+        "['scipy.linalg.cython_blas', 'scipy.linalg.cython_lapack']")
 
 
 def test_where_scipys_modules_are_not_found_a_run_imports_scipy_linalg_as_before():
-    code = ("import importlib.machinery as m, sys\n"
-            "find = m.PathFinder.find_spec\n"
-            "m.PathFinder.find_spec = classmethod(lambda cls, name, path=None, target=None: None if name.startswith("
-            "'scipy.linalg.cython_') else find(name, path, target))\n"
-            "from fem_model.cython_linalg import preload\n"
-            "assert preload() == ()\n"
-            "m.PathFinder.find_spec = find\n"
-            "from dlcc.case import load_case\nfrom dlcc.problem import build_problem\n"
-            "from dlcc.simulation import simulate\n"
-            "case, text = load_case('case1')\n"
-            "assert simulate(build_problem(case, text), case.dlcc.initial_payload_kg).completed\n"
-            "print('scipy.linalg' in sys.modules)\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split("\n")[-2] == "True"
+    prelude = ("import importlib.machinery as m\n"
+               "find = m.PathFinder.find_spec\n"
+               "m.PathFinder.find_spec = classmethod(lambda cls, name, path=None, target=None: None if name.startswith("
+               "'scipy.linalg.cython_') else find(name, path, target))\n"
+               "from fem_model.cython_linalg import preload\n"
+               "assert preload() == ()\n"
+               "m.PathFinder.find_spec = find")
+    assert _run_case1_in_a_fresh_process(prelude, "'scipy.linalg' in sys.modules") == "True"
 
 
 def test_scipy_linalg_imported_after_the_preload_is_whole():
