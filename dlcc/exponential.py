@@ -33,8 +33,9 @@ save another 4–16 % and 8–29 %). So
 ``[simulation] method = "auto"`` runs the paper's law with it, at its own default tolerances (rtol 1e-5, atol 1e-7:
 ``dlcc.simulation.DEFAULT_RTOL``, from the tolerance study of ``benchmarks/bench.py --convergence``), on a model
 whose fastest link mode is at least ``dlcc.simulation.EXPONENTIAL_FROM_HZ`` (below, DOP853's long steps cost less
-than its refreshes), and the joint PD's on models whose fastest link mode is at least 1000 Hz (with a directional
-difference of its own, below; :mod:`dlcc.controllers.joint_pd`). Its eigenbasis must be well conditioned: a run
+than its refreshes), the joint PD's on models whose fastest link mode is at least 1000 Hz (with a directional
+difference of its own, below; :mod:`dlcc.controllers.joint_pd`) and the finite-element feed-forward's on every model
+(:mod:`dlcc.controllers.fe_feedforward_pd`). Its eigenbasis must be well conditioned: a run
 whose L has ‖V‖∞ ‖V⁻¹‖∞ above :data:`MAX_EIGENBASIS_CONDITION` returns status ``STATUS_ILL_CONDITIONED``, which
 :func:`dlcc.simulation.simulate` runs again with DOP853 under ``"auto"`` and raises as
 :class:`dlcc.errors.IntegrationError` when the case names this method. On the rigid feed-forward's open loop it is
