@@ -9,6 +9,7 @@
     python benchmarks/bench.py --runs [--controller joint_pd]   # one run at m_e per case and model (docs/speed.md)
     python benchmarks/bench.py --stiffness    # how far the peaks move with every link's stiffness, against the mesh
     python benchmarks/bench.py --stability    # both integrators on an undamped mode: stability limit, loss per step
+    python benchmarks/bench.py --damping      # the reduced 4-element model against the full 8-element, by link damping
 """
 
 from __future__ import annotations
@@ -358,6 +359,37 @@ def stiffness_sensitivity(names: tuple[str, ...] = ("case1", "case2", "case3")) 
                   f"{study.coefficients.coefficient:.4f} |", flush=True)
 
 
+#: Modal damping ratios of every link mode in :func:`damped_convergence` (0: the case files' undamped links).
+DAMPING_RATIOS = (0.0, 0.0005, 0.001, 0.002, 0.005, 0.02)
+
+
+def _damped(case, zeta: float):
+    """The case with every clamped–free mode of every link damped at ratio ``zeta``."""
+    return case.model_copy(update={"links": [s.model_copy(update={"damping_ratio": zeta}) for s in case.links]})
+
+
+def damped_convergence(names: tuple[str, ...] = ("case1", "case2", "case3")) -> None:
+    """Peak deviation and peak torques at m_e of the reduced (below 1000 Hz) and the full 4-element model against
+    the full 8-element model, with every link mode damped at ratio ζ (the same ζ in all three): how much of the
+    mesh's effect on the peaks is the undamped ringing of the modes the 4-element mesh gets wrong. Markdown rows of
+    docs/speed.md."""
+    print("| case | ζ | reduced 4 elements: peak deviation | peak torque, joint 1 / 2 "
+          "| full 4 elements: peak deviation | peak torque, joint 1 / 2 |")
+    print("|---|---|---|---|---|---|")
+    for name in names:
+        case, text = load_case(name)
+        m_e = case.dlcc.initial_payload_kg
+        for zeta in DAMPING_RATIOS:
+            c = _damped(case, zeta)
+            ref_dev, ref_tau = _peaks(c, text, m_e, 8, None)
+            cells = []
+            for cutoff in (1000.0, None):
+                dev, tau = _peaks(c, text, m_e, 4, cutoff)
+                cells += [f"{100 * (dev / ref_dev - 1):+.3f} %",
+                          " / ".join(f"{100 * (t / t0 - 1):+.3f} %" for t, t0 in zip(tau, ref_tau))]
+            print(f"| {name} | {zeta:g} | " + " | ".join(cells) + " |", flush=True)
+
+
 def stability_table() -> None:
     """Both explicit pairs on an undamped mode (y = hω on the imaginary axis, R their stability function from the
     tableaux): where |R(iy)| first exceeds 1, and the amplitude and phase a step loses at the hω of the runs
@@ -391,8 +423,11 @@ if __name__ == "__main__":
     ap.add_argument("--runs", action="store_true")
     ap.add_argument("--stiffness", action="store_true")
     ap.add_argument("--stability", action="store_true")
+    ap.add_argument("--damping", action="store_true")
     args = ap.parse_args()
-    if args.stability:
+    if args.damping:
+        damped_convergence()
+    elif args.stability:
         stability_table()
     elif args.stiffness:
         stiffness_sensitivity()

@@ -185,6 +185,33 @@ def test_reduced_closed_loop_run_matches_the_full_mesh():
     np.testing.assert_allclose(b.tip_m, a.tip_m, atol=2e-5)  # the whole tip path, not just its peak
 
 
+def _peak_figures(case, text: str, elements: int, cutoff_hz: float | None) -> np.ndarray:
+    """Peak deviation [m] and peak |τ| per joint [N·m] of one closed-loop run at m_e."""
+    r = simulate(build_problem(case, text, n_elements=elements, component_cutoff_hz=cutoff_hz),
+                 case.dlcc.initial_payload_kg)
+    assert r.completed
+    return np.array([r.peak_deviation_m, *np.abs(r.torque_nm).max(axis=0)])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["case1", "case2", "case3"])
+def test_with_light_link_damping_the_reduced_4_element_model_is_within_0_2_percent_of_the_full_8_element(name):
+    """Issue 13's check of the reduction, with every link mode damped at ζ = 0.001 (a tenth of a percent, below
+    any real metal structure's): the reduced 4-element model's peak deviation and peak torques within 0.2 % of the
+    full 8-element model's (measured at most 0.086 %, case 2's joint-2 torque), where the one-element model is
+    0.07–0.8 % off (0.79 % on case 2's joint 2, so 0.2 % tells the meshes apart). Undamped, as in the case files,
+    case 2's joint-2 torque is +0.41 % off: the undamped ringing of the modes the 4-element mesh gets 3e-4–5e-3
+    wrong shifts the phase of the beat that sets that peak (docs/speed.md, "How well conditioned the peaks are");
+    ζ = 0.001 damps a 165 Hz mode by e^(−1.5) over case 2's 1.475 s, and the figures converge."""
+    case, text = load_case(name)
+    case = case.model_copy(update={"links": [s.model_copy(update={"damping_ratio": 1e-3}) for s in case.links]})
+    reference = _peak_figures(case, text, 8, None)
+    np.testing.assert_allclose(_peak_figures(case, text, 4, 1000.0), reference, rtol=2e-3)
+    if name == "case2":
+        one_element = _peak_figures(case, text, 1, None)
+        assert abs(one_element[2] / reference[2] - 1.0) > 2e-3
+
+
 def test_output_times_keep_the_step_accuracy_where_stability_bounds_the_step():
     """The reduced 8-element model's step is bound by stability (its constraint modes near 3 kHz, ω h of a few),
     where the output times' quintic Hermite interpolation from the step's ends (:func:`dlcc.integrator.dop853`) is
