@@ -194,7 +194,8 @@ def _announce_compilation(method: str = "exprb43") -> None:
 
     if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method]):
         _COMPILATION_ANNOUNCED.append(True)
-        print("dlcc: compiling the numerical kernels (first run only, about 35 s)", file=sys.stderr, flush=True)
+        print("dlcc: compiling the numerical kernels (first run only, about 2 minutes on 2 cores)", file=sys.stderr,
+              flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
