@@ -201,7 +201,7 @@ def test_with_light_link_damping_the_reduced_4_element_model_is_within_0_2_perce
     deviation and peak torques within 0.2 % of the full 8-element model's (measured at most 0.086 %, case 2's
     joint-2 torque), where the one-element model's largest error is 0.36–0.79 % per case (0.79 % on case 2's joint
     2, so 0.2 % tells the meshes apart). Undamped, as in the case files,
-    case 2's joint-2 torque is +0.41 % off: the undamped ringing of the modes the 4-element mesh gets 3e-4–5e-3
+    case 2's joint-2 torque is +0.42 % off: the undamped ringing of the modes the 4-element mesh gets 3e-4–5e-3
     wrong shifts the phase of the beat that sets that peak (docs/speed.md, "How well conditioned the peaks are");
     ζ = 0.001 damps a 165 Hz mode by e^(−1.5) over case 2's 1.475 s, and the figures converge."""
     case, text = load_case(name)
