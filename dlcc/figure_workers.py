@@ -1,16 +1,20 @@
 """Worker processes that draw a study's figures, started before the study so that matplotlib loads meanwhile.
 
 matplotlib holds the GIL and takes about 0.4 s to import and 0.1–0.3 s per figure: drawing is most of what
-``dlcc run`` spends outside its simulations. :class:`FigureWorkers` forks its processes at once (before any
-thread of the run starts) and each imports :mod:`dlcc.plots` there, while the parent simulates; the study is
-then sent to them (pickled: about 7 MB, a few milliseconds) and each draws its share of the figures. Where fork
-does not exist, the figures are drawn in the calling process, one after the other.
+``dlcc run`` spends outside its simulations. :class:`FigureWorkers` forks one process at once (before any thread
+of the run starts), which imports :mod:`dlcc.plots` while the parent simulates; the study is then sent to it
+(pickled: about 7 MB, a few milliseconds), and it forks the other drawing processes from itself, which start with
+matplotlib loaded, and draws its own share of the figures while they draw theirs. One import instead of one per
+drawing process: on two cores two imports competed with the study for them (``dlcc run case1 --no-exact`` as a
+whole process, median 2.44 s against 2.24 s with one import, six runs each; docs/speed.md). Where fork does not
+exist, the figures are drawn in the calling process, one after the other.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
 import signal
 from pathlib import Path
 from types import TracebackType
@@ -64,14 +68,79 @@ def _draw_share(study: StudyResult, share: int, shares: int, out_dir: Path) -> l
     return [(i, drawers[i](study, out_dir)) for i in figure_shares(figure_costs(study), shares)[share]]
 
 
+def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple[int, Path]]:
+    """In the worker: draw share 0 of ``shares`` here and every other share in a process forked from this one (which
+    has matplotlib loaded); the (index, file) pairs of all of them.
+
+    A forked process sends its pairs, or the exception its share raised, back through a pipe and ends; an exception
+    is raised here after every process has ended. If this worker is terminated (the caller's interrupt or error), it
+    ends its forked processes first. A share whose process cannot be forked is drawn here.
+    """
+    children: list[tuple[int, int]] = []  # (pid, read end of its pipe)
+    pairs: list[tuple[int, Path]] = []
+
+    def end_children(signum, frame) -> None:  # Pool.terminate() sends SIGTERM to its workers
+        for pid, _ in children:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        os._exit(1)
+
+    before = signal.signal(signal.SIGTERM, end_children)
+    try:
+        for k in range(1, shares):
+            try:
+                read, write = os.pipe()
+                pid = os.fork()
+            except OSError:  # no process to be had: this share is drawn here
+                pairs += _draw_share(study, k, shares, out_dir)
+                continue
+            if pid == 0:  # the forked process: its share, sent back, and out (never back into the pool's loop)
+                status = 0
+                try:
+                    os.close(read)
+                    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                    try:
+                        result: object = _draw_share(study, k, shares, out_dir)
+                    except BaseException as exc:  # noqa: BLE001 - re-raised in the worker
+                        result = exc
+                    with os.fdopen(write, "wb") as pipe:
+                        pickle.dump(result, pipe)
+                except BaseException:  # noqa: BLE001 - nothing left to report to
+                    status = 1
+                finally:
+                    os._exit(status)
+            os.close(write)
+            children.append((pid, read))
+        pairs += _draw_share(study, 0, shares, out_dir)
+        failure: BaseException | None = None
+        for pid, read in children:
+            with os.fdopen(read, "rb") as pipe:
+                data = pipe.read()
+            os.waitpid(pid, 0)
+            result = pickle.loads(data) if data else RuntimeError(f"the figure process {pid} ended without a result")
+            if isinstance(result, BaseException):
+                failure = failure or result
+            else:
+                pairs += result
+        children.clear()
+        if failure is not None:
+            raise failure
+        return pairs
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
 class FigureWorkers:
     """Processes ready to draw figures (a context manager; they end with it, at once on an exception).
 
     Parameters
     ----------
     workers : int, optional
-        Processes to start (default: the CPU count, at most :data:`MAX_FIGURE_WORKERS`). With 1, or without
-        fork, none is started and :meth:`draw` draws in the calling process.
+        Processes that draw (default: the CPU count, at most :data:`MAX_FIGURE_WORKERS`): one is started now,
+        the others forked from it by :meth:`draw` (module docstring). With 1, or without fork, none is started and
+        :meth:`draw` draws in the calling process.
     """
 
     def __init__(self, workers: int | None = None) -> None:
@@ -79,7 +148,7 @@ class FigureWorkers:
         self._pool = None
         if n > 1 and "fork" in mp.get_all_start_methods():
             try:
-                self._pool = mp.get_context("fork").Pool(processes=n, initializer=_load_plotting)
+                self._pool = mp.get_context("fork").Pool(processes=1, initializer=_load_plotting)
             except OSError:  # no processes to be had (limits): the figures are drawn here
                 self._pool = None
         self._workers = n if self._pool is not None else 1
@@ -96,10 +165,7 @@ class FigureWorkers:
             return []
         if self._pool is None:
             return [path for _, path in _draw_share(study, 0, 1, out_dir)]
-        n = self._workers
-        done = sorted(pair for share in self._pool.starmap(_draw_share, [(study, k, n, out_dir) for k in range(n)])
-                      for pair in share)
-        return [path for _, path in done]
+        return [path for _, path in sorted(self._pool.apply(_draw_in_forks, (study, self._workers, out_dir)))]
 
     def __enter__(self) -> FigureWorkers:
         return self

@@ -202,7 +202,8 @@ def test_the_path_figure_draws_the_simulated_arm():
 
 
 def test_figures_drawn_on_forked_workers_are_those_drawn_here(tmp_path):
-    """plot_study draws on forked processes by default; the files are the serial ones, byte for byte."""
+    """plot_study draws on forked processes by default (one worker, the others forked from it when it draws); the
+    files are the serial ones, byte for byte, with two drawing processes and with three."""
     from dlcc.figure_workers import FigureWorkers
     from dlcc.plots import plot_study
     from dlcc.study import run_study
@@ -210,12 +211,41 @@ def test_figures_drawn_on_forked_workers_are_those_drawn_here(tmp_path):
 
     study = run_study(reduced_problem("case1", duration_s=0.2), exact=False)
     serial = plot_study(study, tmp_path / "serial", workers=1)
+    for n in (2, 3):
+        with FigureWorkers(n) as workers:
+            assert workers.parallel  # forked workers on this platform, not a silent fallback
+            forked = workers.draw(study, tmp_path / f"forked{n}")
+        assert [f.name for f in forked] == [f.name for f in serial] and len(serial) == 7
+        for a, b in zip(serial, forked, strict=True):
+            assert a.read_bytes() == b.read_bytes(), (n, a.name)
+
+
+def test_an_error_in_a_forked_figure_process_reaches_the_caller(tmp_path, monkeypatch):
+    """A figure that fails in a process forked by the worker (the path figure: share 1 of 2, figure_shares) raises
+    its own error in the caller, and the worker's forked processes have all ended."""
+    from pathlib import Path
+
+    import dlcc.plots as plots
+    from dlcc.figure_workers import FigureWorkers
+    from dlcc.study import run_study
+    from tests.cases import reduced_problem
+
+    def failing_path(study, out):
+        raise ValueError("the path figure failed")
+
+    def failing_drawers(study):
+        return [failing_path, *own_drawers(study)[1:]]
+
+    own_drawers = plots.figure_drawers
+    monkeypatch.setattr(plots, "figure_drawers", failing_drawers)  # before the worker is forked: it inherits it
+    study = run_study(reduced_problem("case1", duration_s=0.2), exact=False)
     with FigureWorkers(2) as workers:
-        assert workers.parallel  # forked workers on this platform, not a silent fallback
-        forked = workers.draw(study, tmp_path / "forked")
-    assert [f.name for f in forked] == [f.name for f in serial] and len(serial) == 7
-    for a, b in zip(serial, forked, strict=True):
-        assert a.read_bytes() == b.read_bytes(), a.name
+        with pytest.raises(ValueError, match="the path figure failed"):
+            workers.draw(study, tmp_path)
+        worker_pid = workers._pool._pool[0].pid  # noqa: SLF001 - the one worker's forked processes, if any
+        children = Path(f"/proc/{worker_pid}/task/{worker_pid}/children")
+        assert not children.exists() or children.read_text().split() == []
+    assert (tmp_path / "flexural.png").is_file()  # the worker drew its own share (the failing share stopped)
 
 
 def test_a_figure_laid_out_once_has_the_pixels_of_matplotlibs_own_constrained_layout(tmp_path, monkeypatch):
