@@ -352,7 +352,7 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     problem = _load(args.case, args.elements, args.controller, args.cutoff)
     out = output_folder(args.out or Path("out") / problem.name)
-    # forked before any thread starts; they load matplotlib while the study runs
+    # forked before any thread starts: its worker loads matplotlib while the study runs
     with FigureWorkers(1 if args.no_plots else None) as figures:
         log = None if args.no_log else open_run_log(problem, out / "run.mcap", args.elements, args.cutoff,
                                                     args.log_step)
