@@ -16,6 +16,8 @@ import multiprocessing as mp
 import os
 import pickle
 import signal
+import traceback
+from multiprocessing.pool import ExceptionWithTraceback
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING
@@ -72,64 +74,117 @@ def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple
     """In the worker: draw share 0 of ``shares`` here and every other share in a process forked from this one (which
     has matplotlib loaded); the (index, file) pairs of all of them.
 
-    A forked process sends its pairs, or the exception its share raised, back through a pipe and ends; an exception
-    is raised here after every process has ended. If this worker is terminated (the caller's interrupt or error), it
-    ends its forked processes first. A share whose process cannot be forked is drawn here.
+    Every forked process has ended when this returns or raises: if a share fails here, the forked ones are killed;
+    a forked share's error (with its traceback) is raised here once all have ended. If this worker is terminated
+    (``Pool.terminate``, on the caller's interrupt or error), it kills its forked processes first. A share whose
+    process cannot be forked is drawn here.
     """
-    children: list[tuple[int, int]] = []  # (pid, read end of its pipe)
-    pairs: list[tuple[int, Path]] = []
+    children: dict[int, int] = {}  # pid -> read end of its pipe
 
     def end_children(signum, frame) -> None:  # Pool.terminate() sends SIGTERM to its workers
-        for pid, _ in children:
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except OSError:
-                pass
+        for pid in children:
+            _kill(pid)
         os._exit(1)
 
     before = signal.signal(signal.SIGTERM, end_children)
+    pairs: list[tuple[int, Path]] = []
+    failure: BaseException | None = None
     try:
         for k in range(1, shares):
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # no SIGTERM between the fork and the record
             try:
-                read, write = os.pipe()
-                pid = os.fork()
-            except OSError:  # no process to be had: this share is drawn here
+                child = _fork_share(study, k, shares, out_dir)
+                if child is not None:
+                    children[child[0]] = child[1]
+            finally:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+            if child is None:
                 pairs += _draw_share(study, k, shares, out_dir)
-                continue
-            if pid == 0:  # the forked process: its share, sent back, and out (never back into the pool's loop)
-                status = 0
-                try:
-                    os.close(read)
-                    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-                    try:
-                        result: object = _draw_share(study, k, shares, out_dir)
-                    except BaseException as exc:  # noqa: BLE001 - re-raised in the worker
-                        result = exc
-                    with os.fdopen(write, "wb") as pipe:
-                        pickle.dump(result, pipe)
-                except BaseException:  # noqa: BLE001 - nothing left to report to
-                    status = 1
-                finally:
-                    os._exit(status)
-            os.close(write)
-            children.append((pid, read))
         pairs += _draw_share(study, 0, shares, out_dir)
-        failure: BaseException | None = None
-        for pid, read in children:
-            with os.fdopen(read, "rb") as pipe:
-                data = pipe.read()
-            os.waitpid(pid, 0)
-            result = pickle.loads(data) if data else RuntimeError(f"the figure process {pid} ended without a result")
-            if isinstance(result, BaseException):
-                failure = failure or result
-            else:
-                pairs += result
-        children.clear()
-        if failure is not None:
-            raise failure
-        return pairs
+    except BaseException as exc:  # noqa: BLE001 - raised below, once the forked processes are gone
+        failure = exc
+        for pid in children:
+            _kill(pid)
     finally:
-        signal.signal(signal.SIGTERM, before)
+        try:
+            while children:
+                pid, read = children.popitem()
+                result = _result_of(pid, read)
+                if isinstance(result, BaseException):
+                    failure = failure or result
+                else:
+                    pairs += result
+        finally:
+            signal.signal(signal.SIGTERM, before)
+    if failure is not None:
+        if not isinstance(failure, Exception):  # the pool's worker catches Exception only: it would hang the caller
+            raise RuntimeError(f"drawing the figures ended: {failure!r}") from failure
+        raise failure
+    return pairs
+
+
+def _kill(pid: int) -> None:
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:  # already gone
+        pass
+
+
+def _fork_share(study: StudyResult, share: int, shares: int, out_dir: Path) -> tuple[int, int] | None:
+    """Fork a process that draws ``share`` and sends its result through a pipe: (its pid, the pipe's read end), or
+    None where no pipe or process can be had."""
+    try:
+        read, write = os.pipe()
+    except OSError:
+        return None
+    try:
+        pid = os.fork()
+    except OSError:
+        os.close(read)
+        os.close(write)
+        return None
+    if pid == 0:
+        _draw_share_and_exit(study, share, shares, out_dir, read, write)
+    os.close(write)
+    return pid, read
+
+
+def _draw_share_and_exit(study: StudyResult, share: int, shares: int, out_dir: Path, read: int, write: int) -> None:
+    """The forked process: draw ``share``, write its pairs (or its error, with the traceback) to ``write``, and end
+    (``os._exit``: never back into the pool's loop, whatever happens)."""
+    status = 1
+    try:
+        os.close(read)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+        try:
+            data = pickle.dumps(_draw_share(study, share, shares, out_dir))
+        except BaseException as exc:  # noqa: BLE001 - sent to the worker, which raises it
+            text = "".join(traceback.format_exception(exc))
+            if not isinstance(exc, Exception):
+                exc = RuntimeError(f"drawing figure share {share} ended: {exc!r}")
+            try:
+                data = pickle.dumps(ExceptionWithTraceback(exc, exc.__traceback__))
+            except Exception:  # noqa: BLE001 - an error that does not pickle: its text does
+                data = pickle.dumps(RuntimeError(f"drawing figure share {share} failed:\n{text}"))
+        with os.fdopen(write, "wb") as pipe:
+            pipe.write(data)
+        status = 0
+    finally:
+        os._exit(status)
+
+
+def _result_of(pid: int, read: int) -> list[tuple[int, Path]] | BaseException:
+    """What the forked process ``pid`` sent through ``read`` (its pairs, or its error), once it has ended."""
+    with os.fdopen(read, "rb") as pipe:
+        data = pipe.read()
+    _, status = os.waitpid(pid, 0)
+    if not data:
+        return RuntimeError(f"the figure process {pid} ended without a result (wait status {status})")
+    try:
+        return pickle.loads(data)
+    except Exception as exc:  # noqa: BLE001 - an error that pickles but does not unpickle
+        return RuntimeError(f"the figure process {pid} sent a result that cannot be read: {exc!r}")
 
 
 class FigureWorkers:

@@ -220,9 +220,11 @@ def test_figures_drawn_on_forked_workers_are_those_drawn_here(tmp_path):
             assert a.read_bytes() == b.read_bytes(), (n, a.name)
 
 
-def test_an_error_in_a_forked_figure_process_reaches_the_caller(tmp_path, monkeypatch):
-    """A figure that fails in a process forked by the worker (the path figure: share 1 of 2, figure_shares) raises
-    its own error in the caller, and the worker's forked processes have all ended."""
+@pytest.mark.parametrize("failing", [0, 2])
+def test_an_error_in_a_figure_reaches_the_caller_after_every_forked_process_has_ended(tmp_path, monkeypatch, failing):
+    """A figure that fails in a process forked by the worker (the path figure, 0: share 1 of 2, figure_shares) or in
+    the worker itself (the flexural figure, 2: share 0) raises its own error in the caller, a forked one with its
+    traceback, and the worker has no forked process left (reaped, or killed when the worker's own share failed)."""
     from pathlib import Path
 
     import dlcc.plots as plots
@@ -230,23 +232,25 @@ def test_an_error_in_a_forked_figure_process_reaches_the_caller(tmp_path, monkey
     from dlcc.study import run_study
     from tests.cases import reduced_problem
 
-    def failing_path(study, out):
-        raise ValueError("the path figure failed")
+    def failing_figure(study, out):
+        raise ValueError("the figure failed")
 
     def failing_drawers(study):
-        return [failing_path, *own_drawers(study)[1:]]
+        drawers = own_drawers(study)
+        drawers[failing] = failing_figure
+        return drawers
 
     own_drawers = plots.figure_drawers
     monkeypatch.setattr(plots, "figure_drawers", failing_drawers)  # before the worker is forked: it inherits it
     study = run_study(reduced_problem("case1", duration_s=0.2), exact=False)
     with FigureWorkers(2) as workers:
-        with pytest.raises(ValueError, match="the path figure failed"):
+        with pytest.raises(ValueError, match="the figure failed") as raised:
             workers.draw(study, tmp_path)
-        worker_pid = workers._pool._pool[0].pid  # noqa: SLF001 - the one worker's forked processes, if any
+        worker_pid = workers._pool._pool[0].pid  # noqa: SLF001 - the one worker, to list its processes
         children = Path(f"/proc/{worker_pid}/task/{worker_pid}/children")
         assert not children.exists() or children.read_text().split() == []
-    assert (tmp_path / "flexural.png").is_file()  # the worker drew its own share (the failing share stopped)
-
+    if failing == 0:  # the forked process's own traceback, as multiprocessing's pool gives it
+        assert "failing_figure" in str(raised.value.__cause__)
 
 def test_a_figure_laid_out_once_has_the_pixels_of_matplotlibs_own_constrained_layout(tmp_path, monkeypatch):
     """save_figure computes the constrained layout once and takes the engine off before writing, so that savefig
