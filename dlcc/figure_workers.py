@@ -17,6 +17,8 @@ import os
 import pickle
 import signal
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
 from multiprocessing.pool import ExceptionWithTraceback
 from pathlib import Path
 from types import TracebackType
@@ -71,15 +73,18 @@ def _draw_share(study: StudyResult, share: int, shares: int, out_dir: Path) -> l
 
 
 def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple[int, Path]]:
-    """In the worker: draw share 0 of ``shares`` here and every other share in a process forked from this one (which
-    has matplotlib loaded); the (index, file) pairs of all of them.
+    """In the worker: draw share 0 of ``shares`` here and every other share that has a figure in a process forked from
+    this one (which has matplotlib loaded); the (index, file) pairs of all of them.
 
     Every forked process has ended when this returns or raises: if a share fails here, the forked ones are killed;
     a forked share's error (with its traceback) is raised here once all have ended. If this worker is terminated
-    (``Pool.terminate``, on the caller's interrupt or error), it kills its forked processes first. A share whose
-    process cannot be forked is drawn here.
+    (``Pool.terminate``, on the caller's interrupt or error), it kills the forked processes it has not reaped first.
+    A share whose process cannot be forked is drawn here.
     """
-    children: dict[int, int] = {}  # pid -> read end of its pipe
+    from dlcc.plots import figure_costs
+
+    plan = figure_shares(figure_costs(study), shares)
+    children: dict[int, int] = {}  # pid -> read end of its pipe, until the process is reaped
 
     def end_children(signum, frame) -> None:  # Pool.terminate() sends SIGTERM to its workers
         for pid in children:
@@ -91,14 +96,11 @@ def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple
     failure: BaseException | None = None
     try:
         for k in range(1, shares):
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # no SIGTERM between the fork and the record
-            try:
-                child = _fork_share(study, k, shares, out_dir)
-                if child is not None:
-                    children[child[0]] = child[1]
-            finally:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
-            if child is None:
+            if not plan[k]:
+                continue
+            with _sigterm_blocked():  # no SIGTERM between the fork and the record
+                child = _fork_share(study, k, shares, out_dir, children)
+            if not child:
                 pairs += _draw_share(study, k, shares, out_dir)
         pairs += _draw_share(study, 0, shares, out_dir)
     except BaseException as exc:  # noqa: BLE001 - raised below, once the forked processes are gone
@@ -107,11 +109,20 @@ def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple
             _kill(pid)
     finally:
         try:
-            while children:
-                pid, read = children.popitem()
-                result = _result_of(pid, read)
+            for pid, read in list(children.items()):
+                try:
+                    with os.fdopen(read, "rb") as pipe:
+                        data = pipe.read()
+                except BaseException as exc:  # noqa: BLE001 - this process is killed, the others still reaped
+                    data = b""
+                    failure = exc if failure is None else failure
+                    _kill(pid)
+                with _sigterm_blocked():  # reaped and forgotten at once: never killed once reaped
+                    status = _reap(pid)
+                    del children[pid]
+                result = _result_of(pid, data, status)
                 if isinstance(result, BaseException):
-                    failure = failure or result
+                    failure = result if failure is None else failure
                 else:
                     pairs += result
         finally:
@@ -123,6 +134,16 @@ def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple
     return pairs
 
 
+@contextmanager
+def _sigterm_blocked() -> Iterator[None]:
+    """SIGTERM held back (delivered at the end) in this block; the signal mask as it was afterwards."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _kill(pid: int) -> None:
     try:
         os.kill(pid, signal.SIGKILL)
@@ -130,23 +151,32 @@ def _kill(pid: int) -> None:
         pass
 
 
-def _fork_share(study: StudyResult, share: int, shares: int, out_dir: Path) -> tuple[int, int] | None:
-    """Fork a process that draws ``share`` and sends its result through a pipe: (its pid, the pipe's read end), or
-    None where no pipe or process can be had."""
+def _reap(pid: int) -> int:
+    """Wait for the forked process ``pid``; its wait status (−1 if it cannot be waited for)."""
+    try:
+        return os.waitpid(pid, 0)[1]
+    except OSError:
+        return -1
+
+
+def _fork_share(study: StudyResult, share: int, shares: int, out_dir: Path, children: dict[int, int]) -> bool:
+    """Fork a process that draws ``share`` and sends its result through a pipe, recorded in ``children`` (pid -> the
+    pipe's read end); False where no pipe or process can be had."""
     try:
         read, write = os.pipe()
     except OSError:
-        return None
+        return False
     try:
         pid = os.fork()
     except OSError:
         os.close(read)
         os.close(write)
-        return None
+        return False
     if pid == 0:
         _draw_share_and_exit(study, share, shares, out_dir, read, write)
+    children[pid] = read
     os.close(write)
-    return pid, read
+    return True
 
 
 def _draw_share_and_exit(study: StudyResult, share: int, shares: int, out_dir: Path, read: int, write: int) -> None:
@@ -162,9 +192,10 @@ def _draw_share_and_exit(study: StudyResult, share: int, shares: int, out_dir: P
         except BaseException as exc:  # noqa: BLE001 - sent to the worker, which raises it
             text = "".join(traceback.format_exception(exc))
             if not isinstance(exc, Exception):
-                exc = RuntimeError(f"drawing figure share {share} ended: {exc!r}")
+                exc = RuntimeError(f"drawing figure share {share} ended:\n{text}")
             try:
                 data = pickle.dumps(ExceptionWithTraceback(exc, exc.__traceback__))
+                pickle.loads(data)  # an error that pickles but does not unpickle is sent as its text
             except Exception:  # noqa: BLE001 - an error that does not pickle: its text does
                 data = pickle.dumps(RuntimeError(f"drawing figure share {share} failed:\n{text}"))
         with os.fdopen(write, "wb") as pipe:
@@ -174,16 +205,13 @@ def _draw_share_and_exit(study: StudyResult, share: int, shares: int, out_dir: P
         os._exit(status)
 
 
-def _result_of(pid: int, read: int) -> list[tuple[int, Path]] | BaseException:
-    """What the forked process ``pid`` sent through ``read`` (its pairs, or its error), once it has ended."""
-    with os.fdopen(read, "rb") as pipe:
-        data = pipe.read()
-    _, status = os.waitpid(pid, 0)
+def _result_of(pid: int, data: bytes, status: int) -> list[tuple[int, Path]] | BaseException:
+    """What the forked process ``pid`` sent (``data``: its pairs, or its error), ended with wait status ``status``."""
     if not data:
         return RuntimeError(f"the figure process {pid} ended without a result (wait status {status})")
     try:
         return pickle.loads(data)
-    except Exception as exc:  # noqa: BLE001 - an error that pickles but does not unpickle
+    except Exception as exc:  # noqa: BLE001 - a truncated result
         return RuntimeError(f"the figure process {pid} sent a result that cannot be read: {exc!r}")
 
 

@@ -252,6 +252,7 @@ def test_an_error_in_a_figure_reaches_the_caller_after_every_forked_process_has_
     if failing == 0:  # the forked process's own traceback, as multiprocessing's pool gives it
         assert "failing_figure" in str(raised.value.__cause__)
 
+
 def test_a_figure_laid_out_once_has_the_pixels_of_matplotlibs_own_constrained_layout(tmp_path, monkeypatch):
     """save_figure computes the constrained layout once and takes the engine off before writing, so that savefig
     draws each figure once instead of twice: every figure of a study (single axes, grids, legends under the axes and
