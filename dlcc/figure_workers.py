@@ -6,7 +6,7 @@ of the run starts), which imports :mod:`dlcc.plots` while the parent simulates; 
 (pickled: about 7 MB, a few milliseconds), and it forks the other drawing processes from itself, which start with
 matplotlib loaded, and draws its own share of the figures while they draw theirs. One import instead of one per
 drawing process: on two cores two imports competed with the study for them (``dlcc run case1 --no-exact`` as a
-whole process, median 2.44 s against 2.24 s with one import, six runs each; docs/speed.md). Where fork does not
+whole process, median 2.56 s against 2.25 s with one import, 8 alternated pairs; docs/speed.md). Where fork does not
 exist, the figures are drawn in the calling process, one after the other.
 """
 
