@@ -64,12 +64,19 @@ def figure_shares(costs: list[float], shares: int) -> list[list[int]]:
     return [sorted(share) for share in out]
 
 
-def _draw_share(study: StudyResult, share: int, shares: int, out_dir: Path) -> list[tuple[int, Path]]:
-    """Draw share ``share`` of :func:`figure_shares` of ``study``'s figures into ``out_dir``: (index, file) pairs."""
-    from dlcc.plots import figure_costs, figure_drawers
+def _share_plan(study: StudyResult, shares: int) -> list[list[int]]:
+    """The figure indices each of ``shares`` drawing processes draws (:func:`figure_shares` of the drawing costs)."""
+    from dlcc.plots import figure_costs
+
+    return figure_shares(figure_costs(study), shares)
+
+
+def _draw(study: StudyResult, indices: list[int], out_dir: Path) -> list[tuple[int, Path]]:
+    """Draw ``study``'s figures ``indices`` into ``out_dir``: (index, file) pairs."""
+    from dlcc.plots import figure_drawers
 
     drawers = figure_drawers(study)
-    return [(i, drawers[i](study, out_dir)) for i in figure_shares(figure_costs(study), shares)[share]]
+    return [(i, drawers[i](study, out_dir)) for i in indices]
 
 
 def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple[int, Path]]:
@@ -81,9 +88,7 @@ def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple
     (``Pool.terminate``, on the caller's interrupt or error), it kills the forked processes it has not reaped first.
     A share whose process cannot be forked is drawn here.
     """
-    from dlcc.plots import figure_costs
-
-    plan = figure_shares(figure_costs(study), shares)
+    plan = _share_plan(study, shares)
     children: dict[int, int] = {}  # pid -> read end of its pipe, until the process is reaped
 
     def end_children(signum, frame) -> None:  # Pool.terminate() sends SIGTERM to its workers
@@ -99,10 +104,10 @@ def _draw_in_forks(study: StudyResult, shares: int, out_dir: Path) -> list[tuple
             if not plan[k]:
                 continue
             with _sigterm_blocked():  # no SIGTERM between the fork and the record
-                child = _fork_share(study, k, shares, out_dir, children)
+                child = _fork_share(study, plan[k], out_dir, children)
             if not child:
-                pairs += _draw_share(study, k, shares, out_dir)
-        pairs += _draw_share(study, 0, shares, out_dir)
+                pairs += _draw(study, plan[k], out_dir)
+        pairs += _draw(study, plan[0], out_dir)
     except BaseException as exc:  # noqa: BLE001 - raised below, once the forked processes are gone
         failure = exc
         for pid in children:
@@ -159,9 +164,9 @@ def _reap(pid: int) -> int:
         return -1
 
 
-def _fork_share(study: StudyResult, share: int, shares: int, out_dir: Path, children: dict[int, int]) -> bool:
-    """Fork a process that draws ``share`` and sends its result through a pipe, recorded in ``children`` (pid -> the
-    pipe's read end); False where no pipe or process can be had."""
+def _fork_share(study: StudyResult, indices: list[int], out_dir: Path, children: dict[int, int]) -> bool:
+    """Fork a process that draws the figures ``indices`` and sends its result through a pipe, recorded in
+    ``children`` (pid -> the pipe's read end); False where no pipe or process can be had."""
     try:
         read, write = os.pipe()
     except OSError:
@@ -173,31 +178,31 @@ def _fork_share(study: StudyResult, share: int, shares: int, out_dir: Path, chil
         os.close(write)
         return False
     if pid == 0:
-        _draw_share_and_exit(study, share, shares, out_dir, read, write)
+        _draw_share_and_exit(study, indices, out_dir, read, write)
     children[pid] = read
     os.close(write)
     return True
 
 
-def _draw_share_and_exit(study: StudyResult, share: int, shares: int, out_dir: Path, read: int, write: int) -> None:
-    """The forked process: draw ``share``, write its pairs (or its error, with the traceback) to ``write``, and end
-    (``os._exit``: never back into the pool's loop, whatever happens)."""
+def _draw_share_and_exit(study: StudyResult, indices: list[int], out_dir: Path, read: int, write: int) -> None:
+    """The forked process: draw the figures ``indices``, write their pairs (or the error, with its traceback) to
+    ``write``, and end (``os._exit``: never back into the pool's loop, whatever happens)."""
     status = 1
     try:
         os.close(read)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
         try:
-            data = pickle.dumps(_draw_share(study, share, shares, out_dir))
+            data = pickle.dumps(_draw(study, indices, out_dir))
         except BaseException as exc:  # noqa: BLE001 - sent to the worker, which raises it
             text = "".join(traceback.format_exception(exc))
             if not isinstance(exc, Exception):
-                exc = RuntimeError(f"drawing figure share {share} ended:\n{text}")
+                exc = RuntimeError(f"drawing figures {indices} ended:\n{text}")
             try:
                 data = pickle.dumps(ExceptionWithTraceback(exc, exc.__traceback__))
                 pickle.loads(data)  # an error that pickles but does not unpickle is sent as its text
             except Exception:  # noqa: BLE001 - an error that does not pickle: its text does
-                data = pickle.dumps(RuntimeError(f"drawing figure share {share} failed:\n{text}"))
+                data = pickle.dumps(RuntimeError(f"drawing figures {indices} failed:\n{text}"))
         with os.fdopen(write, "wb") as pipe:
             pipe.write(data)
         status = 0
@@ -247,7 +252,7 @@ class FigureWorkers:
         if not study.runs:
             return []
         if self._pool is None:
-            return [path for _, path in _draw_share(study, 0, 1, out_dir)]
+            return [path for _, path in _draw(study, _share_plan(study, 1)[0], out_dir)]
         return [path for _, path in sorted(self._pool.apply(_draw_in_forks, (study, self._workers, out_dir)))]
 
     def __enter__(self) -> FigureWorkers:
