@@ -186,13 +186,17 @@ _SIMULATING = {"run", "compare", "report", "sweep", "validate", "controllers"}
 _COMPILATION_ANNOUNCED: list[bool] = []  # the notice is given once per process
 
 
-def _announce_compilation(method: str = "exprb43") -> None:
-    """One line on stderr when the kernel of integration ``method`` is not cached yet (first run, after an upgrade,
-    or a case whose controller runs with another method); ``exprb43`` is the paper's law's."""
+def _announce_compilation(method: str = "exprb43", controller: str = "feedback_linearization") -> None:
+    """One line on stderr when the kernel of integration ``method`` for ``controller``'s right-hand side is not
+    cached yet (first run, after an upgrade, or a case whose controller runs with another method or right-hand side);
+    the defaults are the paper's law's."""
+    from dlcc.control import RATE_LINEARIZED, RATE_MEASURED
     from dlcc.simulation import INTEGRATORS
     from fem_model.kernel_cache import is_compiled
 
-    if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method]):
+    # dlcc.control.rate_kind of the closed loop: the paper's law on its own model, or a measured-state law
+    kind = RATE_LINEARIZED if controller == "feedback_linearization" else RATE_MEASURED
+    if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method].kernel(kind)):
         _COMPILATION_ANNOUNCED.append(True)
         print("dlcc: compiling the numerical kernels (first run only, about 2 minutes on 2 cores)", file=sys.stderr,
               flush=True)
@@ -306,7 +310,7 @@ def _load_case(case: str, controller: str | None = None):
     c, text = with_controller(c, text, controller) if controller else (c, text)
     from dlcc.simulation import integration_method
 
-    _announce_compilation(integration_method(c))  # another method (DOPRI5, DOP853) compiles on its own first use
+    _announce_compilation(integration_method(c), c.control.type)  # each method and right-hand side compiles apart
     return c, text
 
 

@@ -20,10 +20,14 @@ assumes another payload, its torque is applied to the plant, q̈' = A⁻¹ (r + 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import threading
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core.errors import NumbaTypeError
+from numba.extending import overload
 
 from dlcc.controllers.law import FE_FEEDFORWARD_PD, FEEDBACK_LINEARIZATION, JOINT_PD
 from fem_model.dynamics import dynamics_kernel, dynamics_kernel_inline
@@ -423,10 +427,9 @@ def rate_kind(mode, law):
     which is :func:`measured_rate` under the zero-gain joint PD it runs with (``dlcc.simulation.run_law``);
     RATE_SYSTEM for the rest (the paper's law told another payload, the finite-element feed-forward).
 
-    DOP853 takes in both, DOPRI5 only the measured-state one (it integrates ``joint_pd`` under
-    ``method = "auto"``); every other pairing calls :func:`system_rate`, the same arithmetic. A variant taken
-    into an integrator is compiled into it again (each inlines the dynamics kernel): about 10 s more of the
-    first compilation each, measured.
+    Each kernel that evaluates the rate (the integrators, :func:`dlcc.integrator.closed_loop_outputs`,
+    :func:`flexural_jacobian`) is compiled once per kind (:class:`ByRateKind`), with that kind's right-hand side
+    only.
     """
     if mode == 1:  # MODES["rigid_feedforward"]: τ = τ_rigid(t), measured_rate's torque when its PD is zero
         idle = law.kind == JOINT_PD and np.all(law.kp == 0.0) and np.all(law.kd == 0.0)
@@ -572,27 +575,107 @@ def system_step(mode, t, t_ref, y, law, arm, work):
     return dy, work.tau[:arm.theta_index.shape[0]].copy()
 
 
-@njit(cache=True, error_model="numpy")
-def flexural_jacobian(mode, t, t_ref, y, law, arm, work, fl_state, out):
-    """Central-difference Jacobian of the flexural rates with respect to the flexural states, into ``out``.
+def stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
+    """The right-hand side of :func:`rate_kind`'s ``kind`` into ``dy``: :func:`linearized_rate` (the paper's law on
+    its own model), :func:`measured_rate` (the servo laws, the rigid open loop) or :func:`system_rate` (the rest),
+    the same arithmetic to the bit (tested). ``payload`` is ``arm.payload``; the others as :func:`system_rate`'s.
 
-    ``out[:, k]`` = ∂(dy[fl_state]) / ∂y[fl_state[k]] of :func:`system_rate` at (t, y), with the step
-    1e-7 max(1, |y_k|) (:func:`dlcc.internal.internal_dynamics`). Shapes: ``fl_state`` (m,), ``out`` (m, m).
+    In compiled code ``kind`` must be a compile-time constant (a :class:`ByRateKind` kernel's): the call is then
+    that one function's, and the kernel is compiled with it alone (:func:`_stage_rate_of_kind`).
     """
-    m = fl_state.shape[0]
-    ny = y.shape[0]
-    yp = np.empty(ny)
-    ym = np.empty(ny)
-    dp = np.empty(ny)
-    dm = np.empty(ny)
-    for k in range(m):
-        col = fl_state[k]
-        h = 1e-7 * max(1.0, abs(y[col]))
-        yp[:] = y
-        ym[:] = y
-        yp[col] += h
-        ym[col] -= h
-        system_rate(mode, t, t_ref, yp, law, arm, work, dp)
-        system_rate(mode, t, t_ref, ym, law, arm, work, dm)
-        for r in range(m):
-            out[r, k] = (dp[fl_state[r]] - dm[fl_state[r]]) / (2 * h)
+    if kind == RATE_LINEARIZED:
+        linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
+    elif kind == RATE_MEASURED:
+        measured_rate(t, t_ref, y, law, arm, payload, work, dy)
+    else:
+        system_rate(mode, t, t_ref, y, law, arm, work, dy)
+
+
+@overload(stage_rate, inline="always", prefer_literal=True)
+def _stage_rate_of_kind(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
+    """:func:`stage_rate` in compiled code: the one right-hand side of the constant ``kind``, inlined.
+
+    A kernel that branched on the kind at run time would compile all three right-hand sides (each inlines the
+    dynamics kernel) into every call site: measured, the exponential integrator for the paper's law took 86 s of
+    a first compilation of 97 s that way, and 35 s of 40 s with its own right-hand side alone.
+    """
+    if not isinstance(kind, types.IntegerLiteral):
+        raise NumbaTypeError("stage_rate needs the rate kind as a compile-time constant (a ByRateKind kernel's), "
+                             f"got {kind}")
+    if kind.literal_value == RATE_LINEARIZED:
+        def linearized(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
+            linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
+        return linearized
+    if kind.literal_value == RATE_MEASURED:
+        def measured(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
+            measured_rate(t, t_ref, y, law, arm, payload, work, dy)
+        return measured
+
+    def system(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
+        system_rate(mode, t, t_ref, y, law, arm, work, dy)
+    return system
+
+
+class ByRateKind:
+    """A compiled kernel made once for each right-hand side kind (:data:`RATE_SYSTEM`, :data:`RATE_LINEARIZED`,
+    :data:`RATE_MEASURED`) it evaluates.
+
+    ``factory(kind)`` returns the ``@njit(cache=True)`` kernel whose every evaluation of the arm is
+    :func:`stage_rate` with that constant ``kind`` (a closure over it): numba compiles it with that one right-hand
+    side, and caches each kind's version apart (the cache key holds the closure's value). A kind's kernel is made on
+    its first use, then compiled or loaded from the cache on its first call. Calling the family calls the kernel
+    of ``rate_kind(mode, law)`` (about 2 µs), ``mode`` being the kernel's first argument and ``law`` the one at
+    ``law_arg``.
+    """
+
+    def __init__(self, factory: Callable[[int], Any], law_arg: int) -> None:
+        self._factory = factory
+        self._law_arg = law_arg
+        self._kernels: dict[int, Any] = {}
+        self._lock = threading.Lock()
+
+    def kernel(self, kind: int):
+        """The compiled kernel of right-hand side ``kind``."""
+        found = self._kernels.get(kind)
+        if found is None:
+            with self._lock:
+                found = self._kernels.get(kind)
+                if found is None:
+                    found = self._kernels[kind] = self._factory(kind)
+        return found
+
+    def __call__(self, *args):
+        return self.kernel(int(rate_kind(args[0], args[self._law_arg])))(*args)
+
+
+def _flexural_jacobian_of(kind: int):
+    @njit(cache=True, error_model="numpy")
+    def flexural_jacobian(mode, t, t_ref, y, law, arm, work, fl_state, out):
+        """Central-difference Jacobian of the flexural rates with respect to the flexural states, into ``out``.
+
+        ``out[:, k]`` = ∂(dy[fl_state]) / ∂y[fl_state[k]] of :func:`system_rate` at (t, y), with the step
+        1e-7 max(1, |y_k|) (:func:`dlcc.internal.internal_dynamics`). Shapes: ``fl_state`` (m,), ``out`` (m, m).
+        """
+        m = fl_state.shape[0]
+        ny = y.shape[0]
+        yp = np.empty(ny)
+        ym = np.empty(ny)
+        dp = np.empty(ny)
+        dm = np.empty(ny)
+        payload = arm.payload
+        for k in range(m):
+            col = fl_state[k]
+            h = 1e-7 * max(1.0, abs(y[col]))
+            yp[:] = y
+            ym[:] = y
+            yp[col] += h
+            ym[col] -= h
+            stage_rate(kind, mode, t, t_ref, yp, law, arm, payload, work, dp)
+            stage_rate(kind, mode, t, t_ref, ym, law, arm, payload, work, dm)
+            for r in range(m):
+                out[r, k] = (dp[fl_state[r]] - dm[fl_state[r]]) / (2 * h)
+    return flexural_jacobian
+
+
+#: :func:`_flexural_jacobian_of`'s kernel for each right-hand side kind (:class:`ByRateKind`).
+flexural_jacobian = ByRateKind(_flexural_jacobian_of, law_arg=4)

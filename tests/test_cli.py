@@ -76,16 +76,35 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     assert main(["controllers", "--json"]) == 0
     assert "compiling" not in capsys.readouterr().err
     from dlcc import cli
-    from dlcc.integrator import dop853
+    from dlcc.control import RATE_LINEARIZED, RATE_MEASURED
+    from dlcc.integrator import dopri5
 
     monkeypatch.setattr(cli, "_COMPILATION_ANNOUNCED", [])  # not given yet in this process
     monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: False)  # as on a fresh install
     assert main(["controllers", "--json"]) == 0
     assert capsys.readouterr().err.count("compiling the numerical kernels (first run only") == 1  # once
-    monkeypatch.setattr(cli, "_COMPILATION_ANNOUNCED", [])
-    monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: dispatcher is dop853)  # only one kernel
-    cli._load_case("case1", "joint_pd")  # joint_pd runs with DOPRI5, which is not compiled yet
-    assert "compiling the numerical kernels" in capsys.readouterr().err
+    # joint_pd runs DOPRI5 on the measured-state right-hand side: its kernel, not DOPRI5's for the paper's law
+    for compiled, notice in ((RATE_LINEARIZED, True), (RATE_MEASURED, False)):
+        monkeypatch.setattr(cli, "_COMPILATION_ANNOUNCED", [])
+        monkeypatch.setattr(kc, "is_compiled", lambda dispatcher, k=compiled: dispatcher is dopri5.kernel(k))
+        cli._load_case("case1", "joint_pd")
+        assert ("compiling the numerical kernels" in capsys.readouterr().err) == notice
+
+
+def test_a_compiled_kernel_is_told_apart_from_the_other_kinds_of_its_family():
+    """The kernels of a ``ByRateKind`` are closures of one function and share its cache index: ``is_compiled``
+    must answer for the kernel asked about, not for whichever of its family was compiled."""
+    from dlcc.case import load_case
+    from dlcc.control import RATE_LINEARIZED
+    from dlcc.exponential import exprb43
+    from dlcc.problem import build_problem
+    from dlcc.simulation import simulate
+    from fem_model.kernel_cache import is_compiled
+
+    case, _ = load_case("case1")  # the paper's law on its own model, under "auto": exprb43
+    assert simulate(build_problem(case), case.dlcc.initial_payload_kg).completed
+    assert is_compiled(exprb43.kernel(RATE_LINEARIZED))
+    assert not is_compiled(exprb43.kernel(99))  # a kind no kernel was ever made for: never compiled
 
 
 def _run_case1_in_a_fresh_process(prelude: str, printed: str) -> str:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -269,6 +271,64 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
     batch = np.full_like(taus, np.nan)
     control_torques(law, t_s, refs, qs, qds, arm.arrays, batch)
     np.testing.assert_array_equal(batch, taus)
+
+
+def test_a_kernel_compiled_for_one_right_hand_side_kind_takes_in_that_right_hand_side_alone():
+    """``stage_rate`` of a constant kind (a ``ByRateKind`` kernel's) is that kind's right-hand side alone: a
+    kernel that branched at run time compiled all three into each call site (the paper's law's first run
+    compiled in 97 s instead of 40 s, measured). In a fresh interpreter (no dispatcher typed yet), a new function
+    calling it with the paper's law's kind types ``linearized_rate`` and neither of the other two, and gives
+    its result; a kind that is not a compile-time constant is refused, by name. And the kernels call no rate
+    but ``stage_rate``."""
+    code = """
+import numpy as np
+from numba import njit
+from numba.core.errors import TypingError
+from dlcc.control import (RATE_LINEARIZED, linearized_rate, make_work, measured_rate, stage_rate, system_rate)
+from dlcc.controllers import control_law
+from dlcc.case import load_case
+from dlcc.problem import build_problem
+
+case, text = load_case("case1")
+problem = build_problem(case, text)
+arm = problem.arm_with_payload(0.5)
+law = control_law(problem, arm, 0.5)
+row = problem.reference_rows(3)[1]
+y = np.full(2 * (arm.n_q - 2), 1e-3)
+dy, expected = np.empty_like(y), np.empty_like(y)
+
+@njit
+def one_kind(row, y, law, arm, work, dy):
+    stage_rate(RATE_LINEARIZED, 0, 0.1, row, y, law, arm, arm.payload, work, dy)
+
+@njit
+def any_kind(kind, row, y, law, arm, work, dy):
+    stage_rate(kind, 0, 0.1, row, y, law, arm, arm.payload, work, dy)
+
+one_kind(row, y, law, arm.arrays, make_work(arm.n_q), dy)
+linearized_rate(0.1, row, y, law, arm.arrays, arm.arrays.payload, make_work(arm.n_q), expected)
+assert np.array_equal(dy, expected)
+typed = [len(f.overloads) for f in (linearized_rate, measured_rate, system_rate)]
+try:
+    any_kind(RATE_LINEARIZED, row, y, law, arm.arrays, make_work(arm.n_q), dy)
+    refused = ""
+except TypingError as err:
+    refused = "compile-time constant" in str(err)
+print(typed, refused)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[-2] == "[1, 0, 0] True"
+    # and every kernel that evaluates the arm does so through stage_rate of its kind, never a rate by name (as
+    # DOP853's first evaluation once called system_rate, which compiled it into every DOP853 kernel)
+    from dlcc.control import RATE_LINEARIZED, flexural_jacobian
+    from dlcc.exponential import exprb43
+    from dlcc.integrator import closed_loop_outputs, dop853, dopri5
+
+    rates = {"system_rate", "measured_rate", "linearized_rate", "closed_loop_rate"}
+    for family in (exprb43, dop853, dopri5, closed_loop_outputs, flexural_jacobian):
+        names = set(family.kernel(RATE_LINEARIZED).py_func.__code__.co_names)
+        assert "stage_rate" in names and not names & rates, family.kernel(RATE_LINEARIZED).py_func.__qualname__
 
 
 def test_the_rigid_open_loop_runs_on_the_measured_state_right_hand_side():

@@ -137,16 +137,20 @@ def test_kernel_cache_is_stamped_with_every_kernel_file(tmp_path):
 
     import fem_model
     from dlcc import integrator
+    from dlcc.control import RATE_LINEARIZED
     from fem_model.kernel_cache import KERNEL_FILES, package_stamp
 
     root = pathlib.Path(fem_model.__file__).resolve().parent.parent
     sources = [p.resolve() for d in ("fem_model", "dlcc") for p in (root / d).rglob("*.py")]
-    with_njit = {p for p in sources if any(line.startswith("@njit") for line in p.read_text().splitlines())}
+    compiled = ("@njit", "@overload")  # a kernel, or a function's implementation in kernels (dlcc.control.stage_rate)
+    with_njit = {p for p in sources if any(line.lstrip().startswith(compiled) for line in p.read_text().splitlines())}
     assert with_njit <= set(KERNEL_FILES)
-    # the locator of a cached kernel is the package's, whose stamp covers every kernel file
-    locator = integrator.dop853._cache._impl.locator
-    assert type(locator).__name__ == "PackageInTreeCacheLocator"
-    assert locator.get_source_stamp() == package_stamp()
+    # the locator of a cached kernel, a closure of a dlcc.control.ByRateKind's included, is the package's, whose
+    # stamp covers every kernel file
+    for kernel in (integrator.dop853.kernel(RATE_LINEARIZED), integrator.make_work):
+        locator = kernel._cache._impl.locator
+        assert type(locator).__name__ == "PackageInTreeCacheLocator"
+        assert locator.get_source_stamp() == package_stamp()
     # and the stamp moves with any one file
     files = [tmp_path / "a.py", tmp_path / "b.py"]
     for f in files:
