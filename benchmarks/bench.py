@@ -232,9 +232,9 @@ def kernel_costs(calls: int = 100_000) -> None:
         payload = arm.payload
         for _ in range(reps):  # as the integrators' stages call them
             if measured:  # the servo laws' and the rigid open loop's
-                measured_rate(t, ref, y, law, arm, payload, work, dy)
+                measured_rate(0, t, ref, y, law, arm, payload, work, dy)
             else:
-                linearized_rate(t, ref, y, law, arm, payload, work, dy)
+                linearized_rate(0, t, ref, y, law, arm, payload, work, dy)
             total += dy[0]
         return total
 
@@ -243,7 +243,8 @@ def kernel_costs(calls: int = 100_000) -> None:
         total = 0.0
         dy = np.empty(y.shape[0])
         for _ in range(reps):
-            system_rate(mode, t, ref, y, law, arm, work, dy)  # the generic entry (other controllers, open loops)
+            # the generic entry (other controllers, open loops)
+            system_rate(mode, t, ref, y, law, arm, arm.payload, work, dy)
             total += dy[0]
         return total
 

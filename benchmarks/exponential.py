@@ -137,7 +137,7 @@ class ClosedLoop:
         self.counts.evaluations += 1
         reference_row(t, segment, self.interp, self.t_ref)
         dy = np.empty(self.n_state)
-        system_rate(0, t, self.t_ref, y, self.law, self.plant.arrays, self.work, dy)
+        system_rate(0, t, self.t_ref, y, self.law, self.plant.arrays, self.plant.arrays.payload, self.work, dy)
         return dy
 
     def jacobian(self, segment, t: float, y: np.ndarray, rate: np.ndarray) -> np.ndarray:

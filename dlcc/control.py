@@ -21,13 +21,12 @@ assumes another payload, its torque is applied to the plant, q̈' = A⁻¹ (r + 
 from __future__ import annotations
 
 import threading
+import types
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit, types
-from numba.core.errors import NumbaTypeError
-from numba.extending import overload
+from numba import njit
 
 from dlcc.controllers.law import FE_FEEDFORWARD_PD, FEEDBACK_LINEARIZATION, JOINT_PD
 from fem_model.dynamics import dynamics_kernel, dynamics_kernel_inline
@@ -365,7 +364,7 @@ def _store_rate(qd, qdd, dy):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
+def linearized_rate(mode, t, t_ref, y, law, arm, payload, work, dy):
     """:func:`closed_loop_rate` under the paper's law on its own model (``law.matched``), calling nothing.
 
     Every function it uses is inlined, and it is compiled without numba's reference counting (``_nrt=False``,
@@ -377,7 +376,7 @@ def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
     ``_nrt=False`` removes. The integrators call this one directly at their stages (:func:`rate_kind`):
     0.44 µs per right-hand side at one element per link (0.52 µs with the reference counts) against 0.93 µs
     through :func:`system_rate` (``benchmarks/bench.py --kernels``), with bit-identical results (tested).
-    Parameters: :func:`closed_loop_rate`.
+    Parameters: :func:`closed_loop_rate`'s, after ``mode`` (0, unused: the signature of :data:`RATES`).
     """
     q, qd, qdd, mass, bias = work.q, work.qd, work.qdd, work.mass, work.bias
     _load_state(t_ref, y, q, qd)
@@ -390,7 +389,7 @@ def linearized_rate(t, t_ref, y, law, arm, payload, work, dy):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def measured_rate(t, t_ref, y, law, arm, payload, work, dy):
+def measured_rate(mode, t, t_ref, y, law, arm, payload, work, dy):
     """:func:`closed_loop_rate` under a law on the measured joint state (``joint_pd``, ``fe_feedforward_pd``),
     calling nothing, allocating nothing and without reference counting (:func:`linearized_rate` on why). Under the
     zero-gain joint PD it is also the rigid open loop, :func:`system_rate`'s mode 1 (:func:`rate_kind`).
@@ -398,7 +397,8 @@ def measured_rate(t, t_ref, y, law, arm, payload, work, dy):
     The torque (:func:`measured_state_torque`) is computed first, with the rigid arm's inverse dynamics in
     work arrays that nothing reads afterwards (``resid`` and ``rhs`` its q and q̇, ``block`` its M, ``nu`` its
     bias) or that the plant's evaluation then overwrites (``jac``, ``ee``, ``frame``, and ``block`` and ``rhs``
-    in the forward dynamics). Parameters: :func:`closed_loop_rate`.
+    in the forward dynamics). Parameters: :func:`closed_loop_rate`'s, after ``mode`` (0 or 1, unused: the signature
+    of :data:`RATES`).
     """
     q, qd, tau = work.q, work.qd, work.tau
     _load_state(t_ref, y, q, qd)
@@ -523,7 +523,7 @@ def rigid_feedforward_into(t_ref, law, arm, work):
 
 
 @njit(cache=True, error_model="numpy")
-def system_rate(mode, t, t_ref, y, law, arm, work, dy):
+def system_rate(mode, t, t_ref, y, law, arm, payload, work, dy):
     """State derivative of the arm under one of the torque sources of :data:`MODES`, into ``dy``.
 
     * 0, closed loop: :func:`closed_loop_rate` under ``law``.
@@ -531,6 +531,8 @@ def system_rate(mode, t, t_ref, y, law, arm, work, dy):
     * 2, finite-element feed-forward: the state is [y_nominal, y_plant]; a nominal arm carrying
       ``law.payload`` runs the closed loop under ``law`` (feedback linearization: its torque is the
       FE inverse dynamics of the desired joint motion) and that torque drives the plant open loop.
+
+    ``payload`` is ``arm.payload``, unused (the signature of :data:`RATES`: the plant's payload is ``arm``'s).
 
     Allocates nothing (the integrator's stages write straight into their rows; the paper's law told another
     payload and the feed-forward torques are computed in ``work``'s scratch). Afterwards
@@ -571,65 +573,39 @@ def system_step(mode, t, t_ref, y, law, arm, work):
         Torque applied to the plant; the work arrays hold the plant's q, q̇, q̈, tip.
     """
     dy = np.empty(y.shape[0])
-    system_rate(mode, t, t_ref, y, law, arm, work, dy)
+    system_rate(mode, t, t_ref, y, law, arm, arm.payload, work, dy)
     return dy, work.tau[:arm.theta_index.shape[0]].copy()
 
 
-def stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
-    """The right-hand side of :func:`rate_kind`'s ``kind`` into ``dy``: :func:`linearized_rate` (the paper's law on
-    its own model), :func:`measured_rate` (the servo laws, the rigid open loop) or :func:`system_rate` (the rest),
-    the same arithmetic to the bit (tested). ``payload`` is ``arm.payload``; the others as :func:`system_rate`'s.
+#: The closed loop's right-hand sides by kind (:func:`rate_kind`), all with :func:`system_rate`'s signature.
+RATES = (system_rate, linearized_rate, measured_rate)
+RATE_NAMES = ("system", "linearized", "measured")
 
-    In compiled code ``kind`` must be a compile-time constant (a :class:`ByRateKind` kernel's): the call is then
-    that one function's, and the kernel is compiled with it alone (:func:`_stage_rate_of_kind`).
-    """
-    if kind == RATE_LINEARIZED:
-        linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
-    elif kind == RATE_MEASURED:
-        measured_rate(t, t_ref, y, law, arm, payload, work, dy)
-    else:
-        system_rate(mode, t, t_ref, y, law, arm, work, dy)
-
-
-@overload(stage_rate, inline="always", prefer_literal=True)
-def _stage_rate_of_kind(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
-    """:func:`stage_rate` in compiled code: the one right-hand side of the constant ``kind``, inlined.
-
-    A kernel that branched on the kind at run time would compile all three right-hand sides (each inlines the
-    dynamics kernel) into every call site: measured, the exponential integrator for the paper's law took 86 s of
-    a first compilation of 97 s that way, and 35 s of 40 s with its own right-hand side alone.
-    """
-    if not isinstance(kind, types.IntegerLiteral):
-        raise NumbaTypeError("stage_rate needs the rate kind as a compile-time constant (a ByRateKind kernel's), "
-                             f"got {kind}")
-    if kind.literal_value == RATE_LINEARIZED:
-        def linearized(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
-            linearized_rate(t, t_ref, y, law, arm, payload, work, dy)
-        return linearized
-    if kind.literal_value == RATE_MEASURED:
-        def measured(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
-            measured_rate(t, t_ref, y, law, arm, payload, work, dy)
-        return measured
-
-    def system(kind, mode, t, t_ref, y, law, arm, payload, work, dy):
-        system_rate(mode, t, t_ref, y, law, arm, work, dy)
-    return system
+#: What a kernel template (:class:`ByRateKind`) calls at each evaluation of the arm: each kernel made from it calls
+#: its own kind's right-hand side of :data:`RATES` instead. As a module name, the generic one.
+stage_rate = system_rate
 
 
 class ByRateKind:
     """A compiled kernel made once for each right-hand side kind (:data:`RATE_SYSTEM`, :data:`RATE_LINEARIZED`,
     :data:`RATE_MEASURED`) it evaluates.
 
-    ``factory(kind)`` returns the ``@njit(cache=True)`` kernel whose every evaluation of the arm is
-    :func:`stage_rate` with that constant ``kind`` (a closure over it): numba compiles it with that one right-hand
-    side, and caches each kind's version apart (the cache key holds the closure's value). A kind's kernel is made on
-    its first use, then compiled or loaded from the cache on its first call. Calling the family calls the kernel
-    of ``rate_kind(mode, law)`` (about 2 µs), ``mode`` being the kernel's first argument and ``law`` the one at
-    ``law_arg``.
+    ``template`` is a plain Python function that evaluates the arm through the global name ``stage_rate``. The
+    kernel of a kind is ``template``'s code with that name bound to the kind's right-hand side (:data:`RATES`)
+    and every other family it names bound to that family's kernel of the same kind, compiled by numba as
+    ``@njit(cache=True, error_model="numpy", nogil=True)`` under its own name (``<template>__<kind>``, so each
+    kind is cached apart). A kernel that branched on the kind at run time compiled all three right-hand sides into
+    every call site (each inlines the dynamics kernel): the paper's law's first run compiled in 97 s, 86 s of it
+    the exponential integrator, against 40 s with its own right-hand side alone (measured side by side). And each
+    call is the right-hand side's own, not through an inlined wrapper, whose copies of the model's structures
+    numba reference-counts at every call (DOPRI5 under the joint PD 12 % slower, measured). A kind's kernel is made
+    on its first use, then compiled or loaded from the cache on its first call. Calling the family calls the
+    kernel of ``rate_kind(mode, law)`` (about 2 µs), ``mode`` being the kernel's first argument and ``law`` the one
+    at ``law_arg``.
     """
 
-    def __init__(self, factory: Callable[[int], Any], law_arg: int) -> None:
-        self._factory = factory
+    def __init__(self, template: Callable[..., Any], law_arg: int) -> None:
+        self._template = template
         self._law_arg = law_arg
         self._kernels: dict[int, Any] = {}
         self._lock = threading.Lock()
@@ -641,41 +617,51 @@ class ByRateKind:
             with self._lock:
                 found = self._kernels.get(kind)
                 if found is None:
-                    found = self._kernels[kind] = self._factory(kind)
+                    found = self._kernels[kind] = _kernel_of(self._template, kind)
         return found
 
     def __call__(self, *args):
         return self.kernel(int(rate_kind(args[0], args[self._law_arg])))(*args)
 
 
-def _flexural_jacobian_of(kind: int):
-    @njit(cache=True, error_model="numpy")
-    def flexural_jacobian(mode, t, t_ref, y, law, arm, work, fl_state, out):
-        """Central-difference Jacobian of the flexural rates with respect to the flexural states, into ``out``.
-
-        ``out[:, k]`` = ∂(dy[fl_state]) / ∂y[fl_state[k]] of :func:`system_rate` at (t, y), with the step
-        1e-7 max(1, |y_k|) (:func:`dlcc.internal.internal_dynamics`). Shapes: ``fl_state`` (m,), ``out`` (m, m).
-        """
-        m = fl_state.shape[0]
-        ny = y.shape[0]
-        yp = np.empty(ny)
-        ym = np.empty(ny)
-        dp = np.empty(ny)
-        dm = np.empty(ny)
-        payload = arm.payload
-        for k in range(m):
-            col = fl_state[k]
-            h = 1e-7 * max(1.0, abs(y[col]))
-            yp[:] = y
-            ym[:] = y
-            yp[col] += h
-            ym[col] -= h
-            stage_rate(kind, mode, t, t_ref, yp, law, arm, payload, work, dp)
-            stage_rate(kind, mode, t, t_ref, ym, law, arm, payload, work, dm)
-            for r in range(m):
-                out[r, k] = (dp[fl_state[r]] - dm[fl_state[r]]) / (2 * h)
-    return flexural_jacobian
+def _kernel_of(template: Callable[..., Any], kind: int):
+    """``template`` compiled for right-hand side ``kind`` (:class:`ByRateKind`)."""
+    names = dict(template.__globals__)
+    names["stage_rate"] = RATES[kind]
+    for name in template.__code__.co_names:
+        if isinstance(names.get(name), ByRateKind):
+            names[name] = names[name].kernel(kind)
+    kernel = types.FunctionType(template.__code__, names, template.__name__, template.__defaults__)
+    kernel.__qualname__ = f"{template.__qualname__}__{RATE_NAMES[kind]}"
+    kernel.__module__, kernel.__doc__ = template.__module__, template.__doc__
+    return njit(cache=True, error_model="numpy", nogil=True)(kernel)
 
 
-#: :func:`_flexural_jacobian_of`'s kernel for each right-hand side kind (:class:`ByRateKind`).
-flexural_jacobian = ByRateKind(_flexural_jacobian_of, law_arg=4)
+def _flexural_jacobian(mode, t, t_ref, y, law, arm, work, fl_state, out):
+    """Central-difference Jacobian of the flexural rates with respect to the flexural states, into ``out``.
+
+    ``out[:, k]`` = ∂(dy[fl_state]) / ∂y[fl_state[k]] of :func:`system_rate` at (t, y), with the step
+    1e-7 max(1, |y_k|) (:func:`dlcc.internal.internal_dynamics`). Shapes: ``fl_state`` (m,), ``out`` (m, m).
+    """
+    m = fl_state.shape[0]
+    ny = y.shape[0]
+    yp = np.empty(ny)
+    ym = np.empty(ny)
+    dp = np.empty(ny)
+    dm = np.empty(ny)
+    payload = arm.payload
+    for k in range(m):
+        col = fl_state[k]
+        h = 1e-7 * max(1.0, abs(y[col]))
+        yp[:] = y
+        ym[:] = y
+        yp[col] += h
+        ym[col] -= h
+        stage_rate(mode, t, t_ref, yp, law, arm, payload, work, dp)
+        stage_rate(mode, t, t_ref, ym, law, arm, payload, work, dm)
+        for r in range(m):
+            out[r, k] = (dp[fl_state[r]] - dm[fl_state[r]]) / (2 * h)
+
+
+#: :func:`_flexural_jacobian` compiled for each right-hand side kind (:class:`ByRateKind`).
+flexural_jacobian = ByRateKind(_flexural_jacobian, law_arg=4)

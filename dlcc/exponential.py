@@ -169,8 +169,7 @@ def _remainder(f_stage, f0, lin, u, y, w, s, out):
         out[i] = f_stage[i] - f0[i] - acc - s * w[i]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, df, lin):
+def _forward_jacobian(mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, df, lin):
     """The forward-difference Jacobian of f at (t, y), f(t, y) = ``f0``, into ``lin`` (ny evaluations; increment
     1e-7 max(1, |y_k|), as :func:`dlcc.control.flexural_jacobian`)."""
     n = y.shape[0]
@@ -179,9 +178,14 @@ def _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, inter
         d = 1e-7 * max(1.0, abs(y[k]))
         y_tmp[:] = y
         y_tmp[k] += d
-        stage_rate(kind, mode, t, t_ref, y_tmp, law, arm, payload, work, df)
+        stage_rate(mode, t, t_ref, y_tmp, law, arm, payload, work, df)
         for i in range(n):
             lin[i, k] = (df[i] - f0[i]) / d
+
+
+#: :func:`_forward_jacobian` compiled for each right-hand side kind, called from :func:`_integrate_exprb43`'s kernel
+#: of the same kind (:class:`dlcc.control.ByRateKind`).
+_jacobian_into = ByRateKind(_forward_jacobian, law_arg=5)
 
 
 @njit(cache=True, error_model="numpy")
@@ -274,160 +278,157 @@ def _modal_scratch(m):
             np.empty((m, 4), np.complex128))
 
 
-def _exprb43_of(kind: int):
-    @njit(cache=True, error_model="numpy", nogil=True)
-    def exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
-        """Integrate the arm as :func:`dlcc.integrator.dop853` does, with exprb43 and a frozen linear part.
+def _integrate_exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
+    """Integrate the arm as :func:`dlcc.integrator.dop853` does, with exprb43 and a frozen linear part.
 
-        Per step: the directional difference for w, two stages and the rate at the step's end (4 evaluations; a step
-        whose state or end rate is not finite fails, as in DOP853); per refresh of L, one more per state. The step
-        grows by 0.9 e^(−1/4) within [0.2, 5], e the largest error norm of the last three accepted steps (DOP853's
-        window), not right after a rejection; a rejected step shrinks by 0.9 err^(−1/4), at least 0.2. The error norm
-        is scipy's RMS norm of the φ₄ term. Parameters and returns: :func:`dlcc.integrator.dopri5`; besides its
-        statuses, ``STATUS_ILL_CONDITIONED`` (module docstring).
-        """
-        rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
-        tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
-        ny = y0.shape[0]
-        work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
-        payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.control.ByRateKind)
-        lin = np.empty((ny, ny))
-        f0, f_stage, w, d2, d3, u = (np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny),
-                                     np.empty(ny))
-        phi_half = np.empty(4, np.complex128)
-        zeros = np.zeros(ny)
-        y = y0.copy()
-        h_min = 1e-14 * max(1.0, abs(t_end))
-        pause_at = carry.values[CARRY_PAUSE_AT]
-        n_rhs = 0
-        v = carry.values
-        if v[CARRY_STARTED] == 0.0:
-            t = segment.t_start_s
-            reference_row(t, segment, interp, t_ref)
-            stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, f0)
-            n_rhs += 1
-            h = min(1e-4, t_end - t)
-            i_out, steps, err_old, err_older, rejected_last = 0, 0, 0.0, 0.0, False
+    Per step: the directional difference for w, two stages and the rate at the step's end (4 evaluations; a step
+    whose state or end rate is not finite fails, as in DOP853); per refresh of L, one more per state. The step
+    grows by 0.9 e^(−1/4) within [0.2, 5], e the largest error norm of the last three accepted steps (DOP853's
+    window), not right after a rejection; a rejected step shrinks by 0.9 err^(−1/4), at least 0.2. The error norm
+    is scipy's RMS norm of the φ₄ term. Parameters and returns: :func:`dlcc.integrator.dopri5`; besides its
+    statuses, ``STATUS_ILL_CONDITIONED`` (module docstring).
+    """
+    rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
+    tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
+    ny = y0.shape[0]
+    work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
+    payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.control.ByRateKind)
+    lin = np.empty((ny, ny))
+    f0, f_stage, w, d2, d3, u = (np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny),
+                                 np.empty(ny))
+    phi_half = np.empty(4, np.complex128)
+    zeros = np.zeros(ny)
+    y = y0.copy()
+    h_min = 1e-14 * max(1.0, abs(t_end))
+    pause_at = carry.values[CARRY_PAUSE_AT]
+    n_rhs = 0
+    v = carry.values
+    if v[CARRY_STARTED] == 0.0:
+        t = segment.t_start_s
+        reference_row(t, segment, interp, t_ref)
+        stage_rate(mode, t, t_ref, y, law, arm, payload, work, f0)
+        n_rhs += 1
+        h = min(1e-4, t_end - t)
+        i_out, steps, err_old, err_older, rejected_last = 0, 0, 0.0, 0.0, False
+        t_lin = t
+        _jacobian_into(mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage, lin)
+        n_rhs += ny
+    else:  # where the call before stopped, with the same L (its eigenbasis recomputed from it, to the bit)
+        t, h, i_out, steps, err_old, err_older, rejected_last = resume_carry(carry, f0)
+        t_lin = v[CARRY_T_LINEAR]
+        for i in range(ny):
+            for j in range(ny):
+                lin[i, j] = v[CARRY_LINEAR + i * ny + j]
+    lam, vec, vinv, cond = _eigenbasis(lin)
+    cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
+    while t < t_end:
+        stop = step_guard(steps, max_steps, h, h_min)
+        if stop >= 0:
+            return stop, i_out, t, y, n_rhs
+        if t - t_lin >= LINEAR_REFRESH_S:
             t_lin = t
-            _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage, lin)
+            _jacobian_into(mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage,
+                           lin)
             n_rhs += ny
-        else:  # where the call before stopped, with the same L (its eigenbasis recomputed from it, to the bit)
-            t, h, i_out, steps, err_old, err_older, rejected_last = resume_carry(carry, f0)
-            t_lin = v[CARRY_T_LINEAR]
+            lam, vec, vinv, cond = _eigenbasis(lin)
+            if lam.shape[0] != cf.shape[0]:
+                cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
+        if not cond <= MAX_EIGENBASIS_CONDITION:
+            return STATUS_ILL_CONDITIONED, i_out, t, y, n_rhs
+        # w = J f + ∂f/∂t − L f along the solution, backwards at the segment's end (ε ≤ half the segment, so one
+        # of the two stays inside it)
+        eps = min(options.direction_step_s, 0.5 * (t_end - segment.t_start_s))
+        if t + eps > t_end:
+            eps = -eps
+        for i in range(ny):
+            y_tmp[i] = y[i] + eps * f0[i]
+        reference_row(t + eps, segment, interp, t_ref)
+        stage_rate(mode, t + eps, t_ref, y_tmp, law, arm, payload, work, f_stage)
+        n_rhs += 1
+        for i in range(ny):
+            acc_l = 0.0
+            for j in range(ny):
+                acc_l += lin[i, j] * f0[j]
+            w[i] = (f_stage[i] - f0[i]) / eps - acc_l
+        _to_modes(vinv, f0, cf)
+        _to_modes(vinv, w, cw)
+        while True:
+            if t + h > t_end:
+                h = t_end - t
+            for i in range(lam.shape[0]):
+                phi_values(0.5 * h * lam[i], phi_half)
+                acc[i] = phi_half[0] * (0.5 * h) * cf[i] + phi_half[1] * (0.25 * h * h) * cw[i]
+                phi_values(h * lam[i], phi_h[i])
+            _from_modes(vec, acc, y, u)
+            reference_row(t + 0.5 * h, segment, interp, t_ref)
+            stage_rate(mode, t + 0.5 * h, t_ref, u, law, arm, payload, work, f_stage)
+            _remainder(f_stage, f0, lin, u, y, w, 0.5 * h, d2)
+            _to_modes(vinv, d2, c2)
+            for i in range(lam.shape[0]):
+                acc[i] = phi_h[i, 0] * h * (cf[i] + c2[i]) + phi_h[i, 1] * (h * h) * cw[i]
+            _from_modes(vec, acc, y, u)
+            t_new = t + h if t + h < t_end else t_end
+            reference_row(t_new, segment, interp, t_ref)
+            stage_rate(mode, t_new, t_ref, u, law, arm, payload, work, f_stage)
+            _remainder(f_stage, f0, lin, u, y, w, h, d3)
+            _to_modes(vinv, d3, c3)
+            n_rhs += 2
+            # c2, c3 become the cubic's coefficients 16 D₂ − 2 D₃ and 12 D₃ − 48 D₂, times h
+            for i in range(lam.shape[0]):
+                a3 = h * (16.0 * c2[i] - 2.0 * c3[i])
+                a4 = h * (12.0 * c3[i] - 48.0 * c2[i])
+                c2[i], c3[i] = a3, a4
+                acc[i] = phi_h[i, 3] * a4
+            _from_modes(vec, acc, zeros, d3)  # the error estimate, into d3
+            quadrature_output(1.0, h, phi_h, cf, cw, c2, c3, vec, y, acc, y_new)
+            err = 0.0
+            finite = True
             for i in range(ny):
-                for j in range(ny):
-                    lin[i, j] = v[CARRY_LINEAR + i * ny + j]
-        lam, vec, vinv, cond = _eigenbasis(lin)
-        cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
-        while t < t_end:
+                sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+                err += (d3[i] / sc) ** 2
+                if not np.isfinite(y_new[i]):
+                    finite = False
+            err = np.sqrt(err / ny) if finite else np.inf
+            if err <= 1.0:  # the rate at the step's end, the next step's f: a non-finite one fails the step
+                reference_row(t_new, segment, interp, t_ref)
+                stage_rate(mode, t_new, t_ref, y_new, law, arm, payload, work, f_stage)
+                n_rhs += 1
+                for i in range(ny):
+                    if not np.isfinite(f_stage[i]):
+                        err = np.inf
+                if err <= 1.0:
+                    break
+            h *= max(0.2, 0.9 * err ** -0.25) if np.isfinite(err) else 0.2
+            rejected_last = True
             stop = step_guard(steps, max_steps, h, h_min)
             if stop >= 0:
                 return stop, i_out, t, y, n_rhs
-            if t - t_lin >= LINEAR_REFRESH_S:
-                t_lin = t
-                _jacobian_into(kind, mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, f_stage,
-                               lin)
-                n_rhs += ny
-                lam, vec, vinv, cond = _eigenbasis(lin)
-                if lam.shape[0] != cf.shape[0]:
-                    cf, cw, c2, c3, acc, phi_h, phi_out = _modal_scratch(lam.shape[0])
-            if not cond <= MAX_EIGENBASIS_CONDITION:
-                return STATUS_ILL_CONDITIONED, i_out, t, y, n_rhs
-            # w = J f + ∂f/∂t − L f along the solution, backwards at the segment's end (ε ≤ half the segment, so one
-            # of the two stays inside it)
-            eps = min(options.direction_step_s, 0.5 * (t_end - segment.t_start_s))
-            if t + eps > t_end:
-                eps = -eps
-            for i in range(ny):
-                y_tmp[i] = y[i] + eps * f0[i]
-            reference_row(t + eps, segment, interp, t_ref)
-            stage_rate(kind, mode, t + eps, t_ref, y_tmp, law, arm, payload, work, f_stage)
-            n_rhs += 1
-            for i in range(ny):
-                acc_l = 0.0
-                for j in range(ny):
-                    acc_l += lin[i, j] * f0[j]
-                w[i] = (f_stage[i] - f0[i]) / eps - acc_l
-            _to_modes(vinv, f0, cf)
-            _to_modes(vinv, w, cw)
-            while True:
-                if t + h > t_end:
-                    h = t_end - t
-                for i in range(lam.shape[0]):
-                    phi_values(0.5 * h * lam[i], phi_half)
-                    acc[i] = phi_half[0] * (0.5 * h) * cf[i] + phi_half[1] * (0.25 * h * h) * cw[i]
-                    phi_values(h * lam[i], phi_h[i])
-                _from_modes(vec, acc, y, u)
-                reference_row(t + 0.5 * h, segment, interp, t_ref)
-                stage_rate(kind, mode, t + 0.5 * h, t_ref, u, law, arm, payload, work, f_stage)
-                _remainder(f_stage, f0, lin, u, y, w, 0.5 * h, d2)
-                _to_modes(vinv, d2, c2)
-                for i in range(lam.shape[0]):
-                    acc[i] = phi_h[i, 0] * h * (cf[i] + c2[i]) + phi_h[i, 1] * (h * h) * cw[i]
-                _from_modes(vec, acc, y, u)
-                t_new = t + h if t + h < t_end else t_end
-                reference_row(t_new, segment, interp, t_ref)
-                stage_rate(kind, mode, t_new, t_ref, u, law, arm, payload, work, f_stage)
-                _remainder(f_stage, f0, lin, u, y, w, h, d3)
-                _to_modes(vinv, d3, c3)
-                n_rhs += 2
-                # c2, c3 become the cubic's coefficients 16 D₂ − 2 D₃ and 12 D₃ − 48 D₂, times h
-                for i in range(lam.shape[0]):
-                    a3 = h * (16.0 * c2[i] - 2.0 * c3[i])
-                    a4 = h * (12.0 * c3[i] - 48.0 * c2[i])
-                    c2[i], c3[i] = a3, a4
-                    acc[i] = phi_h[i, 3] * a4
-                _from_modes(vec, acc, zeros, d3)  # the error estimate, into d3
-                quadrature_output(1.0, h, phi_h, cf, cw, c2, c3, vec, y, acc, y_new)
-                err = 0.0
-                finite = True
-                for i in range(ny):
-                    sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
-                    err += (d3[i] / sc) ** 2
-                    if not np.isfinite(y_new[i]):
-                        finite = False
-                err = np.sqrt(err / ny) if finite else np.inf
-                if err <= 1.0:  # the rate at the step's end, the next step's f: a non-finite one fails the step
-                    reference_row(t_new, segment, interp, t_ref)
-                    stage_rate(kind, mode, t_new, t_ref, y_new, law, arm, payload, work, f_stage)
-                    n_rhs += 1
-                    for i in range(ny):
-                        if not np.isfinite(f_stage[i]):
-                            err = np.inf
-                    if err <= 1.0:
-                        break
-                h *= max(0.2, 0.9 * err ** -0.25) if np.isfinite(err) else 0.2
-                rejected_last = True
-                stop = step_guard(steps, max_steps, h, h_min)
-                if stop >= 0:
-                    return stop, i_out, t, y, n_rhs
-            while i_out < t_out.shape[0] and t_out[i_out] <= t_new:
-                theta = (t_out[i_out] - t) / h
-                if t_out[i_out] == t_new:
-                    y_out[i_out, :] = y_new
-                else:
-                    phi_rows(theta * h, lam, phi_out)
-                    quadrature_output(theta, h, phi_out, cf, cw, c2, c3, vec, y, acc, y_out[i_out])
-                i_out += 1
-            t = t_new
-            y[:] = y_new
-            f0[:] = f_stage
-            steps += 1
-            if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
-                return STATUS_DIVERGED, i_out, t, y, n_rhs
-            h *= window_growth(err, err_old, err_older, rejected_last, 0.25, 5.0)
-            err_older, err_old = err_old, err
-            rejected_last = False
-            if i_out >= pause_at:
-                break
-        pause_carry(carry, t, h, i_out, steps, err_old, err_older, rejected_last, f0)
-        v[CARRY_T_LINEAR] = t_lin
-        for i in range(ny):
-            for j in range(ny):
-                v[CARRY_LINEAR + i * ny + j] = lin[i, j]
-        return STATUS_DONE, i_out, t, y, n_rhs
-    return exprb43
+        while i_out < t_out.shape[0] and t_out[i_out] <= t_new:
+            theta = (t_out[i_out] - t) / h
+            if t_out[i_out] == t_new:
+                y_out[i_out, :] = y_new
+            else:
+                phi_rows(theta * h, lam, phi_out)
+                quadrature_output(theta, h, phi_out, cf, cw, c2, c3, vec, y, acc, y_out[i_out])
+            i_out += 1
+        t = t_new
+        y[:] = y_new
+        f0[:] = f_stage
+        steps += 1
+        if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+            return STATUS_DIVERGED, i_out, t, y, n_rhs
+        h *= window_growth(err, err_old, err_older, rejected_last, 0.25, 5.0)
+        err_older, err_old = err_old, err
+        rejected_last = False
+        if i_out >= pause_at:
+            break
+    pause_carry(carry, t, h, i_out, steps, err_old, err_older, rejected_last, f0)
+    v[CARRY_T_LINEAR] = t_lin
+    for i in range(ny):
+        for j in range(ny):
+            v[CARRY_LINEAR + i * ny + j] = lin[i, j]
+    return STATUS_DONE, i_out, t, y, n_rhs
 
 
-#: :func:`_exprb43_of`'s kernel for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
-exprb43 = ByRateKind(_exprb43_of, law_arg=6)
+#: :func:`_integrate_exprb43` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+exprb43 = ByRateKind(_integrate_exprb43, law_arg=6)

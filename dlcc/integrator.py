@@ -137,243 +137,237 @@ METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
                  "exprb43": "exponential Rosenbrock exprb43, linear part frozen 20 ms, compiled, quadrature output"}
 
 
-def _dopri5_of(kind: int):
-    @njit(cache=True, error_model="numpy", nogil=True)
-    def dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
-        """Integrate the arm under torque source ``mode`` from ``segment.t_start_s`` to ``t_end`` with DOPRI5.
+def _integrate_dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
+    """Integrate the arm under torque source ``mode`` from ``segment.t_start_s`` to ``t_end`` with DOPRI5.
 
-        Parameters
-        ----------
-        mode : int
-            Torque source, see :data:`dlcc.control.MODES`.
-        y0 : ndarray, shape (ny,)
-            State at the segment's start: [q', q̇'] (twice that, nominal then plant, in mode 2).
-        segment : ReferenceSegment
-            Reference samples covering [t_start, t_end] (:class:`dlcc.problem.ReferenceSegment`).
-        t_end : float
-            Stop time [s], at most ``segment.t_end_s``.
-        t_out : ndarray, shape (m,)
-            Output times in (t_start, t_end], increasing.
-        options : StepControl
-        law : ControlLaw
-        arm : ArmArrays
-            The plant (:attr:`fem_model.arm.ArmModel.arrays`).
-        y_out : ndarray, shape (m, ny)
-            Output states at t_out.
-        carry : Carry
-            Where a call before this one on the segment stopped (a fresh one: :func:`new_carry`), updated on return
-            when the call pauses or reaches ``t_end``; its ``pause_at`` sets where the call pauses.
+    Parameters
+    ----------
+    mode : int
+        Torque source, see :data:`dlcc.control.MODES`.
+    y0 : ndarray, shape (ny,)
+        State at the segment's start: [q', q̇'] (twice that, nominal then plant, in mode 2).
+    segment : ReferenceSegment
+        Reference samples covering [t_start, t_end] (:class:`dlcc.problem.ReferenceSegment`).
+    t_end : float
+        Stop time [s], at most ``segment.t_end_s``.
+    t_out : ndarray, shape (m,)
+        Output times in (t_start, t_end], increasing.
+    options : StepControl
+    law : ControlLaw
+    arm : ArmArrays
+        The plant (:attr:`fem_model.arm.ArmModel.arrays`).
+    y_out : ndarray, shape (m, ny)
+        Output states at t_out.
+    carry : Carry
+        Where a call before this one on the segment stopped (a fresh one: :func:`new_carry`), updated on return
+        when the call pauses or reaches ``t_end``; its ``pause_at`` sets where the call pauses.
 
-        Returns
-        -------
-        status : int
-            One of STATUS_*.
-        n_filled : int
-            Rows of y_out written (by this call and the ones before it on the segment).
-        t_reached : float
-        y_reached : ndarray, shape (ny,)
-        n_rhs : int
-        """
-        rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
-        tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
-        ny = y0.shape[0]
-        work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
-        k_st = np.empty((7, ny))
-        y = y0.copy()
-        t_start = segment.t_start_s
-        payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.control.ByRateKind)
-        h_min = 1e-14 * max(1.0, abs(t_end))
-        m_out = t_out.shape[0]
-        pause_at = carry.values[CARRY_PAUSE_AT]
-        if carry.values[CARRY_STARTED] == 0.0:
-            t = t_start
-            reference_row(t, segment, interp, t_ref)
-            stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
-            n_rhs = 1
-            h = min(1e-4, t_end - t_start)
-            i_out = 0
-            steps = 0
-            err_old = 1e-4  # previous accepted error norm (PI step control)
+    Returns
+    -------
+    status : int
+        One of STATUS_*.
+    n_filled : int
+        Rows of y_out written (by this call and the ones before it on the segment).
+    t_reached : float
+    y_reached : ndarray, shape (ny,)
+    n_rhs : int
+    """
+    rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
+    tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
+    ny = y0.shape[0]
+    work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
+    k_st = np.empty((7, ny))
+    y = y0.copy()
+    t_start = segment.t_start_s
+    payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.control.ByRateKind)
+    h_min = 1e-14 * max(1.0, abs(t_end))
+    m_out = t_out.shape[0]
+    pause_at = carry.values[CARRY_PAUSE_AT]
+    if carry.values[CARRY_STARTED] == 0.0:
+        t = t_start
+        reference_row(t, segment, interp, t_ref)
+        stage_rate(mode, t, t_ref, y, law, arm, payload, work, k_st[0])  # k_st[0]: the rate at t (FSAL)
+        n_rhs = 1
+        h = min(1e-4, t_end - t_start)
+        i_out = 0
+        steps = 0
+        err_old = 1e-4  # previous accepted error norm (PI step control)
+        rejected_last = False
+    else:  # where the call before stopped
+        t, h, i_out, steps, err_old, _, rejected_last = resume_carry(carry, k_st[0])
+        n_rhs = 0
+    while t < t_end:
+        stop = step_guard(steps, max_steps, h, h_min)
+        if stop >= 0:
+            return stop, i_out, t, y, n_rhs
+        if t + h > t_end:
+            h = t_end - t
+        for s in range(1, 6):
+            _stage_state(y, h, _A[s], k_st, s, y_tmp)
+            reference_row(t + _C[s] * h, segment, interp, t_ref)
+            stage_rate(mode, t + _C[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
+        for c in range(ny):
+            acc = 0.0
+            for r in range(6):
+                acc += _B[r] * k_st[r, c]
+            y_new[c] = y[c] + h * acc
+        t_new = t + h if t + h < t_end else t_end
+        reference_row(t_new, segment, interp, t_ref)
+        stage_rate(mode, t_new, t_ref, y_new, law, arm, payload, work, k_st[6])
+        n_rhs += 6
+        err = 0.0
+        finite = True
+        for c in range(ny):
+            e = 0.0
+            for r in range(7):
+                e += _E[r] * k_st[r, c]
+            sc = atol + rtol * max(abs(y[c]), abs(y_new[c]))
+            v = h * e / sc
+            err += v * v
+            if not np.isfinite(y_new[c]):
+                finite = False
+        err = np.sqrt(err / ny) if finite else np.inf
+        if err <= 1.0:
+            # dense output for the output times inside (t, t_new]
+            while i_out < m_out and t_out[i_out] <= t_new:
+                th = (t_out[i_out] - t) / h
+                for c in range(ny):
+                    acc = 0.0
+                    for r in range(7):
+                        kr = k_st[r, c]
+                        acc += kr * th * (_P[r, 0] + th * (_P[r, 1] + th * (_P[r, 2] + th * _P[r, 3])))
+                    y_out[i_out, c] = y[c] + h * acc
+                i_out += 1
+            t = t_new
+            y[:] = y_new
+            k_st[0] = k_st[6]  # first same as last
+            steps += 1
+            if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+                return STATUS_DIVERGED, i_out, t, y, n_rhs
+            # PI step control (Hairer-Wanner's DOPRI5, beta = 0.04): smooth at the stability boundary
+            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.17 * err_old ** 0.04)
+            if rejected_last:
+                factor = min(factor, 1.0)
             rejected_last = False
-        else:  # where the call before stopped
-            t, h, i_out, steps, err_old, _, rejected_last = resume_carry(carry, k_st[0])
-            n_rhs = 0
-        while t < t_end:
-            stop = step_guard(steps, max_steps, h, h_min)
-            if stop >= 0:
-                return stop, i_out, t, y, n_rhs
-            if t + h > t_end:
-                h = t_end - t
-            for s in range(1, 6):
-                _stage_state(y, h, _A[s], k_st, s, y_tmp)
-                reference_row(t + _C[s] * h, segment, interp, t_ref)
-                stage_rate(kind, mode, t + _C[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-            for c in range(ny):
-                acc = 0.0
-                for r in range(6):
-                    acc += _B[r] * k_st[r, c]
-                y_new[c] = y[c] + h * acc
-            t_new = t + h if t + h < t_end else t_end
-            reference_row(t_new, segment, interp, t_ref)
-            stage_rate(kind, mode, t_new, t_ref, y_new, law, arm, payload, work, k_st[6])
-            n_rhs += 6
+            err_old = max(err, 1e-4)
+            h *= max(0.2, factor)
+            if i_out >= pause_at:
+                break
+        else:
+            h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
+            rejected_last = True
+    pause_carry(carry, t, h, i_out, steps, err_old, 0.0, rejected_last, k_st[0])
+    return STATUS_DONE, i_out, t, y, n_rhs
+
+
+#: :func:`_integrate_dopri5` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+dopri5 = ByRateKind(_integrate_dopri5, law_arg=6)
+
+
+def _integrate_dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
+    """Integrate the arm as :func:`dopri5` does, with Dormand–Prince's 8(5,3) pair (Hairer's DOP853).
+
+    12 evaluations per step (11 stages and the FSAL rate at the step's end); the local error is
+    Hairer's blend of the 5th- and 3rd-order estimators (as scipy's ``DOP853``). After an accepted step the
+    step is multiplied by 0.9 e^(−1/8) within [0.2, 10], e the largest error norm of the last three accepted
+    steps of the segment (scipy's and Hairer's take this step's alone), with no growth right after a rejected
+    step; after a rejected one by 0.9 err^(−1/8), at least 0.2. Where the ringing of the model's top mode sets
+    the step (one element per link), the error norm at a fixed step swings by a factor up to 40 with the
+    mode's phase, and growing on its low values made a third of the attempted steps fail (docs/speed.md).
+
+    The output times inside an accepted step come from the step's ends by quintic Hermite interpolation
+    (:func:`dlcc.interpolation.hermite_outputs`), not from DOP853's 7th-order dense output, which costs three
+    more evaluations on every step that holds an output time and, on the reduced 8-element model of case 2, put
+    the torques 4 times further from the converged ones (docs/speed.md).
+    Parameters and returns: :func:`dopri5`.
+    """
+    a_tab, b_tab, c_tab, e3_tab, e5_tab = _dop853.A, _dop853.B, _dop853.C, _dop853.E3, _dop853.E5
+    n_st = _dop853.N_STAGES
+    rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
+    tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
+    ny = y0.shape[0]
+    work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
+    k_st = np.empty((n_st + 1, ny))  # rows 0..11 the stages, 12 the FSAL rate at the step's end
+    m_half = arm.theta_index.shape[0] + arm.flexural_index.shape[0]  # coordinates of a block [q', q̇'] of y
+    y = y0.copy()
+    t_start = segment.t_start_s
+    payload = arm.payload  # as in dopri5
+    h_min = 1e-14 * max(1.0, abs(t_end))
+    pause_at = carry.values[CARRY_PAUSE_AT]
+    if carry.values[CARRY_STARTED] == 0.0:
+        t = t_start
+        reference_row(t, segment, interp, t_ref)
+        stage_rate(mode, t, t_ref, y, law, arm, payload, work, k_st[0])
+        n_rhs = 1
+        h = min(1e-4, t_end - t_start)
+        i_out = 0
+        steps = 0
+        err_old = err_older = 0.0  # the error norms of the two accepted steps before (none yet)
+        rejected_last = False
+    else:  # where the call before stopped
+        t, h, i_out, steps, err_old, err_older, rejected_last = resume_carry(carry, k_st[0])
+        n_rhs = 0
+    while t < t_end:
+        stop = step_guard(steps, max_steps, h, h_min)
+        if stop >= 0:
+            return stop, i_out, t, y, n_rhs
+        if t + h > t_end:
+            h = t_end - t
+        for s in range(1, n_st):
+            _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
+            reference_row(t + c_tab[s] * h, segment, interp, t_ref)
+            stage_rate(mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
+        for c in range(ny):
+            acc = 0.0
+            for r in range(n_st):
+                acc += b_tab[r] * k_st[r, c]
+            y_new[c] = y[c] + h * acc
+        t_new = t + h if t + h < t_end else t_end
+        reference_row(t_new, segment, interp, t_ref)
+        stage_rate(mode, t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
+        n_rhs += n_st
+        err5 = 0.0
+        err3 = 0.0
+        finite = True
+        for c in range(ny):
+            e5 = 0.0
+            e3 = 0.0
+            for r in range(n_st + 1):
+                e5 += e5_tab[r] * k_st[r, c]
+                e3 += e3_tab[r] * k_st[r, c]
+            sc = atol + rtol * max(abs(y[c]), abs(y_new[c]))
+            err5 += (e5 / sc) ** 2
+            err3 += (e3 / sc) ** 2
+            if not (np.isfinite(y_new[c]) and np.isfinite(k_st[n_st, c])):  # the end rate: the outputs' too
+                finite = False
+        if not finite:
+            err = np.inf
+        elif err5 == 0.0 and err3 == 0.0:
             err = 0.0
-            finite = True
-            for c in range(ny):
-                e = 0.0
-                for r in range(7):
-                    e += _E[r] * k_st[r, c]
-                sc = atol + rtol * max(abs(y[c]), abs(y_new[c]))
-                v = h * e / sc
-                err += v * v
-                if not np.isfinite(y_new[c]):
-                    finite = False
-            err = np.sqrt(err / ny) if finite else np.inf
-            if err <= 1.0:
-                # dense output for the output times inside (t, t_new]
-                while i_out < m_out and t_out[i_out] <= t_new:
-                    th = (t_out[i_out] - t) / h
-                    for c in range(ny):
-                        acc = 0.0
-                        for r in range(7):
-                            kr = k_st[r, c]
-                            acc += kr * th * (_P[r, 0] + th * (_P[r, 1] + th * (_P[r, 2] + th * _P[r, 3])))
-                        y_out[i_out, c] = y[c] + h * acc
-                    i_out += 1
-                t = t_new
-                y[:] = y_new
-                k_st[0] = k_st[6]  # first same as last
-                steps += 1
-                if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
-                    return STATUS_DIVERGED, i_out, t, y, n_rhs
-                # PI step control (Hairer-Wanner's DOPRI5, beta = 0.04): smooth at the stability boundary
-                factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.17 * err_old ** 0.04)
-                if rejected_last:
-                    factor = min(factor, 1.0)
-                rejected_last = False
-                err_old = max(err, 1e-4)
-                h *= max(0.2, factor)
-                if i_out >= pause_at:
-                    break
-            else:
-                h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
-                rejected_last = True
-        pause_carry(carry, t, h, i_out, steps, err_old, 0.0, rejected_last, k_st[0])
-        return STATUS_DONE, i_out, t, y, n_rhs
-    return dopri5
-
-
-#: :func:`_dopri5_of`'s kernel for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
-dopri5 = ByRateKind(_dopri5_of, law_arg=6)
-
-
-def _dop853_of(kind: int):
-    @njit(cache=True, error_model="numpy", nogil=True)
-    def dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out, carry):
-        """Integrate the arm as :func:`dopri5` does, with Dormand–Prince's 8(5,3) pair (Hairer's DOP853).
-
-        12 evaluations per step (11 stages and the FSAL rate at the step's end); the local error is
-        Hairer's blend of the 5th- and 3rd-order estimators (as scipy's ``DOP853``). After an accepted step the
-        step is multiplied by 0.9 e^(−1/8) within [0.2, 10], e the largest error norm of the last three accepted
-        steps of the segment (scipy's and Hairer's take this step's alone), with no growth right after a rejected
-        step; after a rejected one by 0.9 err^(−1/8), at least 0.2. Where the ringing of the model's top mode sets
-        the step (one element per link), the error norm at a fixed step swings by a factor up to 40 with the
-        mode's phase, and growing on its low values made a third of the attempted steps fail (docs/speed.md).
-
-        The output times inside an accepted step come from the step's ends by quintic Hermite interpolation
-        (:func:`dlcc.interpolation.hermite_outputs`), not from DOP853's 7th-order dense output, which costs three
-        more evaluations on every step that holds an output time and, on the reduced 8-element model of case 2, put
-        the torques 4 times further from the converged ones (docs/speed.md).
-        Parameters and returns: :func:`dopri5`.
-        """
-        a_tab, b_tab, c_tab, e3_tab, e5_tab = _dop853.A, _dop853.B, _dop853.C, _dop853.E3, _dop853.E5
-        n_st = _dop853.N_STAGES
-        rtol, atol, max_steps = options.rtol, options.atol, options.max_steps
-        tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
-        ny = y0.shape[0]
-        work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
-        k_st = np.empty((n_st + 1, ny))  # rows 0..11 the stages, 12 the FSAL rate at the step's end
-        m_half = arm.theta_index.shape[0] + arm.flexural_index.shape[0]  # coordinates of a block [q', q̇'] of y
-        y = y0.copy()
-        t_start = segment.t_start_s
-        payload = arm.payload  # as in dopri5
-        h_min = 1e-14 * max(1.0, abs(t_end))
-        pause_at = carry.values[CARRY_PAUSE_AT]
-        if carry.values[CARRY_STARTED] == 0.0:
-            t = t_start
-            reference_row(t, segment, interp, t_ref)
-            stage_rate(kind, mode, t, t_ref, y, law, arm, payload, work, k_st[0])
-            n_rhs = 1
-            h = min(1e-4, t_end - t_start)
-            i_out = 0
-            steps = 0
-            err_old = err_older = 0.0  # the error norms of the two accepted steps before (none yet)
+        else:
+            err = h * err5 / np.sqrt((err5 + 0.01 * err3) * ny)
+        if err <= 1.0:
+            i_out = hermite_outputs(y, y_new, k_st[0], k_st[n_st], t, t_new, t_out, i_out, y_out, m_half)
+            t = t_new
+            y[:] = y_new
+            k_st[0] = k_st[n_st]  # first same as last
+            steps += 1
+            if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
+                return STATUS_DIVERGED, i_out, t, y, n_rhs
+            h *= window_growth(err, err_old, err_older, rejected_last, 0.125, 10.0)
+            err_older, err_old = err_old, err
             rejected_last = False
-        else:  # where the call before stopped
-            t, h, i_out, steps, err_old, err_older, rejected_last = resume_carry(carry, k_st[0])
-            n_rhs = 0
-        while t < t_end:
-            stop = step_guard(steps, max_steps, h, h_min)
-            if stop >= 0:
-                return stop, i_out, t, y, n_rhs
-            if t + h > t_end:
-                h = t_end - t
-            for s in range(1, n_st):
-                _stage_state(y, h, a_tab[s], k_st, s, y_tmp)
-                reference_row(t + c_tab[s] * h, segment, interp, t_ref)
-                stage_rate(kind, mode, t + c_tab[s] * h, t_ref, y_tmp, law, arm, payload, work, k_st[s])
-            for c in range(ny):
-                acc = 0.0
-                for r in range(n_st):
-                    acc += b_tab[r] * k_st[r, c]
-                y_new[c] = y[c] + h * acc
-            t_new = t + h if t + h < t_end else t_end
-            reference_row(t_new, segment, interp, t_ref)
-            stage_rate(kind, mode, t_new, t_ref, y_new, law, arm, payload, work, k_st[n_st])
-            n_rhs += n_st
-            err5 = 0.0
-            err3 = 0.0
-            finite = True
-            for c in range(ny):
-                e5 = 0.0
-                e3 = 0.0
-                for r in range(n_st + 1):
-                    e5 += e5_tab[r] * k_st[r, c]
-                    e3 += e3_tab[r] * k_st[r, c]
-                sc = atol + rtol * max(abs(y[c]), abs(y_new[c]))
-                err5 += (e5 / sc) ** 2
-                err3 += (e3 / sc) ** 2
-                if not (np.isfinite(y_new[c]) and np.isfinite(k_st[n_st, c])):  # the end rate: the outputs' too
-                    finite = False
-            if not finite:
-                err = np.inf
-            elif err5 == 0.0 and err3 == 0.0:
-                err = 0.0
-            else:
-                err = h * err5 / np.sqrt((err5 + 0.01 * err3) * ny)
-            if err <= 1.0:
-                i_out = hermite_outputs(y, y_new, k_st[0], k_st[n_st], t, t_new, t_out, i_out, y_out, m_half)
-                t = t_new
-                y[:] = y_new
-                k_st[0] = k_st[n_st]  # first same as last
-                steps += 1
-                if beyond_small_deflection(y, tip_state_idx, tip_limit_m):
-                    return STATUS_DIVERGED, i_out, t, y, n_rhs
-                h *= window_growth(err, err_old, err_older, rejected_last, 0.125, 10.0)
-                err_older, err_old = err_old, err
-                rejected_last = False
-                if i_out >= pause_at:
-                    break
-            else:
-                h *= max(0.2, 0.9 * err ** -0.125) if np.isfinite(err) else 0.2
-                rejected_last = True
-        pause_carry(carry, t, h, i_out, steps, err_old, err_older, rejected_last, k_st[0])
-        return STATUS_DONE, i_out, t, y, n_rhs
-    return dop853
+            if i_out >= pause_at:
+                break
+        else:
+            h *= max(0.2, 0.9 * err ** -0.125) if np.isfinite(err) else 0.2
+            rejected_last = True
+    pause_carry(carry, t, h, i_out, steps, err_old, err_older, rejected_last, k_st[0])
+    return STATUS_DONE, i_out, t, y, n_rhs
 
 
-#: :func:`_dop853_of`'s kernel for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
-dop853 = ByRateKind(_dop853_of, law_arg=6)
+#: :func:`_integrate_dop853` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+dop853 = ByRateKind(_integrate_dop853, law_arg=6)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -451,40 +445,37 @@ def _stage_state(y, h, a_row, k_st, s, out):
         out[c] = y[c] + h * acc
 
 
-def _closed_loop_outputs_of(kind: int):
-    @njit(cache=True, error_model="numpy", nogil=True)
-    def closed_loop_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, out):
-        """Fill ``out`` (:class:`Outputs`): τ, q, q̇, q̈, tip position and base force at each output sample.
+def _fill_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, out):
+    """Fill ``out`` (:class:`Outputs`): τ, q, q̇, q̈, tip position and base force at each output sample.
 
-        ``t_ref_rows[i]`` is the reference row (:func:`reference_row`) at ``times[i]``; ``base_mass`` [kg]
-        is the base body's own mass, which enters only the base force.
-        """
-        n = out.q.shape[1]
-        work = make_work(n)
-        dy = np.empty(states.shape[1])
-        n_j = arm.theta_index.shape[0]
-        q, qd, qdd, tau, tip, force = out
-        payload = arm.payload
-        for i in range(states.shape[0]):
-            stage_rate(kind, mode, times[i], t_ref_rows[i], states[i], law, arm, payload, work, dy)
-            for c in range(n):  # element by element: no array views made per sample
-                q[i, c] = work.q[c]
-                qd[i, c] = work.qd[c]
-                qdd[i, c] = work.qdd[c]
-            for j in range(n_j):
-                tau[i, j] = work.tau[j]
-            tip[i, 0] = work.ee[0]
-            tip[i, 1] = work.ee[1]
-            for r in range(2):
-                acc = work.bias[r] + base_mass * t_ref_rows[i, 4 + r]
-                for c in range(n):
-                    acc += work.mass[r, c] * work.qdd[c]
-                force[i, r] = acc
-    return closed_loop_outputs
+    ``t_ref_rows[i]`` is the reference row (:func:`reference_row`) at ``times[i]``; ``base_mass`` [kg]
+    is the base body's own mass, which enters only the base force.
+    """
+    n = out.q.shape[1]
+    work = make_work(n)
+    dy = np.empty(states.shape[1])
+    n_j = arm.theta_index.shape[0]
+    q, qd, qdd, tau, tip, force = out
+    payload = arm.payload
+    for i in range(states.shape[0]):
+        stage_rate(mode, times[i], t_ref_rows[i], states[i], law, arm, payload, work, dy)
+        for c in range(n):  # element by element: no array views made per sample
+            q[i, c] = work.q[c]
+            qd[i, c] = work.qd[c]
+            qdd[i, c] = work.qdd[c]
+        for j in range(n_j):
+            tau[i, j] = work.tau[j]
+        tip[i, 0] = work.ee[0]
+        tip[i, 1] = work.ee[1]
+        for r in range(2):
+            acc = work.bias[r] + base_mass * t_ref_rows[i, 4 + r]
+            for c in range(n):
+                acc += work.mass[r, c] * work.qdd[c]
+            force[i, r] = acc
 
 
-#: :func:`_closed_loop_outputs_of`'s kernel for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
-closed_loop_outputs = ByRateKind(_closed_loop_outputs_of, law_arg=4)
+#: :func:`_fill_outputs` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+closed_loop_outputs = ByRateKind(_fill_outputs, law_arg=4)
 
 
 #: the integrator kernel of each method name; each is compiled on its first use only

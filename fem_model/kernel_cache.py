@@ -85,13 +85,9 @@ def is_compiled(dispatcher) -> bool:
     """Whether ``dispatcher`` (an ``@njit(cache=True)`` function) has a current compiled version on disk.
 
     False on a fresh install or after a kernel file changed: the next call compiles (tens of seconds).
-    Reads numba's index of the function, as numba's own loader does, for an entry of this very function: the
-    kernels of a :class:`dlcc.control.ByRateKind` are closures of one function and share its index, each
-    entry keyed by the closure's value.
+    Reads numba's index of the function, as numba's own loader does.
     """
     try:
-        cache = dispatcher._cache
-        own = cache._index_key(None, dispatcher.targetctx.codegen())[1:]  # (machine, (code hash, closure hash))
-        return any(key[1:] == own for key in cache._cache_file._load_index())
+        return bool(dispatcher._cache._cache_file._load_index())
     except Exception:  # noqa: BLE001 - a missing, truncated or foreign index all mean "will compile"
         return False

@@ -91,22 +91,6 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
         assert ("compiling the numerical kernels" in capsys.readouterr().err) == notice
 
 
-def test_a_compiled_kernel_is_told_apart_from_the_other_kinds_of_its_family():
-    """The kernels of a ``ByRateKind`` are closures of one function and share its cache index: ``is_compiled``
-    must answer for the kernel asked about, not for whichever of its family was compiled."""
-    from dlcc.case import load_case
-    from dlcc.control import RATE_LINEARIZED
-    from dlcc.exponential import exprb43
-    from dlcc.problem import build_problem
-    from dlcc.simulation import simulate
-    from fem_model.kernel_cache import is_compiled
-
-    case, _ = load_case("case1")  # the paper's law on its own model, under "auto": exprb43
-    assert simulate(build_problem(case), case.dlcc.initial_payload_kg).completed
-    assert is_compiled(exprb43.kernel(RATE_LINEARIZED))
-    assert not is_compiled(exprb43.kernel(99))  # a kind no kernel was ever made for: never compiled
-
-
 def _run_case1_in_a_fresh_process(prelude: str, printed: str) -> str:
     """One run of case 1 at m_e in a new interpreter after ``prelude``; the value of ``printed`` after it."""
     code = (f"import sys\n{prelude}\n"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import os
 import subprocess
 import sys
 
@@ -195,7 +196,7 @@ def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque
         y = 1e-3 * rng.normal(size=2 * n_u)
         work = make_work(arm.n_q)
         fast = np.empty(2 * n_u)
-        linearized_rate(0.1, row, y, law, arm.arrays, arm.arrays.payload, work, fast)
+        linearized_rate(0, 0.1, row, y, law, arm.arrays, arm.arrays.payload, work, fast)
         tau_fast = work.tau[:arm.n_links].copy()
         same, tau_same = closed_loop_step(0.1, row, y, law, arm.arrays, arm.arrays.payload, make_work(arm.n_q))
         np.testing.assert_array_equal(same, fast)  # system_rate's path: the same arithmetic, bit for bit
@@ -252,7 +253,7 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
         if not told_kg:  # the integrators' direct call: the same, bit for bit
             work = make_work(arm.n_q)
             direct = np.empty_like(dy)
-            measured_rate(t, row, y, law, arm.arrays, arm.arrays.payload, work, direct)
+            measured_rate(0, t, row, y, law, arm.arrays, arm.arrays.payload, work, direct)
             np.testing.assert_array_equal(direct, dy)
             np.testing.assert_array_equal(work.tau[:arm.n_links], tau_direct)
         q = np.concatenate([row[0:2], y[:n_u]])
@@ -273,20 +274,25 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
     np.testing.assert_array_equal(batch, taus)
 
 
-def test_a_kernel_compiled_for_one_right_hand_side_kind_takes_in_that_right_hand_side_alone():
-    """``stage_rate`` of a constant kind (a ``ByRateKind`` kernel's) is that kind's right-hand side alone: a
-    kernel that branched at run time compiled all three into each call site (the paper's law's first run
-    compiled in 97 s instead of 40 s, measured). In a fresh interpreter (no dispatcher typed yet), a new function
-    calling it with the paper's law's kind types ``linearized_rate`` and neither of the other two, and gives
-    its result; a kind that is not a compile-time constant is refused, by name. And the kernels call no rate
-    but ``stage_rate``."""
+def test_a_kernel_made_for_one_right_hand_side_kind_compiles_that_right_hand_side_alone(tmp_path):
+    """A ``ByRateKind`` kernel calls its kind's right-hand side alone: a kernel that branched on the kind at run
+    time compiled all three into each call site (the paper's law's first run compiled in 97 s instead of 40 s,
+    measured). In a fresh interpreter (no dispatcher typed yet), a new family's kernel for the paper's law types
+    ``linearized_rate`` and neither of the other two, and gives its result, called directly or through the
+    family. And every kernel of the package evaluates the arm through ``stage_rate`` alone, bound to its kind's
+    right-hand side, never a rate by name (DOP853's first evaluation once called ``system_rate``, which compiled
+    it into every DOP853 kernel)."""
+    (tmp_path / "one_kind.py").write_text(
+        "from dlcc.control import ByRateKind, stage_rate\n\n\n"
+        "def _rate_into(mode, t, t_ref, y, law, arm, payload, work, dy):\n"
+        "    stage_rate(mode, t, t_ref, y, law, arm, payload, work, dy)\n\n\n"
+        "rate_into = ByRateKind(_rate_into, law_arg=4)\n")
     code = """
 import numpy as np
-from numba import njit
-from numba.core.errors import TypingError
-from dlcc.control import (RATE_LINEARIZED, linearized_rate, make_work, measured_rate, stage_rate, system_rate)
-from dlcc.controllers import control_law
+from one_kind import rate_into
 from dlcc.case import load_case
+from dlcc.control import RATE_LINEARIZED, RATES, linearized_rate, make_work
+from dlcc.controllers import control_law
 from dlcc.problem import build_problem
 
 case, text = load_case("case1")
@@ -295,40 +301,29 @@ arm = problem.arm_with_payload(0.5)
 law = control_law(problem, arm, 0.5)
 row = problem.reference_rows(3)[1]
 y = np.full(2 * (arm.n_q - 2), 1e-3)
-dy, expected = np.empty_like(y), np.empty_like(y)
-
-@njit
-def one_kind(row, y, law, arm, work, dy):
-    stage_rate(RATE_LINEARIZED, 0, 0.1, row, y, law, arm, arm.payload, work, dy)
-
-@njit
-def any_kind(kind, row, y, law, arm, work, dy):
-    stage_rate(kind, 0, 0.1, row, y, law, arm, arm.payload, work, dy)
-
-one_kind(row, y, law, arm.arrays, make_work(arm.n_q), dy)
-linearized_rate(0.1, row, y, law, arm.arrays, arm.arrays.payload, make_work(arm.n_q), expected)
-assert np.array_equal(dy, expected)
-typed = [len(f.overloads) for f in (linearized_rate, measured_rate, system_rate)]
-try:
-    any_kind(RATE_LINEARIZED, row, y, law, arm.arrays, make_work(arm.n_q), dy)
-    refused = ""
-except TypingError as err:
-    refused = "compile-time constant" in str(err)
-print(typed, refused)
+args = (0, 0.1, row, y, law, arm.arrays, arm.arrays.payload)
+direct, through, expected = np.empty_like(y), np.empty_like(y), np.empty_like(y)
+rate_into.kernel(RATE_LINEARIZED)(*args, make_work(arm.n_q), direct)
+rate_into(*args, make_work(arm.n_q), through)
+linearized_rate(*args, make_work(arm.n_q), expected)
+assert np.array_equal(direct, expected) and np.array_equal(through, expected)
+print([len(rate.overloads) for rate in RATES])
 """
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=tmp_path,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])})
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split("\n")[-2] == "[1, 0, 0] True"
-    # and every kernel that evaluates the arm does so through stage_rate of its kind, never a rate by name (as
-    # DOP853's first evaluation once called system_rate, which compiled it into every DOP853 kernel)
-    from dlcc.control import RATE_LINEARIZED, flexural_jacobian
+    assert done.stdout.split("\n")[-2] == "[0, 1, 0]"  # RATES: system, linearized, measured
+    from dlcc.control import RATES, flexural_jacobian
     from dlcc.exponential import exprb43
     from dlcc.integrator import closed_loop_outputs, dop853, dopri5
 
     rates = {"system_rate", "measured_rate", "linearized_rate", "closed_loop_rate"}
     for family in (exprb43, dop853, dopri5, closed_loop_outputs, flexural_jacobian):
-        names = set(family.kernel(RATE_LINEARIZED).py_func.__code__.co_names)
-        assert "stage_rate" in names and not names & rates, family.kernel(RATE_LINEARIZED).py_func.__qualname__
+        for kind, rate in enumerate(RATES):
+            kernel = family.kernel(kind).py_func
+            names = set(kernel.__code__.co_names)
+            assert "stage_rate" in names and not names & rates, kernel.__qualname__
+            assert kernel.__globals__["stage_rate"] is rate, kernel.__qualname__
 
 
 def test_the_rigid_open_loop_runs_on_the_measured_state_right_hand_side():
@@ -351,7 +346,7 @@ def test_the_rigid_open_loop_runs_on_the_measured_state_right_hand_side():
         generic, tau = system_step(1, 0.1, row, y, law, plant.arrays, make_work(plant.n_q))
         work = make_work(plant.n_q)
         direct = np.empty_like(generic)
-        measured_rate(0.1, row, y, law, plant.arrays, plant.arrays.payload, work, direct)
+        measured_rate(1, 0.1, row, y, law, plant.arrays, plant.arrays.payload, work, direct)
         np.testing.assert_array_equal(direct, generic)
         np.testing.assert_array_equal(work.tau[:plant.n_links], tau)
         _, tau_other_state = system_step(1, 0.1, row, 2.0 * y, law, plant.arrays, make_work(plant.n_q))
