@@ -198,7 +198,7 @@ def _announce_compilation(method: str = "exprb43", controller: str = "feedback_l
     kind = RATE_LINEARIZED if controller == "feedback_linearization" else RATE_MEASURED
     if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method].kernel(kind)):
         _COMPILATION_ANNOUNCED.append(True)
-        print("dlcc: compiling the numerical kernels (first run only, about 2 minutes on 2 cores)", file=sys.stderr,
+        print("dlcc: compiling the numerical kernels (first run only, about 40 s on 2 cores)", file=sys.stderr,
               flush=True)
 
 

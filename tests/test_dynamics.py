@@ -142,11 +142,14 @@ def test_kernel_cache_is_stamped_with_every_kernel_file(tmp_path):
 
     root = pathlib.Path(fem_model.__file__).resolve().parent.parent
     sources = [p.resolve() for d in ("fem_model", "dlcc") for p in (root / d).rglob("*.py")]
-    compiled = ("@njit", "@overload")  # a kernel, or a function's implementation in kernels (dlcc.control.stage_rate)
-    with_njit = {p for p in sources if any(line.lstrip().startswith(compiled) for line in p.read_text().splitlines())}
+
+    def compiles(line: str) -> bool:  # a kernel, or a template that dlcc.control.ByRateKind compiles
+        return line.lstrip().startswith("@njit") or "ByRateKind(" in line
+
+    with_njit = {p for p in sources if any(compiles(line) for line in p.read_text().splitlines())}
     assert with_njit <= set(KERNEL_FILES)
-    # the locator of a cached kernel, a closure of a dlcc.control.ByRateKind's included, is the package's, whose
-    # stamp covers every kernel file
+    # the locator of a cached kernel, a dlcc.control.ByRateKind's included, is the package's, whose stamp covers
+    # every kernel file
     for kernel in (integrator.dop853.kernel(RATE_LINEARIZED), integrator.make_work):
         locator = kernel._cache._impl.locator
         assert type(locator).__name__ == "PackageInTreeCacheLocator"
