@@ -190,11 +190,11 @@ def _announce_compilation(method: str = "exprb43", controller: str = "feedback_l
     """One line on stderr when the kernel of integration ``method`` for ``controller``'s right-hand side is not
     cached yet (first run, after an upgrade, or a case whose controller runs with another method or right-hand side);
     the defaults are the paper's law's."""
-    from dlcc.control import RATE_LINEARIZED, RATE_MEASURED
+    from dlcc.rate_kinds import RATE_LINEARIZED, RATE_MEASURED
     from dlcc.simulation import INTEGRATORS
     from fem_model.kernel_cache import is_compiled
 
-    # dlcc.control.rate_kind of the closed loop: the paper's law on its own model, or a measured-state law
+    # dlcc.rate_kinds.rate_kind of the closed loop: the paper's law on its own model, or a measured-state law
     kind = RATE_LINEARIZED if controller == "feedback_linearization" else RATE_MEASURED
     if not _COMPILATION_ANNOUNCED and not is_compiled(INTEGRATORS[method].kernel(kind)):
         _COMPILATION_ANNOUNCED.append(True)

@@ -51,7 +51,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dlcc.control import ByRateKind, stage_rate
 from dlcc.integrator import (
     CARRY_LINEAR,
     CARRY_PAUSE_AT,
@@ -69,6 +68,7 @@ from dlcc.integrator import (
 )
 from dlcc.interpolation import reference_row
 from dlcc.lapack import real_eigenvectors
+from dlcc.rate_kinds import ByRateKind, stage_rate
 
 #: The linear part is recomputed at the first step that starts this long [s] after it was last computed. 20 ms
 #: was the better of 20 and 100 ms, or within 3 % of it, on four of the six models of the benchmark (case 2 prefers
@@ -184,7 +184,7 @@ def _forward_jacobian(mode, t, y, f0, segment, law, arm, payload, work, interp, 
 
 
 #: :func:`_forward_jacobian` compiled for each right-hand side kind, called from :func:`_integrate_exprb43`'s kernel
-#: of the same kind (:class:`dlcc.control.ByRateKind`).
+#: of the same kind (:class:`dlcc.rate_kinds.ByRateKind`).
 _jacobian_into = ByRateKind(_forward_jacobian, law_arg=5)
 
 
@@ -292,7 +292,7 @@ def _integrate_exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out
     tip_state_idx, tip_limit_m = options.tip_state_index, options.tip_limit_m
     ny = y0.shape[0]
     work, interp, t_ref, y_new, y_tmp = step_scratch(arm, ny)
-    payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.control.ByRateKind)
+    payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.rate_kinds.ByRateKind)
     lin = np.empty((ny, ny))
     f0, f_stage, w, d2, d3, u = (np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny), np.empty(ny),
                                  np.empty(ny))
@@ -430,5 +430,5 @@ def _integrate_exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
-#: :func:`_integrate_exprb43` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+#: :func:`_integrate_exprb43` compiled for each right-hand side kind (:class:`dlcc.rate_kinds.ByRateKind`).
 exprb43 = ByRateKind(_integrate_exprb43, law_arg=6)

@@ -45,13 +45,14 @@ import numpy as np
 from numba import njit
 
 from dlcc import dop853_tableau as _dop853
-from dlcc.control import ByRateKind, make_work, stage_rate
+from dlcc.control import make_work
 from dlcc.dopri5_tableau import A as _A
 from dlcc.dopri5_tableau import B as _B
 from dlcc.dopri5_tableau import C as _C
 from dlcc.dopri5_tableau import E as _E
 from dlcc.dopri5_tableau import P as _P
 from dlcc.interpolation import hermite_outputs, reference_row
+from dlcc.rate_kinds import ByRateKind, stage_rate
 
 
 class StepControl(NamedTuple):
@@ -179,7 +180,7 @@ def _integrate_dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out,
     k_st = np.empty((7, ny))
     y = y0.copy()
     t_start = segment.t_start_s
-    payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.control.ByRateKind)
+    payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.rate_kinds.ByRateKind)
     h_min = 1e-14 * max(1.0, abs(t_end))
     m_out = t_out.shape[0]
     pause_at = carry.values[CARRY_PAUSE_AT]
@@ -260,7 +261,7 @@ def _integrate_dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out,
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
-#: :func:`_integrate_dopri5` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+#: :func:`_integrate_dopri5` compiled for each right-hand side kind (:class:`dlcc.rate_kinds.ByRateKind`).
 dopri5 = ByRateKind(_integrate_dopri5, law_arg=6)
 
 
@@ -366,7 +367,7 @@ def _integrate_dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out,
     return STATUS_DONE, i_out, t, y, n_rhs
 
 
-#: :func:`_integrate_dop853` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+#: :func:`_integrate_dop853` compiled for each right-hand side kind (:class:`dlcc.rate_kinds.ByRateKind`).
 dop853 = ByRateKind(_integrate_dop853, law_arg=6)
 
 
@@ -474,7 +475,7 @@ def _fill_outputs(mode, times, states, t_ref_rows, law, arm, base_mass, out):
             force[i, r] = acc
 
 
-#: :func:`_fill_outputs` compiled for each right-hand side kind (:class:`dlcc.control.ByRateKind`).
+#: :func:`_fill_outputs` compiled for each right-hand side kind (:class:`dlcc.rate_kinds.ByRateKind`).
 closed_loop_outputs = ByRateKind(_fill_outputs, law_arg=4)
 
 

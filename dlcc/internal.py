@@ -16,8 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dlcc.control import MODES, flexural_jacobian, make_work
+from dlcc.control import MODES, make_work
 from dlcc.problem import Problem
+from dlcc.rate_kinds import flexural_jacobian
 from dlcc.simulation import SimulationResult, run_law
 
 

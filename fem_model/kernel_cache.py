@@ -30,7 +30,7 @@ _ROOT = Path(__file__).resolve().parent.parent
 KERNEL_FILES = tuple(_ROOT / p for p in ("fem_model/dynamics.py", "dlcc/control.py", "dlcc/integrator.py",
                                          "dlcc/interpolation.py", "dlcc/dop853_tableau.py",
                                          "dlcc/controllers/law.py", "dlcc/exponential.py",
-                                         "dlcc/lapack.py"))
+                                         "dlcc/lapack.py", "dlcc/rate_kinds.py"))
 
 
 def package_stamp(files: tuple[Path, ...] = KERNEL_FILES) -> tuple:

@@ -76,8 +76,8 @@ def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     assert main(["controllers", "--json"]) == 0
     assert "compiling" not in capsys.readouterr().err
     from dlcc import cli
-    from dlcc.control import RATE_LINEARIZED, RATE_MEASURED
     from dlcc.integrator import dopri5
+    from dlcc.rate_kinds import RATE_LINEARIZED, RATE_MEASURED
 
     monkeypatch.setattr(cli, "_COMPILATION_ANNOUNCED", [])  # not given yet in this process
     monkeypatch.setattr(kc, "is_compiled", lambda dispatcher: False)  # as on a fresh install

@@ -181,8 +181,9 @@ def test_the_linearized_right_hand_side_is_the_forward_dynamics_under_its_torque
     against the generic path (the law told another payload that happens to be the plant's): its torque applied to
     the plant by forward dynamics (a Cholesky solve of the whole M) gives the same accelerations, and θ̈ = ν.
     Different algebra, so to rounding: 1e-9 relative."""
-    from dlcc.control import RATE_LINEARIZED, RATE_SYSTEM, linearized_rate, make_work, rate_kind
+    from dlcc.control import linearized_rate, make_work
     from dlcc.problem import build_problem
+    from dlcc.rate_kinds import RATE_LINEARIZED, RATE_SYSTEM, rate_kind
 
     problem = build_problem(reduced_problem(name, 0.3).case, n_elements=elements, component_cutoff_hz=cutoff)
     m = problem.case.dlcc.initial_payload_kg
@@ -222,16 +223,9 @@ def test_the_direct_right_hand_side_of_a_law_on_the_measured_state_is_its_torque
     plant's forward dynamics under that torque, solved with numpy on ``fem_model.dynamics.evaluate`` (1e-9
     relative: other algebra)."""
     from dlcc.case import with_controller
-    from dlcc.control import (
-        RATE_MEASURED,
-        RATE_SYSTEM,
-        control_torque,
-        control_torques,
-        make_work,
-        measured_rate,
-        rate_kind,
-    )
+    from dlcc.control import control_torque, control_torques, make_work, measured_rate
     from dlcc.problem import build_problem
+    from dlcc.rate_kinds import RATE_MEASURED, RATE_SYSTEM, rate_kind
     from fem_model.dynamics import evaluate
 
     base = reduced_problem("case1", 0.3)
@@ -283,7 +277,7 @@ def test_a_kernel_made_for_one_right_hand_side_kind_compiles_that_right_hand_sid
     right-hand side, never a rate by name (DOP853's first evaluation once called ``system_rate``, which compiled
     it into every DOP853 kernel)."""
     (tmp_path / "one_kind.py").write_text(
-        "from dlcc.control import ByRateKind, stage_rate\n\n\n"
+        "from dlcc.rate_kinds import ByRateKind, stage_rate\n\n\n"
         "def _rate_into(mode, t, t_ref, y, law, arm, payload, work, dy):\n"
         "    stage_rate(mode, t, t_ref, y, law, arm, payload, work, dy)\n\n\n"
         "rate_into = ByRateKind(_rate_into, law_arg=4)\n")
@@ -291,7 +285,8 @@ def test_a_kernel_made_for_one_right_hand_side_kind_compiles_that_right_hand_sid
 import numpy as np
 from one_kind import rate_into
 from dlcc.case import load_case
-from dlcc.control import RATE_LINEARIZED, RATES, linearized_rate, make_work
+from dlcc.control import linearized_rate, make_work
+from dlcc.rate_kinds import RATE_LINEARIZED, RATES
 from dlcc.controllers import control_law
 from dlcc.problem import build_problem
 
@@ -313,9 +308,9 @@ print([len(rate.overloads) for rate in RATES])
                           env={**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])})
     assert done.returncode == 0, done.stderr
     assert done.stdout.split("\n")[-2] == "[0, 1, 0]"  # RATES: system, linearized, measured
-    from dlcc.control import RATES, flexural_jacobian
     from dlcc.exponential import exprb43
     from dlcc.integrator import closed_loop_outputs, dop853, dopri5
+    from dlcc.rate_kinds import RATES, flexural_jacobian
 
     rates = {"system_rate", "measured_rate", "linearized_rate", "closed_loop_rate"}
     for family in (exprb43, dop853, dopri5, closed_loop_outputs, flexural_jacobian):
@@ -330,7 +325,8 @@ def test_the_rigid_open_loop_runs_on_the_measured_state_right_hand_side():
     """The rigid feed-forward (mode 1) is ``measured_rate`` under the zero-gain joint PD it runs with, which
     the integrators call directly: bit for bit ``system_rate``'s mode 1 (and its torque, the rigid inverse
     dynamics of the reference, whatever the state). A law with a gain is not that torque: it stays generic."""
-    from dlcc.control import RATE_MEASURED, RATE_SYSTEM, make_work, measured_rate, rate_kind, system_step
+    from dlcc.control import make_work, measured_rate, system_step
+    from dlcc.rate_kinds import RATE_MEASURED, RATE_SYSTEM, rate_kind
     from dlcc.simulation import run_law
 
     problem = reduced_problem("case1", 0.3)

@@ -137,18 +137,18 @@ def test_kernel_cache_is_stamped_with_every_kernel_file(tmp_path):
 
     import fem_model
     from dlcc import integrator
-    from dlcc.control import RATE_LINEARIZED
+    from dlcc.rate_kinds import RATE_LINEARIZED
     from fem_model.kernel_cache import KERNEL_FILES, package_stamp
 
     root = pathlib.Path(fem_model.__file__).resolve().parent.parent
     sources = [p.resolve() for d in ("fem_model", "dlcc") for p in (root / d).rglob("*.py")]
 
-    def compiles(line: str) -> bool:  # a kernel, or a template that dlcc.control.ByRateKind compiles
+    def compiles(line: str) -> bool:  # a kernel, or a template that dlcc.rate_kinds.ByRateKind compiles
         return line.lstrip().startswith("@njit") or "ByRateKind(" in line
 
     with_njit = {p for p in sources if any(compiles(line) for line in p.read_text().splitlines())}
     assert with_njit <= set(KERNEL_FILES)
-    # the locator of a cached kernel, a dlcc.control.ByRateKind's included, is the package's, whose stamp covers
+    # the locator of a cached kernel, a dlcc.rate_kinds.ByRateKind's included, is the package's, whose stamp covers
     # every kernel file
     for kernel in (integrator.dop853.kernel(RATE_LINEARIZED), integrator.make_work):
         locator = kernel._cache._impl.locator
