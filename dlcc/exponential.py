@@ -171,7 +171,7 @@ def _remainder(f_stage, f0, lin, u, y, w, s, out):
 
 def _forward_jacobian(mode, t, y, f0, segment, law, arm, payload, work, interp, t_ref, y_tmp, df, lin):
     """The forward-difference Jacobian of f at (t, y), f(t, y) = ``f0``, into ``lin`` (ny evaluations; increment
-    1e-7 max(1, |y_k|), as :func:`dlcc.control.flexural_jacobian`)."""
+    1e-7 max(1, |y_k|), as :func:`dlcc.rate_kinds.flexural_jacobian`)."""
     n = y.shape[0]
     reference_row(t, segment, interp, t_ref)
     for k in range(n):
