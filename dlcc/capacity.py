@@ -494,13 +494,22 @@ def exact_capacity(
 
     def predicted_root(lo: float, hi: float) -> float:
         """Where the margin crosses zero in [lo, hi]: inverse quadratic interpolation through the bracket's ends
-        and the nearest payload evaluated beyond them, else regula falsi, else the midpoint. A run stopped after
-        its first violation counts with that violation's depth (the whole run's margin is at most that)."""
+        and the nearest payload evaluated beyond them if it lies within one bracket width of the bracket, else
+        regula falsi, else the midpoint. A run stopped after its first violation counts with that violation's
+        depth (the whole run's margin is at most that).
+
+        A farther third point fits a curvature over a range where the margin often has a kink (another
+        constraint or peak instant binds there): MuJoCo's search seeded at ±1 % of the analytic capacity has its
+        nearest other payload at about 0.8 of it, and through it the first prediction of case 2's
+        ``fe_feedforward_pd`` missed by six times the secant's error (11 runs against 8; docs/speed.md).
+        """
         g_lo, g_hi = margin(lo), margin(hi)  # both evaluated already: read back, not run
         if not g_lo > g_hi:
             return 0.5 * (lo + hi)
         secant = lo + (hi - lo) * g_lo / (g_lo - g_hi)
-        others = [(abs(m - 0.5 * (lo + hi)), m, g) for m, g in evals if m != lo and m != hi and (m < lo or m > hi)]
+        reach = hi - lo
+        others = [(abs(m - 0.5 * (lo + hi)), m, g) for m, g in evals
+                  if (lo - reach <= m < lo) or (hi < m <= hi + reach)]
         if not others:
             return secant
         _, m3, g3 = min(others)

@@ -154,9 +154,10 @@ def run_study(
         Run the study's checks, which no DLCC figure depends on: the verification runs at both readings of
         eq. 19 (the paper's section 5-1 check) and the internal-dynamics check of the initially loaded run. A
         caller that reads neither (a sweep's row) can leave them out. The verification runs then run only as the
-        exact search's known payloads, where it has any (with the exact search, when the arm is feasible without
-        load). Otherwise the study has no ``paper_dlcc`` or ``paper_dlcc_additional`` run, and ``verification``,
-        ``verification_additional`` and ``internal`` are None.
+        exact search's known payloads, where it has any: with the exact search unseeded (no ``exact_near_kg``; a
+        seeded search spaces its scan from the seed, so those two payloads would only add runs off its grid), when
+        the arm is feasible without load. Otherwise the study has no ``paper_dlcc`` or ``paper_dlcc_additional``
+        run, and ``verification``, ``verification_additional`` and ``internal`` are None.
     search_simulator : callable, optional
         ``search_simulator(problem, payload_kg) -> SimulationResult`` for the exact search's own runs, which
         may end a run after its first violation (all the search reads of an infeasible payload, whose margin is
@@ -209,7 +210,8 @@ def run_study(
     paper, additional = RunLabel.PAPER_DLCC, RunLabel.PAPER_DLCC_ADDITIONAL
     feasible_without_load = verify(runs[no_load], spec.accuracy_bound_m).margin >= 0.0  # else the exact DLCC is 0 kg
     ver = ver_add = None
-    if checks or (exact and feasible_without_load):
+    seeded = exact_near_kg is not None and exact_near_kg > 0.0
+    if checks or (exact and feasible_without_load and not seeded):
         runs[paper], runs[additional] = sim_all(
             [(paper, coeffs.dlcc_as_printed_kg), (additional, coeffs.dlcc_additional_kg)])
         ver = verify(runs[paper], spec.accuracy_bound_m)
@@ -226,7 +228,7 @@ def run_study(
             return out
 
         known = {r.payload_kg: r for r in runs.values()}
-        if exact_near_kg is not None and exact_near_kg > 0.0 and feasible_without_load:  # else the answer is 0 kg
+        if seeded and feasible_without_load:  # else the answer is 0 kg
             near = [exact_near_kg * (1.0 - NEAR_SPREAD), exact_near_kg * (1.0 + NEAR_SPREAD)]
             known.update(zip(near, run_exact_batch(near), strict=True))
         if exact_near_kg:

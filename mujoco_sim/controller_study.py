@@ -185,8 +185,10 @@ def _controller_row(case: Case, case_text: str, name: str, module, plant_element
     if mujoco and mujoco_dlcc:
         try:
             sim = mujoco_simulator(None, "closed_loop", known)
+            # the row reads the coefficients and the exact DLCC only (DlccSummary): no checks, so the search
+            # seeded at the analytic capacity runs no verification payloads off its grid (two MuJoCo runs)
             mj_study: StudyResult | str = run_study(
-                problem, exact=exact, simulator=sim, simulate_many=sim.many,
+                problem, exact=exact, simulator=sim, simulate_many=sim.many, checks=False,
                 exact_near_kg=study.exact.payload_kg if study.exact is not None else None)
         except DlccError as err:  # e.g. the no-load run diverged: no coefficients to compute
             mj_study = str(err)

@@ -212,6 +212,27 @@ def test_a_search_seeded_just_above_the_capacity_scans_once():
     assert seeded.scan_resolution_kg <= seeded.payload_kg / (scan + 1) + tol
 
 
+def test_a_seeded_study_without_checks_runs_no_verification_payloads():
+    """Seeded (MuJoCo's search at the analytic capacity), the search spaces its scan from the seed, so the paper
+    method's two verification payloads would be runs off its grid: a study without checks (the controller study's
+    MuJoCo row reads the coefficients and the exact DLCC only) leaves them out, one with checks runs them."""
+    from dlcc.simulation import simulate
+    from dlcc.study import RunLabel, run_study
+
+    p = reduced_problem("case1", duration_s=0.3)
+    capacity = run_study(p, checks=False).exact.payload_kg
+    runs = {}
+    for checks in (False, True):
+        payloads: list[float] = []
+        runs[checks] = run_study(p, exact_near_kg=capacity, checks=checks, workers=1,
+                                 simulator=lambda problem, m, out=payloads: out.append(m) or simulate(problem, m))
+        c = runs[checks].coefficients
+        verifications = {c.dlcc_as_printed_kg, c.dlcc_additional_kg}
+        assert verifications.isdisjoint(payloads) is not checks, (checks, verifications, payloads)
+        assert (RunLabel.PAPER_DLCC in runs[checks].runs) is checks
+    assert abs(runs[False].exact.payload_kg - capacity) <= p.case.dlcc.search_tolerance_kg
+
+
 def _batched_search(problem, runner, batch_size: int):
     """The exact search of ``runner``'s margins from a guess of 1 kg to 1e-3 kg, with ``batch_size`` workers; its
     result and the payloads of each batch it ran."""
@@ -271,6 +292,42 @@ def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(s
         assert rounds <= brent["n"] - 2  # brentq's first two evaluations are the bracket's ends, already known
     if shape == "cliff":
         assert rounds <= 12, batches_two  # bisection from a 0.2 kg bracket to 1e-3 kg: 8 halvings
+
+
+def test_a_seeded_search_does_not_interpolate_through_a_payload_beyond_a_kink_of_the_margin():
+    """MuJoCo's search is seeded at ±1 % of the analytic capacity, and its other payloads are the scan's, the nearest
+    at about 0.8 of it. Here the torque usage steepens fivefold at 0.97 of the capacity (another peak binds above
+    it; on case 2's MuJoCo margin under ``fe_feedforward_pd`` the slope near the root is 5.5 times the slope between
+    the scan's last payload and the seeded pair) and is linear on either side. Through the scan's payload the
+    inverse quadratic interpolation misses the root and the bracket took three rounds of two payloads; the secant
+    of the seeded pair is exact on the linear piece that holds the root, and the bracket closes in two, as on a
+    linear margin."""
+    p = reduced_problem("case1", duration_s=0.2)
+    capacity, kink = 1.2345, 0.97 * 1.2345
+    slope_below = 1.0 / (kink + 5.0 * (capacity - kink))
+
+    def usage(m):
+        return slope_below * (m if m <= kink else kink + 5.0 * (m - kink))
+
+    def runner(m):
+        return _run(m, [0.0, 0.0], [[usage(m), 0.0], [0.0, 0.0]], k1=1.0, k2=0.0)
+
+    seed = 1.003 * capacity
+    near = (0.99 * seed, 1.01 * seed)
+    known = {m: runner(m) for m in (0.0, *near)}
+    batches = []
+
+    def batch(ms):
+        batches.append(list(ms))
+        return [runner(m) for m in ms]
+
+    found = _ending(lambda: exact_capacity(p, guess_kg=near[0], tolerance_kg=1e-3, run=lambda m: batch([m])[0],
+                                           known=known, run_batch=batch, batch_size=2))
+    assert found.status == "found"
+    assert found.payload_kg <= capacity < found.upper_kg and found.upper_kg - found.payload_kg <= 1e-3
+    scan, rounds = batches[0], batches[1:]
+    assert max(scan) < kink < near[0]  # the scan's payloads lie below the kink, the seeded pair above it
+    assert len(rounds) <= 2, batches
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the 0/0 made on purpose
