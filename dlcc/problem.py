@@ -9,7 +9,10 @@ that the whole path is reachable and non-singular).
 
 from __future__ import annotations
 
+import json
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -193,6 +196,45 @@ def case_arm(case: Case, n_elements: int | None = None, component_cutoff_hz: flo
     return build_arm(link_specs(case, n_elements, component_cutoff_hz), base_mass_kg=case.base.mass_kg)
 
 
+#: Motions sampled on their output grid, kept for the problems built next (:func:`_sampled_motion`): the designs of
+#: a sweep or a reading search that differ in their motors, masses or stiffness but not in their path share one. At
+#: 10 s and the default 0.5 ms output step an entry holds about 2 MB.
+SAMPLED_MOTIONS_KEPT = 8
+_sampled_motions: OrderedDict[str, tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]] = OrderedDict()
+_sampled_motions_lock = threading.Lock()
+
+
+def _sampled_motion(case: Case, base: PlanarPath, end_effector: PlanarPath | None, reference: JointReference,
+                    t_s: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """The reference (:func:`sample_reference`) and the desired tip [m] of ``case`` on its output grid ``t_s``
+    (read-only arrays).
+
+    The inverse kinematics of a path (7–9 ms at 20,001 samples) was two thirds of building a design's problem in
+    case 3's reading search. What they depend on (the path, the link lengths and the output step) is the key of
+    the :data:`SAMPLED_MOTIONS_KEPT` most recent motions; a path that is out of reach raises each time.
+    """
+    key = json.dumps([case.path.model_dump(mode="json"), [lk.length_m for lk in case.links],
+                      case.simulation.output_step_s], sort_keys=True)
+    with _sampled_motions_lock:
+        kept = _sampled_motions.get(key)
+        if kept is not None:
+            _sampled_motions.move_to_end(key)
+            return kept
+    grid = sample_reference(base, reference, t_s)
+    if end_effector is not None:
+        desired = end_effector.sample(t_s)[0]
+    else:
+        lengths = np.array([lk.length_m for lk in case.links])
+        desired = rigid_tip(grid[0][:, :2], grid[0][:, 2:], lengths)
+    for array in (*grid, desired):
+        array.flags.writeable = False
+    with _sampled_motions_lock:
+        _sampled_motions[key] = (grid, desired)
+        while len(_sampled_motions) > SAMPLED_MOTIONS_KEPT:
+            _sampled_motions.popitem(last=False)
+    return grid, desired
+
+
 def build_problem(case: Case, case_text: str = "", n_elements: int | None = None,
                   component_cutoff_hz: float | None = None) -> Problem:
     """Build the problem of a validated case.
@@ -224,14 +266,10 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
     step = case.simulation.output_step_s
     n_out = max(2, int(round(duration / step)) + 1)
     t = np.linspace(0.0, duration, n_out)
-    grid = sample_reference(base, reference, t)  # raises on an unreachable or singular point
+    grid, desired = _sampled_motion(case, base, ee, reference, t)  # raises on an unreachable or singular point
     base_arr = np.concatenate([g[:, :2] for g in grid], axis=1)
     joint_ref = np.stack([g[:, 2:] for g in grid], axis=1)
-    if ee is not None:
-        desired = ee.sample(t)[0]
-    else:
-        lengths = np.array([lk.length_m for lk in case.links])
-        desired = rigid_tip(base_arr[:, :2], joint_ref[:, 0, :], lengths)
+    desired = desired.copy()  # the problem's arrays are its own and writable, as the compiled kernels take them
     breaks = tuple(b for b in reference.breakpoints() if 0.0 < b < duration)
     k1 = np.array([lk.motor.stall_torque_nm for lk in case.links])
     k2 = np.array([lk.motor.speed_coefficient_nm_s_rad for lk in case.links])

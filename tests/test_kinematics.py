@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -205,3 +207,47 @@ def test_reference_rows_are_the_kernels_reference_at_the_output_samples():
         reference_at(p.t_s[inside], seg, out)
         np.testing.assert_allclose(out, rows[inside], rtol=0, atol=1e-12)
     np.testing.assert_array_equal(p.reference_rows(5), rows[:5])
+
+
+def test_problems_that_move_alike_share_their_sampled_motion_and_keep_their_own_arrays():
+    """Designs that differ in their motors, masses or stiffness but not in their path reuse the path's inverse
+    kinematics (dlcc.problem._sampled_motion); the problem is the one built afresh to the bit, its arrays its own
+    and writable (the compiled kernels take writable arrays), and another link length samples the path again."""
+    import dlcc.problem as problem_module
+
+    data = case_dict("case3")
+    data["path"]["duration_s"] = 0.4
+    problem_module._sampled_motions.clear()
+    fresh = build_problem(parse_case(data))
+    stiffer = case_dict("case3")
+    stiffer["path"]["duration_s"] = 0.4
+    for link in stiffer["links"]:
+        link["area_moment_m4"] *= 3.0
+        link["motor"]["stall_torque_nm"] *= 2.0
+    calls = []
+    original = problem_module.sample_reference
+
+    def counted(*args):
+        calls.append(len(args[2]))
+        return original(*args)
+
+    problem_module.sample_reference = counted
+    try:
+        again = build_problem(parse_case(data))
+        alike = build_problem(parse_case(stiffer))
+        assert max(calls, default=0) <= 2  # the segments' one-sided end samples only, never the grid
+        longer = copy.deepcopy(stiffer)
+        longer["links"][1]["length_m"] = 1.25
+        build_problem(parse_case(longer))
+        assert max(calls) == len(fresh.t_s)  # another arm: the grid sampled again
+    finally:
+        problem_module.sample_reference = original
+    for built in (again, alike):
+        for name in ("t_s", "base_ref", "joint_ref", "desired_tip_m"):
+            np.testing.assert_array_equal(getattr(built, name), getattr(fresh, name))
+            assert getattr(built, name).flags.writeable and not np.shares_memory(getattr(built, name),
+                                                                                 getattr(fresh, name))
+        for seg, ref in zip(built.segments, fresh.segments, strict=True):
+            for a, b in zip(seg[2:], ref[2:], strict=True):
+                np.testing.assert_array_equal(a, b)
+                assert a.flags.writeable
