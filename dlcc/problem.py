@@ -269,7 +269,7 @@ def build_problem(case: Case, case_text: str = "", n_elements: int | None = None
     grid, desired = _sampled_motion(case, base, ee, reference, t)  # raises on an unreachable or singular point
     base_arr = np.concatenate([g[:, :2] for g in grid], axis=1)
     joint_ref = np.stack([g[:, 2:] for g in grid], axis=1)
-    desired = desired.copy()  # the problem's arrays are its own and writable, as the compiled kernels take them
+    desired = desired.copy()  # each problem owns its arrays, writable (the kept ones are shared and read-only)
     breaks = tuple(b for b in reference.breakpoints() if 0.0 < b < duration)
     k1 = np.array([lk.motor.stall_torque_nm for lk in case.links])
     k2 = np.array([lk.motor.speed_coefficient_nm_s_rad for lk in case.links])

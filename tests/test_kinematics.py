@@ -209,7 +209,7 @@ def test_reference_rows_are_the_kernels_reference_at_the_output_samples():
     np.testing.assert_array_equal(p.reference_rows(5), rows[:5])
 
 
-def test_problems_that_move_alike_share_their_sampled_motion_and_keep_their_own_arrays():
+def test_problems_that_move_alike_share_their_sampled_motion_and_keep_their_own_arrays(monkeypatch):
     """Designs that differ in their motors, masses or stiffness but not in their path reuse the path's inverse
     kinematics (dlcc.problem._sampled_motion); the problem is the one built afresh to the bit, its arrays its own
     and writable (the compiled kernels take writable arrays), and another link length samples the path again."""
@@ -231,17 +231,14 @@ def test_problems_that_move_alike_share_their_sampled_motion_and_keep_their_own_
         calls.append(len(args[2]))
         return original(*args)
 
-    problem_module.sample_reference = counted
-    try:
-        again = build_problem(parse_case(data))
-        alike = build_problem(parse_case(stiffer))
-        assert max(calls, default=0) <= 2  # the segments' one-sided end samples only, never the grid
-        longer = copy.deepcopy(stiffer)
-        longer["links"][1]["length_m"] = 1.25
-        build_problem(parse_case(longer))
-        assert max(calls) == len(fresh.t_s)  # another arm: the grid sampled again
-    finally:
-        problem_module.sample_reference = original
+    monkeypatch.setattr(problem_module, "sample_reference", counted)
+    again = build_problem(parse_case(data))
+    alike = build_problem(parse_case(stiffer))
+    assert max(calls, default=0) <= 2  # the segments' one-sided end samples only, never the grid
+    longer = copy.deepcopy(stiffer)
+    longer["links"][1]["length_m"] = 1.25
+    build_problem(parse_case(longer))
+    assert max(calls) == len(fresh.t_s)  # another arm: the grid sampled again
     for built in (again, alike):
         for name in ("t_s", "base_ref", "joint_ref", "desired_tip_m"):
             np.testing.assert_array_equal(getattr(built, name), getattr(fresh, name))
