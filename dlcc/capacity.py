@@ -43,6 +43,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from dlcc.columns import column_max, row_min
 from dlcc.errors import SimulationDivergedError
 from dlcc.problem import Problem
 from dlcc.simulation import RunStatus, SimulationResult, simulate
@@ -166,7 +167,7 @@ def load_coefficients(
     tau_a = np.where(tau_e >= 0.0, tau_plus, tau_minus)  # eq. 16, sign-correct reading
     ca = _safe_ratio(tau_a, tau_e)  # eq. 17 per joint
     ca_printed = _safe_ratio(np.maximum(tau_plus, tau_minus), tau_e)  # eq. 16 as printed
-    ca_min = ca.min(axis=1)
+    ca_min = row_min(ca)
     combined = np.minimum(cp, ca_min)  # eq. 18
     j = int(np.argmin(combined))
     if ca_min[j] <= cp[j]:
@@ -176,7 +177,7 @@ def load_coefficients(
     return LoadCoefficients(
         t_s=loaded.t_s, accuracy=cp, torque=ca, torque_as_printed=ca_printed, combined=combined,
         coefficient=float(combined[j]),
-        coefficient_as_printed=float(np.minimum(cp, ca_printed.min(axis=1)).min()),
+        coefficient_as_printed=float(np.minimum(cp, row_min(ca_printed)).min()),
         accuracy_denominator_m=denom, accuracy_unbounded=unbounded, binding=binding,
         initial_payload_kg=initial_payload_kg)
 
@@ -232,7 +233,8 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
     dev = run.deviation_norm_m
     usage = run.torque_usage
     acc_margin = 1.0 - dev.max() / accuracy_bound_m
-    joint_margin = 1.0 - usage.max(axis=0)
+    peak_usage = column_max(usage)
+    joint_margin = 1.0 - peak_usage
     margin = float(min(acc_margin, joint_margin.min()))
     if not (np.isfinite(acc_margin) and np.all(np.isfinite(joint_margin))):
         margin = -1.0
@@ -243,8 +245,8 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
         binding = Binding("accuracy", None, float(run.t_s[np.argmax(dev)]))
     return Verification(
         payload_kg=run.payload_kg, status=run.status, peak_deviation_m=float(dev.max()),
-        accuracy_bound_m=accuracy_bound_m, peak_torque_usage=usage.max(axis=0).tolist(),
-        peak_torque_nm=np.abs(run.torque_nm).max(axis=0).tolist(), feasible=margin >= 0.0,
+        accuracy_bound_m=accuracy_bound_m, peak_torque_usage=peak_usage.tolist(),
+        peak_torque_nm=column_max(np.abs(run.torque_nm)).tolist(), feasible=margin >= 0.0,
         binding=binding, margin=margin)
 
 

@@ -24,6 +24,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from dlcc.columns import row_max, rows_all
 from dlcc.control import MODES
 from dlcc.controllers import (
     ControlLaw,
@@ -196,7 +197,7 @@ def violated_samples(problem: Problem, tip_m: np.ndarray, desired_tip_m: np.ndar
     upper, lower = motor_bounds(problem, joint_rate_rad_s)
     usage = torque_usage(torque_nm, upper, lower)
     accuracy = deviation_norm(tip_m, desired_tip_m) / problem.case.dlcc.accuracy_bound_m
-    return ~(accuracy <= 1.0) | ~np.all(usage <= 1.0, axis=1)  # a NaN is a violation
+    return ~(accuracy <= 1.0) | ~rows_all(usage <= 1.0)  # a NaN is a violation
 
 
 def last_kept_sample(violated: np.ndarray) -> int | None:
@@ -243,7 +244,7 @@ def _ended_at(run: SimulationResult, problem: Problem, i: int) -> SimulationResu
     cut = {name: getattr(run, name)[:k] for name in SAMPLED_FIELDS}
     bound = problem.case.dlcc.accuracy_bound_m
     usage, deviation = run.torque_usage[:k], run.deviation_norm_m[:k]
-    margins = np.minimum(1.0 - deviation / bound, 1.0 - usage.max(axis=1))
+    margins = np.minimum(1.0 - deviation / bound, 1.0 - row_max(usage))
     first, deepest = int(np.flatnonzero(~(margins >= 0.0))[0]), int(np.argmin(margins))
     message = (f"stopped at t = {run.t_s[i]:.4g} s, at the end of its first violation, from t = "
                f"{run.t_s[first]:.4g} s (deepest at t = {run.t_s[deepest]:.4g} s: "

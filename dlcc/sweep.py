@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dlcc.columns import column_max
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
 from dlcc.study import RunLabel
@@ -200,7 +201,7 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
                    dlcc_additional_kg=c.dlcc_additional_kg, binding_constraint=c.binding.constraint,
                    binding_joint=c.binding.joint, binding_time_s=c.binding.time_s,
                    peak_deviation_m=loaded.peak_deviation_m,
-                   peak_torque_usage=max(loaded.torque_usage.max(axis=0)))
+                   peak_torque_usage=max(column_max(loaded.torque_usage)))
         if study.exact is not None:
             e = study.exact
             row.update(exact_dlcc_kg=e.payload_kg, exact_status=e.status)
