@@ -197,9 +197,11 @@ def case_arm(case: Case, n_elements: int | None = None, component_cutoff_hz: flo
 
 
 #: Motions sampled on their output grid, kept for the problems built next (:func:`_sampled_motion`): the designs of
-#: a sweep or a reading search that differ in their motors, masses or stiffness but not in their path share one. At
-#: 10 s and the default 0.5 ms output step an entry holds about 2 MB.
+#: a sweep or a reading search that differ in their motors, masses or stiffness but not in their path share one.
+#: At most this many, and at most :data:`SAMPLED_MOTIONS_BYTES` of arrays (a 10 s path at the default 0.5 ms
+#: output step holds about 2.2 MB), the most recent kept.
 SAMPLED_MOTIONS_KEPT = 8
+SAMPLED_MOTIONS_BYTES = 64 * 2**20
 _sampled_motions: OrderedDict[str, tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]] = OrderedDict()
 _sampled_motions_lock = threading.Lock()
 
@@ -211,7 +213,8 @@ def _sampled_motion(case: Case, base: PlanarPath, end_effector: PlanarPath | Non
 
     The inverse kinematics of a path (7–9 ms at 20,001 samples) was two thirds of building a design's problem in
     case 3's reading search. What they depend on (the path, the link lengths and the output step) is the key of
-    the :data:`SAMPLED_MOTIONS_KEPT` most recent motions; a path that is out of reach raises each time.
+    the most recent motions kept (:data:`SAMPLED_MOTIONS_KEPT`, :data:`SAMPLED_MOTIONS_BYTES`); a path that is out
+    of reach raises each time.
     """
     key = json.dumps([case.path.model_dump(mode="json"), [lk.length_m for lk in case.links],
                       case.simulation.output_step_s], sort_keys=True)
@@ -230,9 +233,15 @@ def _sampled_motion(case: Case, base: PlanarPath, end_effector: PlanarPath | Non
         array.flags.writeable = False
     with _sampled_motions_lock:
         _sampled_motions[key] = (grid, desired)
-        while len(_sampled_motions) > SAMPLED_MOTIONS_KEPT:
+        while len(_sampled_motions) > 1 and (len(_sampled_motions) > SAMPLED_MOTIONS_KEPT
+                                             or _kept_bytes() > SAMPLED_MOTIONS_BYTES):
             _sampled_motions.popitem(last=False)
     return grid, desired
+
+
+def _kept_bytes() -> int:
+    """Bytes of the arrays of the kept sampled motions."""
+    return sum(a.nbytes for grid, desired in _sampled_motions.values() for a in (*grid, desired))
 
 
 def build_problem(case: Case, case_text: str = "", n_elements: int | None = None,

@@ -239,6 +239,11 @@ def test_problems_that_move_alike_share_their_sampled_motion_and_keep_their_own_
     longer["links"][1]["length_m"] = 1.25
     build_problem(parse_case(longer))
     assert max(calls) == len(fresh.t_s)  # another arm: the grid sampled again
+    assert len(problem_module._sampled_motions) == 2
+    monkeypatch.setattr(problem_module, "SAMPLED_MOTIONS_BYTES", 1)  # a byte budget below one motion's arrays
+    longer["links"][1]["length_m"] = 1.3
+    build_problem(parse_case(longer))
+    assert len(problem_module._sampled_motions) == 1  # the newest is kept, whatever the budget
     for built in (again, alike):
         for name in ("t_s", "base_ref", "joint_ref", "desired_tip_m"):
             np.testing.assert_array_equal(getattr(built, name), getattr(fresh, name))
