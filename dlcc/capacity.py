@@ -14,9 +14,13 @@ Departures from the paper, on purpose:
   C_a negative whenever τ_e < 0 although the joint has head-room. We use the
   sign-correct reading: τ_a = τ⁺ where τ_e > 0 and τ⁻ where τ_e < 0 (the load
   pushes the torque towards that bound). The as-printed value is reported too.
-* Eq. 12's denominator may be ≤ 0 (the load does not increase the peak
-  deviation). The linear extrapolation then sets no accuracy limit: C_p = +∞,
-  flagged in the result.
+* Eq. 12's denominator (eq. 13's peak difference) may be ≤ 0 (the load does
+  not increase the peak deviation). The linear extrapolation then sets no
+  accuracy limit where the loaded run is within R_p: C_p = +∞ there, flagged in
+  the result; where it is already beyond R_p, C_p = −∞ (eq. 12's limit as the
+  denominator falls to 0⁺, so C < 0: the initial load violates the bound).
+  Likewise eq. 17 where τ_e = 0 (the load does not load that joint there):
+  +∞ within the motor's bound, −∞ beyond it.
 * Eq. 19 is ambiguous: the derivation of C_a and C_p (head-room divided by the
   effect of one m_e) counts *additional* multiples of m_e, so the total would be
   (1 + C) m_e; as printed, m_load = C m_e is the total. Both are reported.
@@ -82,7 +86,8 @@ class LoadCoefficients:
     ----------
     t_s : ndarray, shape (m,)
     accuracy : ndarray, shape (m,)
-        C_p,j (eq. 12); +∞ where the method sets no accuracy limit.
+        C_p,j (eq. 12); with eq. 12's denominator ≤ 0, +∞ (no accuracy limit) where the initially loaded run is
+        within R_p and −∞ where it is beyond it (module docstring).
     torque : ndarray, shape (m, N)
         C_a per joint, sign-correct eq. 16.
     torque_as_printed : ndarray, shape (m, N)
@@ -130,9 +135,22 @@ class LoadCoefficients:
 
 
 def _safe_ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """``num / den``, and where ``den`` is 0 the limit as it falls to 0⁺: +∞ where the head-room ``num`` is ≥ 0,
+    −∞ where it is negative (the initially loaded run is already beyond the bound there)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         out = num / den
-    return np.where(den == 0.0, np.inf, out)
+    return np.where(den == 0.0, np.where(num >= 0.0, np.inf, -np.inf), out)
+
+
+def _check_finite(run: SimulationResult, what: str) -> None:
+    """Raise if a completed run has a non-finite deviation or torque sample (it would make C NaN, or hide a
+    bound): the time of the first such sample."""
+    for name, values in (("deviation", run.deviation_norm_m), ("torque", run.torque_nm)):
+        bad = ~np.isfinite(values)
+        if bad.any():
+            i = int(np.argmax(bad.reshape(len(values), -1).any(axis=1)))
+            raise SimulationDivergedError(f"the {what} run has a non-finite {name} at t = {run.t_s[i]:.4f} s: "
+                                          "no load coefficient can be computed from it")
 
 
 def load_coefficients(
@@ -155,11 +173,14 @@ def load_coefficients(
     for run, what in ((no_load, "no-load"), (loaded, "initial-load")):
         if not run.completed:
             raise SimulationDivergedError(f"the {what} run did not complete: {run.message}")
+        _check_finite(run, what)
     def_nl = no_load.deviation_norm_m
     def_e = loaded.deviation_norm_m
-    denom = float(def_e.max() - def_nl.max())  # eq. 12 denominator
+    denom = float(def_e.max() - def_nl.max())  # eq. 13: the denominator of eq. 12
     unbounded = not denom > 0.0
-    cp = np.full(def_e.shape, np.inf) if unbounded else (accuracy_bound_m - def_e) / denom  # eq. 12
+    headroom_m = accuracy_bound_m - def_e
+    # eq. 12; with a denominator ≤ 0 its limit at 0⁺ (module docstring): no limit within R_p, −∞ beyond it
+    cp = np.where(headroom_m >= 0.0, np.inf, -np.inf) if unbounded else headroom_m / denom
     tau_nl = no_load.torque_nm
     tau_e = loaded.torque_nm - tau_nl  # torque due to the load
     tau_plus = loaded.upper_bound_nm - tau_e - tau_nl  # eq. 15 (U± from the loaded run's joint rates)

@@ -217,15 +217,21 @@ def _coefficients(study: StudyResult, out: Path) -> Path:
     """Figs. 19, 23: load coefficients C_p, C_a and C along the path."""
     c = study.coefficients
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    finite = np.concatenate([c.combined[np.isfinite(c.combined)], [c.coefficient]])
-    top = max(5.0 * abs(c.coefficient), 1.0, np.percentile(finite, 20) * 3)
-    if not c.accuracy_unbounded:
+    finite = c.combined[np.isfinite(c.combined)]
+    # C is −∞ where the initially loaded run is already beyond a bound that the load does not move (dlcc.capacity)
+    if np.isfinite(c.coefficient):
+        scale, pool = abs(c.coefficient), np.append(finite, c.coefficient)
+    else:
+        scale, pool = float(np.abs(finite).max(initial=1.0)), (finite if finite.size else np.ones(1))
+    top = max(5.0 * scale, 1.0, np.percentile(pool, 20) * 3)
+    if not np.all(np.isposinf(c.accuracy)):  # a limit somewhere (eq. 12)
         ax.plot(c.t_s, np.clip(c.accuracy, -top, top), color="tab:purple", lw=1, label="C_p (eq. 12)")
     for j in range(c.torque.shape[1]):
         ax.plot(c.t_s, np.clip(c.torque[:, j], -top, top), lw=1, label=f"C_a joint {j + 1} (eq. 17)")
     ax.plot(c.t_s, np.clip(c.combined, -top, top), "k-", lw=1.8, alpha=0.6, label="C_j (eq. 18)")
-    ax.plot([c.binding.time_s], [c.coefficient], "ro", label=f"C = {c.coefficient:.3g}")
-    ax.set_ylim(min(0.0, c.coefficient * 1.2), top)
+    shown = float(np.clip(c.coefficient, -top, top))
+    ax.plot([c.binding.time_s], [shown], "ro", label=f"C = {c.coefficient:.3g}")
+    ax.set_ylim(min(0.0, shown * 1.2), top)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("load coefficient [-]")
     ax.set_title(f"{_title(study)}: load coefficients (clipped at {top:.3g})")

@@ -244,7 +244,7 @@ def run_study(
                 else None)
     t_end = time.perf_counter()
     status = StudyStatus.OK
-    if coeffs.coefficient < 0.0:
+    if not coeffs.coefficient >= 0.0:  # C < 0 (NaN cannot reach here: load_coefficients refuses it)
         status = StudyStatus.INFEASIBLE_INITIAL_LOAD
     if found is not None and found.status == SearchStatus.INFEASIBLE_WITHOUT_LOAD:
         status = StudyStatus.INFEASIBLE_WITHOUT_LOAD

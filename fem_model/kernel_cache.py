@@ -25,12 +25,12 @@ from numba.core.caching import CacheImpl, InTreeCacheLocator, UserProvidedCacheL
 
 _ROOT = Path(__file__).resolve().parent.parent
 
-#: Every source file whose code or module-level constants the compiled kernels use (a test checks
-#: that every file with an ``@njit`` is listed).
+#: Every source file whose code or module-level constants the compiled kernels use (a test checks that every
+#: file with an ``@njit`` is listed, and every module of the package that one of them imports).
 KERNEL_FILES = tuple(_ROOT / p for p in ("fem_model/dynamics.py", "dlcc/control.py", "dlcc/integrator.py",
                                          "dlcc/interpolation.py", "dlcc/dop853_tableau.py",
-                                         "dlcc/controllers/law.py", "dlcc/exponential.py",
-                                         "dlcc/lapack.py", "dlcc/rate_kinds.py"))
+                                         "dlcc/dopri5_tableau.py", "dlcc/controllers/law.py",
+                                         "dlcc/exponential.py", "dlcc/lapack.py", "dlcc/rate_kinds.py"))
 
 
 def package_stamp(files: tuple[Path, ...] = KERNEL_FILES) -> tuple:

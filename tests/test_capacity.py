@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dlcc.capacity import exact_capacity, load_coefficients, verify
+from dlcc.errors import SimulationDivergedError
 from dlcc.simulation import SAMPLED_FIELDS, SimulationResult
 from tests.cases import reduced_problem
 
@@ -57,6 +58,36 @@ def test_accuracy_binds_and_non_positive_denominator_is_unbounded():
     e2 = _run(0.5, [0.015, 0.019], [[1.1], [1.1]])  # the load lowers the peak deviation
     c2 = load_coefficients(nl, e2, 0.03, 0.5)
     assert c2.accuracy_unbounded and np.all(np.isinf(c2.accuracy)) and c2.binding.constraint == "torque"
+
+
+def test_a_loaded_run_beyond_a_bound_the_load_does_not_move_has_no_capacity():
+    """Eq. 12 with a denominator ≤ 0 and eq. 17 with τ_e = 0 take their limits as the denominator falls to 0⁺:
+    no limit where the initially loaded run is within the bound, −∞ where it is already beyond it, so that C < 0
+    says the initial load violates it (a +∞ there once hid the violation: C = 8, a capacity of 4 kg)."""
+    nl = _run(0.0, [0.0, 0.02, 0.03, 0.02], [[1.0]] * 4)
+    e = _run(0.5, [0.0, 0.02, 0.025, 0.02], [[2.0]] * 4)  # the load lowers the peak, which is beyond R_p
+    c = load_coefficients(nl, e, accuracy_bound_m=0.01, initial_payload_kg=0.5)
+    assert c.accuracy_unbounded
+    np.testing.assert_array_equal(c.accuracy, [np.inf, -np.inf, -np.inf, -np.inf])
+    assert c.coefficient == -np.inf and c.binding.constraint == "accuracy" and c.binding.time_s == pytest.approx(1 / 3)
+    # τ_e = 0 at every instant, the loaded torque beyond U⁺ = 10 N·m at the second: C_a = −∞ there, +∞ elsewhere
+    nl = _run(0.0, [0.0, 0.001, 0.0], [[5.0], [12.0], [5.0]])
+    e = _run(0.5, [0.0, 0.002, 0.0], [[5.0], [12.0], [5.0]])
+    c = load_coefficients(nl, e, accuracy_bound_m=0.01, initial_payload_kg=0.5)
+    np.testing.assert_array_equal(c.torque[:, 0], [np.inf, -np.inf, np.inf])
+    assert c.coefficient == -np.inf and c.binding.constraint == "torque" and c.binding.time_s == 0.5
+
+
+@pytest.mark.parametrize("field", ["deviation", "torque"])
+def test_a_non_finite_sample_in_a_completed_run_is_refused_with_its_time(field):
+    nl = _run(0.0, [0.001, 0.002, 0.001], [[1.0], [1.0], [1.0]])
+    dev, tau = [0.001, 0.003, 0.001], [[2.0], [2.0], [2.0]]
+    if field == "deviation":
+        dev[1] = np.nan
+    else:
+        tau[1][0] = np.inf
+    with pytest.raises(SimulationDivergedError, match=f"initial-load run has a non-finite {field} at t = 0.5000 s"):
+        load_coefficients(nl, _run(0.5, dev, tau), accuracy_bound_m=0.01, initial_payload_kg=0.5)
 
 
 def test_verify_margins():

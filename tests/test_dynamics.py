@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ast
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -148,6 +150,17 @@ def test_kernel_cache_is_stamped_with_every_kernel_file(tmp_path):
 
     with_njit = {p for p in sources if any(compiles(line) for line in p.read_text().splitlines())}
     assert with_njit <= set(KERNEL_FILES)
+    # and so is every module of the package that a kernel file imports (its constants can be compiled in, as the
+    # DOPRI5 tableau's are), but the Python-side model that the kernels get as arrays
+    python_side = {root / "fem_model" / "arm.py"}
+    for f in KERNEL_FILES:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ("dlcc", "fem_model"):
+                base = root.joinpath(*node.module.split("."))
+                # `from dlcc import dop853_tableau` names a module; `from dlcc.x import y` a module's name
+                names = [base / f"{a.name}.py" for a in node.names if (base / f"{a.name}.py").is_file()]
+                for module in names or [base.with_suffix(".py")]:
+                    assert module.resolve() in set(KERNEL_FILES) | python_side, f"{f.name} imports {module}"
     # the locator of a cached kernel, a dlcc.rate_kinds.ByRateKind's included, is the package's, whose stamp covers
     # every kernel file
     for kernel in (integrator.dop853.kernel(RATE_LINEARIZED), integrator.make_work):

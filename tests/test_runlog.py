@@ -273,6 +273,48 @@ def test_parquet_export_holds_the_csv_tables_with_typed_columns(logged, tmp_path
     assert [v for v in acc if v is not None] == [v for v in logged_acc if v is not None]
 
 
+def test_coefficients_of_plus_and_minus_infinity_keep_their_sign_in_the_log_its_tables_and_figures(logged,
+                                                                                                   tmp_path):
+    """+∞ (no limit) is JSON null, −∞ (the initial load already beyond a bound, dlcc.capacity) the string "-inf":
+    both read back, validate against the schema, export as numbers and are drawn."""
+    import dataclasses
+    import math
+
+    import pyarrow.parquet as pq
+
+    from dlcc.log.reader import coefficients_from_log
+    from dlcc.plots import plot_study
+
+    p, study, _ = logged
+    c = study.coefficients
+    acc, tor = c.accuracy.copy(), c.torque.copy()
+    acc[:3], acc[3:6], tor[4, 1] = np.inf, -np.inf, -np.inf
+    comb = np.minimum(acc, tor.min(axis=1))
+    c = dataclasses.replace(c, accuracy=acc, torque=tor, combined=comb, coefficient=-np.inf,
+                            accuracy_unbounded=True)
+    path = tmp_path / "run.mcap"
+    with RunLog(path, "analytic", p.name, _case_text(p), p.arm, log_settings(p), log_step_s=0.0) as log:
+        log.add_coefficients(c)
+        log.close("completed", summary=result_dict(dataclasses.replace(study, coefficients=c)))
+    log = read_log(path)
+    back = coefficients_from_log(log)
+    np.testing.assert_array_equal(back.accuracy, acc)
+    np.testing.assert_array_equal(back.torque, tor)
+    np.testing.assert_array_equal(back.combined, comb)
+    assert back.coefficient == -np.inf
+    ch = log.channels["/analytic/dlcc/coefficients"]
+    assert ch.messages[0]["accuracy"] is None and ch.messages[3]["accuracy"] == "-inf"
+    validator = jsonschema.Draft202012Validator(ch.schema)
+    assert all(not list(validator.iter_errors(m)) for m in ch.messages)
+    export_parquet(log, tmp_path / "pq")
+    table = pq.read_table(tmp_path / "pq" / "analytic__dlcc__coefficients.parquet")
+    assert str(table.schema.field("accuracy").type) == "double"
+    assert table.column("accuracy").to_pylist()[2:4] == [None, -math.inf]
+    assert table.column("torque[1]").to_pylist()[4] == -math.inf
+    figures = plot_study(dataclasses.replace(study, coefficients=c), tmp_path / "fig", workers=1)
+    assert (tmp_path / "fig" / "coefficients.png") in figures
+
+
 def _dlcc(*args):
     return subprocess.run([sys.executable, "-m", "dlcc.cli", *map(str, args)], capture_output=True, text=True,
                           timeout=600)

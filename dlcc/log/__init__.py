@@ -7,3 +7,8 @@
 * :mod:`dlcc.log.replay` — listing, figures from the log alone, resimulation, overlays of two logs.
 * :mod:`dlcc.log.export` — CSV and Parquet tables of every channel.
 """
+
+#: How a load coefficient of −∞ is written in a log's JSON (which has no infinity): the string ``"-inf"``. A
+#: ``null`` coefficient is +∞ (no limit: eq. 12's denominator ≤ 0, or τ_e = 0 in eq. 17, within the bound), and
+#: −∞ is the same limit where the initially loaded run is already beyond the bound (:mod:`dlcc.capacity`).
+NEGATIVE_INFINITY_JSON = "-inf"

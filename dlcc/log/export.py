@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from dlcc.errors import DlccError
+from dlcc.log import NEGATIVE_INFINITY_JSON
 from dlcc.log.reader import ChannelData, LogContents
 
 
@@ -21,7 +22,7 @@ def _flatten(prefix: str, value, row: dict) -> None:
             for i, v in enumerate(value):
                 _flatten(f"{prefix}[{i}]", v, row)
     else:
-        row[prefix] = value
+        row[prefix] = float(value) if value == NEGATIVE_INFINITY_JSON else value
 
 
 def scene_channels(log: LogContents) -> list[str]:
@@ -33,7 +34,7 @@ def channel_table(ch: ChannelData) -> tuple[list[str], list[dict]]:
     """One channel as a table: the column names (``log_time_s``, then the flattened message fields) and its rows.
 
     Nested objects become dotted names (``deviation_m.x``), arrays indexed ones (``theta_rad[0]``); ``null``
-    (an unbounded load coefficient) is ``None``.
+    (an unbounded load coefficient, +∞) is ``None``, and a coefficient of −∞ (``"-inf"``) the float −∞.
     """
     rows = []
     for t, m in zip(ch.log_time_ns, ch.messages, strict=True):

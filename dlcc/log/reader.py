@@ -255,7 +255,7 @@ def coefficients_from_log(log: LogContents) -> LoadCoefficients | None:
     if topic is None or summary is None or "load_coefficient" not in summary:
         return None  # no coefficients, or a summary of another kind (a validation)
     ch = log.channels[topic]
-    inf = lambda v: np.inf if v is None else v  # noqa: E731
+    inf = lambda v: np.inf if v is None else float(v)  # noqa: E731 - null: +∞, "-inf" (NEGATIVE_INFINITY_JSON): −∞
     acc = np.array([inf(m["accuracy"]) for m in ch.messages], dtype=float)
     tor = np.array([[inf(v) for v in m["torque"]] for m in ch.messages], dtype=float)
     comb = np.array([inf(m["combined"]) for m in ch.messages], dtype=float)

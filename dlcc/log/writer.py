@@ -12,7 +12,8 @@ nanoseconds:
 * ``base_frame``: a ``foxglove.FrameTransform`` from ``world`` to the moving base, frame
   ``<source>/<run>/base``, at the same instants (so Foxglove's 3D panel finds the ``world`` frame
   the drawings use, and can follow the base)
-* ``/<source>/dlcc/coefficients``: C_p, C_a per joint and C along the path (null = unbounded, +∞)
+* ``/<source>/dlcc/coefficients``: C_p, C_a per joint and C along the path (null = unbounded, +∞; ``"-inf"``:
+  −∞, :data:`dlcc.log.NEGATIVE_INFINITY_JSON`)
 
 Metadata records hold the case file, versions, integrator settings, each run's
 payload and status, the study's status and summary; the case TOML is also an
@@ -40,6 +41,7 @@ from mcap.writer import CompressionType, Writer
 
 from dlcc.capacity import LoadCoefficients
 from dlcc.errors import DlccError
+from dlcc.log import NEGATIVE_INFINITY_JSON
 from dlcc.parallel import was_interrupted
 from dlcc.simulation import SimulationResult
 from fem_model.arm import ArmModel
@@ -92,6 +94,7 @@ def schemas(n_joints: int, n_flex: int) -> dict[str, dict]:
         "cylinders": {"type": "array"}, "lines": {"type": "array", "items": line},
         "triangles": {"type": "array"}, "texts": {"type": "array"}, "models": {"type": "array"}}}
     nullable = {"type": ["number", "null"]}
+    coefficient = {"anyOf": [nullable, {"const": NEGATIVE_INFINITY_JSON}]}  # null: +∞, "-inf": −∞
     return {
         "dlcc.JointState": _obj("dlcc.JointState", {
             "theta_rad": _vec(n), "theta_desired_rad": _vec(n), "theta_rate_rad_s": _vec(n), "torque_nm": _vec(n),
@@ -105,8 +108,8 @@ def schemas(n_joints: int, n_flex: int) -> dict[str, dict]:
             "position_m": _xy("base position"), "velocity_m_s": _xy("base velocity"),
             "force_n": _xy("force the base applies to follow its path")}),
         "dlcc.LoadCoefficients": _obj("dlcc.LoadCoefficients", {
-            "accuracy": nullable, "torque": {"type": "array", "items": nullable, "minItems": n, "maxItems": n},
-            "combined": nullable}),
+            "accuracy": coefficient, "torque": {"type": "array", "items": coefficient, "minItems": n, "maxItems": n},
+            "combined": coefficient}),
         "foxglove.FrameTransform": {
             "$schema": "https://json-schema.org/draft/2020-12/schema", "title": "foxglove.FrameTransform",
             "type": "object", "required": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"],
@@ -147,6 +150,25 @@ def _json_values(a: np.ndarray) -> list[bytes]:
     """JSON text of every element of a 1-D float array."""
     a = np.ascontiguousarray(a, dtype=np.float64)
     return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",") if len(a) else []
+
+
+_NEGATIVE_INFINITY = orjson.dumps(NEGATIVE_INFINITY_JSON)
+
+
+def _coefficient_values(a: np.ndarray) -> list[bytes]:
+    """:func:`_json_values` of load coefficients: +∞ as ``null``, −∞ as ``"-inf"`` (orjson writes both as null)."""
+    out = _json_values(a)
+    for i in np.flatnonzero(np.isneginf(a)).tolist():
+        out[i] = _NEGATIVE_INFINITY
+    return out
+
+
+def _coefficient_rows(a: np.ndarray) -> list[bytes]:
+    """:func:`_json_rows` of load coefficients (:func:`_coefficient_values`' rule for ±∞)."""
+    out = _json_rows(a)
+    for i in np.flatnonzero(np.isneginf(a).any(axis=1)).tolist():
+        out[i] = b",".join(_coefficient_values(a[i]))
+    return out
 
 
 def _every(t_s: np.ndarray, log_step_s: float) -> int:
@@ -271,11 +293,12 @@ def _frames(result: SimulationResult, t_ns: list[int], child_frame: str) -> list
 
 
 def coefficient_messages(c: LoadCoefficients, log_step_s: float = 0.0) -> list[tuple[int, bytes]]:
-    """The load coefficients along the path, one message per logged sample (null = unbounded, +∞)."""
+    """The load coefficients along the path, one message per logged sample (null = unbounded, +∞; ``"-inf"``: −∞)."""
     k = _every(c.t_s, log_step_s)
     t_ns = np.round(c.t_s[::k] * 1e9).astype(np.int64).tolist()
+    vals = _coefficient_values
     msgs = [b'{"accuracy":%s,"torque":[%s],"combined":%s}' % m
-            for m in zip(_json_values(c.accuracy[::k]), _json_rows(c.torque[::k]), _json_values(c.combined[::k]))]
+            for m in zip(vals(c.accuracy[::k]), _coefficient_rows(c.torque[::k]), vals(c.combined[::k]))]
     return list(zip(t_ns, msgs))
 
 
