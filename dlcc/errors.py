@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fem_model.errors import DlccError, ModelError, SingularConfigurationError, UnreachablePathError
 
-__all__ = ["CaseFileError", "DlccError", "IntegrationError", "ModelError", "SimulationDivergedError",
+__all__ = ["CaseFileError", "DlccError", "IntegrationError", "ModelError", "OutputError", "SimulationDivergedError",
            "SingularConfigurationError", "UnreachablePathError"]
 
 
@@ -19,3 +19,7 @@ class SimulationDivergedError(DlccError):
 class IntegrationError(DlccError):
     """The chosen integrator cannot integrate a run: a property of the numerical method, not of the arm (so never
     scored as an infeasible payload)."""
+
+
+class OutputError(DlccError):
+    """A file a command writes (a run log, a figure) could not be written: the file and the system's reason."""

@@ -24,6 +24,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING
 
+from dlcc.errors import OutputError
+
 if TYPE_CHECKING:
     from dlcc.study import StudyResult
 
@@ -247,13 +249,19 @@ class FigureWorkers:
         return self._pool is not None
 
     def draw(self, study: StudyResult, out_dir: Path) -> list[Path]:
-        """Write every figure of ``study`` into ``out_dir`` (:func:`dlcc.plots.plot_study`); the files, in order."""
-        out_dir.mkdir(parents=True, exist_ok=True)
-        if not study.runs:
-            return []
-        if self._pool is None:
-            return [path for _, path in _draw(study, _share_plan(study, 1)[0], out_dir)]
-        return [path for _, path in sorted(self._pool.apply(_draw_in_forks, (study, self._workers, out_dir)))]
+        """Write every figure of ``study`` into ``out_dir`` (:func:`dlcc.plots.plot_study`); the files, in order.
+
+        Raises :class:`dlcc.errors.OutputError` where a file cannot be written (the folder, a full disk).
+        """
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            if not study.runs:
+                return []
+            if self._pool is None:
+                return [path for _, path in _draw(study, _share_plan(study, 1)[0], out_dir)]
+            return [path for _, path in sorted(self._pool.apply(_draw_in_forks, (study, self._workers, out_dir)))]
+        except OSError as err:
+            raise OutputError(f"writing the figures into {out_dir} failed: {err}") from err
 
     def __enter__(self) -> FigureWorkers:
         return self

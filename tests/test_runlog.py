@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -313,6 +315,31 @@ def test_coefficients_of_plus_and_minus_infinity_keep_their_sign_in_the_log_its_
     assert table.column("torque[1]").to_pylist()[4] == -math.inf
     figures = plot_study(dataclasses.replace(study, coefficients=c), tmp_path / "fig", workers=1)
     assert (tmp_path / "fig" / "coefficients.png") in figures
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs Linux's /dev/full (every write: no space left)")
+def test_a_log_that_cannot_be_written_says_which_and_why(logged):
+    from dlcc.errors import OutputError
+
+    p, study, _ = logged
+    log = RunLog(Path("/dev/full"), "analytic", p.name, _case_text(p), p.arm, log_settings(p), log_step_s=0.0)
+    log.add_run("initial_load", study.runs["initial_load"])
+    with pytest.raises(OutputError, match=r"writing the run log /dev/full failed: .*No space left on device"):
+        log.close("completed")
+
+
+def test_figures_that_cannot_be_written_say_where_and_why(logged, tmp_path):
+    from dlcc.errors import OutputError
+    from dlcc.plots import plot_study
+
+    _, study, _ = logged
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(OutputError, match="writing the figures into .*a_file/figures failed: .*Not a directory"):
+        plot_study(study, tmp_path / "a_file" / "figures")
+    for workers in (1, 2):  # a figure's file that is a folder: drawn here, and in the worker processes
+        (tmp_path / str(workers) / "path.png").mkdir(parents=True)
+        with pytest.raises(OutputError, match=f"figures into .*{workers} failed: .*Is a directory: .*path.png"):
+            plot_study(study, tmp_path / str(workers), workers=workers)
 
 
 def _dlcc(*args):

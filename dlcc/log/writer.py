@@ -40,7 +40,7 @@ import orjson
 from mcap.writer import CompressionType, Writer
 
 from dlcc.capacity import LoadCoefficients
-from dlcc.errors import DlccError
+from dlcc.errors import DlccError, OutputError
 from dlcc.log import NEGATIVE_INFINITY_JSON
 from dlcc.parallel import was_interrupted
 from dlcc.simulation import SimulationResult
@@ -433,9 +433,12 @@ class RunLog:
             self._thread.join()
         if not self._file.closed:
             sys.setswitchinterval(self._switch_interval)
-            self._file.close()
+            try:
+                self._file.close()  # the last buffered bytes are written here: a full disk can show only now
+            except OSError as err:
+                self._error = self._error or err
         if self._error is not None:
-            raise RuntimeError(f"writing the run log {self.path} failed: {self._error}") from self._error
+            raise OutputError(f"writing the run log {self.path} failed: {self._error}") from self._error
 
     def __enter__(self) -> RunLog:
         return self
