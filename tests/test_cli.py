@@ -33,8 +33,9 @@ def test_run_writes_result_json_and_figures(tmp_path):
     case = _write_short_case(tmp_path)
     out = tmp_path / "out"
     proc = _dlcc("run", case, "--out", out)
-    assert proc.returncode in (0, 1), proc.stderr
+    assert proc.returncode == 0, proc.stderr  # exit 1 would be a study that is not "ok"
     res = json.loads((out / "result.json").read_text())
+    assert res["status"] == "ok"
     for key in ("case", "dlcc_kg", "dlcc_total_kg", "dlcc_additional_kg", "load_coefficient", "binding",
                 "exact_dlcc_kg", "verification", "timing_s"):
         assert key in res

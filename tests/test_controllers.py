@@ -91,18 +91,24 @@ def test_controller_is_bounded_on_a_finer_plant(controller):
 @pytest.mark.parametrize("controller", NEW)
 @pytest.mark.parametrize("factor", [0.8, 1.2])
 def test_controller_is_bounded_with_a_wrong_payload(controller, factor):
-    """±20 % payload error in the feed-forward, at the case's initial load: bounded, joints within 2°.
+    """±20 % payload error in the feed-forward, at the case's initial load: bounded, and it shows.
 
     The feedback is soft by design (2.5 Hz), so the feed-forward carries the motion and a wrong
-    payload shows in the tip deviation (measured: 7.8 mm → 16.9 mm at −20 % for joint_pd over the
-    first 0.5 s); bounded here means within the case's own accuracy bound.
+    payload shows in the joint error and the tip deviation. Measured over the first 0.5 s (right → wrong):
+    joint_pd 2.2 → 7.3 mrad and 7.8 → 16.9 mm at −20 %, 2.2 → 3.0 mrad and 7.8 → 9.1 mm at +20 %;
+    fe_feedforward_pd 0 → 5.5 and 6.1 mrad, 12.7 → 17.2 and 20.0 mm. Bounded here means joints within 15 mrad
+    (twice the largest) and the tip within the case's own accuracy bound; shows, that the wrong payload's joint
+    error is at least 1.2 times the right one's (1.36 at least) and its peak deviation at least 5 % off (15 % at
+    least), so a controller that ignored the payload it is told would fail.
     """
     p = _problem(controller, n_elements=1)
     right = simulate(p, 0.5)
     wrong = simulate(p, 0.5, controller_payload_kg=factor * 0.5)
-    assert wrong.completed, wrong.message
-    assert _joint_error(p, wrong) < np.radians(2.0)
-    assert right.completed and wrong.peak_deviation_m < p.case.dlcc.accuracy_bound_m
+    assert right.completed and wrong.completed, wrong.message
+    assert _joint_error(p, wrong) < 0.015
+    assert wrong.peak_deviation_m < p.case.dlcc.accuracy_bound_m
+    assert _joint_error(p, wrong) > 1.2 * _joint_error(p, right)
+    assert abs(wrong.peak_deviation_m / right.peak_deviation_m - 1) > 0.05
 
 
 def test_the_paper_controller_is_still_exact_on_its_own_model():

@@ -16,9 +16,7 @@ from fem_model.shapes import link_points
 
 @pytest.fixture(scope="module")
 def arm():
-    links = [LinkSpec(1.2, 0.8, 2e11, 5.5e-8, n_elements=2, hub_mass_kg=0.3, hub_inertia_kg_m2=0.01),
-             LinkSpec(1.0, 0.6, 2e11, 5.5e-8, n_elements=3, hub_mass_kg=0.2, hub_inertia_kg_m2=0.02)]
-    return build_arm(links, payload_kg=0.5, payload_inertia_kg_m2=0.003)
+    return _arm_of(2)
 
 
 def _frames(arm, q):
@@ -53,7 +51,19 @@ def kinetic_energy_by_quadrature(arm, q, qd, eps=1e-6):
     return total + 0.5 * arm.payload_kg * v @ v + 0.5 * arm.payload_inertia_kg_m2 * w**2
 
 
-def test_kinetic_energy_matches_quadrature_of_differenced_positions(arm):
+def _arm_of(n_links: int):
+    """An arm of 1–3 unlike links (the fixture's two, then a third)."""
+    links = [LinkSpec(1.2, 0.8, 2e11, 5.5e-8, n_elements=2, hub_mass_kg=0.3, hub_inertia_kg_m2=0.01),
+             LinkSpec(1.0, 0.6, 2e11, 5.5e-8, n_elements=3, hub_mass_kg=0.2, hub_inertia_kg_m2=0.02),
+             LinkSpec(0.7, 0.4, 7e10, 3.0e-8, n_elements=1, hub_mass_kg=0.1, hub_inertia_kg_m2=0.005)]
+    return build_arm(links[:n_links], payload_kg=0.5, payload_inertia_kg_m2=0.003)
+
+
+@pytest.mark.parametrize("n_links", [1, 2, 3])
+def test_kinetic_energy_matches_quadrature_of_differenced_positions(n_links):
+    """M(q) against ½ ∫ ρA |ṙ|² dx of positions computed without the kernel, for every arm length the package
+    supports (the paper's feedback linearization cancels any M, so the closed-loop tests cannot see a wrong one)."""
+    arm = _arm_of(n_links)
     rng = np.random.default_rng(1)
     for _ in range(5):
         q, qd = rng.normal(size=arm.n_q) * 0.3, rng.normal(size=arm.n_q)
@@ -61,8 +71,10 @@ def test_kinetic_energy_matches_quadrature_of_differenced_positions(arm):
         assert kinetic_energy(arm, q, qd) == pytest.approx(kinetic_energy_by_quadrature(arm, q, qd), rel=1e-8)
 
 
-def test_velocity_terms_match_finite_difference_lagrangian(arm):
+@pytest.mark.parametrize("n_links", [1, 2, 3])
+def test_velocity_terms_match_finite_difference_lagrangian(n_links):
     """h = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q, from central differences of M(q)."""
+    arm = _arm_of(n_links)
     rng = np.random.default_rng(2)
     q, qd = rng.normal(size=arm.n_q) * 0.3, rng.normal(size=arm.n_q)
     eps = 1e-6
@@ -92,6 +104,26 @@ def test_end_effector_jacobian_and_bias_acceleration(arm):
     jdot_qd = sum((evaluate(arm, q + eps * e, qd)[2] - evaluate(arm, q - eps * e, qd)[2]) / (2 * eps) * qd[k]
                   for k, e in enumerate(np.eye(arm.n_q))) @ qd
     np.testing.assert_allclose(ee[2:], jdot_qd, atol=1e-7)
+
+
+def test_the_kernels_stiffness_gives_euler_bernoulli_tip_deflections(arm):
+    """The stiffness the simulation integrates (the kernel's bias at rest, K q: nothing else acts without
+    velocity or gravity), against the cantilever under a tip force F and moment M: w = F L³/3EI + M L²/2EI,
+    slope F L²/2EI + M L/EI, which Hermite elements reproduce exactly (so to rounding, 1e-9 of the deflection).
+    The static tests of tests/test_beam.py read the element matrices, not the kernel's arrays."""
+    n = arm.n_q
+    rest = np.zeros(n)
+    stiffness = np.column_stack([evaluate(arm, e, rest)[1] - evaluate(arm, rest, rest)[1] for e in np.eye(n)])
+    force_n, moment_nm = 3.0, 2.0
+    for i, s in enumerate(arm.links):
+        f = arm.link_flex_slice(i)
+        load = np.zeros(f.stop - f.start)
+        load[-2:] = force_n, moment_nm  # the link's last two coordinates are its tip displacement and slope
+        w_tip, slope = np.linalg.solve(stiffness[f, f], load)[-2:]
+        ei, length = s.youngs_modulus_pa * s.area_moment_m4, s.length_m
+        expected = (force_n * length**3 / (3 * ei) + moment_nm * length**2 / (2 * ei),
+                    force_n * length**2 / (2 * ei) + moment_nm * length / ei)
+        np.testing.assert_allclose([w_tip, slope], expected, rtol=1e-9)
 
 
 def test_mass_matrix_symmetric_positive_definite_along_a_path(case1_problem):

@@ -34,9 +34,10 @@ def test_ik_round_trips_and_derivatives_match_finite_differences(case1_problem):
     dt = p.t_s[1] - p.t_s[0]
     rate_fd = np.gradient(p.joint_ref[:, 0], dt, axis=0)
     acc_fd = np.gradient(p.joint_ref[:, 1], dt, axis=0)
-    # central differences on the 0.5 ms grid: O(dt²) ≈ 1e-5 relative for the 2 Hz path
-    np.testing.assert_allclose(rate_fd[1:-1], p.joint_ref[1:-1, 1], atol=2e-3 * np.abs(p.joint_ref[:, 1]).max())
-    np.testing.assert_allclose(acc_fd[1:-1], p.joint_ref[1:-1, 2], atol=2e-3 * np.abs(p.joint_ref[:, 2]).max())
+    # central differences on the 0.5 ms grid: O(dt²) ≈ 1e-5 of the peak for the 2 Hz path (measured 7.2e-6 for the
+    # rate, 8.5e-6 for the acceleration); 5e-5 of it is ~6x that, and a rate 0.1 % off is 20 times the bound
+    np.testing.assert_allclose(rate_fd[1:-1], p.joint_ref[1:-1, 1], atol=5e-5 * np.abs(p.joint_ref[:, 1]).max())
+    np.testing.assert_allclose(acc_fd[1:-1], p.joint_ref[1:-1, 2], atol=5e-5 * np.abs(p.joint_ref[:, 2]).max())
 
 
 def test_elbow_branches_reach_the_same_point():

@@ -97,9 +97,13 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     """Open-loop replay of the analytic torques on MuJoCo over the first 0.5 s of case 1.
 
     Targets of issue 3: deviation NRMSE ≤ 0.10 and peak deviation within 5 % (measured over 0.5 s:
-    0.012 and 1.5 %). The base must track its path to well below the tip deviation: measured 1e-7 m,
-    bound 1e-6 m. Base force against the analytic one: RMS difference measured 4 % (x) and 1 % (y) of
-    the analytic RMS, bound 8 %; at t = 0 it must not carry the armature's inertia (it did once: 5 kN).
+    0.0017 and 0.1 %). The tip deviation is mostly the arm's rigid motion, so the links' own elastic tip
+    deflections are compared too: measured peak +0.6 % and −3.3 %, NRMSE 0.004 and 0.025 (links 1, 2), bound 8 %
+    and 0.10; an analytic arm 20 % stiffer than MuJoCo's is 14–19 % off in peak and 0.54–0.55 in NRMSE (its
+    ringing out of phase), which no other bound here sees. The base must track its path to well below the tip
+    deviation: measured 1e-7 m, bound 1e-6 m. Base force against the analytic one: RMS difference measured 6 %
+    (x) and 2 % (y) of the analytic RMS, bound 8 %; at t = 0 it must not carry the armature's inertia (it did
+    once: 5 kN; measured 0.12 N, bound 1 N).
     """
     case, text = case1
     problem = build_problem(case, text, n_elements=2)
@@ -116,9 +120,15 @@ def test_torque_replay_agrees_with_the_analytic_model_and_base_tracks(case1):
     fa, fm = a.base_force_n[:k], r.base_force_n
     assert np.all(np.sqrt(np.mean((fa - fm) ** 2, axis=0)) < 0.08 * np.sqrt(np.mean(fa**2, axis=0)))
     assert np.abs(fm[0] - fa[0]).max() < 1.0
-    # the joint angles of the two engines under the same torques stay within 1 mrad
+    # the joint angles of the two engines under the same torques stay within 1 mrad (measured 0.13 mrad)
     th = problem.arm.theta_index
     assert np.abs(r.q[:, th] - a.q[:k, th]).max() < 1e-3
+    for i in range(problem.arm.n_links):  # each link's tip deflection, the last but one of its coordinates
+        tip = problem.arm.link_flex_slice(i).stop - 2
+        wa, wm = a.q[:k, tip], r.q[:, tip]
+        peak_m = np.abs(wa).max()
+        assert abs(np.abs(wm).max() / peak_m - 1) < 0.08, f"link {i + 1}"
+        assert np.sqrt(np.mean((wa - wm) ** 2)) / peak_m < 0.10, f"link {i + 1}"
 
 
 @pytest.mark.slow
