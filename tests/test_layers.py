@@ -11,14 +11,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The simulation core: case, problem, control, integration, simulation, capacity, study, controllers.
-CORE = ["dlcc/case.py", "dlcc/problem.py", "dlcc/control.py", "dlcc/integrator.py", "dlcc/simulation.py",
-        "dlcc/capacity.py", "dlcc/study.py", "dlcc/internal.py", "dlcc/parallel.py", "dlcc/files.py",
-        *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "dlcc" / "controllers").glob("*.py"))]
 #: The only modules that read or write MCAP.
 LOG_MODULES = {f"dlcc/log/{m}.py" for m in ("__init__", "writer", "reader", "replay", "export")}
 #: Application modules, allowed to combine both engines.
 APPLICATIONS = {"dlcc/cli.py", "dlcc/reproduce.py"}
+#: The simulation core: every module of dlcc but the log's and the applications (case, problem, control,
+#: integration, simulation, capacity, study, controllers, sweeps, readings, ...), a module added later included.
+CORE = sorted(rel for p in (ROOT / "dlcc").rglob("*.py")
+              if (rel := str(p.relative_to(ROOT))) not in LOG_MODULES | APPLICATIONS)
 
 
 def _imports(path: Path) -> list[tuple[str, list[str]]]:
@@ -63,6 +63,35 @@ def test_no_module_imports_another_modules_private_names():
         for module, names in _imports(path):
             private = [n for n in names if n.startswith("_") and not n.startswith("__")]
             assert not private, f"{path.relative_to(ROOT)} imports {private} from {module}"
+
+
+def _package_module_names(tree: ast.AST) -> set[str]:
+    """The names a file binds to modules of the package (``import dlcc.x as y``, ``from dlcc import x``)."""
+    ours = ("dlcc", "fem_model", "mujoco_sim")
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.asname or a.name.split(".")[0] for a in node.names if a.name.split(".")[0] in ours}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ours:
+            base = ROOT.joinpath(*node.module.split("."))
+            names |= {a.asname or a.name for a in node.names
+                      if (base / f"{a.name}.py").is_file() or (base / a.name / "__init__.py").is_file()}
+    return names
+
+
+def test_no_package_module_reaches_into_another_modules_private_names():
+    """``module._name`` on a module of the package, as :func:`test_no_module_imports_another_modules_private_names`
+    forbids ``from module import _name`` (the tests may, to check a module's insides)."""
+    for path in _package_files():
+        tree = ast.parse(path.read_text(), str(path))
+        modules = _package_module_names(tree)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+                root = node.value
+                while isinstance(root, ast.Attribute):
+                    root = root.value
+                assert not (isinstance(root, ast.Name) and root.id in modules), \
+                    f"{path.relative_to(ROOT)}:{node.lineno} reads {node.attr} of a module"
 
 
 def test_one_exception_tree():
