@@ -8,6 +8,13 @@ way, so the measured growth of the flexural amplitude is reported beside them. A
 when the largest real part would at least double an amplitude over the run (max Re λ · T > ln 2),
 when the amplitude in the last quarter of the path exceeds twice that of the first quarter, or when
 the run diverged.
+
+The check is the paper's, of its own law: under the partial feedback linearization the joints follow θ_d
+whatever the links do, so the flexural states alone are the internal dynamics. Under the joint-PD controllers
+(:mod:`dlcc.controllers`) the links move the joints back, and the block of the Jacobian for the flexural states
+is not a dynamics of its own: on case 1 under ``joint_pd`` it has Re λ = 3.3 /s, which would flag an amplitude
+that grows by 1.01 over the path. Their loops are passive from τ to θ̇ (docs/controllers.md), and
+:func:`applies_to` leaves them out.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ import numpy as np
 from dlcc.control import MODES, make_work
 from dlcc.problem import Problem
 from dlcc.rate_kinds import flexural_jacobian
-from dlcc.simulation import SimulationResult, run_law
+from dlcc.simulation import SimulationResult, TorqueSource, run_law
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,14 @@ class InternalDynamics:
     peak_tip_deflection_m: list[float]
     growth_ratio: float
     growing: bool
+
+
+def applies_to(problem: Problem, run: SimulationResult) -> bool:
+    """Whether ``run`` has internal dynamics in the paper's sense (module docstring): an analytic run, closed
+    under the paper's law, or open loop on the analytic model."""
+    if run.engine != "analytic" or not run.completed:
+        return False
+    return run.control != TorqueSource.CLOSED_LOOP or problem.case.control.type == "feedback_linearization"
 
 
 def internal_dynamics(problem: Problem, run: SimulationResult, n_samples: int = 40) -> InternalDynamics:

@@ -139,7 +139,9 @@ def summary_table(res: dict) -> str:
         ("binding (paper method)", _binding_text(res["binding"])),
     ]
     v = res["verification"]
-    if res["dlcc_kg"] < 0:
+    if res["status"] == "infeasible_without_load":
+        rows.append(("verification", "at 0 kg: the arm violates a constraint without any payload (no DLCC)"))
+    elif res["dlcc_kg"] < 0:
         rows.append(("verification", "at 0 kg: C < 0, the initial load already violates a constraint"))
     if v.get("feasible") is not None:
         rows.append((f"verification at C m_e ({v['payload_kg']:.4g} kg)",

@@ -25,6 +25,7 @@ from dlcc.capacity import (
 )
 from dlcc.case import Case
 from dlcc.internal import InternalDynamics, internal_dynamics
+from dlcc.internal import applies_to as internal_applies_to
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
 from dlcc.simulation import SimulationResult, simulate, simulate_batch
@@ -36,7 +37,7 @@ class StudyStatus(StrEnum):
     OK = "ok"
     #: C < 0: the initial load already violates a constraint.
     INFEASIBLE_INITIAL_LOAD = "infeasible_initial_load"
-    #: Even the unloaded arm violates a constraint (exact search).
+    #: Even the unloaded arm violates a constraint (its no-load run; with or without the exact search).
     INFEASIBLE_WITHOUT_LOAD = "infeasible_without_load"
     #: Read back from a run log that has no summary of the study (it failed or was cut short).
     UNKNOWN = "unknown"
@@ -78,8 +79,9 @@ class StudyResult:
     exact : ExactCapacity or None
     timing_s : dict of str to float
     internal : InternalDynamics or None
-        Internal-dynamics check of the initially loaded run (None if it did not complete, or without
-        ``checks``).
+        Internal-dynamics check of the initially loaded run (None if it did not complete, without ``checks``, or
+        where the paper's check does not apply: MuJoCo, and the joint-PD closed loops,
+        :func:`dlcc.internal.applies_to`).
     """
 
     status: StudyStatus
@@ -240,13 +242,12 @@ def run_study(
         if found.status != SearchStatus.INFEASIBLE_WITHOUT_LOAD:
             runs[RunLabel.EXACT_DLCC] = searched.get(found.payload_kg) or known[found.payload_kg]
     loaded = runs[initial]
-    internal = (internal_dynamics(problem, loaded) if checks and loaded.completed and loaded.engine == "analytic"
-                else None)
+    internal = internal_dynamics(problem, loaded) if checks and internal_applies_to(problem, loaded) else None
     t_end = time.perf_counter()
     status = StudyStatus.OK
     if not coeffs.coefficient >= 0.0:  # C < 0 (NaN cannot reach here: load_coefficients refuses it)
         status = StudyStatus.INFEASIBLE_INITIAL_LOAD
-    if found is not None and found.status == SearchStatus.INFEASIBLE_WITHOUT_LOAD:
+    if not feasible_without_load:  # the exact search's answer too (SearchStatus.INFEASIBLE_WITHOUT_LOAD)
         status = StudyStatus.INFEASIBLE_WITHOUT_LOAD
     timing = {"paper_method": t_method - t0, "verification": t_verify - t_method,
               "exact_search": t_end - t_verify, "total": t_end - t0}

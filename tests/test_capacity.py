@@ -399,6 +399,19 @@ def test_a_study_whose_load_coefficient_is_negative_does_not_run_the_no_load_cas
     np.testing.assert_array_equal(again.torque_nm, study.runs[RunLabel.NO_LOAD].torque_nm)
 
 
+def test_a_study_without_the_exact_search_says_the_arm_is_infeasible_without_load_and_so_does_its_summary():
+    """The no-load run of case 3 already exceeds its motors: that is the study's status with or without the exact
+    search (it once said infeasible_initial_load without it, and its summary that the initial load violated)."""
+    from dlcc.report import result_dict, summary_table
+    from dlcc.study import run_study
+
+    study = run_study(reduced_problem("case3", duration_s=0.3), exact=False)
+    assert not study.verification.feasible and study.coefficients.coefficient < 0.0
+    assert study.status == "infeasible_without_load"
+    text = summary_table(result_dict(study))
+    assert "the arm violates a constraint without any payload" in text and "the initial load already" not in text
+
+
 @pytest.mark.parametrize("shape", ["linear", "curved"])
 def test_a_search_whose_infeasible_runs_stop_after_their_first_violation_is_the_search_of_whole_runs(shape):
     """The analytic search's infeasible runs stop at the end of their first violation, whose depth is their

@@ -386,6 +386,26 @@ def test_internal_dynamics_are_bounded_undamped_and_decay_with_damping():
     assert damped.growth_ratio < free.growth_ratio
 
 
+def test_the_internal_dynamics_check_is_the_papers_law_s_and_the_open_loops():
+    """Under the joint PD the flexural block of the Jacobian is no dynamics of its own (dlcc.internal): a study
+    under it has no internal-dynamics row (it flagged case 1 as growing, amplitude growth 1.01)."""
+    import copy
+
+    from dlcc.case import parse_case
+    from dlcc.internal import applies_to
+    from dlcc.problem import build_problem
+    from dlcc.study import run_study
+
+    data = copy.deepcopy(case_dict("case1"))
+    data["path"]["duration_s"] = 0.3
+    paper = build_problem(parse_case(data))
+    data["control"] = {"type": "joint_pd"}
+    pd = build_problem(parse_case(data))
+    assert applies_to(paper, simulate(paper, 0.5)) and not applies_to(pd, simulate(pd, 0.5))
+    assert applies_to(pd, simulate(pd, 0.5, control="rigid_feedforward"))
+    assert run_study(pd, exact=False).internal is None and run_study(paper, exact=False).internal is not None
+
+
 def test_a_batch_of_runs_is_the_runs_one_by_one_in_order():
     """Threads change nothing: the same results, bit for bit, in the payloads' order."""
     from dlcc.simulation import simulate_batch
