@@ -31,6 +31,19 @@ from fem_model.beam import deflection_along
 from mujoco_sim.mjcf import MujocoSettings, base_drive_mass_kg, build_mjcf
 
 
+def keep_mujoco_log_on_console() -> None:
+    """MuJoCo's default log handler appends every warning to ``MUJOCO_LOG.TXT`` in the *current* folder, outside
+    any output folder the user chose: keep its messages on the console (stderr) only. The runs read MuJoCo's
+    warning counters themselves (:mod:`mujoco_sim.simulate`), so nothing is lost. Called on import."""
+    config = mujoco.MjLogConfig.get()
+    if config.logto_file:
+        config.logto_file = False
+        config.set()
+
+
+keep_mujoco_log_on_console()
+
+
 @numba.njit(cache=True, nogil=True)
 def _chain_shape_data(qpos: np.ndarray, qvel: np.ndarray, chain_qpos: np.ndarray, chain_dof: np.ndarray,
                       half_segment_m: float, data: np.ndarray, rate: np.ndarray) -> None:

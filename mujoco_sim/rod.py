@@ -13,6 +13,9 @@ import numpy as np
 
 from dlcc.case import LinkSpecModel
 from mujoco_sim.mjcf import MujocoSettings, cantilever_mjcf
+from mujoco_sim.model import keep_mujoco_log_on_console
+
+keep_mujoco_log_on_console()
 
 
 def _tip(data: mujoco.MjData, site: int) -> tuple[float, float]:

@@ -433,3 +433,20 @@ def test_validation_tightens_the_analytic_tolerances_unless_the_case_sets_them()
     soft = validation_case(soft_case, 1, float("inf")).simulation
     assert (soft.method, soft.rtol, soft.atol) == ("dop853", 1e-7, 1e-9)
     assert validation_case(soft_case).simulation.method == "auto"
+
+
+def test_mujoco_warnings_leave_no_log_file_in_the_working_folder(tmp_path):
+    """MuJoCo appends its warnings to MUJOCO_LOG.TXT in the current folder unless told not to; the package tells it
+    (its output goes only into the folder the user chose). An unstable step warns, in a fresh process here."""
+    import subprocess
+    import sys
+
+    script = (
+        "import mujoco, mujoco_sim.simulate\n"
+        "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><joint type=\"hinge\"/>"
+        "<geom size=\"0.1\"/></body></worldbody></mujoco>')\n"
+        "d = mujoco.MjData(m)\nd.qvel[:] = 1e30\nmujoco.mj_step(m, d)\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "WARNING" in proc.stderr + proc.stdout  # the warning itself still shows, on the console
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
