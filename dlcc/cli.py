@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from dlcc.errors import DlccError
-from dlcc.files import output_folder, write_text_atomic
+from dlcc.files import no_empty_output_folders_on_failure, output_folder, write_text_atomic
 from dlcc.parallel import was_interrupted
 
 DEFAULT_CASE = "case1"
@@ -207,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command in _SIMULATING:
             _announce_compilation()
-        return COMMANDS[args.command](args)
+        with no_empty_output_folders_on_failure():
+            return COMMANDS[args.command](args)
     except DlccError as err:
         print(f"dlcc: error: {err}", file=sys.stderr)
         return 2

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from dlcc.errors import DlccError
@@ -38,8 +40,16 @@ def write_text_atomic(path: Path, text: str) -> Path:
     return path
 
 
+#: The folders :func:`output_folder` created during the commands running, each after its parent
+#: (:func:`no_empty_output_folders_on_failure`).
+_created_folders: list[Path] = []
+
+
 def output_folder(path: Path) -> Path:
     """Create the output folder ``path`` (and its parents) before any work, or fail with one clear message.
+
+    The folders it creates are remembered, so that a command that then fails can take back the ones it left
+    empty (:func:`no_empty_output_folders_on_failure`).
 
     Raises
     ------
@@ -48,11 +58,32 @@ def output_folder(path: Path) -> Path:
     """
     if path.exists() and not path.is_dir():
         raise DlccError(f"output folder {str(path)!r} is a file, not a folder: choose another --out")
+    missing = [p for p in (path, *path.parents) if not p.exists()]
     try:
         path.mkdir(parents=True, exist_ok=True)
+        _created_folders.extend(reversed(missing))
         probe = path / ".dlcc-write-check"
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as err:
         raise DlccError(f"cannot write into the output folder {str(path)!r}: {err.strerror}") from None
     return path
+
+
+@contextmanager
+def no_empty_output_folders_on_failure() -> Iterator[None]:
+    """Run a command; if it raises, remove the folders :func:`output_folder` created during it that are still
+    empty (deepest first), so that a command that failed before writing leaves none behind. A folder with any
+    file in it (a run log marked failed, say) is kept."""
+    start = len(_created_folders)
+    try:
+        yield
+    except BaseException:
+        for folder in reversed(_created_folders[start:]):
+            try:
+                folder.rmdir()  # only ever removes an empty folder
+            except OSError:  # not empty, or gone
+                pass
+        raise
+    finally:
+        del _created_folders[start:]

@@ -63,6 +63,17 @@ def test_bad_case_is_one_message_without_traceback(tmp_path):
     assert "links[0].length_m" in proc.stderr and "Traceback" not in proc.stderr
 
 
+def test_a_command_that_fails_before_writing_leaves_no_empty_output_folder(tmp_path, capsys):
+    from dlcc.cli import main
+
+    kept = tmp_path / "existing"
+    kept.mkdir()
+    for out in (tmp_path / "new" / "out", kept):
+        assert main(["run", "case1", "--log-step", "-1", "--no-plots", "--out", str(out)]) == 2
+        assert "log-step" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists() and kept.is_dir()  # the folder it made is gone, the user's kept
+
+
 def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     import pytest
 
