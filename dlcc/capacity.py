@@ -48,7 +48,7 @@ from enum import StrEnum
 import numpy as np
 
 from dlcc.columns import column_max, row_min
-from dlcc.errors import SimulationDivergedError
+from dlcc.errors import CaseFileError, SimulationDivergedError
 from dlcc.problem import Problem
 from dlcc.simulation import RunStatus, SimulationResult, simulate
 
@@ -191,6 +191,10 @@ def load_coefficients(
     ca_min = row_min(ca)
     combined = np.minimum(cp, ca_min)  # eq. 18
     j = int(np.argmin(combined))
+    if combined[j] == np.inf:  # no limit anywhere: eqs. 12 and 17 have nothing to extrapolate
+        raise CaseFileError(f"dlcc.initial_payload_kg = {initial_payload_kg:g} kg changes neither the peak deviation "
+                            "nor any joint torque of the run: the paper method (eqs. 12, 17) cannot extrapolate "
+                            "from it; give a payload that loads the arm")
     if ca_min[j] <= cp[j]:
         binding = Binding("torque", int(np.argmin(ca[j])) + 1, float(loaded.t_s[j]))
     else:

@@ -15,8 +15,9 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
+from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
+from dlcc.case_table import CaseTable
 from dlcc.controllers import BY_NAME as CONTROLLERS
 from dlcc.controllers import ControlSpec, default_spec
 from dlcc.errors import CaseFileError
@@ -27,11 +28,16 @@ NonNegative = Annotated[float, Field(ge=0.0)]
 Point = tuple[float, float]
 
 
-class _Strict(BaseModel):
-    """Unknown keys are errors, values are final, and inf / nan are refused in every number."""
+class _Strict(CaseTable):
+    """Unknown keys are errors, values are final, a number is a number, inf / nan are refused
+    (:class:`dlcc.case_table.CaseTable`)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
+#: Output steps a path must have at least (the constraints are checked at the output instants; the shipped cases
+#: have 4000–20,000) and at most (each run keeps its state at every one: a million is ~0.3 GB per run of a
+#: two-link arm).
+MIN_OUTPUT_SAMPLES = 10
+MAX_OUTPUT_SAMPLES = 1_000_000
 
 #: Largest case file read [bytes]: the shipped ones are ~3 kB; a file this big is not a case.
 MAX_CASE_BYTES = 1_000_000
@@ -173,10 +179,18 @@ class DlccSpec(_Strict):
     initial_payload_kg: Positive
     accuracy_bound_m: Positive
     payload_gyration_radius_m: NonNegative = 0.0
-    search_tolerance_kg: Positive = 1e-3
+    #: at least 1e-9 kg: finer than that, the payloads of a bracket are within rounding of each other
+    search_tolerance_kg: Annotated[float, Field(ge=1e-9)] = 1e-3
     search_max_kg: Positive = 1000.0
     # points of the exact search's scan below the capacity: it sees infeasible windows wider than capacity / (N + 1)
     search_scan_points: Annotated[int, Field(ge=0, le=100)] = 4
+
+    @model_validator(mode="after")
+    def _tolerance_below_the_limit(self) -> DlccSpec:
+        if self.search_tolerance_kg >= self.search_max_kg:
+            raise ValueError(f"search_tolerance_kg = {self.search_tolerance_kg:g} kg must be below search_max_kg = "
+                             f"{self.search_max_kg:g} kg")
+        return self
 
 
 class SimulationSpec(_Strict):
@@ -205,7 +219,7 @@ class SimulationSpec(_Strict):
     #: relative and absolute tolerances of the step control (atol in metres and radians, and per second);
     #: rtol unset: the method's default (dlcc.simulation.DEFAULT_RTOL: 1e-5 for exprb43, 1e-6 for the Runge-Kutta
     #: pairs); atol unset: rtol / 100
-    rtol: Positive | None = None
+    rtol: Annotated[float, Field(gt=0.0, le=1e-2)] | None = None  # above 1e-2 the peaks are off by percents
     atol: Positive | None = None
     divergence_deflection_fraction: Positive = 0.1
     #: Reduce each link to its fixed-interface modes below this frequency [Hz] plus its tip displacement and
@@ -257,6 +271,19 @@ class Case(_Strict):
             raise ValueError("must be a plain name (letters, digits, '.', '_', '-', starting with a letter or "
                              "digit, at most 100 characters): it names the output folder")
         return v
+
+    @model_validator(mode="after")
+    def _output_samples_in_range(self) -> Case:
+        samples = self.path.duration_s / self.simulation.output_step_s
+        if samples < MIN_OUTPUT_SAMPLES:
+            raise ValueError(f"simulation.output_step_s = {self.simulation.output_step_s:g} s leaves {samples:.3g} "
+                             f"output steps on the {self.path.duration_s:g} s path, fewer than {MIN_OUTPUT_SAMPLES}: "
+                             "the constraints are checked at the output instants")
+        if samples > MAX_OUTPUT_SAMPLES:
+            raise ValueError(f"path.duration_s / simulation.output_step_s = {samples:.3g} output steps, more than "
+                             f"{MAX_OUTPUT_SAMPLES:,} (each run keeps its state at every one): raise output_step_s "
+                             "or shorten the path")
+        return self
 
     @model_validator(mode="after")
     def _reference_matches_links(self) -> Case:

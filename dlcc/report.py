@@ -141,19 +141,19 @@ def summary_table(res: dict) -> str:
     v = res["verification"]
     if res["status"] == "infeasible_without_load":
         rows.append(("verification", "at 0 kg: the arm violates a constraint without any payload (no DLCC)"))
-    elif res["dlcc_kg"] < 0:
+    elif _float(res["dlcc_kg"]) < 0:
         rows.append(("verification", "at 0 kg: C < 0, the initial load already violates a constraint"))
     if v.get("feasible") is not None:
         rows.append((f"verification at C m_e ({v['payload_kg']:.4g} kg)",
                      f"{'feasible' if v['feasible'] else 'INFEASIBLE'}, peak deviation "
                      f"{_num(v['peak_deviation_m'])} m, torque usage "
-                     + "/".join(f"{u:.3f}" for u in v["peak_torque_usage"])))
+                     + "/".join(_num(u, ".3f") for u in v["peak_torque_usage"])))
     va = res["verification_additional"]
     if va.get("feasible") is not None:
         rows.append((f"verification at (1 + C) m_e ({va['payload_kg']:.4g} kg)",
                      f"{'feasible' if va['feasible'] else 'INFEASIBLE'}, peak deviation "
                      f"{_num(va['peak_deviation_m'])} m, torque usage "
-                     + "/".join(f"{u:.3f}" for u in va["peak_torque_usage"])))
+                     + "/".join(_num(u, ".3f") for u in va["peak_torque_usage"])))
     if res["exact"] is not None:
         e = res["exact"]
         rows.append(("exact DLCC", f"{_num(res['exact_dlcc_kg'])} kg ({e['status']}, "
@@ -169,8 +169,8 @@ def summary_table(res: dict) -> str:
     idyn = res.get("internal_dynamics")
     if idyn:
         rows.append(("internal dynamics (m_e)", f"{'GROWING' if idyn['growing'] else 'bounded'}: max Re λ "
-                     f"{idyn['max_real_eigenvalue_per_s']:.3g} /s at t = {idyn['time_of_max_s']:.3f} s, "
-                     f"amplitude growth {idyn['growth_ratio']:.2f}"))
+                     f"{_num(idyn['max_real_eigenvalue_per_s'], '.3g')} /s at t = {idyn['time_of_max_s']:.3f} s, "
+                     f"amplitude growth {_num(idyn['growth_ratio'], '.2f')}"))
     rows.append(("wall time", f"{res['timing_s']['total']:.2f} s"))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows) + "\n" + reading_note(res.get("paper_value_kg"))
@@ -192,9 +192,15 @@ def reading_note(paper_value_kg: float | None) -> str:
     return "\n".join(lines)
 
 
-def _num(x) -> str:
+def _num(x, spec: str = ".4g") -> str:
+    """A number of a result dict as text: ``spec``, and the strings plain_json makes of ±inf and NaN as they are."""
     if isinstance(x, str):
         return x
     if x is None:
         return "-"
-    return f"{x:.4g}"
+    return f"{x:{spec}}"
+
+
+def _float(x) -> float:
+    """A number of a result dict (where plain_json writes ±inf and NaN as strings) as a float."""
+    return float("nan") if x is None else float(x)

@@ -70,6 +70,44 @@ def test_non_finite_numbers_are_refused_by_the_schema(value):
     assert "control.bandwidth_hz" in msg and "finite number" in msg
 
 
+@pytest.mark.parametrize(("edit", "field", "says"), [
+    (lambda d: d["links"][0].update(length_m=True), "links[0].length_m", "must be a number, not true"),
+    (lambda d: d["links"][0].update(length_m="1.2"), "links[0].length_m", "must be a number, not the text '1.2'"),
+    (lambda d: d["links"][0].update(n_elements=True), "links[0].n_elements", "must be a number, not true"),
+    (lambda d: d["path"]["end_effector"]["x"].update(coefficients=[True, 0.0]), "coefficients", "not true"),
+    (lambda d: d.update(control={"type": "joint_pd", "bandwidth_hz": False}), "control.bandwidth_hz", "not false"),
+])
+def test_a_boolean_or_text_where_a_number_belongs_is_refused(edit, field, says):
+    """pydantic's lax mode would read true as 1.0 and "1.2" as 1.2 (a link of length true ran as 1 m)."""
+    msg = _bad(edit)
+    assert field in msg and says in msg
+
+
+@pytest.mark.parametrize(("edit", "says"), [
+    (lambda d: d.setdefault("simulation", {}).update(output_step_s=10.0), "fewer than 10"),
+    (lambda d: d.setdefault("simulation", {}).update(output_step_s=1e-12), "more than 1,000,000"),
+    (lambda d: d.setdefault("simulation", {}).update(rtol=10.0), "simulation.rtol"),
+    (lambda d: d["dlcc"].update(search_tolerance_kg=1e-300), "dlcc.search_tolerance_kg"),
+    (lambda d: d["dlcc"].update(search_tolerance_kg=2e3), "must be below search_max_kg = 1000 kg"),
+])
+def test_settings_that_cannot_give_a_meaningful_run_are_refused(edit, says):
+    """Two output samples (C from 2 instants), 2e12 (a memory error), rtol 10 (peaks 15x off), a tolerance below
+    rounding (the search's bracket cannot shrink) or above the search's limit (no scan): each ran once."""
+    assert says in _bad(edit)
+
+
+def test_an_initial_payload_too_light_to_load_the_arm_is_named():
+    """1e-20 kg changes no torque or deviation (C = +inf, which crashed the summary and hung the search)."""
+    from dlcc.problem import build_problem
+    from dlcc.study import run_study
+
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 0.1
+    data["dlcc"]["initial_payload_kg"] = 1e-20
+    with pytest.raises(CaseFileError, match="initial_payload_kg = 1e-20 kg changes neither the peak deviation"):
+        run_study(build_problem(parse_case(data)), exact=True)
+
+
 @pytest.mark.parametrize("name", ["../../escaped", "/tmp/x", "a/b", "", ".hidden", "x" * 101])
 def test_a_name_that_is_not_a_plain_folder_name_is_refused(name):
     msg = _bad(lambda d: d.update(name=name))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -18,7 +19,7 @@ from dlcc.log.export import channel_table, export_csv, export_parquet, scene_cha
 from dlcc.log.reader import read_log, result_from_log
 from dlcc.log.replay import replot, resimulate
 from dlcc.log.writer import RunLog
-from dlcc.report import result_dict
+from dlcc.report import result_dict, summary_table
 from dlcc.study import run_study
 from tests.cases import reduced_problem
 
@@ -295,9 +296,12 @@ def test_coefficients_of_plus_and_minus_infinity_keep_their_sign_in_the_log_its_
     c = dataclasses.replace(c, accuracy=acc, torque=tor, combined=comb, coefficient=-np.inf,
                             accuracy_unbounded=True)
     path = tmp_path / "run.mcap"
+    summary = result_dict(dataclasses.replace(study, coefficients=c))
+    assert summary["load_coefficient"] == "-inf"  # plain JSON; its summary reads it (it compared a string once)
+    assert re.search(r"load coefficient C +-inf\n", summary_table(summary))
     with RunLog(path, "analytic", p.name, _case_text(p), p.arm, log_settings(p), log_step_s=0.0) as log:
         log.add_coefficients(c)
-        log.close("completed", summary=result_dict(dataclasses.replace(study, coefficients=c)))
+        log.close("completed", summary=summary)
     log = read_log(path)
     back = coefficients_from_log(log)
     np.testing.assert_array_equal(back.accuracy, acc)

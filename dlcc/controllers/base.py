@@ -6,8 +6,8 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
 
+from dlcc.case_table import CaseTable
 from fem_model.arm import ArmModel
 from fem_model.dynamics import mass_matrix
 from fem_model.modes import locked_joint_frequencies_hz
@@ -16,10 +16,9 @@ if TYPE_CHECKING:  # the problem is built from a case, whose schema holds the co
     from dlcc.problem import Problem
 
 
-class ControllerSpec(BaseModel):
-    """Base of every controller's ``[control]`` table: unknown keys are errors, values are final, no inf / nan."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class ControllerSpec(CaseTable):
+    """Base of every controller's ``[control]`` table: unknown keys are errors, values are final, a number is a
+    number, no inf / nan (:class:`dlcc.case_table.CaseTable`)."""
 
 
 def rigid_configuration(problem: Problem, arm: ArmModel, sample: int = 0) -> np.ndarray:
