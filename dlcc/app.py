@@ -38,7 +38,7 @@ def log_settings(problem: Problem, elements: int | None = None, cutoff_hz: float
 def open_run_log(problem: Problem, path: Path, elements: int | None = None, cutoff_hz: float | None = None,
                  log_step_s: float | None = None) -> RunLog:
     """The MCAP log of one analytic study at ``path`` (``elements`` and ``cutoff_hz``: the overrides in force)."""
-    if log_step_s is not None and not log_step_s >= 0.0:
+    if log_step_s is not None and not 0.0 <= log_step_s < float("inf"):
         raise DlccError(f"--log-step must be 0 or a positive time in seconds, got {log_step_s}")
     return RunLog(path, "analytic", problem.name, problem.case_text, problem.arm,
                   log_settings(problem, elements, cutoff_hz), LOG_STEP_S if log_step_s is None else log_step_s)

@@ -310,7 +310,8 @@ def resolve_case_path(name_or_path: str) -> Path:
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         if not p.is_file():
-            raise CaseFileError(f"case file {str(p)!r} does not exist")
+            raise CaseFileError(f"case file {str(p)!r} " + ("is a folder, not a case file" if p.is_dir() else
+                                                           "is not a file" if p.exists() else "does not exist"))
         return p
     shipped = models_dir() / f"{name_or_path}.toml"
     if shipped.is_file():

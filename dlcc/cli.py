@@ -17,6 +17,19 @@ from dlcc.parallel import was_interrupted
 DEFAULT_CASE = "case1"
 
 
+def _whole_number(minimum: int):
+    """An argparse type: a whole number of at least ``minimum`` (argparse names the option when it is not)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {value}")
+        return value
+    return parse
+
+
 def _parser() -> argparse.ArgumentParser:
     from dlcc import __version__
 
@@ -83,7 +96,8 @@ def _parser() -> argparse.ArgumentParser:
                     "and write DIR/reproduction.md with figures in DIR/figures/.")
     rep.add_argument("--out", type=Path, default=Path("docs"), help="output folder (default: docs)")
     rep.add_argument("--cases", nargs="+", default=["case1", "case2", "case3"], help="cases to include")
-    rep.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes for the sweeps")
+    rep.add_argument("--workers", type=_whole_number(1), default=None, metavar="N",
+                     help="worker processes for the sweeps")
     rep.add_argument("--duration", type=float, default=None, metavar="S",
                      help="override every case's path.duration_s [s], for quick checks of the report's "
                           "machinery only: the motions, and so every figure, then differ from the paper's, and a "
@@ -104,10 +118,10 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--vary", action="append", required=True, metavar="FIELD=SPEC",
                        help="a field and its values (repeat for a grid)")
     sweep.add_argument("--out", type=Path, default=None, help="output folder (default: out/CASE-sweep)")
-    sweep.add_argument("--samples", type=int, default=None, metavar="K",
+    sweep.add_argument("--samples", type=_whole_number(1), default=None, metavar="K",
                        help="evaluate K random designs of the grid (seeded)")
-    sweep.add_argument("--seed", type=int, default=0, help="seed of --samples (default 0)")
-    sweep.add_argument("--workers", type=int, default=None, metavar="N",
+    sweep.add_argument("--seed", type=_whole_number(0), default=0, help="seed of --samples (default 0)")
+    sweep.add_argument("--workers", type=_whole_number(1), default=None, metavar="N",
                        help="local worker processes (default: all cores; 1 = in this process)")
     sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="run on an existing Dask cluster, e.g. tcp://host:8786")
@@ -417,11 +431,12 @@ def _export(args: argparse.Namespace) -> int:
     from dlcc.log.export import export_csv, export_parquet, scene_channels
     from dlcc.log.reader import read_log
 
-    targets = [(fmt, folder, fn) for fmt, folder, fn in (("CSV", args.csv, export_csv),
-                                                          ("Parquet", args.parquet, export_parquet)) if folder]
+    targets = [(fmt, option, folder, fn) for fmt, option, folder, fn in (
+        ("CSV", "--csv", args.csv, export_csv), ("Parquet", "--parquet", args.parquet, export_parquet)) if folder]
     if not targets:
         raise DlccError("export needs --csv DIR and/or --parquet DIR")
-    folders = [(fmt, output_folder(folder), fn) for fmt, folder, fn in targets]  # checked before reading the log
+    # checked before reading the log
+    folders = [(fmt, output_folder(folder, option), fn) for fmt, option, folder, fn in targets]
     log = read_log(args.log)
     if log.error:
         print(f"dlcc: warning: {log.error}", file=sys.stderr)
@@ -472,7 +487,10 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.scheduler:
         from distributed import Client
 
-        client = Client(args.scheduler)
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, ValueError, TimeoutError) as err:  # a malformed address, or no scheduler there
+            raise DlccError(f"--scheduler {args.scheduler}: cannot reach a Dask scheduler there ({err})") from None
     counts = {"done": 0, "failed": 0}
     bar = tqdm(total=max(n_total - n_done, 0), desc=f"{name} sweep", unit="design", disable=None, file=sys.stderr)
 

@@ -45,11 +45,13 @@ def write_text_atomic(path: Path, text: str) -> Path:
 _created_folders: list[Path] = []
 
 
-def output_folder(path: Path) -> Path:
+def output_folder(path: Path, option: str = "--out") -> Path:
     """Create the output folder ``path`` (and its parents) before any work, or fail with one clear message.
 
     The folders it creates are remembered, so that a command that then fails can take back the ones it left
     empty (:func:`no_empty_output_folders_on_failure`).
+
+    ``option`` is the command-line option that named it (for the message).
 
     Raises
     ------
@@ -57,7 +59,7 @@ def output_folder(path: Path) -> Path:
         If ``path`` is a file, cannot be created, or cannot be written into.
     """
     if path.exists() and not path.is_dir():
-        raise DlccError(f"output folder {str(path)!r} is a file, not a folder: choose another --out")
+        raise DlccError(f"output folder {str(path)!r} is a file, not a folder: choose another {option}")
     missing = [p for p in (path, *path.parents) if not p.exists()]
     try:
         path.mkdir(parents=True, exist_ok=True)

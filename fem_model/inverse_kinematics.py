@@ -119,7 +119,8 @@ def two_link_ik_many(rel: np.ndarray, length1_m: float, length2_m: float, elbow_
     d2 = rx * rx + ry * ry
     c2 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     s2 = elbow_sign * np.sqrt(np.fmax(0.0, 1.0 - c2 * c2))  # fmax: a NaN point is singular (sin θ2 = 0)
-    out_of_reach = (c2 > 1.0) | (c2 < -1.0)
+    # a point on the reach's boundary can land a rounding beyond it: that is the singular stretched (folded) arm
+    out_of_reach = np.abs(c2) > 1.0 + 1e-12
     bad = out_of_reach | (np.abs(s2) < SINGULAR_SIN_THETA2)
     if bad.any():
         i = int(np.argmax(bad))

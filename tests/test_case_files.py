@@ -114,6 +114,11 @@ def test_a_name_that_is_not_a_plain_folder_name_is_refused(name):
     assert "field name: must be a plain name" in msg
 
 
+def test_a_folder_given_as_a_case_file_is_named_a_folder(tmp_path):
+    with pytest.raises(CaseFileError, match="is a folder, not a case file"):
+        load_case(str(tmp_path))
+
+
 def test_files_that_are_not_a_case_are_named(tmp_path):
     binary = tmp_path / "binary.toml"
     binary.write_bytes(bytes(range(256)) * 4)

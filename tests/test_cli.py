@@ -74,6 +74,26 @@ def test_a_command_that_fails_before_writing_leaves_no_empty_output_folder(tmp_p
     assert not (tmp_path / "new").exists() and kept.is_dir()  # the folder it made is gone, the user's kept
 
 
+@pytest.mark.parametrize(("args", "says"), [
+    (["sweep", "case1", "--vary", "links.0.length_m=1.1,1.2", "--samples", "-1"], "--samples: must be at least 1"),
+    (["sweep", "case1", "--vary", "links.0.length_m=1.1,1.2", "--seed", "x"], "--seed: must be a whole number"),
+    (["sweep", "case1", "--vary", "links.0.length_m=1.1,1.2", "--workers", "0"], "--workers: must be at least 1"),
+    (["sweep", "case1", "--vary", "links.0.length_m=1.1,1.2", "--scheduler", "notanaddress"],
+     "--scheduler notanaddress: cannot reach a Dask scheduler there"),
+    (["run", "case1", "--log-step", "inf"], "--log-step must be 0 or a positive time"),
+])
+def test_bad_option_values_are_one_message(args, says, tmp_path, capsys):
+    """Each of these was a traceback (a ValueError from numpy or distributed, or an OverflowError in the log)."""
+    from dlcc.cli import main
+
+    try:
+        code = main([*args, "--out", str(tmp_path / "out")])
+    except SystemExit as stop:  # argparse's own errors
+        code = stop.code
+    err = capsys.readouterr().err
+    assert code == 2 and says in err and "Traceback" not in err
+
+
 def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     import pytest
 

@@ -60,6 +60,14 @@ def test_singular_configuration_is_reported():
         two_link_ik((np.nan, 0.5, 0, 0, 0, 0), 1.0, 0.8, 1.0, t=1.0)
 
 
+def test_a_point_on_the_boundary_of_the_reach_is_the_singular_stretched_arm_not_out_of_reach():
+    """x = √(2.4² − 0.3²), y = 0.3 is 2.4 m from the base of a 1.2 + 1.2 m arm, a rounding beyond it in floating
+    point: that was reported as out of reach with a range [0, 2.4] m that holds it."""
+    x = np.sqrt(2.4**2 - 0.3**2)
+    with pytest.raises(SingularConfigurationError, match="fully stretched"):
+        two_link_ik((x, 0.3, 0, 0, 0, 0), 1.2, 1.2, 1.0, t=0.5, point=(x, 0.3))
+
+
 def test_unreachable_path_is_caught_when_the_problem_is_built():
     data = case_dict("case1")
     data["path"]["end_effector"]["x"]["coefficients"][0] = 2.6  # reach is 2.4 m

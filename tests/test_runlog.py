@@ -346,6 +346,20 @@ def test_figures_that_cannot_be_written_say_where_and_why(logged, tmp_path):
             plot_study(study, tmp_path / str(workers), workers=workers)
 
 
+def test_a_log_whose_embedded_case_is_not_toml_is_named(logged, tmp_path):
+    import dataclasses
+
+    from dlcc.errors import DlccError
+    from dlcc.log.reader import problem_from_log
+
+    log = read_log(logged[2][1e-3])
+    damaged = dataclasses.replace(log, metadata={**log.metadata, "case": {"toml": "[links\nlength_m = "}})
+    with pytest.raises(DlccError, match="the case embedded in the log .* is not valid TOML"):
+        problem_from_log(damaged)
+    with pytest.raises(DlccError, match="is a folder, not a log"):
+        read_log(tmp_path)
+
+
 def _dlcc(*args):
     return subprocess.run([sys.executable, "-m", "dlcc.cli", *map(str, args)], capture_output=True, text=True,
                           timeout=600)

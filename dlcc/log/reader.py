@@ -91,7 +91,8 @@ def read_log(path: str | Path) -> LogContents:
     """Read a log as far as it is intact (CRCs validated)."""
     path = Path(path)
     if not path.is_file():
-        raise DlccError(f"log file {str(path)!r} does not exist")
+        raise DlccError(f"log file {str(path)!r} " + ("is a folder, not a log" if path.is_dir() else
+                                                     "is not a file" if path.exists() else "does not exist"))
     with open(path, "rb") as f:
         head = f.read(len(MCAP_MAGIC))
     if head != MCAP_MAGIC:
@@ -149,7 +150,11 @@ def problem_from_log(log: LogContents) -> Problem:
         raise DlccError(f"the log {str(log.path)!r} has no embedded case: {log.error or 'not a dlcc log'}")
     import tomllib
 
-    case = parse_case(tomllib.loads(case_meta["toml"]), f"embedded in {log.path}")
+    try:
+        data = tomllib.loads(case_meta["toml"])
+    except (tomllib.TOMLDecodeError, TypeError) as err:
+        raise DlccError(f"the case embedded in the log {str(log.path)!r} is not valid TOML: {err}") from None
+    case = parse_case(data, f"embedded in {log.path}")
     settings = log.metadata.get("settings", {})
     n_el = settings.get("n_elements_override")
     cutoff = settings.get("component_cutoff_hz_override")  # absent in logs written before the reduction existed
