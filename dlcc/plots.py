@@ -148,16 +148,26 @@ def draw_arm(ax, study: StudyResult, run) -> None:
 def _deviation(study: StudyResult, out: Path) -> Path:
     """Fig. 12: deviation from the desired path, with the accuracy bound."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    peak_mm = 0.0
     for k, r in _runs(study, (RunLabel.NO_LOAD, RunLabel.INITIAL_LOAD, RunLabel.PAPER_DLCC, RunLabel.EXACT_DLCC)):
         ax.plot(r.t_s, r.deviation_norm_m * 1e3, color=_STYLE[k][1], ls=_STYLE[k][2], lw=1,
                 label=_label(study, k))
-    ax.axhline(study.problem.case.dlcc.accuracy_bound_m * 1e3, color="k", ls="--", lw=1,
-               label="bound R_p")
+        peak_mm = max(peak_mm, float(np.nanmax(r.deviation_norm_m, initial=0.0)) * 1e3)
+    bound_mm = study.problem.case.dlcc.accuracy_bound_m * 1e3
+    if peak_mm >= OFF_SCALE_BOUND * bound_mm:
+        ax.axhline(bound_mm, color="k", ls="--", lw=1, label="bound R_p")
+    else:  # drawn, it would squeeze every curve into the bottom of the axes (case 2: 1.3 mm under 30 mm)
+        ax.plot([], [], color="k", ls="--", lw=1, label=f"bound R_p = {bound_mm:.3g} mm, above the axes")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|tip − desired| [mm]")
     ax.set_title(f"{_title(study)}: end-effector deviation")
     legend_below(ax)
     return save_figure(fig, out / "deviation.png")
+
+
+#: The deviation figure draws the accuracy bound where the largest deviation drawn is at least this fraction of
+#: it, and names it in the legend otherwise.
+OFF_SCALE_BOUND = 0.25
 
 
 def _torque(study: StudyResult, out: Path, j: int) -> Path:

@@ -96,6 +96,13 @@ def resimulate(log: LogContents, resimulators: Mapping[str, Resimulator] | None 
     return out
 
 
+def _torque_source(log: LogContents, label: str) -> str:
+    """Engine and torque source of the run ``label`` (MuJoCo's runs under the analytic names are its joint-servo
+    comparisons: "mujoco, mujoco_joint_servo")."""
+    control = log.metadata.get(f"run/{label}", {}).get("control")
+    return f"{log.runs()[label]}, {control}" if control else log.runs()[label]
+
+
 def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str, float]]:
     """Compare the deviation of every run the two logs share; writes deviation_overlay.png."""
     import matplotlib.pyplot as plt
@@ -122,11 +129,15 @@ def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str
                         "max_difference_m": float(diff.max()),
                         "rms_difference_m": float(np.sqrt(np.mean(diff**2))),
                         "deviation_nrmse": float(np.sqrt(np.mean(diff**2)) / peak_a) if peak_a > 0 else 0.0}
-        ax.plot(ta, np.hypot(*da.T) * 1e3, label=f"A: {a.runs()[label]}, {a.path}", lw=1)
-        ax.plot(tb, np.hypot(*db.T) * 1e3, "--", label=f"B: {b.runs()[label]}, {b.path}", lw=1)
+        ax.plot(ta, np.hypot(*da.T) * 1e3, label="A", lw=1)
+        ax.plot(tb, np.hypot(*db.T) * 1e3, "--", label="B", lw=1)
         ax.set_ylabel(f"{label}\n|deviation| [mm]")
-        ax.legend(fontsize=7)
+        ax.set_title(f"A: {_torque_source(a, label)}, B: {_torque_source(b, label)}", fontsize=8)
     axes[-1, 0].set_xlabel("t [s]")
+    # one legend under the panels, where it hides no curve: which log is which
+    handles, _ = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, [f"A: {a.path}", f"B: {b.path}"], fontsize=7, loc="outside lower center", ncol=1,
+               frameon=False)
     save_figure(fig, out_dir / "deviation_overlay.png")
     return stats
 
