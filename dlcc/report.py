@@ -134,8 +134,11 @@ def summary_table(res: dict) -> str:
             f"{res['component_cutoff_hz']:g} Hz)" if "component_modes" in res else "")),
         ("initial payload m_e", f"{res['initial_payload_kg']:.3f} kg"),
         ("load coefficient C", f"{_num(res['load_coefficient'])}"),
-        ("DLCC, eq. 19 as printed (C m_e)", f"{_num(res['dlcc_kg'])} kg"),
-        ("DLCC, reading (1 + C) m_e", f"{_num(res['dlcc_additional_kg'])} kg"),
+        *((("DLCC, eq. 19 as printed (C m_e)", "none: the arm is infeasible without load"),
+           ("DLCC, reading (1 + C) m_e", "none"))
+          if res["status"] == "infeasible_without_load" else
+          (("DLCC, eq. 19 as printed (C m_e)", f"{_num(res['dlcc_kg'])} kg"),
+           ("DLCC, reading (1 + C) m_e", f"{_num(res['dlcc_additional_kg'])} kg"))),
         ("binding (paper method)", _binding_text(res["binding"])),
     ]
     v = res["verification"]
@@ -173,18 +176,22 @@ def summary_table(res: dict) -> str:
                      f"amplitude growth {_num(idyn['growth_ratio'], '.2f')}"))
     rows.append(("wall time", f"{res['timing_s']['total']:.2f} s"))
     width = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows) + "\n" + reading_note(res.get("paper_value_kg"))
+    return ("\n".join(f"{k:<{width}}  {v}" for k, v in rows) + "\n"
+            + reading_note(res.get("paper_value_kg"), exact=res["exact"] is not None))
 
 
 #: Where the report explains what a reader of the summaries asks first (docs/reproduction.md sections).
 REPORT_POINTER = "docs/reproduction.md"
 
 
-def reading_note(paper_value_kg: float | None) -> str:
-    """Two or three lines under a summary: what each DLCC figure is and why it differs from the paper's."""
+def reading_note(paper_value_kg: float | None, exact: bool = True) -> str:
+    """Two or three lines under a summary: what each DLCC figure is and why it differs from the paper's
+    (``exact``: the summary has the exact DLCC; without it, how to get it)."""
+    exact_text = ("the exact DLCC the largest payload whose simulation keeps both bounds at every instant (the figure "
+                  "to design with)." if exact else "the exact DLCC, the figure to design with, is left out "
+                  "(--no-exact): the largest payload whose simulation keeps both bounds at every instant.")
     lines = ["reading it: C m_e is eq. 19 as the paper prints it, (1 + C) m_e the reading that adds the initial load "
-             "back, and the exact DLCC the largest payload whose simulation keeps both bounds at every instant (the "
-             "figure to design with)."]
+             f"back, and {exact_text}"]
     if paper_value_kg is not None:
         lines.append(f"the paper's {paper_value_kg} kg rests on parameters the paper does not give or prints garbled "
                      f"(duration, damping, table readings): {REPORT_POINTER}, \"Can any reading give the published "

@@ -424,7 +424,7 @@ def summary_table(res: dict) -> str:
              f"{res['mujoco'].get('link_model', 'flex')}, {res['mujoco']['segments_per_link']} segments/link, "
              f"{res['mujoco']['integrator'].split(' ')[0]} h = {res['mujoco']['timestep_s']:g} s, "
              f"control every {res['mujoco']['control_period_s']:g} s", "",
-             "first clamped frequency [Hz]   Euler-Bernoulli   analytic FE        MuJoCo rod"]
+             "first clamped frequency [Hz]   Euler-Bernoulli   analytic FE        MuJoCo link"]
     for f in res["first_clamped_frequency_hz"]:
         lines.append(f"  link {f['link']}                      {f['euler_bernoulli_hz']:8.3f}   "
                      f"{f['analytic_hz']:8.3f} ({f['analytic_rel']:+.2%})  "
@@ -441,16 +441,25 @@ def summary_table(res: dict) -> str:
                          f"{rel:>7s} {nrmse:>9s} {tq:>16s} "
                          f"{c['base_tracking_error_m']:9.1e}" + ("" if c["mujoco_status"] == "completed"
                                                                  else f"  [{c['mujoco_status']}]"))
-    lines += ["", f"{'DLCC':20s} {'C m_e':>9s} {'(1+C) m_e':>10s} {'exact':>9s}  binding"]
+    lines += ["", f"{'DLCC [kg]':20s} {'C m_e':>9s} {'(1+C) m_e':>10s} {'exact':>9s}  binding"]
     for key, d in res["dlcc"].items():
         if d["status"] == "failed":
             lines.append(f"{key:20s} failed: {d['message']}")
             continue
-        ex = "-" if d["exact_dlcc_kg"] is None else f"{d['exact_dlcc_kg']:.3f}"
+        ex = "-" if d["exact_dlcc_kg"] is None else _kg(d["exact_dlcc_kg"])
         b = d["exact_binding"]
         bind = "" if b is None else f"{b['constraint']}, joint {b['joint']}, t = {b['time_s']:.3f} s"
-        lines.append(f"{key:20s} {d['dlcc_kg']:9.3f} {d['dlcc_additional_kg']:10.3f} {ex:>9s}  {bind}")
+        if d["status"] == "infeasible_without_load":  # C m_e would be a negative mass: no payload at all
+            lines.append(f"{key:20s} {'–':>9s} {'–':>10s} {ex:>9s}  {bind} (infeasible without load, C = "
+                         f"{_kg(d['load_coefficient'], '.4g')})")
+        else:
+            lines.append(f"{key:20s} {_kg(d['dlcc_kg']):>9s} {_kg(d['dlcc_additional_kg']):>10s} {ex:>9s}  {bind}")
     return "\n".join(lines)
+
+
+def _kg(value, spec: str = ".3f") -> str:
+    """A figure of the DLCC table (a string where plain JSON wrote ±inf or NaN)."""
+    return value if isinstance(value, str) else f"{value:{spec}}"
 
 
 def plot_validation(v: ValidationResult, out: Path) -> list[Path]:

@@ -272,6 +272,7 @@ def test_exprb43_needs_a_fraction_of_dop853s_evaluations_at_the_same_accuracy():
         np.testing.assert_allclose(np.abs(r.torque_nm).max(axis=0), np.abs(ref.torque_nm).max(axis=0), rtol=3e-5)
 
 
+@pytest.mark.slow  # 5.5 s: the quick suite's dearest test
 def test_under_the_joint_pd_near_the_capacity_exprb43_is_as_accurate_as_dopri5_in_a_fraction_of_its_evaluations():
     """The joint PD's stiff joint gain (real eigenvalues near −2e5 s⁻¹) bounds DOPRI5's step by stability; exprb43,
     its method under "auto" on reduced meshes, integrates it exactly. Case 2 at one element per link (named, for a
