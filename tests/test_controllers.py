@@ -21,6 +21,7 @@ import pytest
 from dlcc.case import parse_case
 from dlcc.cli import main
 from dlcc.controllers import BY_NAME, describe
+from dlcc.controllers.base import default_bandwidth_hz
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.problem import build_problem
 from dlcc.simulation import simulate
@@ -142,6 +143,16 @@ def test_controllers_command_lists_every_controller(capsys):
     assert [r["name"] for r in rows] == list(BY_NAME)
     assert all("parameters" in r and "gains" in r for r in rows)
     assert rows == json.loads(json.dumps(describe(_problem("joint_pd", duration_s=2.0)), default=float))
+
+
+def test_the_gains_described_for_a_case_are_its_own_table_s():
+    """A case that sets its joint_pd bandwidth is described with the gains it runs, not the defaults' (it was)."""
+    default = {r["name"]: r["gains"] for r in describe(_problem("joint_pd"))}
+    own = {r["name"]: r["gains"] for r in describe(_problem("joint_pd", bandwidth_hz=5.0))}
+    ratio = np.array(own["joint_pd"]["stiffness_nm_rad"]) / np.array(default["joint_pd"]["stiffness_nm_rad"])
+    default_hz = default_bandwidth_hz(_problem("joint_pd"))
+    np.testing.assert_allclose(ratio, (5.0 / default_hz) ** 2, rtol=1e-12)  # K_p = J ω²
+    assert own["fe_feedforward_pd"] == default["fe_feedforward_pd"]  # the others keep their defaults
 
 
 @pytest.mark.slow

@@ -96,7 +96,8 @@ def own_model_run(problem: Problem, payload_kg: float):
 
 
 def describe(problem: Problem | None = None) -> list[dict]:
-    """Every controller: name, summary, parameters (with defaults) and, given a problem, its gains."""
+    """Every controller: name, summary, parameters (with defaults) and, given a problem, its gains there: the
+    case's own ``[control]`` table for the controller it names, the defaults for the others."""
     out = []
     for m in MODULES:
         params = {k: {"default": f.default, "description": f.description or ""}
@@ -104,7 +105,8 @@ def describe(problem: Problem | None = None) -> list[dict]:
         row = {"name": m.NAME, "summary": (m.__doc__ or "").strip().splitlines()[0], "parameters": params,
                "default": m.NAME == DEFAULT}
         if problem is not None:
-            row["gains"] = _plain(m.gains(problem, m.Spec()))
+            own = problem.case.control
+            row["gains"] = _plain(m.gains(problem, own if own.type == m.NAME else m.Spec()))
         out.append(row)
     return out
 
