@@ -41,6 +41,9 @@ class StudyStatus(StrEnum):
     INFEASIBLE_WITHOUT_LOAD = "infeasible_without_load"
     #: Read back from a run log that has no summary of the study (it failed or was cut short).
     UNKNOWN = "unknown"
+    #: The study could not run (a sweep's design whose path is unreachable, or whose no-load run diverged): a
+    #: sweep's row holds the message.
+    FAILED = "failed"
 
 
 class RunLabel(StrEnum):

@@ -31,7 +31,7 @@ import numpy as np
 from dlcc.columns import column_max
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
-from dlcc.study import RunLabel
+from dlcc.study import RunLabel, StudyStatus
 
 if TYPE_CHECKING:
     from dlcc.shared_runs import SharedRuns
@@ -193,7 +193,7 @@ def evaluate_design(base_case: dict, overrides: dict[str, Any], exact: bool = Tr
                           exact=exact, workers=threads, simulator=simulator, checks=False,
                           search_simulator=simulator.stopping if simulator is not None else None)
     except DlccError as err:
-        row.update(status="failed", message=str(err).replace("\n", " "))
+        row.update(status=StudyStatus.FAILED, message=str(err).replace("\n", " "))
     else:
         c = study.coefficients
         loaded = study.runs[RunLabel.INITIAL_LOAD]
@@ -451,7 +451,7 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
     def has_exact(r: dict) -> bool:  # an exact capacity of 0 kg (infeasible without load) is a capacity
         return r["exact_dlcc_kg"] not in (None, "")
 
-    rows = [r for r in result.rows if r["status"] != "failed"]  # infeasible designs still have values
+    rows = [r for r in result.rows if r["status"] != StudyStatus.FAILED]  # infeasible designs still have values
     files: list[Path] = []
     if not rows:
         return files

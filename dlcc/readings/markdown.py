@@ -15,7 +15,7 @@ from dlcc.readings.outcomes import (
     binding_matches,
     positive,
 )
-from dlcc.study import RunLabel
+from dlcc.study import RunLabel, StudyStatus
 
 
 def motor_speed_line(study: Any) -> str:
@@ -95,7 +95,7 @@ def readings_markdown(search: ReadingSearch) -> list[str]:
            "exact [kg] | binding (paper method) | binding (exact) |",
            "|" + "---|" * (len(search.readings) + 6)]
     for d in search.designs:
-        status = d.status if d.status != "failed" else "failed: " + d.message[:70]
+        status = d.status if d.status != StudyStatus.FAILED else "failed: " + d.message[:70]
         md.append("| " + " | ".join(d.labels) + f" | {status} | {_figures(d)} | {d.bindings['dlcc_kg']} | "
                   f"{d.bindings['exact_dlcc_kg']} |")
     md += ["", "</details>", "", f"_Search wall time: {search.wall_time_s:.0f} s._", ""]
@@ -123,7 +123,7 @@ def _effect_table(search: ReadingSearch) -> list[str]:
     for i, r in enumerate(search.readings):
         for opt in r.options[1:]:
             d = by_labels[base_labels[:i] + (opt.label,) + base_labels[i + 1:]]
-            status = d.status if d.status != "failed" else "failed: " + d.message[:70]
+            status = d.status if d.status != StudyStatus.FAILED else "failed: " + d.message[:70]
             md.append(f"| {r.what} | {opt.label} | {status} | {_figures(d)} | {d.bindings['exact_dlcc_kg']} |")
     return md + [""]
 

@@ -28,6 +28,7 @@ from dlcc.readings.outcomes import (
     positive,
 )
 from dlcc.shared_runs import SharedRuns
+from dlcc.study import StudyStatus
 from dlcc.sweep import design_threads, evaluate_design, motion_groups
 
 
@@ -120,7 +121,7 @@ def _chain(primaries: list[tuple[int, dict, list[tuple[int, dict]]]], threads: i
                 row = evaluate_design({}, other, False, shared, threads)
                 row.update({f: primary[f] for f in EXACT_FIELDS})
                 out.append((j, row, "paper method"))
-            elif primary["status"] == "failed":
+            elif primary["status"] == StudyStatus.FAILED:
                 out.append((j, evaluate_design({}, other, True, shared, threads), "exact"))
     return out
 
