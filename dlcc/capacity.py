@@ -48,7 +48,7 @@ from enum import StrEnum
 import numpy as np
 
 from dlcc.columns import column_max, row_min
-from dlcc.errors import CaseFileError, SimulationDivergedError
+from dlcc.errors import CaseFileError, DlccError, SimulationDivergedError
 from dlcc.problem import Problem
 from dlcc.simulation import RunStatus, SimulationResult, simulate
 
@@ -573,7 +573,7 @@ def exact_capacity(
                 mid = 0.5 * (lo + hi)  # nothing new to run there: one bisection step, which moves an end
                 g = margin(mid)
                 if first_boundary() == (lo, hi):  # cannot happen with finite margins (verify() makes them so)
-                    raise RuntimeError(f"exact search: the margin at {mid} kg is {g}, which moves no bracket end")
+                    raise DlccError(f"exact search: the margin at {mid} kg is {g}, which moves no bracket end")
                 continue
             new_lo, new_hi = first_boundary()
             if missed:

@@ -34,7 +34,7 @@ from dlcc.controllers import (
     own_model_run,
 )
 from dlcc.controllers.law import JOINT_PD, without_table
-from dlcc.errors import IntegrationError
+from dlcc.errors import DlccError, IntegrationError
 from dlcc.exponential import DIRECTION_STEP_S, MAX_EIGENBASIS_CONDITION, exprb43
 from dlcc.integration_choice import ATOL_PER_RTOL as ATOL_PER_RTOL  # re-exported: the integration choice's API
 from dlcc.integration_choice import DEFAULT_ATOL as DEFAULT_ATOL
@@ -323,7 +323,7 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
     tolerances unless the case sets its own)."""
     start = time.perf_counter()
     if control not in MODES:
-        raise ValueError(f"control must be one of {sorted(MODES)}, got {control!r}")
+        raise DlccError(f"control must be one of {sorted(MODES)}, got {control!r}")
     mode = MODES[control]
     if law is None and arm is None and mode == 0 and controller_payload_kg in (None, payload_kg):
         shortcut = own_model_run(problem, payload_kg)  # the controller knows its closed loop on its own model

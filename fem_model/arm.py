@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from fem_model.beam import LinkIntegrals, link_integrals
+from fem_model.errors import ModelError
 from fem_model.reduction import craig_bampton_basis, reduce_integrals
 
 
@@ -293,7 +294,7 @@ def build_arm(
     """
     links = tuple(links)
     if not links:
-        raise ValueError("an arm needs at least one link")
+        raise ModelError("an arm needs at least one link")
     integrals, bases = [], []
     for s in links:
         full = link_integrals(s.length_m, s.mass_per_length_kg_m, s.flexural_rigidity_nm2, s.n_elements)

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fem_model.errors import ModelError
+
 # Gauss–Legendre rule with 4 points integrates polynomials up to degree 7
 # exactly: the highest integrand here is N^T N (degree 6).
 GAUSS_X, GAUSS_W = np.polynomial.legendre.leggauss(4)
@@ -142,7 +144,7 @@ def link_integrals(
     LinkIntegrals
     """
     if n_elements < 1:
-        raise ValueError(f"n_elements must be >= 1, got {n_elements}")
+        raise ModelError(f"n_elements must be >= 1, got {n_elements}")
     ne = n_elements
     le = length_m / ne
     ndof_free = 2 * (ne + 1)

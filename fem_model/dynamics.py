@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from fem_model.arm import ArmModel
+from fem_model.errors import ModelError
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -225,7 +226,7 @@ def evaluate(
     q = np.ascontiguousarray(q, dtype=float)
     qd = np.ascontiguousarray(qd, dtype=float)
     if q.shape != (n,) or qd.shape != (n,):
-        raise ValueError(f"q and qd must have shape ({n},), got {q.shape} and {qd.shape}")
+        raise ModelError(f"q and qd must have shape ({n},), got {q.shape} and {qd.shape}")
     mass = np.empty((n, n))
     bias = np.empty(n)
     jac = np.empty((2, n))

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fem_model.errors import ModelError
+
 
 def _times(t: np.ndarray | float) -> np.ndarray:
     return np.atleast_1d(np.asarray(t, dtype=float))
@@ -121,11 +123,11 @@ class SpeedProfile(ScalarFunction):
 
     def __post_init__(self) -> None:
         if self.kind not in ("trapezoidal", "constant_acceleration", "quintic"):
-            raise ValueError(f"unknown speed profile {self.kind!r}")
+            raise ModelError(f"unknown speed profile {self.kind!r}")
         if not self.duration_s > 0.0:
-            raise ValueError(f"speed profile duration_s must be > 0, got {self.duration_s}")
+            raise ModelError(f"speed profile duration_s must be > 0, got {self.duration_s}")
         if self.kind == "trapezoidal" and not 0.0 < self.accel_fraction <= 0.5:
-            raise ValueError(f"accel_fraction must be in (0, 0.5], got {self.accel_fraction}")
+            raise ModelError(f"accel_fraction must be in (0, 0.5], got {self.accel_fraction}")
 
     def at_times(self, t: np.ndarray) -> np.ndarray:
         d, big_t = self.distance_m, self.duration_s

@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from fem_model.beam import LinkIntegrals, link_integrals
+from fem_model.errors import ModelError
 
 
 def craig_bampton_basis(integrals: LinkIntegrals, n_modes: int) -> np.ndarray:
@@ -52,7 +53,7 @@ def craig_bampton_basis(integrals: LinkIntegrals, n_modes: int) -> np.ndarray:
     nf = m.shape[0]
     n_interior = nf - 2
     if not 0 <= n_modes <= n_interior:
-        raise ValueError(f"a link of {nf // 2} element(s) has {n_interior} fixed-interface modes; "
+        raise ModelError(f"a link of {nf // 2} element(s) has {n_interior} fixed-interface modes; "
                          f"asked for {n_modes}")
     basis = np.zeros((nf, n_modes + 2))
     basis[n_interior:, n_modes:] = np.eye(2)

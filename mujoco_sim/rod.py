@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from dlcc.case import LinkSpecModel
+from dlcc.errors import DlccError
 from mujoco_sim.mjcf import MujocoSettings, cantilever_mjcf
 from mujoco_sim.model import keep_mujoco_log_on_console
 
@@ -48,7 +49,7 @@ def cantilever_frequency_hz(link: LinkSpecModel, settings: MujocoSettings, perio
         y[k] = _tip(data, site)[0]
     up = np.nonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))[0]
     if len(up) < 3:
-        raise RuntimeError(f"the rod did not oscillate: {len(up)} zero crossings in {n_steps} steps")
+        raise DlccError(f"the rod did not oscillate: {len(up)} zero crossings in {n_steps} steps")
     t_cross = (up + 1 + (-y[up]) / (y[up + 1] - y[up])) * dt
     return float((len(t_cross) - 1) / (t_cross[-1] - t_cross[0]))
 

@@ -183,8 +183,8 @@ def test_kernel_cache_is_stamped_with_every_kernel_file(tmp_path):
     with_njit = {p for p in sources if any(compiles(line) for line in p.read_text().splitlines())}
     assert with_njit <= set(KERNEL_FILES)
     # and so is every module of the package that a kernel file imports (its constants can be compiled in, as the
-    # DOPRI5 tableau's are), but the Python-side model that the kernels get as arrays
-    python_side = {root / "fem_model" / "arm.py"}
+    # DOPRI5 tableau's are), but the Python-side model that the kernels get as arrays and the errors Python raises
+    python_side = {root / "fem_model" / "arm.py", root / "fem_model" / "errors.py"}
     for f in KERNEL_FILES:
         for node in ast.walk(ast.parse(f.read_text())):
             if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ("dlcc", "fem_model"):

@@ -112,3 +112,30 @@ def test_one_exception_tree():
         assert issubclass(cls, DlccError) and issubclass(cls, ValueError), cls
         if cls.__module__.startswith("fem_model") and cls is not DlccError:
             assert issubclass(cls, ModelError), cls
+
+
+#: Where the package may raise a built-in error: pydantic validators (pydantic turns their ValueError into the case
+#: file's message), the case's spec dispatchers (programming errors, not input), and the figure workers' report of a
+#: drawing that crashed (a bug, with its traceback).
+BUILTIN_RAISES_ALLOWED = {("dlcc/case.py", "_nonzero_sweep"), ("dlcc/case.py", "_one_reference"),
+                          ("dlcc/case.py", "_reference_matches_links"), ("dlcc/case.py", "_name_is_a_plain_name"),
+                          ("dlcc/case.py", "_tolerance_below_the_limit"), ("dlcc/case.py", "_output_samples_in_range"),
+                          ("dlcc/case.py", "scalar_function"), ("dlcc/case.py", "planar_path"),
+                          ("dlcc/case_table.py", "_check_numbers"), ("dlcc/figure_workers.py", "_draw_in_forks")}
+
+
+def test_errors_that_reach_a_user_are_in_the_one_tree():
+    """``raise ValueError/TypeError/KeyError/RuntimeError(...)`` only where :data:`BUILTIN_RAISES_ALLOWED` says; every
+    other error the package raises is a DlccError (whose message the command line prints, without a traceback)."""
+    builtin = {"ValueError", "TypeError", "KeyError", "RuntimeError", "IndexError", "OSError", "Exception"}
+    found = set()
+    for path in _package_files():
+        rel = str(path.relative_to(ROOT))
+        for func in ast.walk(ast.parse(path.read_text(), str(path))):
+            if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for node in ast.walk(func):
+                if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call) and \
+                        isinstance(node.exc.func, ast.Name) and node.exc.func.id in builtin:
+                    found.add((rel, func.name))
+    assert found <= BUILTIN_RAISES_ALLOWED, sorted(found - BUILTIN_RAISES_ALLOWED)

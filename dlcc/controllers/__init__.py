@@ -40,6 +40,7 @@ from pydantic import Discriminator, Tag
 
 from dlcc.controllers import fe_feedforward_pd, feedback_linearization, joint_pd
 from dlcc.controllers.law import JOINT_PD_KINDS, ControlLaw
+from dlcc.errors import DlccError
 
 if TYPE_CHECKING:
     from dlcc.problem import Problem
@@ -70,7 +71,7 @@ def module_of(name: str) -> ModuleType:
     try:
         return BY_NAME[name]
     except KeyError:
-        raise ValueError(f"unknown controller {name!r}: choose one of {', '.join(BY_NAME)}") from None
+        raise DlccError(f"unknown controller {name!r}: choose one of {', '.join(BY_NAME)}") from None
 
 
 def default_spec(name: str):

@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from contextlib import closing
 from typing import Any
 
+from dlcc.errors import DlccError
 from dlcc.paper import PAPER_TARGETS, PaperTarget
 from dlcc.parallel import process_map_unordered
 from dlcc.readings.catalogue import READINGS
@@ -58,7 +59,7 @@ def search_readings(name: str, case_data: dict, readings: tuple[Reading, ...] | 
 
     Raises
     ------
-    ValueError
+    DlccError
         When two combinations of readings give the same case (the readings overlap).
     """
     t0 = time.perf_counter()
@@ -70,7 +71,7 @@ def search_readings(name: str, case_data: dict, readings: tuple[Reading, ...] | 
     for i, data in enumerate(cases):
         j = seen.setdefault(_key(data), i)
         if j != i:
-            raise ValueError(f"{name}: the readings {_words(readings, combos[j])} and {_words(readings, combos[i])} "
+            raise DlccError(f"{name}: the readings {_words(readings, combos[j])} and {_words(readings, combos[i])} "
                              "give the same case")
     first_is_case_file = _key(cases[0]) == _key(case_data)
     # Each combination at the first option of every paper-method-only reading (a primary) runs with the exact
