@@ -369,6 +369,9 @@ def _run(args: argparse.Namespace) -> int:
     from dlcc.study import StudyStatus, expected_simulations
 
     t0 = time.perf_counter()
+    if args.no_log and (args.log_search or args.log_step is not None):
+        raise DlccError(f"{'--log-search' if args.log_search else '--log-step'} shapes the run log, which --no-log "
+                        "leaves out: drop one of them")
     problem = _load(args.case, args.elements, args.controller, args.cutoff)
     out = output_folder(args.out or Path("out") / problem.name)
     # forked before any thread starts: its worker loads matplotlib while the study runs

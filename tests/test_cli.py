@@ -81,6 +81,7 @@ def test_a_command_that_fails_before_writing_leaves_no_empty_output_folder(tmp_p
     (["sweep", "case1", "--vary", "links.0.length_m=1.1,1.2", "--scheduler", "notanaddress"],
      "--scheduler notanaddress: cannot reach a Dask scheduler there"),
     (["run", "case1", "--log-step", "inf"], "--log-step must be 0 or a positive time"),
+    (["run", "case1", "--no-log", "--log-search"], "--log-search shapes the run log, which --no-log leaves out"),
 ])
 def test_bad_option_values_are_one_message(args, says, tmp_path, capsys):
     """Each of these was a traceback (a ValueError from numpy or distributed, or an OverflowError in the log)."""

@@ -128,8 +128,9 @@ def read_log(path: str | Path) -> LogContents:
                 elif isinstance(rec, Attachment):
                     attachments[rec.name] = bytes(rec.data)
         except Exception as err:  # any damage (McapError, EOF, CRC, zstd): keep what was read
+            why = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__  # EndOfFile has no text
             error = (f"the log {str(path)!r} is damaged or truncated: read {count} messages "
-                     f"(last at log time {last_ns / 1e9:.4g} s) before {type(err).__name__}: {err}")
+                     f"(last at log time {last_ns / 1e9:.4g} s) before the damage ({why})")
     return LogContents(path, channels, metadata, attachments, error)
 
 
