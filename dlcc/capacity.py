@@ -19,8 +19,9 @@ Departures from the paper, on purpose:
   accuracy limit where the loaded run is within R_p: C_p = +∞ there, flagged in
   the result; where it is already beyond R_p, C_p = −∞ (eq. 12's limit as the
   denominator falls to 0⁺, so C < 0: the initial load violates the bound).
-  Likewise eq. 17 where τ_e = 0 (the load does not load that joint there):
-  +∞ within the motor's bound, −∞ beyond it.
+  Likewise eq. 17 where τ_e = 0 (the load does not load that joint there),
+  on the head-room to the nearer bound: +∞ within the motor's bounds, −∞
+  beyond either (and 0 exactly on one, the limit of 0 / 0⁺).
 * Eq. 19 is ambiguous: the derivation of C_a and C_p (head-room divided by the
   effect of one m_e) counts *additional* multiples of m_e, so the total would be
   (1 + C) m_e; as printed, m_load = C m_e is the total. Both are reported.
@@ -48,7 +49,7 @@ from enum import StrEnum
 import numpy as np
 
 from dlcc.columns import column_max, row_min
-from dlcc.errors import CaseFileError, DlccError, SimulationDivergedError
+from dlcc.errors import CaseFileError, SimulationDivergedError
 from dlcc.problem import Problem
 from dlcc.simulation import RunStatus, SimulationResult, simulate
 
@@ -134,12 +135,17 @@ class LoadCoefficients:
         return (1.0 + self.coefficient) * self.initial_payload_kg
 
 
+def _over_zero(headroom: np.ndarray) -> np.ndarray:
+    """The limit of ``headroom / d`` as d falls to 0⁺: +∞ where the head-room is positive, 0 where it is 0 (on the
+    bound), −∞ where it is negative (the initially loaded run is already beyond the bound there)."""
+    return np.where(headroom > 0.0, np.inf, np.where(headroom < 0.0, -np.inf, 0.0))
+
+
 def _safe_ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
-    """``num / den``, and where ``den`` is 0 the limit as it falls to 0⁺: +∞ where the head-room ``num`` is ≥ 0,
-    −∞ where it is negative (the initially loaded run is already beyond the bound there)."""
+    """``num / den``, and where ``den`` is 0 its limit as it falls to 0⁺ (:func:`_over_zero`)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         out = num / den
-    return np.where(den == 0.0, np.where(num >= 0.0, np.inf, -np.inf), out)
+    return np.where(den == 0.0, _over_zero(num), out)
 
 
 def _check_finite(run: SimulationResult, what: str) -> None:
@@ -180,21 +186,22 @@ def load_coefficients(
     unbounded = not denom > 0.0
     headroom_m = accuracy_bound_m - def_e
     # eq. 12; with a denominator ≤ 0 its limit at 0⁺ (module docstring): no limit within R_p, −∞ beyond it
-    cp = np.where(headroom_m >= 0.0, np.inf, -np.inf) if unbounded else headroom_m / denom
+    cp = _over_zero(headroom_m) if unbounded else headroom_m / denom
     tau_nl = no_load.torque_nm
     tau_e = loaded.torque_nm - tau_nl  # torque due to the load
     tau_plus = loaded.upper_bound_nm - tau_e - tau_nl  # eq. 15 (U± from the loaded run's joint rates)
     tau_minus = loaded.lower_bound_nm - tau_e - tau_nl
-    tau_a = np.where(tau_e >= 0.0, tau_plus, tau_minus)  # eq. 16, sign-correct reading
+    # eq. 16, sign-correct reading; where the load does not move the torque (τ_e = 0), the nearer bound's head-room
+    tau_a = np.where(tau_e > 0.0, tau_plus, np.where(tau_e < 0.0, tau_minus, np.minimum(tau_plus, -tau_minus)))
     ca = _safe_ratio(tau_a, tau_e)  # eq. 17 per joint
     ca_printed = _safe_ratio(np.maximum(tau_plus, tau_minus), tau_e)  # eq. 16 as printed
     ca_min = row_min(ca)
     combined = np.minimum(cp, ca_min)  # eq. 18
     j = int(np.argmin(combined))
     if combined[j] == np.inf:  # no limit anywhere: eqs. 12 and 17 have nothing to extrapolate
-        raise CaseFileError(f"dlcc.initial_payload_kg = {initial_payload_kg:g} kg changes neither the peak deviation "
-                            "nor any joint torque of the run: the paper method (eqs. 12, 17) cannot extrapolate "
-                            "from it; give a payload that loads the arm")
+        raise CaseFileError(f"dlcc.initial_payload_kg = {initial_payload_kg:g} kg sets no limit: it does not raise the "
+                            "peak deviation (eq. 12's denominator ≤ 0) and changes no joint torque (eq. 17's τ_e = 0), "
+                            "so the paper method cannot extrapolate from it; give a payload that loads the arm")
     if ca_min[j] <= cp[j]:
         binding = Binding("torque", int(np.argmin(ca[j])) + 1, float(loaded.t_s[j]))
     else:
@@ -573,7 +580,7 @@ def exact_capacity(
                 mid = 0.5 * (lo + hi)  # nothing new to run there: one bisection step, which moves an end
                 g = margin(mid)
                 if first_boundary() == (lo, hi):  # cannot happen with finite margins (verify() makes them so)
-                    raise DlccError(f"exact search: the margin at {mid} kg is {g}, which moves no bracket end")
+                    raise RuntimeError(f"exact search: the margin at {mid} kg is {g}, which moves no bracket end")
                 continue
             new_lo, new_hi = first_boundary()
             if missed:

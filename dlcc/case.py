@@ -308,13 +308,13 @@ def models_dir() -> Path:
 def resolve_case_path(name_or_path: str) -> Path:
     """A case file path from a path, or from a shipped case name such as ``case1``."""
     p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
+    shipped = models_dir() / f"{name_or_path}.toml"
+    if p.suffix == ".toml" or p.is_file() or (p.exists() and not shipped.is_file()):
         if not p.is_file():
             raise CaseFileError(f"case file {str(p)!r} " + ("is a folder, not a case file" if p.is_dir() else
                                                            "is not a file" if p.exists() else "does not exist"))
         return p
-    shipped = models_dir() / f"{name_or_path}.toml"
-    if shipped.is_file():
+    if shipped.is_file():  # a shipped name, even where a folder of that name is here (out/ holds out/case1)
         return shipped
     names = ", ".join(sorted(f.stem for f in models_dir().glob("*.toml")))
     raise CaseFileError(f"no case file {name_or_path!r}: give a .toml path or one of: {names}")

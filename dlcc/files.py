@@ -62,8 +62,10 @@ def output_folder(path: Path, option: str = "--out") -> Path:
         raise DlccError(f"output folder {str(path)!r} is a file, not a folder: choose another {option}")
     missing = [p for p in (path, *path.parents) if not p.exists()]
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        _created_folders.extend(reversed(missing))
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        finally:  # the parents a failed mkdir made are taken back too
+            _created_folders.extend(p for p in reversed(missing) if p.is_dir())
         probe = path / ".dlcc-write-check"
         probe.write_bytes(b"")
         probe.unlink()

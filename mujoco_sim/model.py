@@ -177,7 +177,7 @@ def _fit_matrix(arm: ArmModel, i: int, n_segments: int) -> np.ndarray:
 def _addr(model: mujoco.MjModel, joint: str) -> tuple[int, int]:
     j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
     if j < 0:
-        raise DlccError(f"joint {joint!r} missing from the generated MJCF")
+        raise KeyError(f"joint {joint!r} missing from the generated MJCF")
     return int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
 
 

@@ -76,6 +76,13 @@ def test_a_loaded_run_beyond_a_bound_the_load_does_not_move_has_no_capacity():
     c = load_coefficients(nl, e, accuracy_bound_m=0.01, initial_payload_kg=0.5)
     np.testing.assert_array_equal(c.torque[:, 0], [np.inf, -np.inf, np.inf])
     assert c.coefficient == -np.inf and c.binding.constraint == "torque" and c.binding.time_s == 0.5
+    # and beyond U⁻ = −10 N·m (the nearer bound's head-room: τ_e = 0 picks neither side), exactly on U⁺ (0 / 0⁺ = 0)
+    for torque_nm, expected in ((-12.0, -np.inf), (10.0, 0.0)):
+        nl = _run(0.0, [0.0, 0.001, 0.0], [[5.0], [torque_nm], [5.0]])
+        e = _run(0.5, [0.0, 0.002, 0.0], [[5.0], [torque_nm], [5.0]])
+        c = load_coefficients(nl, e, accuracy_bound_m=0.01, initial_payload_kg=0.5)
+        np.testing.assert_array_equal(c.torque[:, 0], [np.inf, expected, np.inf])
+        assert c.coefficient == expected
 
 
 @pytest.mark.parametrize("field", ["deviation", "torque"])

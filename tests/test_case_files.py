@@ -104,7 +104,7 @@ def test_an_initial_payload_too_light_to_load_the_arm_is_named():
     data = case_dict("case1")
     data["path"]["duration_s"] = 0.1
     data["dlcc"]["initial_payload_kg"] = 1e-20
-    with pytest.raises(CaseFileError, match="initial_payload_kg = 1e-20 kg changes neither the peak deviation"):
+    with pytest.raises(CaseFileError, match="initial_payload_kg = 1e-20 kg sets no limit: it does not raise the peak"):
         run_study(build_problem(parse_case(data)), exact=True)
 
 
@@ -114,9 +114,12 @@ def test_a_name_that_is_not_a_plain_folder_name_is_refused(name):
     assert "field name: must be a plain name" in msg
 
 
-def test_a_folder_given_as_a_case_file_is_named_a_folder(tmp_path):
+def test_a_folder_given_as_a_case_file_is_named_a_folder(tmp_path, monkeypatch):
     with pytest.raises(CaseFileError, match="is a folder, not a case file"):
         load_case(str(tmp_path))
+    monkeypatch.chdir(tmp_path)  # where `dlcc run` left out/case1: the shipped name still means the shipped case
+    (tmp_path / "case1").mkdir()
+    assert load_case("case1")[0].name == "case1"
 
 
 def test_files_that_are_not_a_case_are_named(tmp_path):

@@ -115,13 +115,15 @@ def test_one_exception_tree():
 
 
 #: Where the package may raise a built-in error: pydantic validators (pydantic turns their ValueError into the case
-#: file's message), the case's spec dispatchers (programming errors, not input), and the figure workers' report of a
-#: drawing that crashed (a bug, with its traceback).
+#: file's message), the case's spec dispatchers (programming errors, not input), and invariants whose failure is a bug
+#: and must show its traceback, not pass for a bad design in a sweep that records DlccErrors as failed rows: the
+#: exact search's bracket that cannot shrink, a joint missing from the generated MJCF, a drawing that crashed.
 BUILTIN_RAISES_ALLOWED = {("dlcc/case.py", "_nonzero_sweep"), ("dlcc/case.py", "_one_reference"),
                           ("dlcc/case.py", "_reference_matches_links"), ("dlcc/case.py", "_name_is_a_plain_name"),
                           ("dlcc/case.py", "_tolerance_below_the_limit"), ("dlcc/case.py", "_output_samples_in_range"),
                           ("dlcc/case.py", "scalar_function"), ("dlcc/case.py", "planar_path"),
-                          ("dlcc/case_table.py", "_check_numbers"), ("dlcc/figure_workers.py", "_draw_in_forks")}
+                          ("dlcc/case_table.py", "_check_numbers"), ("dlcc/figure_workers.py", "_draw_in_forks"),
+                          ("dlcc/capacity.py", "bracket_in_batches"), ("mujoco_sim/model.py", "_addr")}
 
 
 def test_errors_that_reach_a_user_are_in_the_one_tree():
@@ -129,13 +131,18 @@ def test_errors_that_reach_a_user_are_in_the_one_tree():
     other error the package raises is a DlccError (whose message the command line prints, without a traceback)."""
     builtin = {"ValueError", "TypeError", "KeyError", "RuntimeError", "IndexError", "OSError", "Exception"}
     found = set()
-    for path in _package_files():
-        rel = str(path.relative_to(ROOT))
-        for func in ast.walk(ast.parse(path.read_text(), str(path))):
-            if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
+
+    def visit(node: ast.AST, rel: str, function: str) -> None:  # each raise counts for its innermost function
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                visit(child, rel, child.name)
                 continue
-            for node in ast.walk(func):
-                if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call) and \
-                        isinstance(node.exc.func, ast.Name) and node.exc.func.id in builtin:
-                    found.add((rel, func.name))
+            if isinstance(child, ast.Raise) and isinstance(child.exc, ast.Call) and \
+                    isinstance(child.exc.func, ast.Name) and child.exc.func.id in builtin:
+                found.add((rel, function))
+            visit(child, rel, function)
+
+    for path in _package_files():
+        visit(ast.parse(path.read_text(), str(path)), str(path.relative_to(ROOT)), "<module>")
     assert found <= BUILTIN_RAISES_ALLOWED, sorted(found - BUILTIN_RAISES_ALLOWED)
+    assert found == BUILTIN_RAISES_ALLOWED, f"no built-in raise left: {sorted(BUILTIN_RAISES_ALLOWED - found)}"
