@@ -35,7 +35,7 @@ _API = {
     "StudyResult": "dlcc.study",
     "exact_capacity": "dlcc.capacity",
     "ExactCapacity": "dlcc.capacity",
-    "LoadCoefficients": "dlcc.capacity",
+    "LoadCoefficients": "dlcc.coefficients",
     "Verification": "dlcc.capacity",
     "verify": "dlcc.capacity",
     "compare": "dlcc.comparison",
@@ -94,8 +94,9 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
-    from dlcc.capacity import ExactCapacity, LoadCoefficients, Verification, exact_capacity, verify
+    from dlcc.capacity import ExactCapacity, Verification, exact_capacity, verify
     from dlcc.case import Case, load_case, parse_case, with_controller
+    from dlcc.coefficients import LoadCoefficients
     from dlcc.comparison import compare
     from dlcc.errors import CaseFileError, DlccError, IntegrationError, ModelError, SimulationDivergedError
     from dlcc.log.reader import read_log

@@ -228,7 +228,7 @@ def _coefficients(study: StudyResult, out: Path) -> Path:
     c = study.coefficients
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     finite = c.combined[np.isfinite(c.combined)]
-    # C is −∞ where the initially loaded run is already beyond a bound that the load does not move (dlcc.capacity)
+    # C is −∞ where the initially loaded run is already beyond a bound that the load does not move (dlcc.coefficients)
     if np.isfinite(c.coefficient):
         scale, pool = abs(c.coefficient), np.append(finite, c.coefficient)
     else:

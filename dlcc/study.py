@@ -14,16 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from dlcc.capacity import (
-    ExactCapacity,
-    LoadCoefficients,
-    SearchStatus,
-    Verification,
-    exact_capacity,
-    load_coefficients,
-    verify,
-)
+from dlcc.capacity import ExactCapacity, SearchStatus, Verification, exact_capacity, verify
 from dlcc.case import Case
+from dlcc.coefficients import LoadCoefficients, load_coefficients
 from dlcc.internal import InternalDynamics, internal_dynamics
 from dlcc.internal import applies_to as internal_applies_to
 from dlcc.parallel import thread_map

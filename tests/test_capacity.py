@@ -7,7 +7,8 @@ import threading
 import numpy as np
 import pytest
 
-from dlcc.capacity import exact_capacity, load_coefficients, verify
+from dlcc.capacity import exact_capacity, verify
+from dlcc.coefficients import load_coefficients
 from dlcc.errors import SimulationDivergedError
 from dlcc.simulation import SAMPLED_FIELDS, SimulationResult
 from tests.cases import reduced_problem

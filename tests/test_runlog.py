@@ -278,7 +278,7 @@ def test_parquet_export_holds_the_csv_tables_with_typed_columns(logged, tmp_path
 
 def test_coefficients_of_plus_and_minus_infinity_keep_their_sign_in_the_log_its_tables_and_figures(logged,
                                                                                                    tmp_path):
-    """+∞ (no limit) is JSON null, −∞ (the initial load already beyond a bound, dlcc.capacity) the string "-inf":
+    """+∞ (no limit) is JSON null, −∞ (the initial load already beyond a bound, dlcc.coefficients) the string "-inf":
     both read back, validate against the schema, export as numbers and are drawn."""
     import dataclasses
     import math

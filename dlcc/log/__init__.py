@@ -10,5 +10,5 @@
 
 #: How a load coefficient of −∞ is written in a log's JSON (which has no infinity): the string ``"-inf"``. A
 #: ``null`` coefficient is +∞ (no limit: eq. 12's denominator ≤ 0, or τ_e = 0 in eq. 17, within the bound), and
-#: −∞ is the same limit where the initially loaded run is already beyond the bound (:mod:`dlcc.capacity`).
+#: −∞ is the same limit where the initially loaded run is already beyond the bound (:mod:`dlcc.coefficients`).
 NEGATIVE_INFINITY_JSON = "-inf"

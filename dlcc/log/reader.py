@@ -17,8 +17,9 @@ import orjson
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from dlcc.capacity import Binding, ExactCapacity, LoadCoefficients, Verification
+from dlcc.capacity import ExactCapacity, Verification
 from dlcc.case import Case, SimulationSpec, parse_case
+from dlcc.coefficients import Binding, LoadCoefficients
 from dlcc.controllers import module_of
 from dlcc.controllers.law import FEEDBACK_LINEARIZATION
 from dlcc.errors import DlccError

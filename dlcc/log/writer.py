@@ -39,7 +39,7 @@ import numpy as np
 import orjson
 from mcap.writer import CompressionType, Writer
 
-from dlcc.capacity import LoadCoefficients
+from dlcc.coefficients import LoadCoefficients
 from dlcc.errors import DlccError, OutputError
 from dlcc.log import NEGATIVE_INFINITY_JSON
 from dlcc.parallel import was_interrupted
