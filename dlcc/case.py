@@ -15,7 +15,7 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from dlcc.case_table import CaseTable
 from dlcc.controllers import BY_NAME as CONTROLLERS
@@ -286,6 +286,16 @@ class Case(_Strict):
         return self
 
     @model_validator(mode="after")
+    def _profiles_start_within_the_path(self) -> Case:
+        """A segment's or arc's speed profile that starts at or after the path's end never moves the arm (one that
+        starts within it and ends after is cut off with the path, and is allowed)."""
+        for where, profile in _profiles(self.path, "path"):
+            if profile.start_s >= self.path.duration_s:
+                raise ValueError(f"{where}.start_s = {profile.start_s:g} s is not before the path's end "
+                                 f"(path.duration_s = {self.path.duration_s:g} s): that motion never starts")
+        return self
+
+    @model_validator(mode="after")
     def _reference_matches_links(self) -> Case:
         if self.path.end_effector is not None and len(self.links) != 2:
             raise ValueError(f"path.end_effector needs exactly 2 links (inverse kinematics), the case "
@@ -293,6 +303,17 @@ class Case(_Strict):
         if self.path.joints is not None and len(self.path.joints) != len(self.links):
             raise ValueError(f"path.joints has {len(self.path.joints)} entries for {len(self.links)} links")
         return self
+
+
+def _profiles(spec: BaseModel | list, where: str):
+    """(dotted place, spec) of every speed profile under ``spec`` (segments and arcs of a path, in sums too)."""
+    items = enumerate(spec) if isinstance(spec, list) else ((k, getattr(spec, k)) for k in type(spec).model_fields)
+    for key, value in items:
+        place = f"{where}[{key}]" if isinstance(spec, list) else f"{where}.{key}"
+        if isinstance(value, ProfileSpec):
+            yield place, value
+        elif isinstance(value, (BaseModel, list)):
+            yield from _profiles(value, place)
 
 
 # ----------------------------------------------------------------- loading

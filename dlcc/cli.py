@@ -8,6 +8,7 @@ import json
 import os
 import sys
 import time
+import traceback
 from pathlib import Path
 
 from dlcc.errors import DlccError
@@ -235,6 +236,8 @@ def main(argv: list[str] | None = None) -> int:
 
 #: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
+#: Exit status of an error that is not the package's (a bug; its traceback is printed).
+EXIT_INTERNAL_ERROR = 3
 
 
 def console_main() -> None:
@@ -243,9 +246,16 @@ def console_main() -> None:
     After Ctrl-C, :func:`main` has closed the run logs (marked interrupted) and the pools have
     cancelled their queued work (:mod:`dlcc.parallel`); simulations still running inside a compiled
     kernel or a MuJoCo rollout cannot be interrupted, so the process ends without waiting for
-    their threads.
+    their threads. An error outside the package's tree (:class:`DlccError`) is a bug: its traceback is printed and
+    the exit status is :data:`EXIT_INTERNAL_ERROR`, so that a script can tell it from an infeasible case (1).
     """
-    code = main()
+    try:
+        code = main()
+    except Exception:  # noqa: BLE001 - a bug: shown whole, with a status of its own
+        traceback.print_exc()
+        print("dlcc: internal error (a bug, not a problem of the case): please report it with the traceback above",
+              file=sys.stderr)
+        code = EXIT_INTERNAL_ERROR
     if code == EXIT_INTERRUPTED:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -83,6 +83,16 @@ def test_a_boolean_or_text_where_a_number_belongs_is_refused(edit, field, says):
     assert field in msg and says in msg
 
 
+def test_a_speed_profile_that_starts_after_the_path_ends_is_refused():
+    """case 2's segment starting at 100 s of a 3.25 s path: the tip never moved and C came out 324, status ok."""
+    data = case_dict("case2")
+    data["path"]["end_effector"]["profile"]["start_s"] = 100.0
+    with pytest.raises(CaseFileError, match=r"path.end_effector.profile.start_s = 100 s is not before the path's end"):
+        parse_case(data)
+    data["path"]["end_effector"]["profile"]["start_s"] = 3.0  # starts within, cut off with the path: allowed
+    parse_case(data)
+
+
 @pytest.mark.parametrize(("edit", "says"), [
     (lambda d: d.setdefault("simulation", {}).update(output_step_s=10.0), "fewer than 10"),
     (lambda d: d.setdefault("simulation", {}).update(output_step_s=1e-12), "more than 1,000,000"),

@@ -95,6 +95,17 @@ def test_bad_option_values_are_one_message(args, says, tmp_path, capsys):
     assert code == 2 and says in err and "Traceback" not in err
 
 
+def test_a_bug_exits_with_its_own_status_and_its_traceback():
+    """A script must tell a crash from an infeasible case (exit 1): a bug is 3, with the traceback shown."""
+    script = ("import sys, dlcc.cli as cli\n"
+              "cli.COMMANDS['modes'] = lambda args: 1 / 0\n"
+              "sys.argv = ['dlcc', 'modes', 'case1']\n"
+              "cli.console_main()\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 3
+    assert "ZeroDivisionError" in proc.stderr and "dlcc: internal error" in proc.stderr
+
+
 def test_version_and_the_one_time_compilation_notice(capsys, monkeypatch):
     import pytest
 
