@@ -148,6 +148,14 @@ class SimulationResult:
     engine: str = "analytic"
     extras: dict = field(default_factory=dict, repr=False)
 
+    def __post_init__(self) -> None:
+        # a run is a result: read-only, as the model's arrays are, since one run can be handed to several designs
+        # (dlcc.shared_runs) and several readers (figures, logs, the search) at once
+        for name in SAMPLED_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+
     @property
     def completed(self) -> bool:
         return self.status == RunStatus.COMPLETED

@@ -114,16 +114,20 @@ def test_one_exception_tree():
             assert issubclass(cls, ModelError), cls
 
 
-#: Where the package may raise a built-in error: pydantic validators (pydantic turns their ValueError into the case
-#: file's message), the case's spec dispatchers (programming errors, not input), and invariants whose failure is a bug
-#: and must show its traceback, not pass for a bad design in a sweep that records DlccErrors as failed rows: the
-#: exact search's bracket that cannot shrink, a joint missing from the generated MJCF, a drawing that crashed.
-BUILTIN_RAISES_ALLOWED = {("dlcc/case.py", "_nonzero_sweep"), ("dlcc/case.py", "_one_reference"),
-                          ("dlcc/case.py", "_reference_matches_links"), ("dlcc/case.py", "_name_is_a_plain_name"),
-                          ("dlcc/case.py", "_tolerance_below_the_limit"), ("dlcc/case.py", "_output_samples_in_range"),
-                          ("dlcc/case.py", "scalar_function"), ("dlcc/case.py", "planar_path"),
+#: Where the package may raise a built-in error, besides pydantic validators (``@model_validator`` and
+#: ``@field_validator`` methods, whose ValueError pydantic turns into the case file's message): the number check
+#: those call, the case's spec dispatchers (programming errors, not input), and invariants whose failure is a bug and
+#: must show its traceback, not pass for a bad design in a sweep that records DlccErrors as failed rows: the exact
+#: search's bracket that cannot shrink, a joint missing from the generated MJCF, a drawing that crashed.
+BUILTIN_RAISES_ALLOWED = {("dlcc/case.py", "scalar_function"), ("dlcc/case.py", "planar_path"),
                           ("dlcc/case_table.py", "_check_numbers"), ("dlcc/figure_workers.py", "_draw_in_forks"),
                           ("dlcc/capacity.py", "bracket_in_batches"), ("mujoco_sim/model.py", "_addr")}
+
+
+def _is_validator(func: ast.AST) -> bool:
+    """A pydantic validator method (``@model_validator(...)`` or ``@field_validator(...)``)."""
+    return any(isinstance(d, ast.Call) and isinstance(d.func, ast.Name)
+               and d.func.id in ("model_validator", "field_validator") for d in func.decorator_list)
 
 
 def test_errors_that_reach_a_user_are_in_the_one_tree():
@@ -135,7 +139,8 @@ def test_errors_that_reach_a_user_are_in_the_one_tree():
     def visit(node: ast.AST, rel: str, function: str) -> None:  # each raise counts for its innermost function
         for child in ast.iter_child_nodes(node):
             if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                visit(child, rel, child.name)
+                if not _is_validator(child):
+                    visit(child, rel, child.name)
                 continue
             if isinstance(child, ast.Raise) and isinstance(child.exc, ast.Call) and \
                     isinstance(child.exc.func, ast.Name) and child.exc.func.id in builtin:

@@ -73,6 +73,12 @@ def test_a_shared_run_is_the_run_of_the_other_design_bit_for_bit(monkeypatch):
             assert np.array_equal(got, want) if isinstance(want, np.ndarray) else got == want, f.name
     assert not np.array_equal(second.upper_bound_nm, first.upper_bound_nm)  # judged by b's motors, not a's
     assert shared(a, 0.5) is not first and shared.simulated == 2  # another payload is another run
+    # the two designs hold the same state arrays: a run is read-only, so neither can change the other's
+    assert second.q is first.q
+    for run in (first, second, fresh):
+        for name in ("q", "torque_nm", "tip_m", "upper_bound_nm"):
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(run, name)[0, 0] = 1.0
 
 
 def test_the_kept_runs_stay_within_their_budget():
