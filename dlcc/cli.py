@@ -276,8 +276,6 @@ def _validate(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     case, text = _load_case(args.case, args.controller)
-    if args.segments is not None and not 3 <= args.segments <= 200:
-        raise DlccError(f"--segments must be between 3 and 200, got {args.segments}")
     settings = settings_for(case, segments_per_link=args.segments, timestep_s=args.timestep,
                             link_model=args.link_model, integrator=args.integrator)
     out = args.out or Path("out") / f"{case.name}-validate"  # made by validate once the settings are checked

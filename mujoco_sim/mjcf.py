@@ -123,6 +123,10 @@ def _joint(body: ET.Element, name: str, kind: str, axis: str) -> None:
     ET.SubElement(body, "joint", name=name, type=kind, axis=axis, pos="0 0 0")
 
 
+#: Segments per link a MuJoCo link may have (the case schema's bounds, ``MujocoSpec.segments_per_link``).
+MIN_SEGMENTS, MAX_SEGMENTS = 3, 200
+
+
 def check_settings(settings: MujocoSettings) -> None:
     """Raise a :class:`DlccError` naming the value if the settings cannot make a model."""
     if settings.link_model not in LINK_MODELS:
@@ -132,8 +136,9 @@ def check_settings(settings: MujocoSettings) -> None:
     if settings.integrator != "discrete" and settings.link_model == "flex":
         raise DlccError(f"mujoco.integrator = {settings.integrator!r} needs mujoco.link_model = 'hinge_chain': "
                         "MuJoCo integrates flex elasticity implicitly only under 'discrete'")
-    if settings.segments_per_link < 3:
-        raise DlccError(f"mujoco.segments_per_link must be at least 3, got {settings.segments_per_link}")
+    if not MIN_SEGMENTS <= settings.segments_per_link <= MAX_SEGMENTS:
+        raise DlccError(f"mujoco.segments_per_link must be between {MIN_SEGMENTS} and {MAX_SEGMENTS}, got "
+                        f"{settings.segments_per_link}")
     for name in ("timestep_s", "control_period_s", "constraint_timeconst_s", "base_armature_kg"):
         if not getattr(settings, name) > 0.0:
             raise DlccError(f"mujoco.{name} must be positive, got {getattr(settings, name)}")

@@ -197,6 +197,14 @@ def test_bad_mujoco_settings_are_one_message(tmp_path):
     assert not (tmp_path / "v" / "mujoco.mcap").exists()
 
 
+@pytest.mark.parametrize("segments", [2, 201])
+def test_a_segment_count_beyond_the_schemas_bounds_is_refused_by_the_api_too(case1, segments):
+    """The case schema bounds mujoco.segments_per_link to 3–200; settings_for, which the Python API and --segments
+    reach, applies the same bounds (only the command line checked the upper one)."""
+    with pytest.raises(DlccError, match=f"segments_per_link must be between 3 and 200, got {segments}"):
+        settings_for(case1[0], segments_per_link=segments)
+
+
 def test_implicitfast_step_limit_predicts_where_mujoco_blows_up(case1):
     """The linearized step map's limit (:func:`implicitfast_step_limit_s`) against MuJoCo itself.
 
