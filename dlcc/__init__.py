@@ -47,10 +47,14 @@ _API = {
     "ModelError": "dlcc.errors",
     "SimulationDivergedError": "dlcc.errors",
     "IntegrationError": "dlcc.errors",
+    "OutputError": "dlcc.errors",
+    "arm_modes": "dlcc.frequencies",
+    "ArmModes": "dlcc.frequencies",
 }
 
 __all__ = [
     "__version__",
+    "ArmModes",
     "Case",
     "CaseFileError",
     "DlccError",
@@ -58,12 +62,14 @@ __all__ = [
     "IntegrationError",
     "LoadCoefficients",
     "ModelError",
+    "OutputError",
     "Problem",
     "RunLog",
     "SimulationDivergedError",
     "SimulationResult",
     "StudyResult",
     "Verification",
+    "arm_modes",
     "build_problem",
     "compare",
     "exact_capacity",
@@ -98,7 +104,8 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     from dlcc.case import Case, load_case, parse_case, with_controller
     from dlcc.coefficients import LoadCoefficients
     from dlcc.comparison import compare
-    from dlcc.errors import CaseFileError, DlccError, IntegrationError, ModelError, SimulationDivergedError
+    from dlcc.errors import CaseFileError, DlccError, IntegrationError, ModelError, OutputError, SimulationDivergedError
+    from dlcc.frequencies import ArmModes, arm_modes
     from dlcc.log.reader import read_log
     from dlcc.log.writer import RunLog
     from dlcc.problem import Problem, build_problem

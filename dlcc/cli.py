@@ -528,40 +528,20 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _modes(args: argparse.Namespace) -> int:
-    import numpy as np
+    from dlcc.frequencies import arm_modes
 
-    from fem_model.modes import (
-        euler_bernoulli_frequencies_hz,
-        link_frequencies_hz,
-        locked_joint_frequencies_hz,
-    )
-
-    problem = _load(args.case, args.elements, cutoff_hz=args.cutoff)
-    arm = problem.arm_with_payload(problem.case.dlcc.initial_payload_kg)
-    q0 = np.zeros(arm.n_q)
-    q0[:2] = problem.base_ref[0, :2]
-    q0[arm.theta_index] = problem.joint_ref[0, 0]
-    arm_hz = locked_joint_frequencies_hz(arm, q0)
-    links = []
-    for i, s in enumerate(arm.links):
-        fe = link_frequencies_hz(arm, i)
-        eb = euler_bernoulli_frequencies_hz(s.length_m, s.mass_per_length_kg_m, s.flexural_rigidity_nm2,
-                                            len(fe))
-        links.append({"link": i + 1, "n_elements": s.n_elements, "component_modes": s.component_modes,
-                      "fe_hz": fe.tolist(), "euler_bernoulli_hz": eb.tolist()})
-    res = {"case": problem.name, "payload_kg": arm.payload_kg, "locked_joints_hz": arm_hz.tolist(),
-           "links_clamped_free": links}
+    modes = arm_modes(_load(args.case, args.elements, cutoff_hz=args.cutoff))
     if args.json:
-        print(json.dumps(res, indent=2))
+        print(json.dumps(modes.to_dict(), indent=2))
         return 0
-    print(f"{problem.name}: arm with base and joints locked at t = 0, payload {arm.payload_kg:g} kg")
-    print("  " + ", ".join(f"{f:.2f}" for f in arm_hz) + " Hz")
-    for lk in links:
-        reduced = ("" if lk["component_modes"] is None else
-                   f" reduced to {lk['component_modes']} fixed-interface mode(s) and the tip")
-        print(f"link {lk['link']} alone, clamped-free, {lk['n_elements']} element(s){reduced}:")
+    print(f"{modes.case}: arm with base and joints locked at t = 0, payload {modes.payload_kg:g} kg")
+    print("  " + ", ".join(f"{f:.2f}" for f in modes.locked_joints_hz) + " Hz")
+    for lk in modes.links:
+        reduced = ("" if lk.component_modes is None else
+                   f" reduced to {lk.component_modes} fixed-interface mode(s) and the tip")
+        print(f"link {lk.link} alone, clamped-free, {lk.n_elements} element(s){reduced}:")
         print(f"  {'mode':>4}  {'FE [Hz]':>10}  {'Euler-Bernoulli [Hz]':>20}  {'error':>8}")
-        for k, (a, b) in enumerate(zip(lk["fe_hz"], lk["euler_bernoulli_hz"])):
+        for k, (a, b) in enumerate(zip(lk.fe_hz, lk.euler_bernoulli_hz, strict=True)):
             print(f"  {k + 1:>4}  {a:>10.3f}  {b:>20.3f}  {100 * (a - b) / b:>7.3f}%")
     return 0
 
