@@ -133,12 +133,12 @@ def summary_table(res: dict) -> str:
          + (f" (reduced to {', '.join(map(str, res['component_modes']))} fixed-interface modes below "
             f"{res['component_cutoff_hz']:g} Hz)" if "component_modes" in res else "")),
         ("initial payload m_e", f"{res['initial_payload_kg']:.3f} kg"),
-        ("load coefficient C", f"{_num(res['load_coefficient'])}"),
+        ("load coefficient C", f"{format_number(res['load_coefficient'])}"),
         *((("DLCC, eq. 19 as printed (C m_e)", "none: the arm is infeasible without load"),
            ("DLCC, reading (1 + C) m_e", "none"))
           if res["status"] == "infeasible_without_load" else
-          (("DLCC, eq. 19 as printed (C m_e)", f"{_num(res['dlcc_kg'])} kg"),
-           ("DLCC, reading (1 + C) m_e", f"{_num(res['dlcc_additional_kg'])} kg"))),
+          (("DLCC, eq. 19 as printed (C m_e)", f"{format_number(res['dlcc_kg'])} kg"),
+           ("DLCC, reading (1 + C) m_e", f"{format_number(res['dlcc_additional_kg'])} kg"))),
         ("binding (paper method)", _binding_text(res["binding"])),
     ]
     v = res["verification"]
@@ -149,17 +149,17 @@ def summary_table(res: dict) -> str:
     if v.get("feasible") is not None:
         rows.append((f"verification at C m_e ({v['payload_kg']:.4g} kg)",
                      f"{'feasible' if v['feasible'] else 'INFEASIBLE'}, peak deviation "
-                     f"{_num(v['peak_deviation_m'])} m, torque usage "
-                     + "/".join(_num(u, ".3f") for u in v["peak_torque_usage"])))
+                     f"{format_number(v['peak_deviation_m'])} m, torque usage "
+                     + "/".join(format_number(u, ".3f") for u in v["peak_torque_usage"])))
     va = res["verification_additional"]
     if va.get("feasible") is not None:
         rows.append((f"verification at (1 + C) m_e ({va['payload_kg']:.4g} kg)",
                      f"{'feasible' if va['feasible'] else 'INFEASIBLE'}, peak deviation "
-                     f"{_num(va['peak_deviation_m'])} m, torque usage "
-                     + "/".join(_num(u, ".3f") for u in va["peak_torque_usage"])))
+                     f"{format_number(va['peak_deviation_m'])} m, torque usage "
+                     + "/".join(format_number(u, ".3f") for u in va["peak_torque_usage"])))
     if res["exact"] is not None:
         e = res["exact"]
-        rows.append(("exact DLCC", f"{_num(res['exact_dlcc_kg'])} kg ({e['status']}, "
+        rows.append(("exact DLCC", f"{format_number(res['exact_dlcc_kg'])} kg ({e['status']}, "
                      f"{e['simulations']} simulations"
                      + (_feasible_again(e.get("feasible_above_kg")) if e.get("non_monotone") else "") + ")"))
         rows.append(("binding (exact)", _binding_text(e["binding"])))
@@ -171,9 +171,10 @@ def summary_table(res: dict) -> str:
         rows.append(("paper's value", f"{res['paper_value_kg']} kg"))
     idyn = res.get("internal_dynamics")
     if idyn:
+        worst = format_number(idyn["max_real_eigenvalue_per_s"], ".3g")
         rows.append(("internal dynamics (m_e)", f"{'GROWING' if idyn['growing'] else 'bounded'}: max Re λ "
-                     f"{_num(idyn['max_real_eigenvalue_per_s'], '.3g')} /s at t = {idyn['time_of_max_s']:.3f} s, "
-                     f"amplitude growth {_num(idyn['growth_ratio'], '.2f')}"))
+                     f"{worst} /s at t = {idyn['time_of_max_s']:.3f} s, "
+                     f"amplitude growth {format_number(idyn['growth_ratio'], '.2f')}"))
     rows.append(("wall time", f"{res['timing_s']['total']:.2f} s"))
     width = max(len(k) for k, _ in rows)
     return ("\n".join(f"{k:<{width}}  {v}" for k, v in rows) + "\n"
@@ -199,7 +200,7 @@ def reading_note(paper_value_kg: float | None, exact: bool = True) -> str:
     return "\n".join(lines)
 
 
-def _num(x, spec: str = ".4g") -> str:
+def format_number(x, spec: str = ".4g") -> str:
     """A number of a result dict as text: ``spec``, and the strings plain_json makes of ±inf and NaN as they are."""
     if isinstance(x, str):
         return x

@@ -40,7 +40,7 @@ from dlcc.controllers import runs_in_drive
 from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
 from dlcc.problem import Problem, build_problem, case_arm
-from dlcc.report import controller_dict
+from dlcc.report import controller_dict, format_number
 from dlcc.simulation import SimulationResult, integration_method, integration_tolerances, simulate
 from dlcc.study import RunLabel, StudyResult, expected_simulations, run_study
 from fem_model.modes import euler_bernoulli_frequencies_hz, link_frequencies_hz
@@ -446,20 +446,16 @@ def summary_table(res: dict) -> str:
         if d["status"] == "failed":
             lines.append(f"{key:20s} failed: {d['message']}")
             continue
-        ex = "-" if d["exact_dlcc_kg"] is None else _kg(d["exact_dlcc_kg"])
+        ex = "-" if d["exact_dlcc_kg"] is None else format_number(d["exact_dlcc_kg"], ".3f")
         b = d["exact_binding"]
         bind = "" if b is None else f"{b['constraint']}, joint {b['joint']}, t = {b['time_s']:.3f} s"
         if d["status"] == "infeasible_without_load":  # C m_e would be a negative mass: no payload at all
             lines.append(f"{key:20s} {'–':>9s} {'–':>10s} {ex:>9s}  {bind} (infeasible without load, C = "
-                         f"{_kg(d['load_coefficient'], '.4g')})")
+                         f"{format_number(d['load_coefficient'], '.4g')})")
         else:
-            lines.append(f"{key:20s} {_kg(d['dlcc_kg']):>9s} {_kg(d['dlcc_additional_kg']):>10s} {ex:>9s}  {bind}")
+            kg, add_kg = format_number(d["dlcc_kg"], ".3f"), format_number(d["dlcc_additional_kg"], ".3f")
+            lines.append(f"{key:20s} {kg:>9s} {add_kg:>10s} {ex:>9s}  {bind}")
     return "\n".join(lines)
-
-
-def _kg(value, spec: str = ".3f") -> str:
-    """A figure of the DLCC table (a string where plain JSON wrote ±inf or NaN)."""
-    return value if isinstance(value, str) else f"{value:{spec}}"
 
 
 def plot_validation(v: ValidationResult, out: Path) -> list[Path]:
