@@ -45,10 +45,8 @@ from dlcc.integration_choice import fastest_link_mode_hz as fastest_link_mode_hz
 from dlcc.integrator import (
     CARRY_PAUSE_AT,
     RUNGE_KUTTA,
-    STATUS_DIVERGED,
     STATUS_DONE,
     STATUS_ILL_CONDITIONED,
-    STATUS_STEP_TOO_SMALL,
     STATUS_TOO_MANY_STEPS,
     Outputs,
     StepControl,
@@ -57,6 +55,7 @@ from dlcc.integrator import (
 )
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
+from dlcc.run_failure import failure_message
 from fem_model.arm import ArmModel
 
 #: Safety cap on accepted steps per segment (a run needing more is reported, not hung).
@@ -393,7 +392,7 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
         filled += n_out
         if code != STATUS_DONE:
             status = RunStatus.STEP_LIMIT if code == STATUS_TOO_MANY_STEPS else RunStatus.DIVERGED
-            message = _failure_message(code, y, t_reached, limits, tip_idx)
+            message = failure_message(code, y, t_reached, seg.t_start_s, problem.case, plant, method, options)
             break
     if status == RunStatus.COMPLETED and last_kept is None and horizon_s < problem.duration_s:
         status, message = RunStatus.DIVERGED, feedforward_failure(law, problem)
@@ -432,19 +431,6 @@ def _unusable_linear_part(method: str, t_from_s: float, t_to_s: float, why: str)
     """The message of an :class:`IntegrationError` of the exponential method, between ``t_from_s`` and ``t_to_s``."""
     return (f"[simulation] method {method!r} cannot integrate this run at t = {t_from_s:.4g}–{t_to_s:.4g} s: the "
             f"Jacobian it integrates exactly cannot be used ({why}); use method \"dop853\" or \"auto\"")
-
-
-def _failure_message(code: int, y: np.ndarray, t: float, limits: np.ndarray, tip_idx: np.ndarray) -> str:
-    if code == STATUS_DIVERGED:
-        ratio = np.abs(y[tip_idx]) / limits
-        i = int(np.argmax(ratio))
-        return (f"the internal (flexural) dynamics diverged at t = {t:.4g} s: link {i + 1} tip "
-                f"deflection {y[tip_idx[i]]:.4g} m exceeds {limits[i]:.4g} m, the range of the "
-                "small-deflection model")
-    if code == STATUS_STEP_TOO_SMALL:
-        what = "the state is no longer finite" if not np.all(np.isfinite(y)) else "the step size vanished"
-        return f"the simulation diverged at t = {t:.4g} s: {what}"
-    return f"the simulation stopped at t = {t:.4g} s: more than {MAX_STEPS} steps"
 
 
 def run_law(problem: Problem, plant: ArmModel, controller_payload_kg: float, mode: int = 0) -> ControlLaw:

@@ -1,0 +1,48 @@
+"""A run the integrator stops early says why, naming the case fields behind it (dlcc.run_failure)."""
+
+from __future__ import annotations
+
+import math
+
+from cases import case_dict
+
+import dlcc.simulation as simulation
+from dlcc.case import parse_case
+from dlcc.problem import build_problem
+from dlcc.run_failure import LINK_STEP_FRACTION
+
+
+def _problem(data: dict, duration_s: float = 0.5):
+    data["path"]["duration_s"] = duration_s
+    return build_problem(parse_case(data))
+
+
+def test_a_vanished_step_on_absurdly_stiff_links_names_the_link_fields():
+    data = case_dict("case1")
+    data["links"][0]["youngs_modulus_pa"] = 1e300  # a clamped–free mode of about 1e147 Hz
+    run = simulation.simulate(_problem(data), 0.0)
+    assert run.status == "diverged"
+    assert "step size vanished" in run.message and "t = 0 s" in run.message
+    assert "link 1: youngs_modulus_pa = 1e+300" in run.message and "those link fields are the cause" in run.message
+
+
+def test_a_step_cap_hit_by_the_links_says_so(monkeypatch):
+    """At one element per link the paper's law steps about 0.5 ms (hω about 1.4 for the 490 Hz top mode)."""
+    monkeypatch.setattr(simulation, "MAX_STEPS", 200)
+    run = simulation.simulate(_problem(case_dict("case1")), 0.5)
+    assert run.status == "step_limit"
+    assert "more than 200 steps" in run.message and "The steps follow the links" in run.message
+    assert "youngs_modulus_pa = 2e+11" in run.message and "controller" not in run.message
+
+
+def test_a_step_cap_hit_by_a_stiff_joint_loop_names_the_controller_fields(monkeypatch):
+    """A 100 kHz joint PD: its derivative gain on the hub-less link root sets steps of nanoseconds, far below the
+    0.35 ms the links' fastest mode (451 Hz) needs; the message points at [control], not at the links."""
+    monkeypatch.setattr(simulation, "MAX_STEPS", 5000)
+    data = case_dict("case1")
+    data["control"] = {"type": "joint_pd", "bandwidth_hz": 1e5}
+    run = simulation.simulate(_problem(data, 0.1), 0.5)
+    assert run.status == "step_limit"
+    assert "follow the controller's loop: [control] type = 'joint_pd', bandwidth_hz = 100000" in run.message
+    step_s = float(run.message.split(" s on average")[0].rsplit(", ", 1)[1])
+    assert step_s < LINK_STEP_FRACTION / (2 * math.pi * 451.0)
