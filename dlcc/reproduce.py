@@ -30,6 +30,7 @@ from dlcc.readings import (
     readings_markdown,
     search_readings,
 )
+from dlcc.study import StudyStatus
 from dlcc.sweep import run_sweep
 
 SENSITIVITY = [
@@ -37,6 +38,17 @@ SENSITIVITY = [
     ("path.elbow", ["up", "down"], "elbow branch of the inverse kinematics"),
     ("links.*.n_elements", [1, 2, 3], "finite elements per link"),
 ]
+
+
+def has_paper_method(summary: dict) -> bool:
+    """Whether a study's summary or sweep row has a paper-method DLCC: not where the arm is infeasible without load,
+    where eq. 19's value is negative and not a capacity (the run summaries show none there either)."""
+    return summary["status"] != StudyStatus.INFEASIBLE_WITHOUT_LOAD
+
+
+def paper_method_cell(summary: dict, key: str) -> str:
+    """The table cell of a paper-method DLCC (``key``: "dlcc_kg" or "dlcc_additional_kg") of a compare() summary."""
+    return f"{_fmt(summary[key])} kg" if has_paper_method(summary) else "none (infeasible without load)"
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
@@ -124,10 +136,10 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         md += [f"## {name}: {case.description}", "",
                f"Paper: {PAPER_FINDINGS.get(name, '–')}.", "",
                "| | closed loop | open loop (rigid feed-forward) | closed / open |", "|---|---|---|---|",
-               f"| DLCC, eq. 19 as printed (C m_e) | {_fmt(c['dlcc_kg'])} kg | {_fmt(o['dlcc_kg'])} kg | "
-               f"{_fmt(r['dlcc_kg'], 3)} |",
-               f"| DLCC, reading (1 + C) m_e | {_fmt(c['dlcc_additional_kg'])} kg | {_fmt(o['dlcc_additional_kg'])} kg"
-               f" | {_fmt(r['dlcc_additional_kg'], 3)} |",
+               *(f"| {label} | {paper_method_cell(c, key)} | {paper_method_cell(o, key)} | "
+                 f"{_fmt(r[key] if has_paper_method(c) and has_paper_method(o) else None, 3)} |"
+                 for label, key in (("DLCC, eq. 19 as printed (C m_e)", "dlcc_kg"),
+                                    ("DLCC, reading (1 + C) m_e", "dlcc_additional_kg"))),
                f"| exact DLCC (simulation, ±1e-3 kg) | {_fmt(c['exact_dlcc_kg'])} kg | {_fmt(o['exact_dlcc_kg'])} kg |"
                f" {_fmt(r['exact_dlcc_kg'], 3)} |",
                f"| binding, paper method | {_binding(c['binding'])} | {_binding(o['binding'])} | |",
@@ -156,8 +168,9 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             sweep = run_sweep(data, [(field, values)], fig_dir / f"sensitivity_{field.split('.')[-1]}.csv",
                               workers=workers, known_rows=shared_rows)
             for row in sorted(sweep.rows, key=lambda rw: values.index(_typed(rw[field], values))):
-                md.append(f"| {what} | {row[field]} | {row['status']} | {_fmt(row['dlcc_kg'])} | "
-                          f"{_fmt(row['dlcc_additional_kg'])} | {_fmt(row['exact_dlcc_kg'])} | "
+                paper = has_paper_method(row)
+                md.append(f"| {what} | {row[field]} | {row['status']} | {_fmt(row['dlcc_kg'] if paper else None)} | "
+                          f"{_fmt(row['dlcc_additional_kg'] if paper else None)} | {_fmt(row['exact_dlcc_kg'])} | "
                           f"{row['exact_binding_constraint'] or '–'}"
                           f"{' joint ' + str(row['exact_binding_joint']) if row['exact_binding_joint'] else ''} |")
         md.append("")

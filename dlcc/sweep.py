@@ -451,6 +451,13 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
     def has_exact(r: dict) -> bool:  # an exact capacity of 0 kg (infeasible without load) is a capacity
         return r["exact_dlcc_kg"] not in (None, "")
 
+    def kg(r: dict, key: str) -> float:
+        """A DLCC of a row; none from the paper method where the arm is infeasible without load (eq. 19's value
+        is negative there, case 3's −4284 kg, and would crush the scale of every capacity beside it)."""
+        if key != "exact_dlcc_kg" and r["status"] == StudyStatus.INFEASIBLE_WITHOUT_LOAD:
+            return float("nan")
+        return num(r[key])
+
     rows = [r for r in result.rows if r["status"] != StudyStatus.FAILED]  # infeasible designs still have values
     files: list[Path] = []
     if not rows:
@@ -461,11 +468,15 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         for key, label, style in (("exact_dlcc_kg", "exact DLCC", "o"), ("dlcc_kg", "paper method, C m_e", "s"),
                                   ("dlcc_additional_kg", "paper method, (1 + C) m_e", "^")):
-            ys = [num(r[key]) for r in rows]
+            ys = [kg(r, key) for r in rows]
             if all(np.isnan(ys)):  # e.g. no exact search: no empty legend entry
                 continue
             ax.plot([num(x) for x in xs] if is_numeric else [str(x) for x in xs], ys, style, ms=4, label=label,
                     alpha=0.8)
+        none = [x for x, r in zip(xs, rows, strict=True) if r["status"] == StudyStatus.INFEASIBLE_WITHOUT_LOAD]
+        if none:  # no capacity at all: drawn at 0 kg, so that the field's whole range shows
+            ax.plot([num(x) for x in none] if is_numeric else [str(x) for x in none], [0.0] * len(none), "x",
+                    color="tab:red", ms=6, label="infeasible without load (no capacity)")
         if is_numeric and len({num(x) for x in xs}) > 2 and min(num(x) for x in xs) > 0 and \
                 max(num(x) for x in xs) / min(num(x) for x in xs) > 20:
             ax.set_xscale("log")
@@ -486,11 +497,13 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         xa, xb = categories(a), categories(b)
         grid = np.full((len(xb), len(xa)), np.nan)
         for r in rows:
-            grid[xb.index(key[b](r[b])), xa.index(key[a](r[a]))] = num(r["exact_dlcc_kg" if has_exact(r) else
-                                                                          "dlcc_kg"])
+            grid[xb.index(key[b](r[b])), xa.index(key[a](r[a]))] = kg(r, "exact_dlcc_kg" if has_exact(r) else
+                                                                         "dlcc_kg")
         exact = {has_exact(r) for r in rows}
         shown = ("exact DLCC" if exact == {True} else "paper-method DLCC, C m_e" if exact == {False} else
                  "exact DLCC (paper method's C m_e where none)")
+        blank = " (blank: infeasible without load)" if np.isnan(grid).any() and any(
+            r["status"] == StudyStatus.INFEASIBLE_WITHOUT_LOAD for r in rows) else ""
         # laid out by the constrained engine from the start: a colorbar made without it takes its room from the
         # axes' grid, which that engine cannot lay out afterwards (matplotlib divides by the grid's zero margins)
         fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
@@ -500,6 +513,6 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         ax.set_xlabel(a)
         ax.set_ylabel(b)
         fig.colorbar(im, label=f"{shown} [kg]")
-        ax.set_title(shown)
+        ax.set_title(shown + blank)
         files.append(save_figure(fig, out_dir / "heatmap.png"))
     return files

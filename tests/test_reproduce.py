@@ -167,7 +167,7 @@ def test_reading_search_edge_cases():
     import pytest
 
     from dlcc.case import resolve_case_path
-    from dlcc.readings import Option, Reading, search_readings
+    from dlcc.readings import Option, Reading, readings_markdown, search_readings
 
     data = tomllib.loads(resolve_case_path("case1").read_text())
     data["path"]["duration_s"] = 0.3
@@ -187,10 +187,25 @@ def test_reading_search_edge_cases():
     assert [d.status for d in out.designs] == ["infeasible_without_load"] * 2
     assert [d.run for d in out.designs] == ["exact", "not run"]
     assert out.designs[1].figures_kg["dlcc_kg"] is None and out.designs[1].figures_kg["exact_dlcc_kg"] == 0.0
+    assert out.designs[0].figures_kg["dlcc_kg"] < 0.0  # eq. 19's value there: not a capacity, so not shown
+    rows = [line for line in readings_markdown(out) if "| infeasible_without_load |" in line]
+    assert len(rows) == 4 and all("| infeasible_without_load | – | – | 0 |" in line for line in rows), rows
 
     capped = dict(data, dlcc=dict(data["dlcc"], search_max_kg=0.05))  # the search stops below the capacity
     one = search_readings("case1", capped, readings=(load,), workers=1).designs[0]
     assert one.status == "ok" and one.figures_kg["exact_dlcc_kg"] is None
+
+
+def test_a_study_infeasible_without_load_shows_no_paper_method_capacity():
+    """Eq. 19 gives a negative figure there (case 3: C m_e = −4284 kg); the report's tables say none, as the run
+    summary does, and the closed/open ratio of two such figures is not shown."""
+    from dlcc.reproduce import has_paper_method, paper_method_cell
+
+    infeasible = {"status": "infeasible_without_load", "dlcc_kg": -4284.0, "dlcc_additional_kg": -4283.5}
+    ok = {"status": "ok", "dlcc_kg": 0.2747, "dlcc_additional_kg": 0.7747}
+    assert paper_method_cell(infeasible, "dlcc_kg") == "none (infeasible without load)"
+    assert paper_method_cell(ok, "dlcc_additional_kg") == "0.7747 kg"
+    assert not has_paper_method(infeasible) and has_paper_method(ok)
 
 
 def test_claim_verdict_thresholds():

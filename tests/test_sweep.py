@@ -122,21 +122,23 @@ def test_sweeps_sharing_known_rows_evaluate_a_common_design_once(base, tmp_path,
 def test_a_two_field_sweep_draws_each_field_and_the_heat_map(base, tmp_path, monkeypatch):
     """plot_sweep draws the DLCC against each varied field and, with two fields, the heat map (its colorbar laid out
     with the axes, a text field such as path.elbow as categories): one cell per design holding that design's exact
-    DLCC, 0 kg where the arm is infeasible without load (not the paper method's negative C m_e), titled by what it
-    shows (the paper method's C m_e without the exact search)."""
+    DLCC, 0 kg where the arm is infeasible without load, titled by what it shows (the paper method's C m_e without
+    the exact search, blank where the arm is infeasible without load: eq. 19's value there is negative, not a
+    capacity, as the run summaries say)."""
     import matplotlib.pyplot as plt
     import numpy as np
 
     import dlcc.plots as plots
     from dlcc.sweep import plot_sweep
 
-    drawn: dict[str, tuple[str, np.ndarray | None, list[str]]] = {}
+    drawn: dict[str, tuple[str, np.ndarray | None, list[str], dict[str, np.ndarray]]] = {}
     save = plots.save_figure
 
     def keep(fig, path):
         ax = fig.axes[0]
         cells = np.asarray(ax.images[0].get_array()) if ax.images else None
-        drawn[path.name] = (ax.get_title(), cells, ax.get_legend_handles_labels()[1])
+        drawn[path.name] = (ax.get_title(), cells, ax.get_legend_handles_labels()[1],
+                            {line.get_label(): np.asarray(line.get_ydata(), float) for line in ax.lines})
         return save(fig, path)
 
     monkeypatch.setattr(plots, "save_figure", keep)
@@ -149,7 +151,7 @@ def test_a_two_field_sweep_draws_each_field_and_the_heat_map(base, tmp_path, mon
     assert all(f.stat().st_size > 10_000 for f in files)
     exact = {(r["links.0.motor.stall_torque_nm"], r["path.elbow"]): r["exact_dlcc_kg"] for r in res.rows}
     assert exact[(5.0, "up")] == exact[(5.0, "down")] == 0.0 and exact[(160.0, "up")] > 0.5  # 5 N·m: no load fails
-    title, cells, _ = drawn["heatmap.png"]
+    title, cells, _, _ = drawn["heatmap.png"]
     assert title == "exact DLCC"
     np.testing.assert_array_equal(cells, [[exact[(5.0, "up")], exact[(160.0, "up")]],
                                           [exact[(5.0, "down")], exact[(160.0, "down")]]])
@@ -157,7 +159,13 @@ def test_a_two_field_sweep_draws_each_field_and_the_heat_map(base, tmp_path, mon
     plt.close("all")
     paper = run_sweep(base, fields, tmp_path / "paper.csv", workers=1, exact=False)
     plot_sweep(paper, tmp_path / "figures")
-    title, cells, _ = drawn["heatmap.png"]
-    assert title == "paper-method DLCC, C m_e"
-    assert cells.min() < 0.0  # the infeasible designs' negative C m_e: what the paper method gives there
+    title, cells, _, _ = drawn["heatmap.png"]
+    assert title == "paper-method DLCC, C m_e (blank: infeasible without load)"
+    c_me = {(r["links.0.motor.stall_torque_nm"], r["path.elbow"]): float(r["dlcc_kg"]) for r in paper.rows}
+    assert c_me[(5.0, "up")] < 0.0 and c_me[(160.0, "up")] > 0.0  # eq. 19's value where no load fails: negative
+    np.testing.assert_array_equal(cells, [[np.nan, c_me[(160.0, "up")]], [np.nan, c_me[(160.0, "down")]]])
+    lines = drawn["dlcc_vs_path_elbow.png"][3]
+    paper_points = np.concatenate([lines["paper method, C m_e"], lines["paper method, (1 + C) m_e"]])
+    assert np.nanmin(paper_points) > 0.0 and np.isnan(paper_points).sum() == 4  # two figures of the two such designs
+    np.testing.assert_array_equal(lines["infeasible without load (no capacity)"], [0.0, 0.0])  # marked at 0 kg
     assert "exact DLCC" not in drawn["dlcc_vs_path_elbow.png"][2]  # no empty legend entry without the search

@@ -129,7 +129,10 @@ def _effect_table(search: ReadingSearch) -> list[str]:
 
 
 def _figures(d: DesignOutcome) -> str:
-    return " | ".join(_num(d.figures_kg[k]) for k, _, _ in FIGURES)
+    """The design's DLCC figures as table cells; none from the paper method where the arm is infeasible without
+    load (its eq. 19 value is negative there, not a capacity: the run summaries show none either)."""
+    none = d.status == StudyStatus.INFEASIBLE_WITHOUT_LOAD
+    return " | ".join("–" if none and k != "exact_dlcc_kg" else _num(d.figures_kg[k]) for k, _, _ in FIGURES)
 
 
 def _num(v: float | None) -> str:
