@@ -470,9 +470,9 @@ def _compare(args: argparse.Namespace) -> int:
     out = output_folder(args.out or Path("out") / f"{problem.name}-compare")
     expected = 2 * expected_simulations(problem.case, not args.no_exact)
     with SimulationProgress(f"{problem.name} compare", expected) as bar:
-        result, closed, opened = compare(problem, exact=not args.no_exact, on_simulation=bar)
-    files = write_compare(result, closed, opened, out)
-    print(compare_table(result))
+        comparison = compare(problem, exact=not args.no_exact, on_simulation=bar)
+    files = write_compare(comparison, out)
+    print(compare_table(comparison))
     print(f"wrote {files[0]} and {len(files) - 1} figures to {out}/")
     return 0
 

@@ -11,69 +11,147 @@ flexibility in the torques, which is what the rigid feed-forward does.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from dlcc.capacity import SearchStatus
+from dlcc.coefficients import Binding
 from dlcc.files import write_text_atomic
 from dlcc.problem import Problem
-from dlcc.report import REPORT_POINTER, plain_json, result_dict
-from dlcc.simulation import SimulationResult
-from dlcc.study import RunLabel, StudyResult, run_study
+from dlcc.report import REPORT_POINTER, plain_json
+from dlcc.simulation import SimulationResult, TorqueSource
+from dlcc.study import RunLabel, StudyResult, StudyStatus, run_study
 
 OPEN_LOOP = "rigid_feedforward"
+#: What ``compare.json`` says the open loop is.
+OPEN_LOOP_TEXT = "rigid-link inverse dynamics of the desired motion with the run's payload, no feedback"
+#: The figures whose closed-over-open ratio a comparison gives.
+RATIO_FIGURES = ("dlcc_kg", "dlcc_additional_kg", "exact_dlcc_kg", "initial_load_peak_deviation_m")
 
 
-def _summary(study: StudyResult) -> dict:
-    r = result_dict(study)
+@dataclass(frozen=True)
+class LoopSummary:
+    """One loop's figures in a closed/open comparison (``compare.json``'s ``closed_loop``, ``open_loop_result``).
+
+    Attributes
+    ----------
+    control : TorqueSource
+        The torque source: ``closed_loop`` or the open loop's ``rigid_feedforward``.
+    status : StudyStatus
+    load_coefficient : float
+        C of eq. 18.
+    dlcc_kg, dlcc_additional_kg : float
+        Eq. 19 as printed (C m_e) and the reading (1 + C) m_e [kg]; not a capacity where the arm is infeasible
+        without load (:attr:`has_paper_method`).
+    binding : Binding
+        Where the paper method's C is decided.
+    exact_dlcc_kg : float or None
+        The exact DLCC [kg] (0 where the arm is infeasible without load; None without the exact search).
+    exact_binding : Binding or None
+    exact_status : SearchStatus or None
+    initial_load_peak_deviation_m : float or None
+        Peak end-effector deviation at m_e [m] (None if that run did not complete).
+    initial_load_peak_torque_usage : tuple of float or None
+        Peak |τ| / bound per joint at m_e.
+    initial_load_peak_joint_error_rad : float
+        Peak |θ − θ_d| at m_e [rad].
+    """
+
+    control: TorqueSource
+    status: StudyStatus
+    load_coefficient: float
+    dlcc_kg: float
+    dlcc_additional_kg: float
+    binding: Binding
+    exact_dlcc_kg: float | None
+    exact_binding: Binding | None
+    exact_status: SearchStatus | None
+    initial_load_peak_deviation_m: float | None
+    initial_load_peak_torque_usage: tuple[float, ...] | None
+    initial_load_peak_joint_error_rad: float
+
+    @property
+    def has_paper_method(self) -> bool:
+        """Whether the paper method gives a capacity: not where the arm is infeasible without load, where eq. 19's
+        value is negative (case 3: −4284 kg) and the run summaries show none."""
+        return self.status != StudyStatus.INFEASIBLE_WITHOUT_LOAD
+
+
+def loop_summary(study: StudyResult) -> LoopSummary:
+    """The figures of one study that a comparison sets side by side."""
+    c, e = study.coefficients, study.exact
     loaded = study.runs[RunLabel.INITIAL_LOAD]
-    return {
-        "control": loaded.control, "status": r["status"], "load_coefficient": r["load_coefficient"],
-        "dlcc_kg": r["dlcc_kg"], "dlcc_additional_kg": r["dlcc_additional_kg"], "binding": r["binding"],
-        "exact_dlcc_kg": r["exact_dlcc_kg"], "exact_binding": r["exact"]["binding"] if r["exact"] else None,
-        "exact_status": r["exact"]["status"] if r["exact"] else None,
-        "initial_load_peak_deviation_m": loaded.peak_deviation_m if loaded.completed else None,
-        "initial_load_peak_torque_usage": loaded.torque_usage.max(axis=0).tolist() if loaded.completed else None,
-        "initial_load_peak_joint_error_rad": float(np.abs(
-            loaded.q[:, study.problem.arm.theta_index] - study.problem.joint_ref[: len(loaded.t_s), 0]).max()),
-    }
+    exact_kg = None if e is None else (0.0 if e.status == SearchStatus.INFEASIBLE_WITHOUT_LOAD else e.payload_kg)
+    joints = study.problem.arm.theta_index
+    return LoopSummary(
+        control=loaded.control, status=study.status, load_coefficient=c.coefficient, dlcc_kg=c.dlcc_as_printed_kg,
+        dlcc_additional_kg=c.dlcc_additional_kg, binding=c.binding, exact_dlcc_kg=exact_kg,
+        exact_binding=None if e is None else e.binding, exact_status=None if e is None else e.status,
+        initial_load_peak_deviation_m=loaded.peak_deviation_m if loaded.completed else None,
+        initial_load_peak_torque_usage=tuple(loaded.torque_usage.max(axis=0).tolist()) if loaded.completed else None,
+        initial_load_peak_joint_error_rad=float(np.abs(
+            loaded.q[:, joints] - study.problem.joint_ref[: len(loaded.t_s), 0]).max()))
 
 
-def _ratio(a, b):
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b not in (0, 0.0):
+@dataclass(frozen=True)
+class Comparison:
+    """The DLCC study closed loop and open loop on one problem (:func:`compare`).
+
+    Attributes
+    ----------
+    case : str
+    closed, opened : StudyResult
+        The closed-loop study (the case's controller) and the open loop's (:data:`OPEN_LOOP`).
+    closed_loop, open_loop : LoopSummary
+        Their figures.
+    """
+
+    case: str
+    closed: StudyResult = field(repr=False)
+    opened: StudyResult = field(repr=False)
+    closed_loop: LoopSummary
+    open_loop: LoopSummary
+
+    def closed_over_open(self, name: str) -> float | None:
+        """Closed over open loop of figure ``name`` (one of :data:`RATIO_FIGURES`); None where either is missing or
+        not finite, or the open loop's is 0."""
+        a, b = getattr(self.closed_loop, name), getattr(self.open_loop, name)
+        if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)) or b == 0.0:
+            return None
         return a / b
-    return None
+
+    def to_dict(self) -> dict:
+        """The content of ``compare.json``."""
+        return plain_json({"case": self.case, "open_loop": OPEN_LOOP_TEXT, "closed_loop": self.closed_loop,
+                           "open_loop_result": self.open_loop,
+                           "closed_over_open": {k: self.closed_over_open(k) for k in RATIO_FIGURES}})
 
 
 def compare(problem: Problem, exact: bool = True, on_simulation: Callable[[str, SimulationResult], None] | None = None
-            ) -> tuple[dict, StudyResult, StudyResult]:
-    """Run the DLCC study closed loop and open loop; returns (compare.json content, both studies).
+            ) -> Comparison:
+    """Run the DLCC study closed loop and open loop.
 
     ``on_simulation(label, result)`` is called after every simulation of both studies.
     """
     closed = run_study(problem, exact=exact, on_simulation=on_simulation)
     opened = run_study(problem, exact=exact, control=OPEN_LOOP, on_simulation=on_simulation)
-    c, o = _summary(closed), _summary(opened)
-    out = {
-        "case": problem.name,
-        "open_loop": "rigid-link inverse dynamics of the desired motion with the run's payload, no feedback",
-        "closed_loop": c, "open_loop_result": o,
-        "closed_over_open": {k: _ratio(c[k], o[k]) for k in
-                             ("dlcc_kg", "dlcc_additional_kg", "exact_dlcc_kg", "initial_load_peak_deviation_m")},
-    }
-    return plain_json(out), closed, opened
+    return Comparison(problem.name, closed, opened, loop_summary(closed), loop_summary(opened))
 
 
-def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_dir: Path) -> list[Path]:
+def write_compare(comparison: Comparison, out_dir: Path) -> list[Path]:
     """compare.json and overlay figures of path, deviation and torques (initial load and exact DLCC)."""
     import matplotlib.pyplot as plt
 
     from dlcc.plots import save_figure
 
+    closed, opened = comparison.closed, comparison.opened
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [out_dir / "compare.json"]
-    write_text_atomic(files[0], json.dumps(result, indent=2) + "\n")
+    write_text_atomic(files[0], json.dumps(comparison.to_dict(), indent=2) + "\n")
     pairs = [("closed loop", "tab:blue", closed), ("open loop (rigid feed-forward)", "tab:red", opened)]
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     r0 = closed.runs[RunLabel.INITIAL_LOAD]
@@ -114,27 +192,34 @@ def write_compare(result: dict, closed: StudyResult, opened: StudyResult, out_di
     return files
 
 
-def compare_table(result: dict) -> str:
-    c, o, r = result["closed_loop"], result["open_loop_result"], result["closed_over_open"]
+def compare_table(comparison: Comparison) -> str:
+    """The comparison as a text table, with a note on how to read it."""
+    c, o = comparison.closed_loop, comparison.open_loop
 
     def f(x):
-        return "-" if x is None else (f"{x:.4g}" if isinstance(x, (int, float)) else str(x))
+        return "-" if x is None else f"{x:.4g}"
 
-    def b(x):
-        return "-" if not x else f"{x['constraint']}{' joint ' + str(x['joint']) if x.get('joint') else ''} " \
-                                  f"t={x['time_s']:.3f}s"
+    def b(x: Binding | None):
+        return "-" if x is None else f"{x.constraint}{' joint ' + str(x.joint) if x.joint else ''} t={x.time_s:.3f}s"
+
+    def paper(s: LoopSummary, name: str) -> str:
+        return f(getattr(s, name)) if s.has_paper_method else "none"
+
+    def ratio(name: str) -> str:
+        return f(comparison.closed_over_open(name)) if c.has_paper_method and o.has_paper_method else "-"
 
     rows = [("", "closed loop", "open loop", "closed/open"),
-            ("DLCC C m_e [kg]", f(c["dlcc_kg"]), f(o["dlcc_kg"]), f(r["dlcc_kg"])),
-            ("DLCC (1 + C) m_e [kg]", f(c["dlcc_additional_kg"]), f(o["dlcc_additional_kg"]),
-             f(r["dlcc_additional_kg"])),
-            ("exact DLCC [kg]", f(c["exact_dlcc_kg"]), f(o["exact_dlcc_kg"]), f(r["exact_dlcc_kg"])),
-            ("binding (paper method)", b(c["binding"]), b(o["binding"]), ""),
-            ("binding (exact)", b(c["exact_binding"]), b(o["exact_binding"]), ""),
-            ("peak deviation, m_e [m]", f(c["initial_load_peak_deviation_m"]), f(o["initial_load_peak_deviation_m"]),
-             f(r["initial_load_peak_deviation_m"])),
-            ("peak joint error, m_e [rad]", f(c["initial_load_peak_joint_error_rad"]),
-             f(o["initial_load_peak_joint_error_rad"]), "")]
+            ("DLCC C m_e [kg]", paper(c, "dlcc_kg"), paper(o, "dlcc_kg"), ratio("dlcc_kg")),
+            ("DLCC (1 + C) m_e [kg]", paper(c, "dlcc_additional_kg"), paper(o, "dlcc_additional_kg"),
+             ratio("dlcc_additional_kg")),
+            ("exact DLCC [kg]", f(c.exact_dlcc_kg), f(o.exact_dlcc_kg),
+             f(comparison.closed_over_open("exact_dlcc_kg"))),
+            ("binding (paper method)", b(c.binding), b(o.binding), ""),
+            ("binding (exact)", b(c.exact_binding), b(o.exact_binding), ""),
+            ("peak deviation, m_e [m]", f(c.initial_load_peak_deviation_m), f(o.initial_load_peak_deviation_m),
+             f(comparison.closed_over_open("initial_load_peak_deviation_m"))),
+            ("peak joint error, m_e [rad]", f(c.initial_load_peak_joint_error_rad),
+             f(o.initial_load_peak_joint_error_rad), "")]
     w = [max(len(row[i]) for row in rows) for i in range(4)]
     table = "\n".join("  ".join(cell.ljust(w[i]) for i, cell in enumerate(row)) for row in rows)
     return table + "\n" + (

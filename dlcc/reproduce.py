@@ -7,14 +7,17 @@ from that command.
 
 from __future__ import annotations
 
+import math
 import time
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from dlcc.capacity import SearchStatus
 from dlcc.case import Case, load_case, parse_case, resolve_case_path
-from dlcc.comparison import compare, write_compare
+from dlcc.coefficients import Binding
+from dlcc.comparison import LoopSummary, compare, write_compare
 from dlcc.errors import DlccError
 from dlcc.files import write_text_atomic
 from dlcc.paper import PAPER_CLOSED_OVER_OPEN, PAPER_FIGURES, PAPER_FINDINGS
@@ -40,15 +43,15 @@ SENSITIVITY = [
 ]
 
 
-def has_paper_method(summary: dict) -> bool:
-    """Whether a study's summary or sweep row has a paper-method DLCC: not where the arm is infeasible without load,
-    where eq. 19's value is negative and not a capacity (the run summaries show none there either)."""
-    return summary["status"] != StudyStatus.INFEASIBLE_WITHOUT_LOAD
+def has_paper_method(row: dict) -> bool:
+    """Whether a sweep row has a paper-method DLCC: not where the arm is infeasible without load, where eq. 19's
+    value is negative and not a capacity (the run summaries show none there either)."""
+    return row["status"] != StudyStatus.INFEASIBLE_WITHOUT_LOAD
 
 
-def paper_method_cell(summary: dict, key: str) -> str:
-    """The table cell of a paper-method DLCC (``key``: "dlcc_kg" or "dlcc_additional_kg") of a compare() summary."""
-    return f"{_fmt(summary[key])} kg" if has_paper_method(summary) else "none (infeasible without load)"
+def paper_method_cell(summary: LoopSummary, name: str) -> str:
+    """The table cell of a paper-method DLCC (``name``: "dlcc_kg" or "dlcc_additional_kg") of one loop."""
+    return f"{_fmt(getattr(summary, name))} kg" if summary.has_paper_method else "none (infeasible without load)"
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
@@ -60,11 +63,11 @@ def _fmt(v: Any, digits: int = 4) -> str:
         return str(v)
 
 
-def _binding(b: dict | None) -> str:
-    if not b:
+def _binding(b: Binding | None) -> str:
+    if b is None:
         return "–"
-    where = f" joint {b['joint']}" if b.get("joint") else ""
-    return f"{b['constraint']}{where}, t = {float(b['time_s']):.3f} s"
+    where = f" joint {b.joint}" if b.joint else ""
+    return f"{b.constraint}{where}, t = {b.time_s:.3f} s"
 
 
 def _assumptions(name: str) -> list[str]:
@@ -129,25 +132,28 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         problem = build_problem(case, text)
         fig_dir = out_dir / "figures" / name
         stage(f"{name}: closed and open loop")
-        result, closed, opened = compare(problem)
-        write_compare(result, closed, opened, fig_dir)
+        comparison = compare(problem)
+        closed = comparison.closed
+        write_compare(comparison, fig_dir)
         plot_study(closed, fig_dir)
-        c, o, r = result["closed_loop"], result["open_loop_result"], result["closed_over_open"]
+        c, o = comparison.closed_loop, comparison.open_loop
+        both = c.has_paper_method and o.has_paper_method
         md += [f"## {name}: {case.description}", "",
                f"Paper: {PAPER_FINDINGS.get(name, '–')}.", "",
                "| | closed loop | open loop (rigid feed-forward) | closed / open |", "|---|---|---|---|",
                *(f"| {label} | {paper_method_cell(c, key)} | {paper_method_cell(o, key)} | "
-                 f"{_fmt(r[key] if has_paper_method(c) and has_paper_method(o) else None, 3)} |"
+                 f"{_fmt(comparison.closed_over_open(key) if both else None, 3)} |"
                  for label, key in (("DLCC, eq. 19 as printed (C m_e)", "dlcc_kg"),
                                     ("DLCC, reading (1 + C) m_e", "dlcc_additional_kg"))),
-               f"| exact DLCC (simulation, ±1e-3 kg) | {_fmt(c['exact_dlcc_kg'])} kg | {_fmt(o['exact_dlcc_kg'])} kg |"
-               f" {_fmt(r['exact_dlcc_kg'], 3)} |",
-               f"| binding, paper method | {_binding(c['binding'])} | {_binding(o['binding'])} | |",
-               f"| binding, exact | {_binding(c['exact_binding'])} | {_binding(o['exact_binding'])} | |",
-               f"| peak deviation at m_e | {_fmt(c['initial_load_peak_deviation_m'])} m | "
-               f"{_fmt(o['initial_load_peak_deviation_m'])} m | {_fmt(r['initial_load_peak_deviation_m'], 3)} |",
-               f"| peak joint error at m_e | {_fmt(c['initial_load_peak_joint_error_rad'])} rad | "
-               f"{_fmt(o['initial_load_peak_joint_error_rad'])} rad | |", ""]
+               f"| exact DLCC (simulation, ±1e-3 kg) | {_fmt(c.exact_dlcc_kg)} kg | {_fmt(o.exact_dlcc_kg)} kg |"
+               f" {_fmt(comparison.closed_over_open('exact_dlcc_kg'), 3)} |",
+               f"| binding, paper method | {_binding(c.binding)} | {_binding(o.binding)} | |",
+               f"| binding, exact | {_binding(c.exact_binding)} | {_binding(o.exact_binding)} | |",
+               f"| peak deviation at m_e | {_fmt(c.initial_load_peak_deviation_m)} m | "
+               f"{_fmt(o.initial_load_peak_deviation_m)} m | "
+               f"{_fmt(comparison.closed_over_open('initial_load_peak_deviation_m'), 3)} |",
+               f"| peak joint error at m_e | {_fmt(c.initial_load_peak_joint_error_rad)} rad | "
+               f"{_fmt(o.initial_load_peak_joint_error_rad)} rad | |", ""]
         idyn = closed.internal
         if idyn is not None:
             md += [f"Internal dynamics (closed loop, m_e): {'**growing**' if idyn.growing else 'bounded'}; "
@@ -182,7 +188,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             searches.append((search, data))
             md += readings_markdown(search)
         verdicts.append(claim_verdict(name, c, o))
-        open_exact[name] = o["exact_dlcc_kg"]
+        open_exact[name] = o.exact_dlcc_kg
         if controllers:
             from mujoco_sim.controller_study import controller_study
 
@@ -246,14 +252,14 @@ def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
     where = (f"{search.describe(d)}; {'matched' if d.matches else 'no match'}, {label} "
              f"{_fmt(d.figures_kg[key])} kg against the paper's {search.target.dlcc_kg:g} kg")
     try:
-        result, _, _ = compare(build_problem(parse_case(search.case_data(d, data), f"({search.case} reading)")))
+        comparison = compare(build_problem(parse_case(search.case_data(d, data), f"({search.case} reading)")))
     except DlccError as err:
         return f"- {search.case} ({where}): the comparison failed: {err}"
     value = _SUMMARY_KEYS[key][0]
-    verdict = claim_verdict(search.case, result["closed_loop"], result["open_loop_result"], key)
+    c, o = comparison.closed_loop, comparison.open_loop
+    verdict = claim_verdict(search.case, c, o, key)
     verdict = verdict.replace(f"- {search.case}: ", f"- {search.case} ({where}; {label}: closed "
-                              f"{_fmt(result['closed_loop'][value])} kg, open "
-                              f"{_fmt(result['open_loop_result'][value])} kg): ", 1)
+                              f"{_fmt(getattr(c, value))} kg, open {_fmt(getattr(o, value))} kg): ", 1)
     paper = PAPER_CLOSED_OVER_OPEN.get(search.case)
     return verdict + ("" if paper is None else f" The paper's closed/open: {paper:g}.")
 
@@ -392,29 +398,32 @@ def _mismatch_section(cases: tuple[str, ...], duration_override_s: float | None)
     return md
 
 
-def claim_verdict(name: str, closed: dict, opened: dict, key: str = "exact_dlcc_kg") -> str:
+def claim_verdict(name: str, closed: LoopSummary, opened: LoopSummary, key: str = "exact_dlcc_kg") -> str:
     """The paper's claim tested on one case from the computed numbers only: DLCC figure ``key`` (a reading-search
     figure key, default the exact DLCC) closed over open loop."""
     value, binding = _SUMMARY_KEYS[key]
     label = "exact DLCC" if key == "exact_dlcc_kg" else FIGURE_LABELS[key]
-    b, kg_closed, kg_open = closed[binding], closed[value], opened[value]
-    if key == "exact_dlcc_kg" and (closed.get("exact_status") == "not_bracketed"
-                                   or opened.get("exact_status") == "not_bracketed"):
+    b, kg_closed, kg_open = getattr(closed, binding), getattr(closed, value), getattr(opened, value)
+    if key == "exact_dlcc_kg" and SearchStatus.NOT_BRACKETED in (closed.exact_status, opened.exact_status):
         return f"- {name}: not testable: an exact search was not bracketed (feasible up to the search limit)."
-    if not isinstance(kg_closed, (int, float)) or kg_closed <= 0.0 or not b:
-        return f"- {name}: not testable: the closed-loop {label} is {_fmt(kg_closed)} kg (status {closed['status']})."
-    if not isinstance(kg_open, (int, float)):
-        return f"- {name}: not testable: the open-loop {label} is {_fmt(kg_open)} (status {opened['status']})."
-    if b["constraint"] == "torque":
+    if not _finite(kg_closed) or kg_closed <= 0.0 or b is None:
+        return f"- {name}: not testable: the closed-loop {label} is {_fmt(kg_closed)} kg (status {closed.status})."
+    if not _finite(kg_open):
+        return f"- {name}: not testable: the open-loop {label} is {_fmt(kg_open)} (status {opened.status})."
+    if b.constraint == "torque":
         claim = "torque binds, so closed and open loop should agree"
     else:
         claim = "accuracy binds, so closed loop should carry more"
     if kg_open <= 0.0:
-        holds = "holds only qualitatively" if b["constraint"] == "accuracy" else "does not hold"
+        holds = "holds only qualitatively" if b.constraint == "accuracy" else "does not hold"
         return f"- {name}: {claim}; the open loop has no capacity ({label} {_fmt(kg_open)} kg): the claim {holds}."
-    ratio = float(kg_closed) / float(kg_open)
-    holds = abs(ratio - 1.0) <= 0.05 if b["constraint"] == "torque" else ratio > 1.05
+    ratio = kg_closed / kg_open
+    holds = abs(ratio - 1.0) <= 0.05 if b.constraint == "torque" else ratio > 1.05
     return f"- {name}: {claim}; closed/open = {ratio:.3f}: the claim {'holds' if holds else 'does not hold'}."
+
+
+def _finite(kg: float | None) -> bool:
+    return kg is not None and math.isfinite(kg)
 
 
 def _typed(v: Any, values: list) -> Any:

@@ -13,9 +13,10 @@ from tests.cases import reduced_problem
 @pytest.mark.slow
 def test_compare_writes_both_studies_and_their_ratio(tmp_path):
     p = reduced_problem("case2", duration_s=3.25)
-    result, closed, opened = compare(p, exact=True)
-    files = write_compare(result, closed, opened, tmp_path)
+    comparison = compare(p, exact=True)
+    files = write_compare(comparison, tmp_path)
     saved = json.loads((tmp_path / "compare.json").read_text())
+    assert saved == comparison.to_dict() and saved["case"] == "case2"
     assert saved["closed_loop"]["control"] == "closed_loop"
     assert saved["open_loop_result"]["control"] == "rigid_feedforward"
     c, o = saved["closed_loop"], saved["open_loop_result"]
@@ -23,4 +24,5 @@ def test_compare_writes_both_studies_and_their_ratio(tmp_path):
     assert saved["closed_over_open"]["exact_dlcc_kg"] == c["exact_dlcc_kg"] / o["exact_dlcc_kg"]
     assert {f.name for f in files} >= {"compare.json", "compare_path.png", "compare_deviation.png",
                                         "compare_torque_joint1.png"}
-    assert "exact DLCC" in compare_table(saved)
+    assert comparison.closed_loop.exact_dlcc_kg == c["exact_dlcc_kg"] and comparison.opened.problem is p
+    assert "exact DLCC" in compare_table(comparison)

@@ -199,21 +199,41 @@ def test_reading_search_edge_cases():
 def test_a_study_infeasible_without_load_shows_no_paper_method_capacity():
     """Eq. 19 gives a negative figure there (case 3: C m_e = −4284 kg); the report's tables say none, as the run
     summary does, and the closed/open ratio of two such figures is not shown."""
-    from dlcc.reproduce import has_paper_method, paper_method_cell
+    import re
+    from dataclasses import replace
 
-    infeasible = {"status": "infeasible_without_load", "dlcc_kg": -4284.0, "dlcc_additional_kg": -4283.5}
-    ok = {"status": "ok", "dlcc_kg": 0.2747, "dlcc_additional_kg": 0.7747}
+    from dlcc.coefficients import Binding
+    from dlcc.comparison import Comparison, LoopSummary, compare_table
+    from dlcc.reproduce import has_paper_method, paper_method_cell
+    from dlcc.simulation import TorqueSource
+    from dlcc.study import StudyStatus
+
+    binding = Binding("torque", 1, 1.772)
+    ok = LoopSummary(TorqueSource.CLOSED_LOOP, StudyStatus.OK, 0.5493, 0.2747, 0.7747, binding, 1.031, binding,
+                     None, 0.013, (0.9, 0.4), 1e-11)
+    infeasible = replace(ok, status=StudyStatus.INFEASIBLE_WITHOUT_LOAD, load_coefficient=-8569.0, dlcc_kg=-4284.0,
+                         dlcc_additional_kg=-4283.5, exact_dlcc_kg=0.0)
     assert paper_method_cell(infeasible, "dlcc_kg") == "none (infeasible without load)"
     assert paper_method_cell(ok, "dlcc_additional_kg") == "0.7747 kg"
-    assert not has_paper_method(infeasible) and has_paper_method(ok)
+    assert not infeasible.has_paper_method and ok.has_paper_method
+    assert not has_paper_method({"status": "infeasible_without_load"}) and has_paper_method({"status": "ok"})
+    table = compare_table(Comparison("case3", None, None, infeasible, replace(infeasible, dlcc_kg=-4906.0)))
+    assert "-4284" not in table and "-4906" not in table
+    assert re.search(r"DLCC C m_e \[kg\] +none +none +- *\n", table), table
 
 
 def test_claim_verdict_thresholds():
+    from dlcc.capacity import SearchStatus
+    from dlcc.coefficients import Binding
+    from dlcc.comparison import LoopSummary
     from dlcc.reproduce import claim_verdict
+    from dlcc.simulation import TorqueSource
+    from dlcc.study import StudyStatus
 
-    def study(kg, constraint="torque", status="found"):
-        return {"exact_dlcc_kg": kg, "exact_binding": {"constraint": constraint, "joint": 1, "time_s": 0.1},
-                "exact_status": status, "status": "ok"}
+    def study(kg, constraint="torque", status=SearchStatus.FOUND):
+        binding = Binding(constraint, 1 if constraint == "torque" else None, 0.1)
+        return LoopSummary(TorqueSource.CLOSED_LOOP, StudyStatus.OK, 1.0, 0.5, 1.0, binding, kg, binding,
+                           SearchStatus(status), 0.01, (0.5, 0.5), 1e-9)
 
     assert claim_verdict("c", study(1.03), study(1.0)).endswith("closed/open = 1.030: the claim holds.")
     assert claim_verdict("c", study(1.2), study(1.0)).endswith("the claim does not hold.")
