@@ -24,13 +24,15 @@ from dlcc.files import write_text_atomic
 from dlcc.problem import Problem
 from dlcc.report import REPORT_POINTER, plain_json
 from dlcc.simulation import SimulationResult, TorqueSource
-from dlcc.study import RunLabel, StudyResult, StudyStatus, run_study
+from dlcc.study import RunLabel, StudyResult, StudyStatus, has_paper_method_capacity, run_study
 
 OPEN_LOOP = "rigid_feedforward"
 #: What ``compare.json`` says the open loop is.
 OPEN_LOOP_TEXT = "rigid-link inverse dynamics of the desired motion with the run's payload, no feedback"
 #: The figures whose closed-over-open ratio a comparison gives.
 RATIO_FIGURES = ("dlcc_kg", "dlcc_additional_kg", "exact_dlcc_kg", "initial_load_peak_deviation_m")
+#: The paper method's DLCC figures (eq. 19 as printed, and the reading (1 + C) m_e).
+PAPER_METHOD_FIGURES = ("dlcc_kg", "dlcc_additional_kg")
 
 
 @dataclass(frozen=True)
@@ -76,9 +78,8 @@ class LoopSummary:
 
     @property
     def has_paper_method(self) -> bool:
-        """Whether the paper method gives a capacity: not where the arm is infeasible without load, where eq. 19's
-        value is negative (case 3: −4284 kg) and the run summaries show none."""
-        return self.status != StudyStatus.INFEASIBLE_WITHOUT_LOAD
+        """Whether the paper method gives a capacity (:func:`dlcc.study.has_paper_method_capacity`)."""
+        return has_paper_method_capacity(self.status)
 
 
 def loop_summary(study: StudyResult) -> LoopSummary:
@@ -118,7 +119,10 @@ class Comparison:
 
     def closed_over_open(self, name: str) -> float | None:
         """Closed over open loop of figure ``name`` (one of :data:`RATIO_FIGURES`); None where either is missing or
-        not finite, or the open loop's is 0."""
+        not finite, or the open loop's is 0, and for a paper-method figure where either loop has no paper-method
+        capacity (two negative eq.-19 values make a ratio that looks like a real one)."""
+        if name in PAPER_METHOD_FIGURES and not (self.closed_loop.has_paper_method and self.open_loop.has_paper_method):
+            return None
         a, b = getattr(self.closed_loop, name), getattr(self.open_loop, name)
         if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)) or b == 0.0:
             return None
@@ -205,13 +209,10 @@ def compare_table(comparison: Comparison) -> str:
     def paper(s: LoopSummary, name: str) -> str:
         return f(getattr(s, name)) if s.has_paper_method else "none"
 
-    def ratio(name: str) -> str:
-        return f(comparison.closed_over_open(name)) if c.has_paper_method and o.has_paper_method else "-"
-
     rows = [("", "closed loop", "open loop", "closed/open"),
-            ("DLCC C m_e [kg]", paper(c, "dlcc_kg"), paper(o, "dlcc_kg"), ratio("dlcc_kg")),
+            ("DLCC C m_e [kg]", paper(c, "dlcc_kg"), paper(o, "dlcc_kg"), f(comparison.closed_over_open("dlcc_kg"))),
             ("DLCC (1 + C) m_e [kg]", paper(c, "dlcc_additional_kg"), paper(o, "dlcc_additional_kg"),
-             ratio("dlcc_additional_kg")),
+             f(comparison.closed_over_open("dlcc_additional_kg"))),
             ("exact DLCC [kg]", f(c.exact_dlcc_kg), f(o.exact_dlcc_kg),
              f(comparison.closed_over_open("exact_dlcc_kg"))),
             ("binding (paper method)", b(c.binding), b(o.binding), ""),

@@ -56,6 +56,7 @@ from dlcc.integrator import (
     CARRY_PAUSE_AT,
     CARRY_STARTED,
     CARRY_T_LINEAR,
+    H_MIN_PER_S,
     STATUS_DIVERGED,
     STATUS_DONE,
     STATUS_ILL_CONDITIONED,
@@ -299,7 +300,7 @@ def _integrate_exprb43(mode, y0, segment, t_end, t_out, options, law, arm, y_out
     phi_half = np.empty(4, np.complex128)
     zeros = np.zeros(ny)
     y = y0.copy()
-    h_min = 1e-14 * max(1.0, abs(t_end))
+    h_min = H_MIN_PER_S * max(1.0, abs(t_end))
     pause_at = carry.values[CARRY_PAUSE_AT]
     n_rhs = 0
     v = carry.values

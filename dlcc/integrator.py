@@ -131,6 +131,9 @@ def new_carry(ny: int, pause_at: int) -> Carry:
 #: status codes of the integrators (:func:`dopri5`, :func:`dop853`, :func:`dlcc.exponential.exprb43`; the last
 #: only from exprb43: its linear part's eigenbasis too ill-conditioned to integrate with)
 STATUS_DONE, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, STATUS_TOO_MANY_STEPS, STATUS_ILL_CONDITIONED = 0, 1, 2, 3, 4
+#: the smallest step [s] of every integrator, per second of its segment's end time (at least 1 s): a step below
+#: 1e-14 max(1, t_end) stops the run with ``STATUS_STEP_TOO_SMALL`` (it would no longer move t in double precision)
+H_MIN_PER_S = 1e-14
 
 #: what a run log records as the integrator of each method
 METHOD_LABELS = {"dopri5": "Dormand-Prince 5(4), compiled, dense output",
@@ -181,7 +184,7 @@ def _integrate_dopri5(mode, y0, segment, t_end, t_out, options, law, arm, y_out,
     y = y0.copy()
     t_start = segment.t_start_s
     payload = arm.payload  # every evaluation: stage_rate of this kernel's kind (dlcc.rate_kinds.ByRateKind)
-    h_min = 1e-14 * max(1.0, abs(t_end))
+    h_min = H_MIN_PER_S * max(1.0, abs(t_end))
     m_out = t_out.shape[0]
     pause_at = carry.values[CARRY_PAUSE_AT]
     if carry.values[CARRY_STARTED] == 0.0:
@@ -293,7 +296,7 @@ def _integrate_dop853(mode, y0, segment, t_end, t_out, options, law, arm, y_out,
     y = y0.copy()
     t_start = segment.t_start_s
     payload = arm.payload  # as in dopri5
-    h_min = 1e-14 * max(1.0, abs(t_end))
+    h_min = H_MIN_PER_S * max(1.0, abs(t_end))
     pause_at = carry.values[CARRY_PAUSE_AT]
     if carry.values[CARRY_STARTED] == 0.0:
         t = t_start

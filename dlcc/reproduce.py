@@ -17,7 +17,7 @@ from typing import Any
 from dlcc.capacity import SearchStatus
 from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.coefficients import Binding
-from dlcc.comparison import LoopSummary, compare, write_compare
+from dlcc.comparison import PAPER_METHOD_FIGURES, LoopSummary, compare, write_compare
 from dlcc.errors import DlccError
 from dlcc.files import write_text_atomic
 from dlcc.paper import PAPER_CLOSED_OVER_OPEN, PAPER_FIGURES, PAPER_FINDINGS
@@ -33,7 +33,7 @@ from dlcc.readings import (
     readings_markdown,
     search_readings,
 )
-from dlcc.study import StudyStatus
+from dlcc.study import has_paper_method_capacity
 from dlcc.sweep import run_sweep
 
 SENSITIVITY = [
@@ -41,17 +41,6 @@ SENSITIVITY = [
     ("path.elbow", ["up", "down"], "elbow branch of the inverse kinematics"),
     ("links.*.n_elements", [1, 2, 3], "finite elements per link"),
 ]
-
-
-def has_paper_method(row: dict) -> bool:
-    """Whether a sweep row has a paper-method DLCC: not where the arm is infeasible without load, where eq. 19's
-    value is negative and not a capacity (the run summaries show none there either)."""
-    return row["status"] != StudyStatus.INFEASIBLE_WITHOUT_LOAD
-
-
-def paper_method_cell(summary: LoopSummary, name: str) -> str:
-    """The table cell of a paper-method DLCC (``name``: "dlcc_kg" or "dlcc_additional_kg") of one loop."""
-    return f"{_fmt(getattr(summary, name))} kg" if summary.has_paper_method else "none (infeasible without load)"
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
@@ -137,12 +126,11 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
         write_compare(comparison, fig_dir)
         plot_study(closed, fig_dir)
         c, o = comparison.closed_loop, comparison.open_loop
-        both = c.has_paper_method and o.has_paper_method
         md += [f"## {name}: {case.description}", "",
                f"Paper: {PAPER_FINDINGS.get(name, '–')}.", "",
                "| | closed loop | open loop (rigid feed-forward) | closed / open |", "|---|---|---|---|",
-               *(f"| {label} | {paper_method_cell(c, key)} | {paper_method_cell(o, key)} | "
-                 f"{_fmt(comparison.closed_over_open(key) if both else None, 3)} |"
+               *(f"| {label} | {_kg_of(c, key)} | {_kg_of(o, key)} | "
+                 f"{_fmt(comparison.closed_over_open(key), 3)} |"
                  for label, key in (("DLCC, eq. 19 as printed (C m_e)", "dlcc_kg"),
                                     ("DLCC, reading (1 + C) m_e", "dlcc_additional_kg"))),
                f"| exact DLCC (simulation, ±1e-3 kg) | {_fmt(c.exact_dlcc_kg)} kg | {_fmt(o.exact_dlcc_kg)} kg |"
@@ -174,7 +162,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
             sweep = run_sweep(data, [(field, values)], fig_dir / f"sensitivity_{field.split('.')[-1]}.csv",
                               workers=workers, known_rows=shared_rows)
             for row in sorted(sweep.rows, key=lambda rw: values.index(_typed(rw[field], values))):
-                paper = has_paper_method(row)
+                paper = has_paper_method_capacity(row["status"])
                 md.append(f"| {what} | {row[field]} | {row['status']} | {_fmt(row['dlcc_kg'] if paper else None)} | "
                           f"{_fmt(row['dlcc_additional_kg'] if paper else None)} | {_fmt(row['exact_dlcc_kg'])} | "
                           f"{row['exact_binding_constraint'] or '–'}"
@@ -226,7 +214,7 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
 #: Where each DLCC figure of the reading search sits in a compare() summary: (value key, binding key).
 _SUMMARY_KEYS = {"dlcc_kg": ("dlcc_kg", "binding"), "dlcc_additional_kg": ("dlcc_additional_kg", "binding"),
                  "exact_dlcc_kg": ("exact_dlcc_kg", "exact_binding")}
-_PAPER_METHOD = ("dlcc_kg", "dlcc_additional_kg")
+_PAPER_METHOD = PAPER_METHOD_FIGURES
 
 
 def _reading_for_verdict(search: ReadingSearch) -> tuple[DesignOutcome, str] | None:
@@ -259,7 +247,7 @@ def _verdict_under_reading(search: ReadingSearch, data: dict) -> str:
     c, o = comparison.closed_loop, comparison.open_loop
     verdict = claim_verdict(search.case, c, o, key)
     verdict = verdict.replace(f"- {search.case}: ", f"- {search.case} ({where}; {label}: closed "
-                              f"{_fmt(getattr(c, value))} kg, open {_fmt(getattr(o, value))} kg): ", 1)
+                              f"{_kg_of(c, value)}, open {_kg_of(o, value)}): ", 1)
     paper = PAPER_CLOSED_OVER_OPEN.get(search.case)
     return verdict + ("" if paper is None else f" The paper's closed/open: {paper:g}.")
 
@@ -406,20 +394,30 @@ def claim_verdict(name: str, closed: LoopSummary, opened: LoopSummary, key: str 
     b, kg_closed, kg_open = getattr(closed, binding), getattr(closed, value), getattr(opened, value)
     if key == "exact_dlcc_kg" and SearchStatus.NOT_BRACKETED in (closed.exact_status, opened.exact_status):
         return f"- {name}: not testable: an exact search was not bracketed (feasible up to the search limit)."
-    if not _finite(kg_closed) or kg_closed <= 0.0 or b is None:
-        return f"- {name}: not testable: the closed-loop {label} is {_fmt(kg_closed)} kg (status {closed.status})."
+    no_paper_method = key in _PAPER_METHOD and not closed.has_paper_method
+    if not _finite(kg_closed) or kg_closed <= 0.0 or b is None or no_paper_method:
+        return f"- {name}: not testable: the closed-loop {label} is {_kg_of(closed, value)} (status {closed.status})."
     if not _finite(kg_open):
         return f"- {name}: not testable: the open-loop {label} is {_fmt(kg_open)} (status {opened.status})."
     if b.constraint == "torque":
         claim = "torque binds, so closed and open loop should agree"
     else:
         claim = "accuracy binds, so closed loop should carry more"
-    if kg_open <= 0.0:
+    if kg_open <= 0.0 or (key in _PAPER_METHOD and not opened.has_paper_method):
         holds = "holds only qualitatively" if b.constraint == "accuracy" else "does not hold"
-        return f"- {name}: {claim}; the open loop has no capacity ({label} {_fmt(kg_open)} kg): the claim {holds}."
+        return (f"- {name}: {claim}; the open loop has no capacity ({label} {_kg_of(opened, value)}): the claim "
+                f"{holds}.")
     ratio = kg_closed / kg_open
     holds = abs(ratio - 1.0) <= 0.05 if b.constraint == "torque" else ratio > 1.05
     return f"- {name}: {claim}; closed/open = {ratio:.3f}: the claim {'holds' if holds else 'does not hold'}."
+
+
+def _kg_of(summary: LoopSummary, name: str) -> str:
+    """A DLCC figure of one loop as text: none where it is a paper-method figure of an arm infeasible without
+    load (:func:`dlcc.study.has_paper_method_capacity`)."""
+    if name in _PAPER_METHOD and not summary.has_paper_method:
+        return "none (infeasible without load)"
+    return f"{_fmt(getattr(summary, name))} kg"
 
 
 def _finite(kg: float | None) -> bool:

@@ -55,7 +55,7 @@ from dlcc.integrator import (
 )
 from dlcc.parallel import thread_map
 from dlcc.problem import Problem
-from dlcc.run_failure import failure_message
+from dlcc.run_failure import RunSetting, failure_message
 from fem_model.arm import ArmModel
 
 #: Safety cap on accepted steps per segment (a run needing more is reported, not hung).
@@ -340,6 +340,8 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
             return replace(shortcut, wall_time_s=time.perf_counter() - start)
     plant = arm if arm is not None else problem.arm_with_payload(payload_kg)
     ctrl_kg = payload_kg if controller_payload_kg is None else float(controller_payload_kg)
+    case_controller = law is None and mode == MODES["closed_loop"]  # under the case's [control] (run_failure)
+    method_choice = method is None and control != "rigid_feedforward"  # [simulation] method picks this run's
     if law is None:
         law = run_law(problem, plant, ctrl_kg, mode)
     n = plant.n_q
@@ -392,7 +394,8 @@ def _simulate(problem: Problem, payload_kg: float, controller_payload_kg: float 
         filled += n_out
         if code != STATUS_DONE:
             status = RunStatus.STEP_LIMIT if code == STATUS_TOO_MANY_STEPS else RunStatus.DIVERGED
-            message = failure_message(code, y, t_reached, seg.t_start_s, problem.case, plant, method, options)
+            message = failure_message(code, y, t_reached, (seg.t_start_s, t_stop), RunSetting(
+                problem.case, plant, method, options, case_controller, method_choice))
             break
     if status == RunStatus.COMPLETED and last_kept is None and horizon_s < problem.duration_s:
         status, message = RunStatus.DIVERGED, feedforward_failure(law, problem)

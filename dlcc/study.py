@@ -39,6 +39,14 @@ class StudyStatus(StrEnum):
     FAILED = "failed"
 
 
+def has_paper_method_capacity(status: str) -> bool:
+    """Whether a study of ``status`` (a :class:`StudyStatus` or its value, as a sweep table holds it) has a
+    paper-method DLCC: not where the arm is infeasible without load, where eq. 19's value is negative (case 3:
+    C m_e = −4284 kg) and no capacity. The summaries, the report's tables and the sweep's figures show none there;
+    ``result.json`` and ``sweep.csv`` keep the value."""
+    return status != StudyStatus.INFEASIBLE_WITHOUT_LOAD
+
+
 class RunLabel(StrEnum):
     """Names of a study's runs (keys of ``StudyResult.runs``, topics of the run log)."""
 

@@ -31,7 +31,7 @@ import numpy as np
 from dlcc.columns import column_max
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
-from dlcc.study import RunLabel, StudyStatus
+from dlcc.study import RunLabel, StudyStatus, has_paper_method_capacity
 
 if TYPE_CHECKING:
     from dlcc.shared_runs import SharedRuns
@@ -454,7 +454,7 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
     def kg(r: dict, key: str) -> float:
         """A DLCC of a row; none from the paper method where the arm is infeasible without load (eq. 19's value
         is negative there, case 3's −4284 kg, and would crush the scale of every capacity beside it)."""
-        if key != "exact_dlcc_kg" and r["status"] == StudyStatus.INFEASIBLE_WITHOUT_LOAD:
+        if key != "exact_dlcc_kg" and not has_paper_method_capacity(r["status"]):
             return float("nan")
         return num(r[key])
 
@@ -473,7 +473,7 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
                 continue
             ax.plot([num(x) for x in xs] if is_numeric else [str(x) for x in xs], ys, style, ms=4, label=label,
                     alpha=0.8)
-        none = [x for x, r in zip(xs, rows, strict=True) if r["status"] == StudyStatus.INFEASIBLE_WITHOUT_LOAD]
+        none = [x for x, r in zip(xs, rows, strict=True) if not has_paper_method_capacity(r["status"])]
         if none:  # no capacity at all: drawn at 0 kg, so that the field's whole range shows
             ax.plot([num(x) for x in none] if is_numeric else [str(x) for x in none], [0.0] * len(none), "x",
                     color="tab:red", ms=6, label="infeasible without load (no capacity)")
@@ -496,14 +496,16 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
 
         xa, xb = categories(a), categories(b)
         grid = np.full((len(xb), len(xa)), np.nan)
+        no_capacity = False  # a cell left blank because the arm is infeasible without load
         for r in rows:
-            grid[xb.index(key[b](r[b])), xa.index(key[a](r[a]))] = kg(r, "exact_dlcc_kg" if has_exact(r) else
-                                                                         "dlcc_kg")
+            value = kg(r, "exact_dlcc_kg" if has_exact(r) else "dlcc_kg")
+            no_capacity |= not has_exact(r) and not has_paper_method_capacity(r["status"])
+            grid[xb.index(key[b](r[b])), xa.index(key[a](r[a]))] = value
         exact = {has_exact(r) for r in rows}
         shown = ("exact DLCC" if exact == {True} else "paper-method DLCC, C m_e" if exact == {False} else
                  "exact DLCC (paper method's C m_e where none)")
-        blank = " (blank: infeasible without load)" if np.isnan(grid).any() and any(
-            r["status"] == StudyStatus.INFEASIBLE_WITHOUT_LOAD for r in rows) else ""
+        reasons = ["infeasible without load"] * no_capacity + ["failed"] * (len(rows) < len(result.rows))
+        blank = f" (blank: {', '.join(reasons)})" if reasons and np.isnan(grid).any() else ""
         # laid out by the constrained engine from the start: a colorbar made without it takes its room from the
         # axes' grid, which that engine cannot lay out afterwards (matplotlib divides by the grid's zero margins)
         fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")

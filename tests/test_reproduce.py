@@ -197,29 +197,34 @@ def test_reading_search_edge_cases():
 
 
 def test_a_study_infeasible_without_load_shows_no_paper_method_capacity():
-    """Eq. 19 gives a negative figure there (case 3: C m_e = −4284 kg); the report's tables say none, as the run
-    summary does, and the closed/open ratio of two such figures is not shown."""
+    """Eq. 19 gives a negative figure there (case 3: C m_e = −4284 kg); the compare table, the closed/open ratio and
+    the claim's verdict say none, as the run summary does."""
     import re
     from dataclasses import replace
 
     from dlcc.coefficients import Binding
     from dlcc.comparison import Comparison, LoopSummary, compare_table
-    from dlcc.reproduce import has_paper_method, paper_method_cell
+    from dlcc.reproduce import claim_verdict
     from dlcc.simulation import TorqueSource
-    from dlcc.study import StudyStatus
+    from dlcc.study import StudyStatus, has_paper_method_capacity
 
     binding = Binding("torque", 1, 1.772)
     ok = LoopSummary(TorqueSource.CLOSED_LOOP, StudyStatus.OK, 0.5493, 0.2747, 0.7747, binding, 1.031, binding,
                      None, 0.013, (0.9, 0.4), 1e-11)
     infeasible = replace(ok, status=StudyStatus.INFEASIBLE_WITHOUT_LOAD, load_coefficient=-8569.0, dlcc_kg=-4284.0,
                          dlcc_additional_kg=-4283.5, exact_dlcc_kg=0.0)
-    assert paper_method_cell(infeasible, "dlcc_kg") == "none (infeasible without load)"
-    assert paper_method_cell(ok, "dlcc_additional_kg") == "0.7747 kg"
     assert not infeasible.has_paper_method and ok.has_paper_method
-    assert not has_paper_method({"status": "infeasible_without_load"}) and has_paper_method({"status": "ok"})
-    table = compare_table(Comparison("case3", None, None, infeasible, replace(infeasible, dlcc_kg=-4906.0)))
+    assert not has_paper_method_capacity("infeasible_without_load") and has_paper_method_capacity("ok")
+    both = Comparison("case3", None, None, infeasible, replace(infeasible, dlcc_kg=-4906.0))
+    table = compare_table(both)
     assert "-4284" not in table and "-4906" not in table
     assert re.search(r"DLCC C m_e \[kg\] +none +none +- *\n", table), table
+    assert both.closed_over_open("dlcc_kg") is None and both.to_dict()["closed_over_open"]["dlcc_kg"] is None
+    one = Comparison("case3", None, None, ok, infeasible)
+    assert one.closed_over_open("dlcc_additional_kg") is None and one.closed_over_open("exact_dlcc_kg") is None
+    verdict = claim_verdict("case3", ok, infeasible, "dlcc_kg")
+    assert "the open loop has no capacity (C m_e (eq. 19 as printed) none (infeasible without load))" in verdict
+    assert "not testable: the closed-loop" in claim_verdict("case3", infeasible, ok, "dlcc_additional_kg")
 
 
 def test_claim_verdict_thresholds():

@@ -26,13 +26,35 @@ def test_a_vanished_step_on_absurdly_stiff_links_names_the_link_fields():
     assert "link 1: youngs_modulus_pa = 1e+300" in run.message and "those link fields are the cause" in run.message
 
 
-def test_a_step_cap_hit_by_the_links_says_so(monkeypatch):
-    """At one element per link the paper's law steps about 0.5 ms (hω about 1.4 for the 490 Hz top mode)."""
+def test_a_step_cap_hit_by_the_links_says_so_and_what_to_change(monkeypatch):
+    """Under DOP853 at one element per link the paper's law steps about 0.5 ms (hω about 1.4 for the arm's 490 Hz
+    top mode; the links alone: 451 Hz): the links set the steps, and the method is the case's to change."""
+    monkeypatch.setattr(simulation, "MAX_STEPS", 200)
+    data = case_dict("case1")
+    data["simulation"] = {"method": "dop853"}
+    run = simulation.simulate(_problem(data), 0.5)
+    assert run.status == "step_limit"
+    assert "more than 200 steps under method 'dop853'" in run.message
+    assert "The steps follow the links: the links' fastest clamped–free mode is 451 Hz" in run.message
+    assert "youngs_modulus_pa = 2e+11" in run.message and "[control]" not in run.message
+    assert run.message.endswith('; use [simulation] method = "exprb43", which integrates the link modes exactly')
+
+
+def test_a_step_cap_under_the_exponential_method_blames_neither_links_nor_controller(monkeypatch):
     monkeypatch.setattr(simulation, "MAX_STEPS", 200)
     run = simulation.simulate(_problem(case_dict("case1")), 0.5)
-    assert run.status == "step_limit"
-    assert "more than 200 steps" in run.message and "The steps follow the links" in run.message
-    assert "youngs_modulus_pa = 2e+11" in run.message and "controller" not in run.message
+    assert run.status == "step_limit" and "under method 'exprb43'" in run.message
+    assert "exprb43 integrates the linear part of the loop exactly" in run.message
+    assert "follow" not in run.message and "the controller: [control] type = 'feedback_linearization'" in run.message
+
+
+def test_an_open_loop_at_the_step_cap_names_no_controller_and_no_method_it_cannot_use(monkeypatch):
+    """The rigid feed-forward runs no [control] gain and always runs DOP853, whatever [simulation] method says."""
+    monkeypatch.setattr(simulation, "MAX_STEPS", 200)
+    run = simulation.simulate(_problem(case_dict("case1")), 0.5, control="rigid_feedforward")
+    assert run.status == "step_limit" and "under method 'dop853'" in run.message
+    assert "[control]" not in run.message and "exprb43" not in run.message
+    assert "path.duration_s = 0.5 s needs more steps of that size than the cap allows" in run.message
 
 
 def test_a_step_cap_hit_by_a_stiff_joint_loop_names_the_controller_fields(monkeypatch):

@@ -15,7 +15,7 @@ from dlcc.readings.outcomes import (
     binding_matches,
     positive,
 )
-from dlcc.study import RunLabel, StudyStatus
+from dlcc.study import RunLabel, StudyStatus, has_paper_method_capacity
 
 
 def motor_speed_line(study: Any) -> str:
@@ -131,7 +131,7 @@ def _effect_table(search: ReadingSearch) -> list[str]:
 def _figures(d: DesignOutcome) -> str:
     """The design's DLCC figures as table cells; none from the paper method where the arm is infeasible without
     load (its eq. 19 value is negative there, not a capacity: the run summaries show none either)."""
-    none = d.status == StudyStatus.INFEASIBLE_WITHOUT_LOAD
+    none = not has_paper_method_capacity(d.status)
     return " | ".join("–" if none and k != "exact_dlcc_kg" else _num(d.figures_kg[k]) for k, _, _ in FIGURES)
 
 
