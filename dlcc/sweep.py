@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dlcc.capacity import SearchStatus
 from dlcc.columns import column_max
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
@@ -269,7 +270,8 @@ def _key(row: dict[str, Any], names: list[str]) -> tuple[str, ...]:
 
 
 def read_table(path: Path) -> list[dict[str, Any]]:
-    """Rows of a (possibly interrupted) sweep table; a torn last line is dropped."""
+    """Rows of a (possibly interrupted) sweep table, typed as the rows :func:`run_sweep` computes (so a resumed
+    sweep's rows are alike, old and new); a torn last line is dropped."""
     if not path.is_file():
         return []
     with open(path, newline="") as f:
@@ -280,7 +282,37 @@ def read_table(path: Path) -> list[dict[str, Any]]:
     if not lines:
         return []
     rows = list(csv.DictReader(lines))
-    return [r for r in rows if None not in r and None not in r.values() and r.get("status")]
+    return [_typed_row(r) for r in rows if None not in r and None not in r.values() and r.get("status")]
+
+
+#: The result columns read back as numbers, and as whole numbers (the rest: text, empty for none).
+_FLOAT_COLUMNS = {"load_coefficient", "dlcc_kg", "dlcc_additional_kg", "exact_dlcc_kg", "binding_time_s",
+                  "exact_binding_time_s", "peak_deviation_m", "peak_torque_usage", "wall_time_s"}
+_INT_COLUMNS = {"binding_joint", "exact_binding_joint"}
+
+
+def _typed_row(cells: dict[str, str]) -> dict[str, Any]:
+    """A table row with the types of a row just computed (:func:`evaluate_design`): numbers as numbers, ±inf and NaN
+    as floats, an empty cell as None, the statuses as their enums, a varied field's value as in ``--vary``."""
+    row: dict[str, Any] = {}
+    for name, text in cells.items():
+        if name not in RESULT_COLUMNS:
+            row[name] = _number(text)
+        elif name == "status":
+            row[name] = StudyStatus(text)
+        elif name == "message":
+            row[name] = text
+        elif text == "":
+            row[name] = None
+        elif name in _FLOAT_COLUMNS:
+            row[name] = float(text)
+        elif name in _INT_COLUMNS:
+            row[name] = int(text)
+        elif name == "exact_status":
+            row[name] = SearchStatus(text)
+        else:
+            row[name] = text
+    return row
 
 
 @dataclass(frozen=True)
@@ -357,7 +389,7 @@ def run_sweep(
     with open(table, "w", newline="") as f:  # rewrite the intact rows, then append as designs finish
         writer = csv.DictWriter(f, fieldnames=columns)
         writer.writeheader()
-        writer.writerows(done_rows)
+        writer.writerows({k: _cell(row.get(k)) for k in columns} for row in done_rows)
         f.flush()
         rows = list(done_rows)
 

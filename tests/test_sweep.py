@@ -77,11 +77,13 @@ def test_resume_completes_an_interrupted_table_without_recomputing(base, tmp_pat
         run_sweep(base, FIELDS, table, workers=1, progress=interrupt)
     kept = read_table(table)
     assert len(kept) == 2
+    assert kept == seen  # read back with the types they were computed with (floats to the bit, enums, None)
     with open(table, "a") as f:  # a torn last line, as a kill mid-write would leave
         f.write("3e-08,60.0,o")
     res = run_sweep(base, FIELDS, table, workers=1, resume=True)
     assert res.computed == 2 and res.skipped == 2 and len(read_table(table)) == 4
     assert _values(read_table(table)[:2]) == _values(kept)
+    assert res.rows[:2] == kept and all(isinstance(r["dlcc_kg"], float) for r in res.rows)
 
 
 def test_failing_designs_are_rows_not_crashes(base, tmp_path):
@@ -112,7 +114,7 @@ def test_sweeps_sharing_known_rows_evaluate_a_common_design_once(base, tmp_path,
     assert (first.computed, second.computed, second.skipped) == (2, 1, 1)
     nominal = next(r for r in first.rows if r["links.*.damping_ratio"] == 0.0)
     shared = next(r for r in read_table(tmp_path / "b.csv") if r["path.elbow"] == "up")
-    assert shared["dlcc_kg"] == str(nominal["dlcc_kg"]) and shared["status"] == str(nominal["status"])
+    assert shared["dlcc_kg"] == nominal["dlcc_kg"] and shared["status"] == nominal["status"]
     assert float(shared["dlcc_kg"]) != float(next(r for r in second.rows if r["path.elbow"] == "down")["dlcc_kg"])
     evaluated.clear()
     run_sweep(base, [("path.elbow", ["up"])], tmp_path / "c.csv", workers=1, exact=True, known_rows=known)
