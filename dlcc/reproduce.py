@@ -214,14 +214,13 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
 #: Where each DLCC figure of the reading search sits in a compare() summary: (value key, binding key).
 _SUMMARY_KEYS = {"dlcc_kg": ("dlcc_kg", "binding"), "dlcc_additional_kg": ("dlcc_additional_kg", "binding"),
                  "exact_dlcc_kg": ("exact_dlcc_kg", "exact_binding")}
-_PAPER_METHOD = PAPER_METHOD_FIGURES
 
 
 def _reading_for_verdict(search: ReadingSearch) -> tuple[DesignOutcome, str] | None:
     """The design and DLCC figure to test the claim on: a design matched by a paper-method figure (the paper's
     closed/open comparison is between eq.-19 values), else one matched by its exact figure, else the design
     whose exact figure is nearest the paper's value with the paper's binding."""
-    for keys in (_PAPER_METHOD, ("exact_dlcc_kg",)):
+    for keys in (PAPER_METHOD_FIGURES, ("exact_dlcc_kg",)):
         for d in search.matched:
             k = next((k for k in keys if k in d.matches), None)
             if k is not None:
@@ -262,7 +261,7 @@ def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
     for s in searches:
         tg = s.target
         if s.matched:
-            by_paper = [d for d in s.matched if any(k in d.matches for k in _PAPER_METHOD)]
+            by_paper = [d for d in s.matched if any(k in d.matches for k in PAPER_METHOD_FIGURES)]
             line = (f"- {s.case}: **matched** by {len(s.matched)} of {len(s.designs)} designs: {len(by_paper)} by a "
                     f"paper-method figure (eq. 19, as the paper computed), {len(s.matched) - len(by_paper)} by the "
                     "exact figure only")
@@ -274,7 +273,7 @@ def _readings_summary(searches: list[ReadingSearch]) -> list[str]:
                     values = ", ".join(sorted({d.labels[i] for d in by_paper}))
                     line += f"; {r.what} of the paper-method matches: {values}"
             d = (by_paper or list(s.matched))[0]
-            k = next(k for k in (*_PAPER_METHOD, "exact_dlcc_kg") if k in d.matches)
+            k = next(k for k in (*PAPER_METHOD_FIGURES, "exact_dlcc_kg") if k in d.matches)
             exact = "" if k == "exact_dlcc_kg" else f"; its exact DLCC is {_fmt(d.figures_kg['exact_dlcc_kg'])} kg"
             md.append(line + f". For example {s.describe(d)}: {FIGURE_LABELS[k]} = "
                       f"{d.figures_kg[k]:.3g} kg ({d.figures_kg[k] / tg.dlcc_kg - 1.0:+.1%}, {d.bindings[k]}){exact}.")
@@ -394,7 +393,7 @@ def claim_verdict(name: str, closed: LoopSummary, opened: LoopSummary, key: str 
     b, kg_closed, kg_open = getattr(closed, binding), getattr(closed, value), getattr(opened, value)
     if key == "exact_dlcc_kg" and SearchStatus.NOT_BRACKETED in (closed.exact_status, opened.exact_status):
         return f"- {name}: not testable: an exact search was not bracketed (feasible up to the search limit)."
-    no_paper_method = key in _PAPER_METHOD and not closed.has_paper_method
+    no_paper_method = key in PAPER_METHOD_FIGURES and not closed.has_paper_method
     if not _finite(kg_closed) or kg_closed <= 0.0 or b is None or no_paper_method:
         return f"- {name}: not testable: the closed-loop {label} is {_kg_of(closed, value)} (status {closed.status})."
     if not _finite(kg_open):
@@ -403,7 +402,7 @@ def claim_verdict(name: str, closed: LoopSummary, opened: LoopSummary, key: str 
         claim = "torque binds, so closed and open loop should agree"
     else:
         claim = "accuracy binds, so closed loop should carry more"
-    if kg_open <= 0.0 or (key in _PAPER_METHOD and not opened.has_paper_method):
+    if kg_open <= 0.0 or (key in PAPER_METHOD_FIGURES and not opened.has_paper_method):
         holds = "holds only qualitatively" if b.constraint == "accuracy" else "does not hold"
         return (f"- {name}: {claim}; the open loop has no capacity ({label} {_kg_of(opened, value)}): the claim "
                 f"{holds}.")
@@ -415,7 +414,7 @@ def claim_verdict(name: str, closed: LoopSummary, opened: LoopSummary, key: str 
 def _kg_of(summary: LoopSummary, name: str) -> str:
     """A DLCC figure of one loop as text: none where it is a paper-method figure of an arm infeasible without
     load (:func:`dlcc.study.has_paper_method_capacity`)."""
-    if name in _PAPER_METHOD and not summary.has_paper_method:
+    if name in PAPER_METHOD_FIGURES and not summary.has_paper_method:
         return "none (infeasible without load)"
     return f"{_fmt(getattr(summary, name))} kg"
 

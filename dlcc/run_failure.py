@@ -6,7 +6,7 @@ stopped being finite), or a segment needed more than the step cap. The first nam
 other two are about time scales: an explicit step follows the fastest motion of the loop, so the message names
 the two candidates a case sets and compares the steps taken with what the links alone would need:
 
-* the links' fastest clamped–free mode f (:func:`dlcc.integration_choice.fastest_link_mode_hz`), from
+* the links' fastest clamped–free mode f (as :func:`dlcc.integration_choice.fastest_link_mode_hz`), from
   ``[[links]]`` ``youngs_modulus_pa``, ``area_moment_m4``, ``mass_per_length_kg_m`` and the element length
   (``n_elements``). Steps of about 1 / (2π f) resolve it (DOP853 is stable on the imaginary axis to h ω = 5.96,
   DOPRI5 to 1.0; docs/speed.md, "What sets the step");
@@ -28,7 +28,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from dlcc.case import Case
-from dlcc.integration_choice import fastest_link_mode_hz
 from dlcc.integrator import H_MIN_PER_S, STATUS_DIVERGED, STATUS_STEP_TOO_SMALL, StepControl
 from fem_model.arm import ArmModel
 from fem_model.modes import link_frequencies_hz
@@ -104,9 +103,9 @@ def failure_message(code: int, y: np.ndarray, t_s: float, segment_s: tuple[float
 def _links_text(run: RunSetting) -> tuple[str, float]:
     """The fastest link mode with the fields it comes from, and the step [s] that resolves it, 1 / (2π f)."""
     plant = run.plant
-    i = max(range(plant.n_links), key=lambda k: float(link_frequencies_hz(plant, k).max()))
-    link, spec = run.case.links[i], plant.links[i]
-    f_hz = fastest_link_mode_hz(plant)
+    top_hz = [float(link_frequencies_hz(plant, k).max()) for k in range(plant.n_links)]
+    i = int(np.argmax(top_hz))
+    link, spec, f_hz = run.case.links[i], plant.links[i], top_hz[i]
     text = (f"the links' fastest clamped–free mode is {f_hz:.3g} Hz (link {i + 1}: youngs_modulus_pa = "
             f"{link.youngs_modulus_pa:g}, area_moment_m4 = {link.area_moment_m4:g}, mass_per_length_kg_m = "
             f"{link.mass_per_length_kg_m:g}, n_elements = {spec.n_elements} of "

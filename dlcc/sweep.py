@@ -481,7 +481,7 @@ def plot_sweep(result: SweepResult, out_dir: Path) -> list[Path]:
         return all(isinstance(_number(str(r[name])), (int, float)) for r in rows)
 
     def has_exact(r: dict) -> bool:  # an exact capacity of 0 kg (infeasible without load) is a capacity
-        return r["exact_dlcc_kg"] not in (None, "")
+        return r["exact_dlcc_kg"] is not None
 
     def kg(r: dict, key: str) -> float:
         """A DLCC of a row; none from the paper method where the arm is infeasible without load (eq. 19's value
