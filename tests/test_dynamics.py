@@ -141,14 +141,15 @@ def test_mass_matrix_symmetric_positive_definite_along_a_path(case1_problem):
 def test_energy_is_conserved_with_zero_torque_fixed_base_and_no_damping(arm):
     """Free vibration integrated by scipy (independent of the package's integrator)."""
     n = arm.n_q
-    free = np.arange(2, n)
+    q, qd = np.zeros(n), np.zeros(n)  # the base coordinates (the first two) stay at rest
 
-    def rhs(t, y):
-        q = np.concatenate([[0.0, 0.0], y[: n - 2]])
-        qd = np.concatenate([[0.0, 0.0], y[n - 2:]])
+    def rhs(t, y):  # about 740,000 calls: no temporaries beyond what evaluate and solve need
+        q[2:], qd[2:] = y[: n - 2], y[n - 2:]
         m, bias, _, _ = evaluate(arm, q, qd)
-        qdd = np.linalg.solve(m[np.ix_(free, free)], -bias[free])
-        return np.concatenate([y[n - 2:], qdd])
+        rate = np.empty_like(y)
+        rate[: n - 2] = y[n - 2:]
+        rate[n - 2:] = np.linalg.solve(m[2:, 2:], -bias[2:])
+        return rate
 
     rng = np.random.default_rng(4)
     y0 = np.concatenate([rng.normal(size=n - 2) * 1e-3, rng.normal(size=n - 2)])
