@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -88,12 +86,9 @@ def test_frequencies_with_tip_mass_and_rotary_inertia_match_the_frequency_equati
     exact = euler_bernoulli_frequencies_hz(L, RHO_A, EI, 3, tip_m, tip_j)
     arm = build_arm([LinkSpec(L, RHO_A, 2.0e11, 5.5e-8, n_elements=16)], payload_kg=tip_m,
                     payload_inertia_kg_m2=tip_j)
-    from scipy.linalg import eigh
+    from fem_model.modes import locked_joint_frequencies_hz
 
-    from fem_model.dynamics import mass_matrix
-
-    idx = arm.flexural_index
-    mff = mass_matrix(arm, np.zeros(arm.n_q))[np.ix_(idx, idx)]
-    kff = arm.stiffness_matrix()[np.ix_(idx, idx)]
-    fe = np.sqrt(eigh(kff, mff, eigvals_only=True)[:3]) / (2 * math.pi)
-    np.testing.assert_allclose(fe, exact, rtol=2e-4)  # 16 elements: discretization error < 2e-4
+    # one link with its joint locked is the clamped–free beam with the tip mass and inertia: what `dlcc modes`
+    # and the controllers' default gains read (16 elements: discretization error < 2e-4)
+    fe = locked_joint_frequencies_hz(arm, np.zeros(arm.n_q))[:3]
+    np.testing.assert_allclose(fe, exact, rtol=2e-4)

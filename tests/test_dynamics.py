@@ -33,13 +33,18 @@ def _frames(arm, q):
     return origins, phis
 
 
+def _gauss_points(spec):
+    """Gauss abscissae of every element of a link, as fractions of its length (k,), and their weights [m] (k,)."""
+    le = spec.length_m / spec.n_elements
+    xf = np.concatenate([(e + 0.5 * (GAUSS_X + 1)) * le for e in range(spec.n_elements)]) / spec.length_m
+    return xf, np.tile(0.5 * GAUSS_W * le, spec.n_elements)
+
+
 def kinetic_energy_by_quadrature(arm, q, qd, eps=1e-6):
     """½ ∫ ρA |ṙ|² dx with ṙ from central differences of positions, plus hubs and payload."""
     total = 0.0
     for i, s in enumerate(arm.links):
-        le = s.length_m / s.n_elements
-        xf = np.concatenate([(e + 0.5 * (GAUSS_X + 1)) * le for e in range(s.n_elements)]) / s.length_m
-        w = np.tile(0.5 * GAUSS_W * le, s.n_elements)
+        xf, w = _gauss_points(s)
         v = (link_points(arm, q + eps * qd, xf)[i] - link_points(arm, q - eps * qd, xf)[i]) / (2 * eps)
         total += 0.5 * s.mass_per_length_kg_m * np.sum(w * np.sum(v * v, axis=1))
     op, pp = _frames(arm, q + eps * qd)
@@ -49,6 +54,45 @@ def kinetic_energy_by_quadrature(arm, q, qd, eps=1e-6):
         total += 0.5 * s.hub_mass_kg * v @ v + 0.5 * s.hub_inertia_kg_m2 * w**2
     v, w = (op[-1] - om[-1]) / (2 * eps), (pp[-1] - pm[-1]) / (2 * eps)
     return total + 0.5 * arm.payload_kg * v @ v + 0.5 * arm.payload_inertia_kg_m2 * w**2
+
+
+def mass_matrix_by_quadrature(arm, q, eps=1e-6):
+    """M(q) (n_q, n_q) as ∫ ρA Jᵀ J dx plus the hubs' and the payload's m Jᵀ J + I J_φᵀ J_φ, with the Jacobians
+    J of every material point and J_φ of every frame's angle from central differences of positions (independent
+    of the kernel: a Gram matrix, symmetric and positive semi-definite by construction)."""
+    n = arm.n_q
+    total = np.zeros((n, n))
+    for i, s in enumerate(arm.links):
+        xf, w = _gauss_points(s)
+        jac = np.stack([(link_points(arm, q + eps * e, xf)[i] - link_points(arm, q - eps * e, xf)[i]) / (2 * eps)
+                        for e in np.eye(n)], axis=-1)  # (k, 2, n)
+        total += s.mass_per_length_kg_m * np.einsum("k,kan,kam->nm", w, jac, jac)
+    plus, minus = zip(*((_frames(arm, q + eps * e), _frames(arm, q - eps * e)) for e in np.eye(n)), strict=True)
+    origin_jac = [np.column_stack([(p[0][j] - m[0][j]) / (2 * eps) for p, m in zip(plus, minus, strict=True)])
+                  for j in range(len(arm.links) + 1)]
+    angle_jac = [np.array([(p[1][j] - m[1][j]) / (2 * eps) for p, m in zip(plus, minus, strict=True)])
+                 for j in range(len(arm.links) + 1)]
+    masses = [(s.hub_mass_kg, s.hub_inertia_kg_m2) for s in arm.links] + [(arm.payload_kg, arm.payload_inertia_kg_m2)]
+    for (mass, inertia), jo, ja in zip(masses, origin_jac, angle_jac, strict=True):
+        total += mass * jo.T @ jo + inertia * np.outer(ja, ja)
+    return total
+
+
+def momentum_rate_by_quadrature(arm, q, qd, qdd, eps=1e-4):
+    """d/dt of the linear momentum [N] (2,) of the base, the links' material points, the hubs and the payload:
+    Σ m r̈, each r̈ a second difference of positions along q(t ± ε) ≈ q ± ε q̇ + ε²/2 q̈ (independent of the
+    kernel; truncation O(ε²), rounding about 1e-16 m / ε²)."""
+    qp, qm = q + eps * qd + 0.5 * eps**2 * qdd, q - eps * qd + 0.5 * eps**2 * qdd
+    total = arm.base_mass_kg * qdd[:2]
+    for i, s in enumerate(arm.links):
+        xf, w = _gauss_points(s)
+        acc = (link_points(arm, qp, xf)[i] - 2 * link_points(arm, q, xf)[i] + link_points(arm, qm, xf)[i]) / eps**2
+        total = total + s.mass_per_length_kg_m * (w @ acc)
+    (op, _), (o0, _), (om, _) = _frames(arm, qp), _frames(arm, q), _frames(arm, qm)
+    acc = [(a - 2 * b + c) / eps**2 for a, b, c in zip(op, o0, om, strict=True)]  # joint origins, then the tip
+    for i, s in enumerate(arm.links):
+        total = total + s.hub_mass_kg * acc[i]
+    return total + arm.payload_kg * acc[-1]
 
 
 def _arm_of(n_links: int):
@@ -67,8 +111,12 @@ def test_kinetic_energy_matches_quadrature_of_differenced_positions(n_links):
     rng = np.random.default_rng(1)
     for _ in range(5):
         q, qd = rng.normal(size=arm.n_q) * 0.3, rng.normal(size=arm.n_q)
-        # central differences: error O(eps²) ~ 1e-12 relative, quadrature exact
+        # quadrature exact; the central differences' error is their rounding, about 1e-16 / eps = 1e-10
+        # relative (measured 3.6e-11 to 6e-11; their truncation, O(eps²), is below it)
         assert kinetic_energy(arm, q, qd) == pytest.approx(kinetic_energy_by_quadrature(arm, q, qd), rel=1e-8)
+    # M entry by entry, hubs and payload inertia included (measured 2.5e-11 to 4.7e-11 of the largest entry)
+    m = mass_matrix(arm, q)
+    np.testing.assert_allclose(m, mass_matrix_by_quadrature(arm, q), atol=1e-8 * np.abs(m).max())
 
 
 @pytest.mark.parametrize("n_links", [1, 2, 3])
@@ -88,6 +136,8 @@ def test_velocity_terms_match_finite_difference_lagrangian(n_links):
         d_t[k] = 0.5 * qd @ dm @ qd
     h_fd = m_dot @ qd - d_t
     h = evaluate(arm, q, qd)[1] - arm.stiffness_matrix() @ q
+    # the differences of M carry rounding of about 1e-16 / eps = 1e-10 of its entries, times |q̇|² over n_q
+    # terms: measured 1.2e-10 to 6.8e-10 of the largest h; a dropped or doubled term moves h by O(1) of it
     np.testing.assert_allclose(h, h_fd, atol=1e-7 * np.abs(h_fd).max())
 
 
@@ -126,6 +176,34 @@ def test_the_kernels_stiffness_gives_euler_bernoulli_tip_deflections(arm):
         np.testing.assert_allclose([w_tip, slope], expected, rtol=1e-9)
 
 
+def test_the_kernels_damping_gives_every_link_mode_its_ratio():
+    """The damping the simulation integrates (the kernel's bias: K q + C q̇ + velocity terms quadratic in q̇, so
+    half the difference of q̇ = ±e takes C e exactly) against what ``damping_ratio`` ζ and ``damping_stiffness_s``
+    β mean: every mass-normalized clamped–free mode of a link gets 2 ζ ω + β ω² (ratio ζ + β ω / 2), no damping
+    couples two links, and none acts on the joints or the base."""
+    from scipy.linalg import eigh
+
+    links = [LinkSpec(1.2, 0.8, 2e11, 5.5e-8, n_elements=3, damping_ratio=0.02, damping_stiffness_s=1e-5),
+             LinkSpec(1.0, 0.6, 7e10, 3.0e-8, n_elements=2, damping_ratio=0.05)]
+    arm = build_arm(links, payload_kg=0.5)
+    q = np.random.default_rng(5).normal(size=arm.n_q) * 0.3
+    damping = np.column_stack([(evaluate(arm, q, e)[1] - evaluate(arm, q, -e)[1]) / 2 for e in np.eye(arm.n_q)])
+    flexural = np.zeros(arm.n_q, dtype=bool)
+    for i, spec in enumerate(links):
+        f = arm.link_flex_slice(i)
+        flexural[f] = True
+        w2, phi = eigh(arm.integrals[i].stiffness_matrix, arm.integrals[i].mass_matrix)  # Φᵀ M Φ = I
+        omega = np.sqrt(w2)
+        modal = phi.T @ damping[f, f] @ phi
+        expected = 2 * spec.damping_ratio * omega + spec.damping_stiffness_s * omega**2
+        # to rounding: measured 1.6e-12 and 4.9e-12 of the largest modal term (2.0e4 and 1.3e3 /s, the fastest modes)
+        np.testing.assert_allclose(modal, np.diag(expected), atol=1e-9 * expected.max())
+        others = np.ones(arm.n_q, dtype=bool)
+        others[f] = False
+        assert np.all(damping[f][:, others] == 0.0)  # another link's rates, the joints' and the base's
+    assert np.all(damping[~flexural] == 0.0)  # joints and base: the kernel has no damping there
+
+
 def test_mass_matrix_symmetric_positive_definite_along_a_path(case1_problem):
     from dlcc.simulation import simulate
 
@@ -135,6 +213,38 @@ def test_mass_matrix_symmetric_positive_definite_along_a_path(case1_problem):
         m = mass_matrix(arm, q)
         np.testing.assert_allclose(m, m.T, atol=1e-14)
         assert np.linalg.eigvalsh(m).min() > 0.0
+        # entry by entry (the kinetic-energy test sees only q̇ᵀ M q̇, the symmetric part): the central differences
+        # of positions at eps 1e-6 carry rounding, measured 1.9e-10 of the largest entry
+        np.testing.assert_allclose(m, mass_matrix_by_quadrature(arm, q), atol=1e-8 * np.abs(m).max())
+
+
+def test_base_force_is_the_rate_of_the_linear_momentum():
+    """Row 1 of eq. 1 against Newton's second law for the whole system: in the plane of the arm no force acts
+    but the base's (the joint torques are internal, and the model has no gravity), so the base force of a
+    closed-loop run is d/dt Σ m v over the base, the links' material points, the hubs and the payload, computed
+    from the run's q, q̇, q̈ by position-level kinematics alone (:func:`momentum_rate_by_quadrature`)."""
+    from dlcc.case import parse_case
+    from dlcc.problem import build_problem
+    from dlcc.simulation import simulate
+    from tests.cases import case_dict
+
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 0.4
+    data["base"] = {"mass_kg": 3.0}
+    for link, hub_kg in zip(data["links"], (0.0, 0.4), strict=True):
+        link.update(n_elements=2, hub_mass_kg=hub_kg, hub_inertia_kg_m2=0.01)
+    problem = build_problem(parse_case(data))
+    run = simulate(problem, 0.7)
+    arm = problem.arm_with_payload(0.7)
+    assert run.completed
+    samples = range(0, len(run.t_s), len(run.t_s) // 25)
+    newton = np.array([momentum_rate_by_quadrature(arm, run.q[i], run.qd[i], run.qdd[i]) for i in samples])
+    force = run.base_force_n[list(samples)]
+    # the reference's truncation error: measured 5.8e-8 of the largest force (77 N) at ε = 1e-4, 5.8e-6 at
+    # 1e-3 (∝ ε²); against it, leaving out the flexural accelerations moves the force by 0.57 of it, the
+    # flexural velocity terms by 0.026
+    np.testing.assert_allclose(force, newton, atol=1e-6 * np.abs(newton).max())
+    assert np.ptp(newton, axis=0).min() > 1.0  # the base accelerates in x and the arm swings in y: not a constant
 
 
 @pytest.mark.slow

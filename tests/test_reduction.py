@@ -147,13 +147,15 @@ def test_cutoff_counts_the_fixed_interface_modes_below_it():
 
 
 def test_damping_of_a_reduced_link_gives_its_modes_the_full_models_ratios():
-    """C = β K + ζ on the link's own clamped-free modes: Φᵀ C Φ = diag(2 ζ ω + β ω²) in the reduced link, and the
-    lowest modes' ratios ζ + β ω / 2 differ from the full mesh's only through the frequency error (≤ 0.2 %)."""
+    """C = β K + ζ on the link's own clamped-free modes: Φᵀ C Φ = diag(2 ζ ω + β ω²) in the reduced link as in the
+    full one, so the lowest modes' ratios ζ + β ω / 2 differ from the full mesh's only through the frequency error
+    (≤ 0.2 %). What the kernel does with C: test_dynamics.py, test_the_kernels_damping_gives_every_link_mode_its_ratio.
+    """
     spec = dataclasses.replace(LINKS[1], damping_stiffness_s=2e-5, damping_ratio=0.02)  # 6 elements
     full = build_arm([spec])
     red = build_arm([dataclasses.replace(spec, component_modes=3)])
 
-    def modal_ratios(arm):
+    def frequencies_checking_the_modal_damping(arm):
         integ = arm.integrals[0]
         nf = integ.a.shape[0]
         cff = arm.arrays.damping_ff[0, :nf, :nf]
@@ -161,13 +163,10 @@ def test_damping_of_a_reduced_link_gives_its_modes_the_full_models_ratios():
         w = np.sqrt(w2)
         modal = phi.T @ cff @ phi
         np.testing.assert_allclose(modal, np.diag(2 * 0.02 * w + 2e-5 * w2), atol=1e-9 * np.abs(modal).max())
-        return np.diag(modal) / (2 * w), w
+        return w
 
-    z_red, w_red = modal_ratios(red)
-    z_full, w_full = modal_ratios(full)
+    w_red, w_full = frequencies_checking_the_modal_damping(red), frequencies_checking_the_modal_damping(full)
     assert np.all(w_red[:3] >= w_full[:3] * (1 - 1e-12)) and np.all(w_red[:3] <= w_full[:3] * 1.002)
-    # the ζ part is the same in both; the β part differs only through the (small) frequency error
-    np.testing.assert_allclose(z_red[:3] - z_full[:3], 2e-5 * (w_red[:3] - w_full[:3]) / 2, atol=1e-12)
 
 
 @pytest.mark.slow

@@ -20,8 +20,9 @@ def test_report_on_a_reduced_case(tmp_path):
     assert len(stages) == len(set(stages)) == report_stages(("case1",), controllers=False)
     assert stages[-2:] == ["controller payload mismatch", "the paper's claim under the readings nearest it"]
     assert "| exact DLCC (simulation, ±1e-3 kg) |" in text and "modal damping ratio" in text
-    assert "- case1: torque binds" in text or "- case1: accuracy binds" in text or "not testable" in text
-    assert "`elbow`: ASSUMPTION" in text or "ASSUMPTION" in text
+    # the claim's line is there, whichever verdict 0.3 s of path gives (the verdicts: test_claim_verdict_thresholds)
+    assert re.search(r"^- case1: (torque binds|accuracy binds|not testable)", text, re.MULTILINE)
+    assert "- ASSUMPTION: the paper does not say which elbow branch" in text  # the case file's comments, quoted
     assert (tmp_path / "figures" / "case1" / "compare_deviation.png").is_file()
     assert "## Controller payload mismatch and the gains λ1, λ2" in text and "mismatched runs stay within" in text
     assert "Can any reading reproduce the paper's 1.37 kg (torque joint 1; the paper: " in text
