@@ -406,8 +406,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from dlcc.log.overlay import overlay
     from dlcc.log.reader import read_log
-    from dlcc.log.replay import describe, overlay, replot
+    from dlcc.log.replay import describe, replot
     from mujoco_sim.replay import SUMMARY_FORMATTERS, resimulate  # analytic runs, and MuJoCo ones on MuJoCo
 
     if len(args.logs) > 2:
@@ -417,13 +418,16 @@ def _replay(args: argparse.Namespace) -> int:
     for log in logs:
         print(describe(log, SUMMARY_FORMATTERS))
     if len(logs) == 2:
-        stats = overlay(logs[0], logs[1], out)
+        both = overlay(logs[0], logs[1], out)
         print(f"deviation difference (A = {args.logs[0]}, B = {args.logs[1]}):")
-        for label, s in stats.items():
-            print(f"  {label}: peak A {s['peak_deviation_a_m']:.4g} m, peak B {s['peak_deviation_b_m']:.4g} m, "
-                  f"max |A - B| {s['max_difference_m']:.3g} m, RMS {s['rms_difference_m']:.3g} m, "
-                  f"NRMSE {s['deviation_nrmse']:.3g}")
-        print(f"wrote {out / 'deviation_overlay.png'}")
+        for note in both.notes:
+            print(f"  note: {note}")
+        for label, d in both.runs.items():
+            print(f"  {label}: peak A {d.peak_deviation_a_m:.4g} m, peak B {d.peak_deviation_b_m:.4g} m, "
+                  f"max |A - B| {d.max_difference_m:.3g} m, RMS {d.rms_difference_m:.3g} m, "
+                  f"NRMSE {d.deviation_nrmse:.3g} (t = {d.compared_from_s:.4g}–{d.compared_to_s:.4g} s, "
+                  f"{d.samples} samples)")
+        print(f"wrote {both.figure}")
     else:
         files = replot(logs[0], out)
         print(f"wrote {len(files)} figures from the log to {out}/")

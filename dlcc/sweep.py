@@ -33,6 +33,7 @@ from dlcc.columns import column_max
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
 from dlcc.study import RunLabel, StudyStatus, has_paper_method_capacity
+from dlcc.sweep_identity import check_resume, sweep_identity, write_identity
 
 if TYPE_CHECKING:
     from dlcc.shared_runs import SharedRuns
@@ -133,13 +134,31 @@ def set_field(data: dict, path: str, value: Any) -> None:
 
 def designs(fields: list[tuple[str, list[Any]]], samples: int | None = None, seed: int = 0
             ) -> list[dict[str, Any]]:
-    """The full grid of field values, or ``samples`` distinct random points of it (seeded)."""
+    """The full grid of field values, or ``samples`` distinct random points of it (seeded).
+
+    Raises
+    ------
+    CaseFileError
+        If two fields name the same case field, or overlap (``links.*.length_m`` and ``links.0.length_m``): the
+        grid would hold designs that are not what their row says.
+    """
     names = [f for f, _ in fields]
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if _overlap(a, b):
+                same = "are the same field" if a == b else "overlap (a * covers every index)"
+                raise CaseFileError(f"--vary {a!r} and --vary {b!r} {same}: give each case field once")
     grid = [dict(zip(names, combo, strict=True)) for combo in itertools.product(*(v for _, v in fields))]
     if samples is not None and samples < len(grid):
         pick = np.random.default_rng(seed).choice(len(grid), size=samples, replace=False)
         grid = [grid[i] for i in sorted(pick)]
     return grid
+
+
+def _overlap(a: str, b: str) -> bool:
+    """Whether two field paths can name the same case field, or one a table that holds the other (``*`` matches any
+    index)."""
+    return all(x == y or "*" in (x, y) for x, y in zip(a.split("."), b.split("."), strict=False))
 
 
 def check_designs(base_case: dict, fields: list[tuple[str, list[Any]]], samples: int | None = None,
@@ -375,9 +394,12 @@ def run_sweep(
     for path, _ in fields:  # fail fast on a misspelt field, before any work
         set_field(copy.deepcopy(base_case), path, fields[names.index(path)][1][0])
     columns = names + RESULT_COLUMNS
+    identity = sweep_identity(base_case, exact)
     done_rows = read_table(table) if resume else []
     if done_rows and list(done_rows[0]) != columns:
         raise CaseFileError(f"cannot resume {table}: its columns {list(done_rows[0])} do not match this sweep")
+    if done_rows:
+        check_resume(table, identity)
     done = {_key(r, names) for r in done_rows}
     pending = [d for d in todo if _key(d, names) not in done]
     known = {} if known_rows is None else known_rows
@@ -386,6 +408,7 @@ def run_sweep(
     taken = [{**known[k], **d} for d, k in zip(pending, keys, strict=True) if k in known]
     to_run = [(d, k) for d, k in zip(pending, keys, strict=True) if k not in known]
     table.parent.mkdir(parents=True, exist_ok=True)
+    write_identity(table, identity)
     with open(table, "w", newline="") as f:  # rewrite the intact rows, then append as designs finish
         writer = csv.DictWriter(f, fieldnames=columns)
         writer.writeheader()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import subprocess
@@ -20,6 +21,7 @@ from dlcc.log.reader import read_log, result_from_log
 from dlcc.log.replay import replot, resimulate
 from dlcc.log.writer import RunLog
 from dlcc.report import result_dict, summary_table
+from dlcc.simulation import SAMPLED_FIELDS
 from dlcc.study import run_study
 from tests.cases import reduced_problem
 
@@ -134,6 +136,41 @@ def test_figures_from_the_log_alone_and_resimulation(logged, tmp_path):
     assert set(diffs) == set(log.runs())
     for d in diffs.values():  # same machine, same versions: identical
         assert d["torque_nm"] == 0.0 and d["tip_m"] == 0.0 and d["samples_compared"] == d["samples_logged"]
+
+
+def test_two_logs_are_compared_over_the_span_they_share_and_say_what_they_leave_out(logged, tmp_path):
+    """The same study logged at every sample and every 4th: no difference, on the coarser log's samples; a run that
+    ends early is compared up to its end with a note (it was compared up to B's end in silence, so a one-sample
+    log agreed with any other), and logs of another case say so."""
+    from dlcc.log.overlay import compare_run, overlay
+
+    p, study, paths = logged
+    full, thinned = read_log(paths[0.0]), read_log(paths[1e-3])
+    both = overlay(full, thinned, tmp_path / "ov")
+    assert both.notes == [] and set(both.runs) == set(study.runs) and both.figure.is_file()
+    for label, d in both.runs.items():
+        assert d.max_difference_m == 0.0 and d.samples == len(thinned.channels[
+            f"/analytic/{label}/end_effector"].messages)
+        assert d.peak_deviation_a_m == pytest.approx(study.runs[label].peak_deviation_m, rel=1e-12)
+    t = np.linspace(0.0, 0.3, 301)
+    dev = np.stack([np.sin(20 * t), 0 * t], axis=1)
+    short = compare_run((t, dev), (t[:101], 2 * dev[:101]))  # B is twice A, up to t = 0.1 s
+    assert (short.compared_from_s, short.compared_to_s, short.samples) == (0.0, pytest.approx(0.1), 101)
+    assert short.max_difference_m == pytest.approx(np.abs(dev[:101, 0]).max())
+    assert compare_run((t, dev), (t[:1], dev[:1])) is None  # one sample in common: nothing to compare
+    other = tmp_path / "other.mcap"
+    run = study.runs["initial_load"]
+    half = dataclasses.replace(run, **{name: getattr(run, name)[:len(run.t_s) // 2] for name in SAMPLED_FIELDS})
+    with RunLog(other, "analytic", "another_case", "# another\n" + _case_text(p), p.arm, log_settings(p)) as log:
+        log.add_run("initial_load", half)  # as a diverged run would end
+        log.close("completed")
+    b_log = read_log(other)
+    both = overlay(full, b_log, tmp_path / "ov2")
+    end = b_log.channels["/analytic/initial_load/end_effector"].log_time_ns[-1] / 1e9  # logged every 2 ms
+    assert end < float(half.t_s[-1]) + 1e-12 < 0.16
+    assert both.notes[0] == "the logs are of different cases: A of 'case1', B of 'another_case'"
+    assert both.notes[1].startswith(f"initial_load: compared over t = 0–{end:.4g} s only (A spans t = 0–0.3 s")
+    assert set(both.runs) == {"initial_load"} and both.runs["initial_load"].compared_to_s == pytest.approx(end)
 
 
 def test_replay_rebuilds_the_integrator_the_log_records():

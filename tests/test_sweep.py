@@ -86,6 +86,40 @@ def test_resume_completes_an_interrupted_table_without_recomputing(base, tmp_pat
     assert res.rows[:2] == kept and all(isinstance(r["dlcc_kg"], float) for r in res.rows)
 
 
+def test_resume_refuses_a_table_of_another_case_controller_or_search(base, tmp_path):
+    """Rows are keyed by the varied fields' values alone: resumed under another case (a motor, the controller) or
+    without the exact search, the table's rows would be the other sweep's results under this one's name."""
+    from dlcc.controllers import default_spec
+    from dlcc.sweep_identity import identity_path
+
+    fields = [("links.1.motor.stall_torque_nm", [160.0])]
+    table = tmp_path / "t.csv"
+    run_sweep(base, fields, table, workers=1, exact=False)
+    other_motor = copy.deepcopy(base)
+    other_motor["links"][0]["motor"]["stall_torque_nm"] = 120.0
+    other_law = {**copy.deepcopy(base), "control": default_spec("joint_pd").model_dump(exclude_none=True)}
+    for data, exact, named in (
+            (other_motor, False, r"links\.0\.motor\.stall_torque_nm = 120\.0 now, 160\.0 in its rows"),
+            (other_law, False, r"control\.type = 'joint_pd' now, 'feedback_linearization'"),
+            (base, True, r"exact_search = True now, False in its rows")):
+        with pytest.raises(CaseFileError, match=named):
+            run_sweep(data, fields, table, workers=1, exact=exact, resume=True)
+    renamed = {**copy.deepcopy(base), "name": "another_name"}  # a case's name changes no result
+    assert run_sweep(renamed, fields, table, workers=1, exact=False, resume=True).skipped == 1
+    identity_path(table).unlink()  # a table without its record (or of a version before it): refused, not guessed
+    with pytest.raises(CaseFileError, match="t.json beside it, the record of the case and settings"):
+        run_sweep(base, fields, table, workers=1, exact=False, resume=True)
+
+
+def test_fields_given_twice_or_overlapping_are_refused():
+    """`--vary links.0.length_m=1,2 --vary links.0.length_m=3` would run length 3 twice under the rows 1 and 2."""
+    for a, b in (("links.0.length_m", "links.0.length_m"), ("links.*.length_m", "links.0.length_m"),
+                 ("path.end_effector", "path.end_effector.x.coefficients.0")):
+        with pytest.raises(CaseFileError, match="give each case field once"):
+            designs([(a, [1.0, 2.0]), (b, [3.0])])
+    assert len(designs([("links.0.length_m", [1.0]), ("links.1.length_m", [2.0, 3.0])])) == 2
+
+
 def test_failing_designs_are_rows_not_crashes(base, tmp_path):
     fields = [("links.0.length_m", [-1.0, 1.2]), ("path.end_effector.x.coefficients.0", [1.84, 3.0])]
     res = run_sweep(base, fields, tmp_path / "f.csv", workers=1, exact=False)

@@ -1,4 +1,5 @@
-"""Replaying run logs: listing, figures from the log alone, resimulation from the embedded case, overlays."""
+"""Replaying run logs: listing, figures from the log alone, resimulation from the embedded case (two logs side by
+side: :mod:`dlcc.log.overlay`)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from dlcc.errors import DlccError
-from dlcc.log.reader import LogContents, problem_from_log, result_from_log, study_from_log, xy_of
+from dlcc.log.reader import LogContents, problem_from_log, result_from_log, study_from_log
 from dlcc.problem import Problem
 from dlcc.simulation import SimulationResult, simulate
 
@@ -94,51 +95,3 @@ def resimulate(log: LogContents, resimulators: Mapping[str, Resimulator] | None 
             "samples_compared": int(keep.sum()), "samples_logged": len(logged.t_s),
         }
     return out
-
-
-def _torque_source(log: LogContents, label: str) -> str:
-    """Engine and torque source of the run ``label`` (MuJoCo's runs under the analytic names are its joint-servo
-    comparisons: "mujoco, mujoco_joint_servo")."""
-    control = log.metadata.get(f"run/{label}", {}).get("control")
-    return f"{log.runs()[label]}, {control}" if control else log.runs()[label]
-
-
-def overlay(a: LogContents, b: LogContents, out_dir: Path) -> dict[str, dict[str, float]]:
-    """Compare the deviation of every run the two logs share; writes deviation_overlay.png."""
-    import matplotlib.pyplot as plt
-
-    from dlcc.plots import save_figure
-
-    common = sorted(set(a.runs()) & set(b.runs()))
-    if not common:
-        raise DlccError(f"the logs share no run: {sorted(a.runs())} vs {sorted(b.runs())}")
-    stats: dict[str, dict[str, float]] = {}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(len(common), 1, figsize=(7, 2.6 * len(common)), squeeze=False)
-    for ax, label in zip(axes[:, 0], common, strict=True):
-        series = []
-        for log in (a, b):
-            ch = log.channels[f"/{log.runs()[label]}/{label}/end_effector"]
-            series.append((np.array(ch.log_time_ns) / 1e9, xy_of(ch.messages, "deviation_m")))
-        (ta, da), (tb, db) = series
-        db_on_a = np.stack([np.interp(ta, tb, db[:, j]) for j in range(2)], axis=1)
-        inside = ta <= tb[-1]
-        diff = np.hypot(*(da[inside] - db_on_a[inside]).T)
-        peak_a = float(np.hypot(*da.T).max())
-        stats[label] = {"peak_deviation_a_m": peak_a, "peak_deviation_b_m": float(np.hypot(*db.T).max()),
-                        "max_difference_m": float(diff.max()),
-                        "rms_difference_m": float(np.sqrt(np.mean(diff**2))),
-                        "deviation_nrmse": float(np.sqrt(np.mean(diff**2)) / peak_a) if peak_a > 0 else 0.0}
-        ax.plot(ta, np.hypot(*da.T) * 1e3, label="A", lw=1)
-        ax.plot(tb, np.hypot(*db.T) * 1e3, "--", label="B", lw=1)
-        ax.set_ylabel(f"{label}\n|deviation| [mm]")
-        ax.set_title(f"A: {_torque_source(a, label)}, B: {_torque_source(b, label)}", fontsize=8)
-    axes[-1, 0].set_xlabel("t [s]")
-    # one legend under the panels, where it hides no curve: which log is which
-    handles, _ = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, [f"A: {a.path}", f"B: {b.path}"], fontsize=7, loc="outside lower center", ncol=1,
-               frameon=False)
-    save_figure(fig, out_dir / "deviation_overlay.png")
-    return stats
-
-
