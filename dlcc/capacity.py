@@ -43,13 +43,15 @@ class Verification:
     feasible: bool
     binding: Binding | None
     margin: float
+    message: str = ""  # why the run did not complete (diverged, step size): the run's own message; else empty
 
     def to_dict(self) -> dict:
         """Plain values (``binding`` a dict); :func:`dlcc.report.plain_json` makes ±inf/NaN JSON-safe."""
         return {"payload_kg": self.payload_kg, "status": self.status, "peak_deviation_m": self.peak_deviation_m,
                 "accuracy_bound_m": self.accuracy_bound_m, "peak_torque_usage": list(self.peak_torque_usage),
                 "peak_torque_nm": list(self.peak_torque_nm), "feasible": self.feasible,
-                "binding": None if self.binding is None else self.binding.to_dict(), "margin": self.margin}
+                "binding": None if self.binding is None else self.binding.to_dict(), "margin": self.margin,
+                "message": self.message}
 
     @classmethod
     def from_dict(cls, data: dict | None) -> Verification | None:
@@ -63,7 +65,7 @@ class Verification:
         return cls(json_number(data["payload_kg"]), status, json_number(data["peak_deviation_m"]),
                    json_number(data["accuracy_bound_m"]), [json_number(v) for v in data["peak_torque_usage"]],
                    [json_number(v) for v in data["peak_torque_nm"]], bool(data["feasible"]),
-                   Binding.from_dict(data.get("binding")), json_number(data["margin"]))
+                   Binding.from_dict(data.get("binding")), json_number(data["margin"]), data.get("message", ""))
 
 
 def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
@@ -77,7 +79,7 @@ def verify(run: SimulationResult, accuracy_bound_m: float) -> Verification:
     """
     if not run.completed and run.status != RunStatus.STOPPED_INFEASIBLE:
         return Verification(run.payload_kg, run.status, float("nan"), accuracy_bound_m, [], [], False,
-                            None, -1.0)
+                            None, -1.0, run.message)
     dev = run.deviation_norm_m
     usage = run.torque_usage
     acc_margin = 1.0 - dev.max() / accuracy_bound_m
@@ -122,7 +124,8 @@ class ExactCapacity:
     upper_kg : float
         Smallest payload found infeasible (upper end); upper − lower ≤ tolerance when found.
     binding : Binding or None
-        The constraint that binds just above the capacity.
+        The constraint that binds just above the capacity (not bracketed: the constraint closest to binding at
+        ``payload_kg``, which binds nothing; the search limit set the figure).
     evaluations : list of (payload_kg, margin)
         Every payload whose margin the search used, including the ``known`` runs.
     simulations : int
@@ -136,7 +139,11 @@ class ExactCapacity:
     scan_resolution_kg : float
         Largest gap between the payloads verified feasible in [0, capacity] (zero included), at most
         capacity / (search_scan_points + 1) + tolerance: an infeasible window narrower than this can be
-        missed (nan when ``search_scan_points`` is 0).
+        missed (not bracketed: in [0, the search limit]; nan when ``search_scan_points`` is 0 or the arm is infeasible
+        without load).
+    upper_failure : str
+        Where the run at ``upper_kg`` did not complete (it diverged: the model's range, not a constraint, ends the
+        capacity; ``binding`` is then None), its message; else empty.
     """
 
     status: SearchStatus
@@ -148,11 +155,13 @@ class ExactCapacity:
     non_monotone: bool = False
     feasible_above_kg: tuple[float, ...] = ()
     scan_resolution_kg: float = float("nan")
+    upper_failure: str = ""
 
     def to_dict(self) -> dict:
         """The ``exact`` entry of ``result.json`` (plain values; ±inf/NaN as floats)."""
         return {"status": self.status, "payload_kg": self.payload_kg, "upper_kg": self.upper_kg,
                 "binding": None if self.binding is None else self.binding.to_dict(),
+                "upper_failure": self.upper_failure,
                 "simulations": self.simulations, "non_monotone": self.non_monotone,
                 "feasible_above_kg": list(self.feasible_above_kg), "scan_resolution_kg": self.scan_resolution_kg,
                 "evaluations": [{"payload_kg": m, "margin": g} for m, g in self.evaluations]}
@@ -167,7 +176,7 @@ class ExactCapacity:
                    [(json_number(e["payload_kg"]), json_number(e["margin"])) for e in data.get("evaluations", [])],
                    int(data.get("simulations", 0)), bool(data.get("non_monotone", False)),
                    tuple(json_number(m) for m in data.get("feasible_above_kg", [])),
-                   json_number(data.get("scan_resolution_kg")))
+                   json_number(data.get("scan_resolution_kg")), data.get("upper_failure", ""))
 
 
 #: Payloads per round of the exact search beyond its first batch: the scan above the guess, and the bisection's
@@ -293,12 +302,17 @@ def exact_capacity(
     def lowest_failure() -> float | None:
         return min((m for m, g in evals if g < 0.0), default=None)
 
+    def coarsest_gap(upto: float) -> float:
+        """Largest gap between the payloads evaluated in [0, upto] (zero included)."""
+        below = sorted({0.0, *(m for m, _ in evals if m <= upto)})
+        return float(max(np.diff(below), default=0.0))
+
     for m, result in sorted((known or {}).items()):  # runs the study already made
         record(m, result)
     n_known = len(evals)
     if margin(0.0) < 0.0:
         return ExactCapacity(SearchStatus.INFEASIBLE_WITHOUT_LOAD, 0.0, 0.0, last[0.0].binding, evals,
-                             len(evals) - n_known)
+                             len(evals) - n_known, upper_failure=last[0.0].message)
     # 1. the scan, upward from zero, until the first failure
     points_per_batch = scan + 1
     guess = float(guess_kg) if np.isfinite(guess_kg) and guess_kg > 0.0 else 4.0 * tol
@@ -325,17 +339,13 @@ def exact_capacity(
         if top >= limit:
             lo = max(m for m, _ in evals if m <= limit)
             return ExactCapacity(SearchStatus.NOT_BRACKETED, lo, float("inf"), last[lo].binding, evals,
-                                 len(evals) - n_known)
+                                 len(evals) - n_known,
+                                 scan_resolution_kg=coarsest_gap(lo) if scan > 0 else float("nan"))
 
     def first_boundary() -> tuple[float, float]:
         """Lowest infeasible payload evaluated, and the largest feasible one below it."""
         bad = lowest_failure()
         return max(m for m, g in evals if g >= 0.0 and m < bad), bad
-
-    def coarsest_gap(upto: float) -> float:
-        """Largest gap between the payloads evaluated in [0, upto] (zero included)."""
-        below = sorted({0.0, *(m for m, _ in evals if m <= upto)})
-        return float(max(np.diff(below), default=0.0))
 
     def too_coarse(upto: float) -> bool:
         """A gap in [0, upto] wider than upto / (scan + 1), beyond the tolerance (a grid point within tol / 2 of
@@ -426,4 +436,4 @@ def exact_capacity(
     above = tuple(sorted(m for m, g in evals if g >= 0.0 and m > hi))
     resolution = coarsest_gap(lo) if scan > 0 else float("nan")
     return ExactCapacity(SearchStatus.FOUND, lo, hi, last[hi].binding, evals, len(evals) - n_known, bool(above), above,
-                         resolution)
+                         resolution, last[hi].message)

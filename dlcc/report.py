@@ -110,6 +110,15 @@ def _feasible_again(above: list[float] | None) -> str:
             "not the capacity, which needs every lighter payload feasible")
 
 
+def _verification_text(check: dict) -> str:
+    """A verification run's line: feasible or not, its peaks; a run that did not complete, why."""
+    if check.get("message"):
+        return f"INFEASIBLE: the run did not complete: {check['message']}"
+    return (f"{'feasible' if check['feasible'] else 'INFEASIBLE'}, peak deviation "
+            f"{format_number(check['peak_deviation_m'])} m, torque usage "
+            + "/".join(format_number(u, ".3f") for u in check["peak_torque_usage"]))
+
+
 def _binding_text(b: dict | None) -> str:
     if not b:
         return "-"
@@ -146,27 +155,28 @@ def summary_table(res: dict) -> str:
         rows.append(("verification", "at 0 kg: the arm violates a constraint without any payload (no DLCC)"))
     elif _float(res["dlcc_kg"]) < 0:
         rows.append(("verification", "at 0 kg: C < 0, the initial load already violates a constraint"))
-    if v.get("feasible") is not None:
-        rows.append((f"verification at C m_e ({v['payload_kg']:.4g} kg)",
-                     f"{'feasible' if v['feasible'] else 'INFEASIBLE'}, peak deviation "
-                     f"{format_number(v['peak_deviation_m'])} m, torque usage "
-                     + "/".join(format_number(u, ".3f") for u in v["peak_torque_usage"])))
-    va = res["verification_additional"]
-    if va.get("feasible") is not None:
-        rows.append((f"verification at (1 + C) m_e ({va['payload_kg']:.4g} kg)",
-                     f"{'feasible' if va['feasible'] else 'INFEASIBLE'}, peak deviation "
-                     f"{format_number(va['peak_deviation_m'])} m, torque usage "
-                     + "/".join(format_number(u, ".3f") for u in va["peak_torque_usage"])))
+    for name, check in (("C m_e", v), ("(1 + C) m_e", res["verification_additional"])):
+        if check.get("feasible") is not None:
+            rows.append((f"verification at {name} ({check['payload_kg']:.4g} kg)", _verification_text(check)))
     if res["exact"] is not None:
         e = res["exact"]
-        rows.append(("exact DLCC", f"{format_number(res['exact_dlcc_kg'])} kg ({e['status']}, "
-                     f"{e['simulations']} simulations"
+        capped = e["status"] == "not_bracketed"  # feasible up to [dlcc] search_max_kg: a lower bound
+        at_least = "≥ " if capped else ""
+        rows.append(("exact DLCC", f"{at_least}{format_number(res['exact_dlcc_kg'])} kg ({e['status']}"
+                     + (": feasible up to the search limit, [dlcc] search_max_kg" if capped else "")
+                     + f", {e['simulations']} simulations"
                      + (_feasible_again(e.get("feasible_above_kg")) if e.get("non_monotone") else "") + ")"))
-        rows.append(("binding (exact)", _binding_text(e["binding"])))
+        if capped:
+            binding = f"none below the search limit (closest there: {_binding_text(e['binding'])})"
+        elif e.get("upper_failure"):  # the run just above the capacity diverged: the model's range ends it
+            binding = f"none: the run at {e['upper_kg']:.4g} kg did not complete: {e['upper_failure']}"
+        else:
+            binding = _binding_text(e["binding"])
+        rows.append(("binding (exact)", binding))
         if res["exact_over_paper_method"]:
             r = res["exact_over_paper_method"]
-            rows.append(("exact / paper method", f"{r['vs_dlcc_kg']:.3f} (vs C m_e), "
-                         f"{r['vs_dlcc_additional_kg']:.3f} (vs (1 + C) m_e)"))
+            rows.append(("exact / paper method", f"{at_least}{r['vs_dlcc_kg']:.3f} (vs C m_e), "
+                         f"{at_least}{r['vs_dlcc_additional_kg']:.3f} (vs (1 + C) m_e)"))
     if res.get("paper_value_kg") is not None:
         rows.append(("paper's value", f"{res['paper_value_kg']} kg"))
     idyn = res.get("internal_dynamics")

@@ -85,9 +85,11 @@ def failure_message(code: int, y: np.ndarray, t_s: float, segment_s: tuple[float
     if code == STATUS_DIVERGED:
         ratio = np.abs(y[options.tip_state_index]) / options.tip_limit_m
         i = int(np.argmax(ratio))
+        fraction = run.case.simulation.divergence_deflection_fraction
         return (f"the internal (flexural) dynamics diverged at t = {t_s:.4g} s: link {i + 1} tip "
-                f"deflection {y[options.tip_state_index[i]]:.4g} m exceeds {options.tip_limit_m[i]:.4g} m, the range "
-                "of the small-deflection model")
+                f"deflection {y[options.tip_state_index[i]]:.6g} m exceeds {options.tip_limit_m[i]:.4g} m "
+                f"([simulation] divergence_deflection_fraction = {fraction:g} of its length), the range of the "
+                "small-deflection model")
     if code == STATUS_STEP_TOO_SMALL:
         if not np.all(np.isfinite(y)):
             return f"the simulation diverged at t = {t_s:.4g} s: the state is no longer finite"

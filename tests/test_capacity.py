@@ -420,6 +420,23 @@ def test_a_study_without_the_exact_search_says_the_arm_is_infeasible_without_loa
     assert "the arm violates a constraint without any payload" in text and "the initial load already" not in text
 
 
+def test_a_search_stopped_by_its_limit_is_a_lower_bound_that_no_constraint_binds():
+    """Feasible up to ``search_max_kg``: the summary says "≥" and that the limit, not a constraint, set the figure
+    (it named the closest constraint as the binding one), and the scan's resolution is stated (it was nan)."""
+    from dlcc.capacity import SearchStatus
+    from dlcc.report import result_dict, summary_table
+    from dlcc.study import run_study
+
+    study = run_study(reduced_problem("case1", duration_s=0.3, dlcc={"search_max_kg": 0.01}))
+    exact = study.exact
+    assert exact.status == SearchStatus.NOT_BRACKETED and exact.payload_kg == 0.01 and exact.binding is not None
+    assert min(g for m, g in exact.evaluations if m <= 0.01) >= 0.0  # every payload up to the limit is feasible
+    assert 0.0 < exact.scan_resolution_kg <= 0.01 / 5 + 1e-3  # the spacing limit / (scan points + 1), + tolerance
+    text = summary_table(result_dict(study))
+    assert "≥ 0.01 kg (not_bracketed: feasible up to the search limit, [dlcc] search_max_kg" in text
+    assert "binding (exact)" in text and "none below the search limit (closest there: torque" in text
+
+
 @pytest.mark.parametrize("shape", ["linear", "curved"])
 def test_a_search_whose_infeasible_runs_stop_after_their_first_violation_is_the_search_of_whole_runs(shape):
     """The analytic search's infeasible runs stop at the end of their first violation, whose depth is their

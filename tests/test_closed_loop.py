@@ -159,6 +159,7 @@ def test_divergence_is_reported_with_time_and_link_never_nan():
     run = simulate(p, 0.5)
     assert run.status == "diverged"
     assert "link" in run.message and "t = " in run.message and "exceeds" in run.message
+    assert "([simulation] divergence_deflection_fraction = 1e-05 of its length)" in run.message  # the field to look at
     assert len(run.t_s) < len(p.t_s) and np.all(np.isfinite(run.torque_nm))
 
 
