@@ -40,6 +40,10 @@ def open_run_log(problem: Problem, path: Path, elements: int | None = None, cuto
     """The MCAP log of one analytic study at ``path`` (``elements`` and ``cutoff_hz``: the overrides in force)."""
     if log_step_s is not None and not 0.0 <= log_step_s < float("inf"):
         raise DlccError(f"--log-step must be 0 or a positive time in seconds, got {log_step_s}")
+    duration_s = problem.case.path.duration_s
+    if log_step_s is not None and log_step_s > duration_s / 2:
+        raise DlccError(f"--log-step {log_step_s:g} s would log at most two samples of the path (path.duration_s = "
+                        f"{duration_s:g} s); give a step of at most {duration_s / 2:g} s, or 0 for every sample")
     return RunLog(path, "analytic", problem.name, problem.case_text, problem.arm,
                   log_settings(problem, elements, cutoff_hz), LOG_STEP_S if log_step_s is None else log_step_s)
 

@@ -129,7 +129,7 @@ class ExactCapacity:
     evaluations : list of (payload_kg, margin)
         Every payload whose margin the search used, including the ``known`` runs.
     simulations : int
-        Simulations the search itself ran.
+        Simulations the search itself ran and used (``evaluations`` less the ``known`` runs).
     non_monotone : bool
         A payload above the capacity was found feasible again: the feasible set is not an interval,
         and the capacity reported is the first boundary above zero.
@@ -144,6 +144,9 @@ class ExactCapacity:
     upper_failure : str
         Where the run at ``upper_kg`` did not complete (it diverged: the model's range, not a constraint, ends the
         capacity; ``binding`` is then None), its message; else empty.
+    unused_simulations : int
+        Payloads the search ran in a batch above that batch's first failure, on another core, and dropped (not in
+        ``evaluations``, not counted in ``simulations``), so that the evaluations are the same on every machine.
     """
 
     status: SearchStatus
@@ -156,12 +159,13 @@ class ExactCapacity:
     feasible_above_kg: tuple[float, ...] = ()
     scan_resolution_kg: float = float("nan")
     upper_failure: str = ""
+    unused_simulations: int = 0
 
     def to_dict(self) -> dict:
         """The ``exact`` entry of ``result.json`` (plain values; ±inf/NaN as floats)."""
         return {"status": self.status, "payload_kg": self.payload_kg, "upper_kg": self.upper_kg,
                 "binding": None if self.binding is None else self.binding.to_dict(),
-                "upper_failure": self.upper_failure,
+                "upper_failure": self.upper_failure, "unused_simulations": self.unused_simulations,
                 "simulations": self.simulations, "non_monotone": self.non_monotone,
                 "feasible_above_kg": list(self.feasible_above_kg), "scan_resolution_kg": self.scan_resolution_kg,
                 "evaluations": [{"payload_kg": m, "margin": g} for m, g in self.evaluations]}
@@ -176,7 +180,8 @@ class ExactCapacity:
                    [(json_number(e["payload_kg"]), json_number(e["margin"])) for e in data.get("evaluations", [])],
                    int(data.get("simulations", 0)), bool(data.get("non_monotone", False)),
                    tuple(json_number(m) for m in data.get("feasible_above_kg", [])),
-                   json_number(data.get("scan_resolution_kg")), data.get("upper_failure", ""))
+                   json_number(data.get("scan_resolution_kg")), data.get("upper_failure", ""),
+                   int(data.get("unused_simulations", 0)))
 
 
 #: Payloads per round of the exact search beyond its first batch: the scan above the guess, and the bisection's
@@ -250,6 +255,7 @@ def exact_capacity(
     batch_runner = run_batch or (lambda ms: [runner(m) for m in ms])
     evals: list[tuple[float, float]] = []
     last: dict[float, Verification] = {}
+    unused = 0  # payloads run in a batch above its first failure, whose results are dropped
 
     def record(m: float, result: SimulationResult) -> float:
         v = verify(result, bound)
@@ -297,6 +303,9 @@ def exact_capacity(
                 progress(m, g)
             if g < 0.0:
                 break
+        if results is not None:
+            nonlocal unused
+            unused += len(new) - kept
         return kept
 
     def lowest_failure() -> float | None:
@@ -340,7 +349,8 @@ def exact_capacity(
             lo = max(m for m, _ in evals if m <= limit)
             return ExactCapacity(SearchStatus.NOT_BRACKETED, lo, float("inf"), last[lo].binding, evals,
                                  len(evals) - n_known,
-                                 scan_resolution_kg=coarsest_gap(lo) if scan > 0 else float("nan"))
+                                 scan_resolution_kg=coarsest_gap(lo) if scan > 0 else float("nan"),
+                                 unused_simulations=unused)
 
     def first_boundary() -> tuple[float, float]:
         """Lowest infeasible payload evaluated, and the largest feasible one below it."""
@@ -436,4 +446,4 @@ def exact_capacity(
     above = tuple(sorted(m for m, g in evals if g >= 0.0 and m > hi))
     resolution = coarsest_gap(lo) if scan > 0 else float("nan")
     return ExactCapacity(SearchStatus.FOUND, lo, hi, last[hi].binding, evals, len(evals) - n_known, bool(above), above,
-                         resolution, last[hi].message)
+                         resolution, last[hi].message, unused)

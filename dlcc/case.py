@@ -148,6 +148,11 @@ class MotorSpec(_Strict):
     speed_coefficient_nm_s_rad: NonNegative  # k2 = T_s / ω_nl
 
 
+#: The stiffest link a case may have: its first clamped–free mode [Hz] (arm links ring at 1–1000 Hz, a MEMS cantilever
+#: at up to some MHz; beyond this the steps and the eigenvalues leave double precision's range).
+MAX_LINK_FREQUENCY_HZ = 1e8
+
+
 class LinkSpecModel(_Strict):
     length_m: Positive
     mass_per_length_kg_m: Positive
@@ -159,6 +164,20 @@ class LinkSpecModel(_Strict):
     damping_ratio: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
     damping_stiffness_s: NonNegative = 0.0
     motor: MotorSpec
+
+    @model_validator(mode="after")
+    def _a_beam_that_can_ring(self) -> LinkSpecModel:
+        """A first clamped–free mode above :data:`MAX_LINK_FREQUENCY_HZ` is no arm link (1e300 Pa gave 1e147 Hz, whose
+        modes `dlcc modes` printed as 0 Hz and 140 digits and whose gains `dlcc controllers` gave as 0)."""
+        first_hz = (1.8751040687**2 / (2.0 * math.pi)) * math.sqrt(
+            self.youngs_modulus_pa * self.area_moment_m4 / (self.mass_per_length_kg_m * self.length_m**4))
+        if not first_hz <= MAX_LINK_FREQUENCY_HZ:
+            raise ValueError(f"youngs_modulus_pa = {self.youngs_modulus_pa:g}, area_moment_m4 = "
+                             f"{self.area_moment_m4:g}, mass_per_length_kg_m = {self.mass_per_length_kg_m:g} and "
+                             f"length_m = {self.length_m:g} "
+                             f"give a first clamped-free mode of {first_hz:.3g} Hz, above {MAX_LINK_FREQUENCY_HZ:g} Hz "
+                             "(Euler-Bernoulli): no flexible link is that stiff; check the units (SI: Pa, m^4, kg/m)")
+        return self
 
 
 class PathSpec(_Strict):
@@ -220,7 +239,8 @@ class SimulationSpec(_Strict):
     #: rtol unset: the method's default (dlcc.simulation.DEFAULT_RTOL: 1e-5 for exprb43, 1e-6 for the Runge-Kutta
     #: pairs); atol unset: rtol / 100
     rtol: Annotated[float, Field(gt=0.0, le=1e-2)] | None = None  # above 1e-2 the peaks are off by percents
-    atol: Positive | None = None
+    #: at most 1e-4 (what rtol's cap gives unset): the links' deflections, 1e-4 to 1e-2 m, are resolved only below it
+    atol: Annotated[float, Field(gt=0.0, le=1e-4)] | None = None
     divergence_deflection_fraction: Positive = 0.1
     #: Reduce each link to its fixed-interface modes below this frequency [Hz] plus its tip displacement and
     #: slope (Craig-Bampton, fem_model.reduction); unset: every finite-element coordinate. With 8 elements per
@@ -359,6 +379,10 @@ def format_validation_error(source: str, err: ValidationError) -> str:
         got = e.get("input")
         shown = "" if isinstance(got, dict) else f" (got {got!r})"
         msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "union_tag_not_found":  # pydantic: "Unable to extract tag using discriminator 'type'"
+            msg = "needs a `type`, which says what kind of table it is (see the shipped case files)"
+        elif isinstance(got, dict) and "type" in got and e["type"] == "invalid_controller":
+            shown = f" (got type = {got['type']!r})"
         lines.append(f"  field {_loc(e['loc'])}: {msg}{shown}")
     head = f"case file {source}: {len(lines)} problem{'s' if len(lines) > 1 else ''}"
     return head + "\n" + "\n".join(lines)

@@ -31,6 +31,17 @@ def _whole_number(minimum: int):
     return parse
 
 
+def _positive_seconds(text: str) -> float:
+    """An argparse type: a positive, finite time [s] (argparse names the option when it is not)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a time in seconds, got {text!r}") from None
+    if not 0.0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive time in seconds, got {text}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     from dlcc import __version__
 
@@ -57,7 +68,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plots", action="store_true", help="do not write figures")
     run.add_argument("--no-log", action="store_true", help="do not write the MCAP run log DIR/run.mcap")
     run.add_argument("--log-step", type=float, default=None, metavar="S",
-                     help="spacing of the logged samples [s] (default 0.002; 0 = every output sample)")
+                     help="spacing of the logged samples [s], to a whole number of output samples (default 0.002; "
+                          "0 = every output sample)")
     run.add_argument("--log-search", action="store_true",
                      help="also log every simulation of the exact search (exact_search_N)")
     replay = sub.add_parser(
@@ -99,7 +111,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--cases", nargs="+", default=["case1", "case2", "case3"], help="cases to include")
     rep.add_argument("--workers", type=_whole_number(1), default=None, metavar="N",
                      help="worker processes for the sweeps")
-    rep.add_argument("--duration", type=float, default=None, metavar="S",
+    rep.add_argument("--duration", type=_positive_seconds, default=None, metavar="S",
                      help="override every case's path.duration_s [s], for quick checks of the report's "
                           "machinery only: the motions, and so every figure, then differ from the paper's, and a "
                           "short one can be too fast for the arm (at 0.2 s case 3 diverges at m_e)")
@@ -316,7 +328,13 @@ def _mjcf(args: argparse.Namespace) -> int:
     from mujoco_sim import settings_for
     from mujoco_sim.mjcf import build_mjcf
 
-    cases = [load_case(name)[0] for name in args.cases or ["case1", "case2", "case3"]]
+    names = args.cases or ["case1", "case2", "case3"]
+    cases = [load_case(name)[0] for name in names]
+    for i, case in enumerate(cases):  # each is written to <its name>.xml
+        earlier = [n for n, c in zip(names[:i], cases[:i], strict=True) if c.name == case.name]
+        if earlier:
+            raise DlccError(f"{names[i]} and {earlier[0]} are both named {case.name!r} (their `name` field): both "
+                            f"would be written to {case.name}.xml; give them different names or write them apart")
     out = output_folder(args.out)
     for case in cases:
         path = out / f"{case.name}.xml"

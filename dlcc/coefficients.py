@@ -165,7 +165,8 @@ def load_coefficients(
     """
     for run, what in ((no_load, "no-load"), (loaded, "initial-load")):
         if not run.completed:
-            raise SimulationDivergedError(f"the {what} run did not complete: {run.message}")
+            payload = "" if run is no_load else f" ([dlcc] initial_payload_kg = {initial_payload_kg:g} kg)"
+            raise SimulationDivergedError(f"the {what} run{payload} did not complete: {run.message}")
         _check_finite(run, what)
     def_nl = no_load.deviation_norm_m
     def_e = loaded.deviation_norm_m

@@ -165,6 +165,8 @@ def summary_table(res: dict) -> str:
         rows.append(("exact DLCC", f"{at_least}{format_number(res['exact_dlcc_kg'])} kg ({e['status']}"
                      + (": feasible up to the search limit, [dlcc] search_max_kg" if capped else "")
                      + f", {e['simulations']} simulations"
+                     + (f" used, {e['unused_simulations']} more run alongside above a failure"
+                        if e.get("unused_simulations") else "")
                      + (_feasible_again(e.get("feasible_above_kg")) if e.get("non_monotone") else "") + ")"))
         if capped:
             binding = f"none below the search limit (closest there: {_binding_text(e['binding'])})"

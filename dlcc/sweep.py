@@ -69,9 +69,11 @@ def parse_values(spec: str) -> list[Any]:
                     raise CaseFileError(f"log range {spec!r} needs positive ends")
                 return _tidy(np.geomspace(a, b, n))
             return _tidy(np.linspace(a, b, n))
-    values = [v.strip() for v in spec.split(",") if v.strip()]
-    if not values:
+    values = [v.strip() for v in spec.split(",")]
+    if not any(values):
         raise CaseFileError(f"empty value list {spec!r}")
+    if not all(values):
+        raise CaseFileError(f"value list {spec!r} has an empty item: give values separated by single commas")
     return [_number(v) for v in values]
 
 

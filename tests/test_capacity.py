@@ -437,6 +437,32 @@ def test_a_search_stopped_by_its_limit_is_a_lower_bound_that_no_constraint_binds
     assert "binding (exact)" in text and "none below the search limit (closest there: torque" in text
 
 
+def test_a_capacity_ended_by_a_diverging_run_says_so_and_so_do_its_verifications():
+    """Motors and accuracy bound out of reach: the paper method's payloads diverge, and so does the run just above
+    the exact capacity. The summary said "peak deviation nan m, torque usage " and "binding (exact) -"."""
+    import copy
+
+    from dlcc.capacity import ExactCapacity
+    from dlcc.case import parse_case
+    from dlcc.problem import build_problem
+    from dlcc.report import result_dict, summary_table
+    from dlcc.study import run_study
+    from tests.cases import case_dict
+
+    data = copy.deepcopy(case_dict("case1"))
+    data["path"]["duration_s"] = 0.3
+    data["dlcc"]["accuracy_bound_m"] = 1e9
+    for link in data["links"]:
+        link["motor"]["stall_torque_nm"] = 1e30
+    study = run_study(build_problem(parse_case(data)))
+    assert study.exact.binding is None and "diverged at t = " in study.exact.upper_failure
+    assert ExactCapacity.from_dict(study.exact.to_dict()) == study.exact
+    text = summary_table(result_dict(study))
+    assert "INFEASIBLE: the run did not complete: the internal (flexural) dynamics diverged at t = " in text
+    assert f"none: the run at {study.exact.upper_kg:.4g} kg did not complete: the internal (flexural)" in text
+    assert "nan" not in text
+
+
 @pytest.mark.parametrize("shape", ["linear", "curved"])
 def test_a_search_whose_infeasible_runs_stop_after_their_first_violation_is_the_search_of_whole_runs(shape):
     """The analytic search's infeasible runs stop at the end of their first violation, whose depth is their

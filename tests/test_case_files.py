@@ -97,13 +97,21 @@ def test_a_speed_profile_that_starts_after_the_path_ends_is_refused():
     (lambda d: d.setdefault("simulation", {}).update(output_step_s=10.0), "fewer than 10"),
     (lambda d: d.setdefault("simulation", {}).update(output_step_s=1e-12), "more than 1,000,000"),
     (lambda d: d.setdefault("simulation", {}).update(rtol=10.0), "simulation.rtol"),
+    (lambda d: d.setdefault("simulation", {}).update(atol=1e10), "simulation.atol"),
     (lambda d: d["dlcc"].update(search_tolerance_kg=1e-300), "dlcc.search_tolerance_kg"),
     (lambda d: d["dlcc"].update(search_tolerance_kg=2e3), "must be below search_max_kg = 1000 kg"),
 ])
 def test_settings_that_cannot_give_a_meaningful_run_are_refused(edit, says):
-    """Two output samples (C from 2 instants), 2e12 (a memory error), rtol 10 (peaks 15x off), a tolerance below
-    rounding (the search's bracket cannot shrink) or above the search's limit (no scan): each ran once."""
+    """Two output samples (C from 2 instants), 2e12 (a memory error), rtol 10 (peaks 15x off), atol 1e10 (the links'
+    millimetres unresolved: it diverged, blamed on the model), a tolerance below rounding (the search's bracket cannot
+    shrink) or above the search's limit (no scan): each ran once."""
     assert says in _bad(edit)
+
+
+def test_a_table_without_its_type_says_it_needs_one():
+    """pydantic's own words were "Unable to extract tag using discriminator 'type'"."""
+    msg = _bad(lambda d: d["path"]["base"].pop("type"))
+    assert "field path.base: needs a `type`, which says what kind of table it is" in msg
 
 
 def test_an_initial_payload_too_light_to_load_the_arm_is_named():

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,6 +83,13 @@ def test_a_command_that_fails_before_writing_leaves_no_empty_output_folder(tmp_p
      "--scheduler notanaddress: cannot reach a Dask scheduler there"),
     (["run", "case1", "--log-step", "inf"], "--log-step must be 0 or a positive time"),
     (["run", "case1", "--no-log", "--log-search"], "--log-search shapes the run log, which --no-log leaves out"),
+    # these ran: a log of one sample per run, a report blamed on a case file, a sweep whose rows named values that
+    # were not run, and two cases written to one file
+    (["run", "case1", "--log-step", "5"], "--log-step 5 s would log at most two samples of the path"),
+    (["report", "--duration", "-1"], "--duration: must be a positive time in seconds, got -1"),
+    (["sweep", "case1", "--vary", "links.0.length_m=1.1", "--vary", "links.*.length_m=1.2"],
+     "--vary 'links.0.length_m' and --vary 'links.*.length_m' overlap"),
+    (["mjcf", "case1", str(Path(__file__).parents[1] / "models" / "case1.toml")], "are both named 'case1'"),
 ])
 def test_bad_option_values_are_one_message(args, says, tmp_path, capsys):
     """Each of these was a traceback (a ValueError from numpy or distributed, or an OverflowError in the log)."""

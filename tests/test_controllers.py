@@ -54,7 +54,7 @@ def test_control_table_selects_the_controller_and_defaults_to_the_paper():
     with pytest.raises(CaseFileError, match=r"control\.bandwidth_hz"):
         parse_case(data)
     data["control"] = {"type": "pid"}
-    with pytest.raises(CaseFileError, match="control.type must be one of"):
+    with pytest.raises(CaseFileError, match=r"control.type must be one of .* \(got type = .pid.\)"):
         parse_case(data)
 
 

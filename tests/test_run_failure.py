@@ -18,9 +18,22 @@ def _problem(data: dict, duration_s: float = 0.5):
 
 
 def test_a_vanished_step_on_absurdly_stiff_links_names_the_link_fields():
+    """A case file refuses such a link (dlcc.case.MAX_LINK_FREQUENCY_HZ); a case changed in Python without
+    validation (``model_copy``) reaches the integrator, whose message names the fields."""
+    import pytest
+
+    from dlcc.errors import CaseFileError
+
     data = case_dict("case1")
+    data["path"]["duration_s"] = 0.5
     data["links"][0]["youngs_modulus_pa"] = 1e300  # a clamped–free mode of about 1e147 Hz
-    run = simulation.simulate(_problem(data), 0.0)
+    with pytest.raises(CaseFileError, match=r"links\[0\]: .*first clamped-free mode of 1.02e\+146 Hz, above 1e\+08 Hz"):
+        parse_case(data)
+    case = parse_case(case_dict("case1"))
+    stiff = case.links[0].model_copy(update={"youngs_modulus_pa": 1e300})
+    case = case.model_copy(update={"links": [stiff, case.links[1]],
+                                   "path": case.path.model_copy(update={"duration_s": 0.5})})
+    run = simulation.simulate(build_problem(case), 0.0)
     assert run.status == "diverged"
     assert "step size vanished" in run.message and "t = 0 s" in run.message
     assert "link 1: youngs_modulus_pa = 1e+300" in run.message and "those link fields are the cause" in run.message

@@ -36,6 +36,8 @@ def test_specs_and_field_paths():
         parse_vary("path.duration_s")
     with pytest.raises(CaseFileError, match="positive ends"):
         parse_values("log:0:1:3")
+    with pytest.raises(CaseFileError, match="has an empty item"):  # the empty item was dropped in silence
+        parse_values("1,,2")
     data = case_dict("case1")
     set_field(data, "links.*.motor.stall_torque_nm", 99.0)
     assert [lk["motor"]["stall_torque_nm"] for lk in data["links"]] == [99.0, 99.0]
