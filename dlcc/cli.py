@@ -12,7 +12,13 @@ import traceback
 from pathlib import Path
 
 from dlcc.errors import DlccError
-from dlcc.files import no_empty_output_folders_on_failure, output_folder, write_text_atomic
+from dlcc.files import (
+    no_empty_output_folders_on_failure,
+    output_files,
+    output_folder,
+    stale_outputs_note,
+    write_text_atomic,
+)
 from dlcc.parallel import was_interrupted
 
 DEFAULT_CASE = "case1"
@@ -159,7 +165,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="MuJoCo integrator (default: the case's; docs/mujoco.md)")
     val.add_argument("--elements", type=int, default=8, metavar="N",
                      help="analytic elements per link (default 8; with the default --cutoff, converged)")
-    _cutoff_option(val, "1000 Hz: two modes per link on the shipped cases, within 0.03 %% of the full 8-element "
+    _cutoff_option(val, "1000 Hz: two modes per link on the shipped cases, within 0.07 %% of the full 8-element "
                         "model")
     val.add_argument("--no-exact", action="store_true", help="skip the exact capacity searches")
     _controller_option(val)
@@ -400,6 +406,7 @@ def _run(args: argparse.Namespace) -> int:
                         "leaves out: drop one of them")
     problem = _load(args.case, args.elements, args.controller, args.cutoff)
     out = output_folder(args.out or Path("out") / problem.name)
+    before, written = output_files(out), [out / "result.json"]
     # forked before any thread starts: its worker loads matplotlib while the study runs
     with FigureWorkers(1 if args.no_plots else None) as figures:
         log = None if args.no_log else open_run_log(problem, out / "run.mcap", args.elements, args.cutoff,
@@ -413,12 +420,16 @@ def _run(args: argparse.Namespace) -> int:
             print(f"wrote {out / 'result.json'}")
             if not args.no_plots:
                 files = figures.draw(study, out)
+                written += files
                 print(f"wrote {len(files)} figures to {out}/")
         finally:  # also on Ctrl-C in the figures: the process must not end while the log is being finished
             if log is not None:
                 log.wait()
     if log is not None:
+        written.append(log.path)
         print(f"wrote the run log {log.path}")
+    if note := stale_outputs_note(out, before, written):
+        print(note, file=sys.stderr)
     print(f"{time.perf_counter() - t0:.1f} s in all")
     return 0 if study.status == StudyStatus.OK else 1
 

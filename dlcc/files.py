@@ -91,3 +91,23 @@ def no_empty_output_folders_on_failure() -> Iterator[None]:
         raise
     finally:
         del _created_folders[start:]
+
+
+#: The kinds of file the commands write into an output folder (results, logs, figures, tables).
+_OUTPUT_SUFFIXES = (".json", ".mcap", ".png", ".csv")
+
+
+def output_files(folder: Path) -> set[str]:
+    """Names of the files of the kinds the commands write (:data:`_OUTPUT_SUFFIXES`) in ``folder``."""
+    return {p.name for p in Path(folder).iterdir() if p.is_file() and p.suffix in _OUTPUT_SUFFIXES}
+
+
+def stale_outputs_note(folder: Path, before: set[str], written: list[Path]) -> str:
+    """A note naming the output files ``folder`` held before a command (``before``) that it did not write, so that
+    a reader does not take them for its own (a case-1 log beside a case-3 result); empty if there are none."""
+    left = sorted(before - {Path(p).name for p in written})
+    if not left:
+        return ""
+    shown = ", ".join(left[:6]) + (f" and {len(left) - 6} more" if len(left) > 6 else "")
+    return f"note: {folder} also holds {shown}, which this run did not write (an earlier run's?)"
+

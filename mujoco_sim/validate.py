@@ -217,7 +217,7 @@ def expected_validation_runs(case: Case, exact: bool = True, mujoco_dlcc: bool =
 
 
 #: The analytic model validate compares with MuJoCo: 8 elements per link reduced to the fixed-interface modes
-#: below 1000 Hz (two per link on the shipped cases), within 0.03 % of the full 8-element model in peak deviation
+#: below 1000 Hz (two per link on the shipped cases), within 0.07 % of the full 8-element model in peak deviation
 #: and peak torques on all three cases at 1/50 of its cost (docs/speed.md); the full 4-element model is 0.6 % off.
 ANALYTIC_ELEMENTS = 8
 ANALYTIC_CUTOFF_HZ = 1000.0
@@ -430,7 +430,7 @@ def summary_table(res: dict) -> str:
                      f"{f['analytic_hz']:8.3f} ({f['analytic_rel']:+.2%})  "
                      f"{f['mujoco_hz']:8.3f} ({f['mujoco_rel']:+.2%})")
     lines += ["", f"{'run':34s} {'peak dev analytic':>17s} {'MuJoCo':>9s} {'rel':>7s} {'dev NRMSE':>9s} "
-              f"{'torque NRMSE':>16s} {'base err':>9s}"]
+              f"{'torque NRMSE by joint':>21s} {'base error [m]':>14s}"]
     for mode in MODES:
         for label, c in res[mode].items():
             pk = c["peak_deviation_m"]
@@ -438,8 +438,8 @@ def summary_table(res: dict) -> str:
             rel = "–" if c["peak_deviation_rel"] is None else f"{c['peak_deviation_rel']:+.1%}"
             nrmse = "–" if c["deviation_nrmse"] is None else f"{c['deviation_nrmse']:.3f}"
             lines.append(f"{mode + ' ' + label:34s} {pk['analytic'] * 1e3:14.2f} mm {pk['mujoco'] * 1e3:6.2f} mm "
-                         f"{rel:>7s} {nrmse:>9s} {tq:>16s} "
-                         f"{c['base_tracking_error_m']:9.1e}" + ("" if c["mujoco_status"] == "completed"
+                         f"{rel:>7s} {nrmse:>9s} {tq:>21s} "
+                         f"{c['base_tracking_error_m']:14.1e}" + ("" if c["mujoco_status"] == "completed"
                                                                  else f"  [{c['mujoco_status']}]"))
     lines += ["", f"{'DLCC [kg]':20s} {'C m_e':>9s} {'(1+C) m_e':>10s} {'exact':>9s}  binding"]
     for key, d in res["dlcc"].items():

@@ -48,6 +48,21 @@ def test_run_writes_result_json_and_figures(tmp_path):
     assert "exact DLCC" in proc.stdout
 
 
+def test_a_run_into_a_folder_of_an_earlier_run_names_the_files_it_did_not_write(tmp_path, capsys):
+    """A case-3 result beside a case-1 log and figures looked like one run's output."""
+    from dlcc.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("run.mcap", "path.png", "result.json", "notes.txt"):
+        (out / name).write_text("from before")
+    assert main(["run", str(_write_short_case(tmp_path, 0.2)), "--no-exact", "--no-plots", "--no-log",
+                 "--out", str(out)]) in (0, 1)
+    err = capsys.readouterr().err
+    assert f"note: {out} also holds path.png, run.mcap, which this run did not write" in err  # not result.json
+    assert "notes.txt" not in err  # not a kind of file the commands write
+
+
 def test_modes_json():
     proc = _dlcc("modes", "case1", "--json")
     res = json.loads(proc.stdout)
