@@ -184,6 +184,21 @@ class ExactCapacity:
                    int(data.get("unused_simulations", 0)))
 
 
+def capacity_ending(status: str | None, binding_words: str, upper_failure: str = "", upper_kg: float = float("nan"),
+                    detail: bool = True) -> tuple[str, str]:
+    """How a table shows an exact capacity: the prefix of its value, and what ended it.
+
+    Feasible up to ``[dlcc] search_max_kg`` (not bracketed): "≥ ", and no constraint binds (``binding_words``, the
+    constraint closest to binding there, is named as that); ended by a run that did not complete (``upper_failure``,
+    :attr:`ExactCapacity.upper_failure`): that run, and with ``detail`` its message; else "" and ``binding_words``.
+    """
+    if status == SearchStatus.NOT_BRACKETED:
+        return "≥ ", f"none below the search limit (closest there: {binding_words})"
+    if upper_failure:
+        return "", f"none: the run at {upper_kg:.4g} kg did not complete" + (f": {upper_failure}" if detail else "")
+    return "", binding_words
+
+
 #: Payloads per round of the exact search beyond its first batch: the scan above the guess, and the bisection's
 #: pairs (``bracket_in_batches``). Fixed, not the worker count, so that the evaluations are the same on every
 #: machine; with two cores or more a round costs one simulation time.
@@ -308,8 +323,8 @@ def exact_capacity(
             unused += len(new) - kept
         return kept
 
-    def lowest_failure() -> float | None:
-        return min((m for m, g in evals if g < 0.0), default=None)
+    def lowest_failure() -> float | None:  # within the search's range: a known run above its limit brackets nothing
+        return min((m for m, g in evals if g < 0.0 and m <= limit), default=None)
 
     def coarsest_gap(upto: float) -> float:
         """Largest gap between the payloads evaluated in [0, upto] (zero included)."""

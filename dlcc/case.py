@@ -22,6 +22,7 @@ from dlcc.controllers import BY_NAME as CONTROLLERS
 from dlcc.controllers import ControlSpec, default_spec
 from dlcc.errors import CaseFileError
 from fem_model import paths as P
+from fem_model.modes import first_clamped_free_frequency_hz
 
 Positive = Annotated[float, Field(gt=0.0)]
 NonNegative = Annotated[float, Field(ge=0.0)]
@@ -167,10 +168,10 @@ class LinkSpecModel(_Strict):
 
     @model_validator(mode="after")
     def _a_beam_that_can_ring(self) -> LinkSpecModel:
-        """A first clamped–free mode above :data:`MAX_LINK_FREQUENCY_HZ` is no arm link (1e300 Pa gave 1e147 Hz, whose
+        """A first clamped–free mode above :data:`MAX_LINK_FREQUENCY_HZ` is no arm link (1e300 Pa gave 1e146 Hz, whose
         modes `dlcc modes` printed as 0 Hz and 140 digits and whose gains `dlcc controllers` gave as 0)."""
-        first_hz = (1.8751040687**2 / (2.0 * math.pi)) * math.sqrt(
-            self.youngs_modulus_pa * self.area_moment_m4 / (self.mass_per_length_kg_m * self.length_m**4))
+        first_hz = first_clamped_free_frequency_hz(self.length_m, self.mass_per_length_kg_m,
+                                                   self.youngs_modulus_pa * self.area_moment_m4)
         if not first_hz <= MAX_LINK_FREQUENCY_HZ:
             raise ValueError(f"youngs_modulus_pa = {self.youngs_modulus_pa:g}, area_moment_m4 = "
                              f"{self.area_moment_m4:g}, mass_per_length_kg_m = {self.mass_per_length_kg_m:g} and "

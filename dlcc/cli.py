@@ -339,8 +339,9 @@ def _mjcf(args: argparse.Namespace) -> int:
     for i, case in enumerate(cases):  # each is written to <its name>.xml
         earlier = [n for n, c in zip(names[:i], cases[:i], strict=True) if c.name == case.name]
         if earlier:
-            raise DlccError(f"{names[i]} and {earlier[0]} are both named {case.name!r} (their `name` field): both "
-                            f"would be written to {case.name}.xml; give them different names or write them apart")
+            raise DlccError(f"{earlier[0]} and {names[i]} are both named {case.name!r} (their `name` field), so both "
+                            f"would be written to {case.name}.xml: give them different names, or write each with "
+                            "its own --out")
     out = output_folder(args.out)
     for case in cases:
         path = out / f"{case.name}.xml"
@@ -516,6 +517,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from dlcc.case import parse_case, parse_case_text, read_case_text, resolve_case_path
     from dlcc.controllers import default_spec
     from dlcc.sweep import check_designs, parse_vary, plot_sweep, read_table, run_sweep
+    from dlcc.sweep_identity import check_resume, sweep_identity
 
     path = resolve_case_path(args.case)
     base = parse_case_text(read_case_text(path), path)
@@ -527,6 +529,8 @@ def _sweep(args: argparse.Namespace) -> int:
     table = out / "sweep.csv"
     n_total = check_designs(base, fields, args.samples, args.seed)  # a misspelt field stops here, before any run
     n_done = len(read_table(table)) if args.resume else 0
+    if n_done:  # refused before any connection or run (run_sweep checks it too)
+        check_resume(table, sweep_identity(base, not args.no_exact, [f for f, _ in fields]))
     client = None
     if args.scheduler:
         from distributed import Client

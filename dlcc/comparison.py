@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dlcc.capacity import SearchStatus
+from dlcc.capacity import SearchStatus, capacity_ending
 from dlcc.coefficients import Binding
 from dlcc.files import write_text_atomic
 from dlcc.problem import Problem
@@ -119,9 +119,13 @@ class Comparison:
 
     def closed_over_open(self, name: str) -> float | None:
         """Closed over open loop of figure ``name`` (one of :data:`RATIO_FIGURES`); None where either is missing or
-        not finite, or the open loop's is 0, and for a paper-method figure where either loop has no paper-method
-        capacity (two negative eq.-19 values make a ratio that looks like a real one)."""
+        not finite, or the open loop's is 0, for a paper-method figure where either loop has no paper-method
+        capacity (two negative eq.-19 values make a ratio that looks like a real one), and for the exact figure where
+        either search stopped at its limit (a lower bound: ``not_bracketed``)."""
         if name in PAPER_METHOD_FIGURES and not (self.closed_loop.has_paper_method and self.open_loop.has_paper_method):
+            return None
+        capped = SearchStatus.NOT_BRACKETED in (self.closed_loop.exact_status, self.open_loop.exact_status)
+        if name == "exact_dlcc_kg" and capped:
             return None
         a, b = getattr(self.closed_loop, name), getattr(self.open_loop, name)
         if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)) or b == 0.0:
@@ -209,14 +213,22 @@ def compare_table(comparison: Comparison) -> str:
     def paper(s: LoopSummary, name: str) -> str:
         return f(getattr(s, name)) if s.has_paper_method else "none"
 
+    def exact(study: StudyResult | None, s: LoopSummary) -> tuple[str, str]:  # (capacity, what ended it)
+        e = getattr(study, "exact", None)  # a comparison built from summaries alone has no studies
+        if e is None:
+            return f(s.exact_dlcc_kg), b(s.exact_binding)
+        prefix, ending = capacity_ending(e.status, b(e.binding), e.upper_failure, e.upper_kg, detail=False)
+        return prefix + f(s.exact_dlcc_kg), ending
+
+    (exact_c, ending_c), (exact_o, ending_o) = exact(comparison.closed, c), exact(comparison.opened, o)
+
     rows = [("", "closed loop", "open loop", "closed/open"),
             ("DLCC C m_e [kg]", paper(c, "dlcc_kg"), paper(o, "dlcc_kg"), f(comparison.closed_over_open("dlcc_kg"))),
             ("DLCC (1 + C) m_e [kg]", paper(c, "dlcc_additional_kg"), paper(o, "dlcc_additional_kg"),
              f(comparison.closed_over_open("dlcc_additional_kg"))),
-            ("exact DLCC [kg]", f(c.exact_dlcc_kg), f(o.exact_dlcc_kg),
-             f(comparison.closed_over_open("exact_dlcc_kg"))),
+            ("exact DLCC [kg]", exact_c, exact_o, f(comparison.closed_over_open("exact_dlcc_kg"))),
             ("binding (paper method)", b(c.binding), b(o.binding), ""),
-            ("binding (exact)", b(c.exact_binding), b(o.exact_binding), ""),
+            ("binding (exact)", ending_c, ending_o, ""),
             ("peak deviation, m_e [m]", f(c.initial_load_peak_deviation_m), f(o.initial_load_peak_deviation_m),
              f(comparison.closed_over_open("initial_load_peak_deviation_m"))),
             ("peak joint error, m_e [rad]", f(c.initial_load_peak_joint_error_rad),

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dlcc.capacity import capacity_ending
+from dlcc.coefficients import json_number
 from dlcc.controllers import module_of
 from dlcc.files import write_text_atomic
 from dlcc.paper import PAPER_DLCC_KG
@@ -160,20 +162,14 @@ def summary_table(res: dict) -> str:
             rows.append((f"verification at {name} ({check['payload_kg']:.4g} kg)", _verification_text(check)))
     if res["exact"] is not None:
         e = res["exact"]
-        capped = e["status"] == "not_bracketed"  # feasible up to [dlcc] search_max_kg: a lower bound
-        at_least = "≥ " if capped else ""
+        at_least, binding = capacity_ending(e["status"], _binding_text(e["binding"]), e.get("upper_failure", ""),
+                                            json_number(e["upper_kg"]))
         rows.append(("exact DLCC", f"{at_least}{format_number(res['exact_dlcc_kg'])} kg ({e['status']}"
-                     + (": feasible up to the search limit, [dlcc] search_max_kg" if capped else "")
+                     + (": feasible up to the search limit, [dlcc] search_max_kg" if at_least else "")
                      + f", {e['simulations']} simulations"
                      + (f" used, {e['unused_simulations']} more run alongside above a failure"
                         if e.get("unused_simulations") else "")
                      + (_feasible_again(e.get("feasible_above_kg")) if e.get("non_monotone") else "") + ")"))
-        if capped:
-            binding = f"none below the search limit (closest there: {_binding_text(e['binding'])})"
-        elif e.get("upper_failure"):  # the run just above the capacity diverged: the model's range ends it
-            binding = f"none: the run at {e['upper_kg']:.4g} kg did not complete: {e['upper_failure']}"
-        else:
-            binding = _binding_text(e["binding"])
         rows.append(("binding (exact)", binding))
         if res["exact_over_paper_method"]:
             r = res["exact_over_paper_method"]

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from dlcc.capacity import SearchStatus
+from dlcc.capacity import SearchStatus, capacity_ending
 from dlcc.case import Case, load_case, parse_case, resolve_case_path
 from dlcc.coefficients import Binding
 from dlcc.comparison import PAPER_METHOD_FIGURES, LoopSummary, compare, write_compare
@@ -163,10 +163,12 @@ def build_report(out_dir: Path, cases: tuple[str, ...] = ("case1", "case2", "cas
                               workers=workers, known_rows=shared_rows)
             for row in sorted(sweep.rows, key=lambda rw: values.index(_typed(rw[field], values))):
                 paper = has_paper_method_capacity(row["status"])
+                binding = (f"{row['exact_binding_constraint'] or '–'}"
+                           f"{' joint ' + str(row['exact_binding_joint']) if row['exact_binding_joint'] else ''}")
+                prefix, binding = capacity_ending(row["exact_status"], binding)  # a sweep row has no upper failure
                 md.append(f"| {what} | {row[field]} | {row['status']} | {_fmt(row['dlcc_kg'] if paper else None)} | "
-                          f"{_fmt(row['dlcc_additional_kg'] if paper else None)} | {_fmt(row['exact_dlcc_kg'])} | "
-                          f"{row['exact_binding_constraint'] or '–'}"
-                          f"{' joint ' + str(row['exact_binding_joint']) if row['exact_binding_joint'] else ''} |")
+                          f"{_fmt(row['dlcc_additional_kg'] if paper else None)} | "
+                          f"{prefix}{_fmt(row['exact_dlcc_kg'])} | {binding} |")
         md.append("")
         speeds = motor_speed_line(closed)
         md += [speeds, ""] if speeds else []

@@ -33,7 +33,7 @@ from dlcc.columns import column_max
 from dlcc.errors import CaseFileError, DlccError
 from dlcc.parallel import process_map_unordered
 from dlcc.study import RunLabel, StudyStatus, has_paper_method_capacity
-from dlcc.sweep_identity import check_resume, sweep_identity, write_identity
+from dlcc.sweep_identity import case_record, check_resume, sweep_identity, write_identity
 
 if TYPE_CHECKING:
     from dlcc.shared_runs import SharedRuns
@@ -160,7 +160,10 @@ def designs(fields: list[tuple[str, list[Any]]], samples: int | None = None, see
 def _overlap(a: str, b: str) -> bool:
     """Whether two field paths can name the same case field, or one a table that holds the other (``*`` matches any
     index)."""
-    return all(x == y or "*" in (x, y) for x, y in zip(a.split("."), b.split("."), strict=False))
+    def same(x: str, y: str) -> bool:
+        return x == y or "*" in (x, y) or (x.isdigit() and y.isdigit() and int(x) == int(y))  # 01 is index 1
+
+    return all(same(x, y) for x, y in zip(a.split("."), b.split("."), strict=False))
 
 
 def check_designs(base_case: dict, fields: list[tuple[str, list[Any]]], samples: int | None = None,
@@ -396,7 +399,7 @@ def run_sweep(
     for path, _ in fields:  # fail fast on a misspelt field, before any work
         set_field(copy.deepcopy(base_case), path, fields[names.index(path)][1][0])
     columns = names + RESULT_COLUMNS
-    identity = sweep_identity(base_case, exact)
+    identity = sweep_identity(base_case, exact, names)
     done_rows = read_table(table) if resume else []
     if done_rows and list(done_rows[0]) != columns:
         raise CaseFileError(f"cannot resume {table}: its columns {list(done_rows[0])} do not match this sweep")
@@ -438,17 +441,16 @@ def run_sweep(
 
 
 def design_key(base_case: dict, overrides: dict[str, Any], exact: bool = True) -> str | None:
-    """What makes a design's row: its parsed case but its name, as canonical JSON (a field set to its default is
+    """What makes a design's row: its parsed case but its name and description, as canonical JSON
+    (:func:`dlcc.sweep_identity.case_record`; a field set to its default is
     the same design as one left out, but for ``simulation.rtol`` and ``atol``, whose default is unset: the method's
     own; set to that value they are another key for the same runs), and whether the exact search runs; None for a
     design that does not parse (its row says why, each time)."""
-    from dlcc.case import parse_case
-
     try:
-        case = parse_case(design_data(base_case, overrides), "(sweep design)")
+        case = case_record(design_data(base_case, overrides))
     except DlccError:
         return None
-    return json.dumps({"exact": exact, "case": case.model_dump(mode="json", exclude={"name"})}, sort_keys=True)
+    return json.dumps({"exact": exact, "case": case}, sort_keys=True)
 
 
 def _cell(v: Any) -> Any:

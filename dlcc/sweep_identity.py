@@ -2,9 +2,9 @@
 
 A sweep's rows are keyed by the values of its varied fields alone, so a table resumed under another case file, another
 controller or without the exact search would mix its old rows with the new ones. Beside ``sweep.csv`` the sweep
-writes ``sweep.json``: the case it varied (parsed, defaults filled; its ``name`` and ``description`` left out, as they
-change no result) and whether the exact search ran. :func:`check_resume` refuses a table whose record differs,
-naming the first fields that do.
+writes ``sweep.csv.json``: the case it varied (parsed, defaults filled; its ``name`` and ``description`` left out,
+as they change no result, and so are the varied fields, which every design sets) and whether the exact search ran.
+:func:`check_resume` refuses a table whose record differs, naming the first fields that do.
 """
 
 from __future__ import annotations
@@ -16,20 +16,35 @@ from typing import Any
 from dlcc.errors import CaseFileError
 from dlcc.files import write_text_atomic
 
-#: How many differing fields the refusal names.
+#: How many differing fields the refusal names, and how long a value it shows.
 _SHOWN_DIFFERENCES = 3
+_SHOWN_CHARACTERS = 60
 
 
 def identity_path(table: Path) -> Path:
-    """The record beside the table ``table`` (``sweep.csv`` → ``sweep.json``)."""
-    return table.with_suffix(".json")
+    """The record beside the table ``table`` (``sweep.csv`` → ``sweep.csv.json``: no other file's name)."""
+    return table.with_name(table.name + ".json")
 
 
-def sweep_identity(base_case: dict, exact: bool) -> dict[str, Any]:
-    """The record of a sweep of ``base_case`` (the case as read from TOML, its controller applied)."""
+def case_record(data: dict) -> dict[str, Any]:
+    """What of a case (as read from TOML) its results depend on: the parsed case, defaults filled, as JSON values,
+    without its ``name`` and ``description``.
+
+    Raises
+    ------
+    CaseFileError
+        If the case does not parse.
+    """
     from dlcc.case import parse_case
 
-    case = parse_case(base_case, "(sweep)").model_dump(mode="json", exclude={"name", "description"})
+    return parse_case(data, "(sweep)").model_dump(mode="json", exclude={"name", "description"})
+
+
+def sweep_identity(base_case: dict, exact: bool, varied: list[str]) -> dict[str, Any]:
+    """The record of a sweep of ``base_case`` (its controller applied) over the fields ``varied`` (dotted paths)."""
+    case = case_record(base_case)
+    for path in varied:
+        _blank(case, path.split("."))
     return {"exact_search": exact, "case": case}
 
 
@@ -44,8 +59,8 @@ def check_resume(table: Path, identity: dict[str, Any]) -> None:
     Raises
     ------
     CaseFileError
-        If the table has rows and its record is missing, unreadable, or differs from ``identity`` (the message names
-        the first differing fields with both values).
+        If its record is missing, unreadable, or differs from ``identity`` (the message names the first differing
+        fields with both values).
     """
     record = identity_path(table)
     if not record.is_file():
@@ -65,6 +80,35 @@ def check_resume(table: Path, identity: dict[str, Any]) -> None:
                             "--resume, or with another --out")
 
 
+#: What stands in the record for a varied field's base value.
+_VARIED = "(varied)"
+
+
+def _blank(node: Any, parts: list[str]) -> None:
+    """Replace the leaves at the dotted path ``parts`` (``*``: every list entry) by :data:`_VARIED`, in place;
+    a path the record does not hold changes nothing."""
+    key, rest = parts[0], parts[1:]
+    if isinstance(node, list):
+        indices = range(len(node)) if key == "*" else [int(key)] if key.isdigit() and int(key) < len(node) else []
+    elif isinstance(node, dict):
+        indices = [key] if key in node else []
+    else:
+        return
+    for i in indices:
+        if rest:
+            _blank(node[i], rest)
+        else:
+            node[i] = _VARIED
+
+
+class _Missing:
+    def __repr__(self) -> str:
+        return "(not set)"
+
+
+_MISSING = _Missing()
+
+
 def _differences(before: Any, now: Any, path: str = "") -> list[tuple[str, str, str]]:
     """The leaves where two JSON values differ: (dotted path, value before, value now), in document order."""
     if isinstance(before, dict) and isinstance(now, dict):
@@ -80,13 +124,6 @@ def _differences(before: Any, now: Any, path: str = "") -> list[tuple[str, str, 
     return [(path.removeprefix("case."), _shown(before), _shown(now))]
 
 
-class _Missing:
-    def __repr__(self) -> str:
-        return "(not set)"
-
-
-_MISSING = _Missing()
-
-
 def _shown(value: Any) -> str:
-    return json.dumps(value) if isinstance(value, dict | list) else repr(value)
+    text = json.dumps(value) if isinstance(value, dict | list) else repr(value)
+    return text if len(text) <= _SHOWN_CHARACTERS else text[:_SHOWN_CHARACTERS - 1] + "…"

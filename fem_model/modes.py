@@ -76,6 +76,18 @@ def clamped_free_beta_l(
     return np.array(roots)
 
 
+#: The first root βL of 1 + cos x cosh x = 0 (:func:`clamped_free_beta_l` without tip mass), to double precision.
+FIRST_CLAMPED_FREE_BETA_L = 1.8751040687119611
+
+
+def first_clamped_free_frequency_hz(length_m: float, mass_per_length_kg_m: float,
+                                    flexural_rigidity_nm2: float) -> float:
+    """The first clamped–free frequency [Hz] of a uniform Euler–Bernoulli beam, (βL)² √(EI / (ρA L⁴)) / 2π, without
+    root finding (for checks that must stay cheap: a case file's validation)."""
+    return FIRST_CLAMPED_FREE_BETA_L**2 * math.sqrt(
+        flexural_rigidity_nm2 / (mass_per_length_kg_m * length_m**4)) / (2 * math.pi)
+
+
 def euler_bernoulli_frequencies_hz(length_m: float, mass_per_length_kg_m: float,
                                    flexural_rigidity_nm2: float, n_modes: int,
                                    tip_mass_kg: float = 0.0, tip_inertia_kg_m2: float = 0.0) -> np.ndarray:

@@ -13,6 +13,7 @@ import numpy as np
 
 from dlcc.case import LinkSpecModel
 from dlcc.errors import DlccError
+from fem_model.modes import first_clamped_free_frequency_hz
 from mujoco_sim.mjcf import MujocoSettings, cantilever_mjcf
 from mujoco_sim.model import keep_mujoco_log_on_console
 
@@ -39,7 +40,7 @@ def cantilever_frequency_hz(link: LinkSpecModel, settings: MujocoSettings, perio
     data.qvel[:] = _tip_velocity_mode(model, data, site, 1e-3)
     # period estimate from beam theory only sizes the run; the measurement is the zero crossings
     length, rho_a = link.length_m, link.mass_per_length_kg_m
-    guess_hz = 1.8751**2 * np.sqrt(link.youngs_modulus_pa * link.area_moment_m4 / (rho_a * length**4)) / (2 * np.pi)
+    guess_hz = first_clamped_free_frequency_hz(length, rho_a, link.youngs_modulus_pa * link.area_moment_m4)
     dt = settings.timestep_s
     n_steps = int((periods + 1.5) / guess_hz / dt)
     y = np.empty(n_steps)

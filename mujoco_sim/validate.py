@@ -35,7 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
+from dlcc.capacity import capacity_ending
 from dlcc.case import Case
+from dlcc.coefficients import json_number
 from dlcc.controllers import runs_in_drive
 from dlcc.errors import DlccError
 from dlcc.parallel import thread_pool
@@ -105,12 +107,15 @@ class ValidationResult:
             if isinstance(study, str):  # the procedure could not run: why
                 return {"status": "failed", "message": study, "dlcc_kg": None, "dlcc_additional_kg": None,
                         "load_coefficient": None, "exact_dlcc_kg": None, "exact_binding": None}
-            c = study.coefficients
+            c, e = study.coefficients, study.exact
             return {"status": study.status, "dlcc_kg": c.dlcc_as_printed_kg,
                     "dlcc_additional_kg": c.dlcc_additional_kg, "load_coefficient": c.coefficient,
-                    "exact_dlcc_kg": study.exact.payload_kg if study.exact is not None else None,
-                    "exact_binding": (None if study.exact is None or study.exact.binding is None
-                                      else _binding(study.exact.binding)),
+                    "exact_dlcc_kg": e.payload_kg if e is not None else None,
+                    "exact_binding": None if e is None or e.binding is None else _binding(e.binding),
+                    # what ended the capacity, where no constraint did (dlcc.capacity.capacity_ending)
+                    "exact_status": None if e is None else e.status,
+                    "exact_upper_kg": None if e is None else e.upper_kg,
+                    "exact_upper_failure": "" if e is None else e.upper_failure,
                     "timing_s": study.timing_s["total"]}
 
         analytic = dlcc(self.analytic_study)
@@ -446,9 +451,11 @@ def summary_table(res: dict) -> str:
         if d["status"] == "failed":
             lines.append(f"{key:20s} failed: {d['message']}")
             continue
-        ex = "-" if d["exact_dlcc_kg"] is None else format_number(d["exact_dlcc_kg"], ".3f")
         b = d["exact_binding"]
         bind = "" if b is None else f"{b['constraint']}, joint {b['joint']}, t = {b['time_s']:.3f} s"
+        prefix, bind = capacity_ending(d.get("exact_status"), bind, d.get("exact_upper_failure", ""),
+                                       json_number(d.get("exact_upper_kg")), detail=False)
+        ex = "-" if d["exact_dlcc_kg"] is None else prefix + format_number(d["exact_dlcc_kg"], ".3f")
         if d["status"] == "infeasible_without_load":  # C m_e would be a negative mass: no payload at all
             lines.append(f"{key:20s} {'–':>9s} {'–':>10s} {ex:>9s}  {bind} (infeasible without load, C = "
                          f"{format_number(d['load_coefficient'], '.4g')})")

@@ -7,7 +7,13 @@ import pytest
 
 from fem_model.arm import LinkSpec, build_arm
 from fem_model.beam import element_mass_matrix, element_stiffness_matrix, link_integrals
-from fem_model.modes import clamped_free_beta_l, euler_bernoulli_frequencies_hz, link_frequencies_hz
+from fem_model.modes import (
+    FIRST_CLAMPED_FREE_BETA_L,
+    clamped_free_beta_l,
+    euler_bernoulli_frequencies_hz,
+    first_clamped_free_frequency_hz,
+    link_frequencies_hz,
+)
 
 RHO_A, EI, L = 0.8, 2.0e11 * 5.5e-8, 1.2
 
@@ -50,6 +56,10 @@ def test_static_tip_deflection_under_tip_force_and_moment_is_exact(n_elements):
 def test_clamped_free_roots_are_the_euler_bernoulli_values():
     np.testing.assert_allclose(clamped_free_beta_l(4), [1.875104, 4.694091, 7.854757, 10.995541],
                                atol=2e-6)
+    # the constant of the cheap first-mode formula (case-file checks) is the root, to the root finder's 1e-14
+    assert abs(FIRST_CLAMPED_FREE_BETA_L - clamped_free_beta_l(1)[0]) < 1e-13
+    exact_hz = euler_bernoulli_frequencies_hz(L, RHO_A, EI, 1)[0]
+    assert first_clamped_free_frequency_hz(L, RHO_A, EI) == pytest.approx(exact_hz, rel=1e-13)
 
 
 def test_clamped_free_frequencies_converge_to_euler_bernoulli():

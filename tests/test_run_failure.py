@@ -26,7 +26,7 @@ def test_a_vanished_step_on_absurdly_stiff_links_names_the_link_fields():
 
     data = case_dict("case1")
     data["path"]["duration_s"] = 0.5
-    data["links"][0]["youngs_modulus_pa"] = 1e300  # a clamped–free mode of about 1e147 Hz
+    data["links"][0]["youngs_modulus_pa"] = 1e300  # a first clamped–free mode of 1.02e146 Hz
     with pytest.raises(CaseFileError, match=r"links\[0\]: .*first clamped-free mode of 1.02e\+146 Hz, above 1e\+08 Hz"):
         parse_case(data)
     case = parse_case(case_dict("case1"))

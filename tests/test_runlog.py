@@ -158,6 +158,9 @@ def test_two_logs_are_compared_over_the_span_they_share_and_say_what_they_leave_
     assert (short.compared_from_s, short.compared_to_s, short.samples) == (0.0, pytest.approx(0.1), 101)
     assert short.max_difference_m == pytest.approx(np.abs(dev[:101, 0]).max())
     assert compare_run((t, dev), (t[:1], dev[:1])) is None  # one sample in common: nothing to compare
+    broken = dev.copy()
+    broken[5] = np.nan
+    assert np.isnan(compare_run((t, broken), (t, dev)).deviation_nrmse)  # not 0.0, a perfect agreement
     other = tmp_path / "other.mcap"
     run = study.runs["initial_load"]
     half = dataclasses.replace(run, **{name: getattr(run, name)[:len(run.t_s) // 2] for name in SAMPLED_FIELDS})

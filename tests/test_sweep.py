@@ -108,15 +108,19 @@ def test_resume_refuses_a_table_of_another_case_controller_or_search(base, tmp_p
             run_sweep(data, fields, table, workers=1, exact=exact, resume=True)
     renamed = {**copy.deepcopy(base), "name": "another_name"}  # a case's name changes no result
     assert run_sweep(renamed, fields, table, workers=1, exact=False, resume=True).skipped == 1
+    varied_base = copy.deepcopy(base)  # nor does the base value of a varied field, which every design sets
+    varied_base["links"][1]["motor"]["stall_torque_nm"] = 99.0
+    assert run_sweep(varied_base, fields, table, workers=1, exact=False, resume=True).skipped == 1
     identity_path(table).unlink()  # a table without its record (or of a version before it): refused, not guessed
-    with pytest.raises(CaseFileError, match="t.json beside it, the record of the case and settings"):
+    with pytest.raises(CaseFileError, match="t.csv.json beside it, the record of the case and settings"):
         run_sweep(base, fields, table, workers=1, exact=False, resume=True)
 
 
 def test_fields_given_twice_or_overlapping_are_refused():
     """`--vary links.0.length_m=1,2 --vary links.0.length_m=3` would run length 3 twice under the rows 1 and 2."""
     for a, b in (("links.0.length_m", "links.0.length_m"), ("links.*.length_m", "links.0.length_m"),
-                 ("path.end_effector", "path.end_effector.x.coefficients.0")):
+                 ("path.end_effector", "path.end_effector.x.coefficients.0"),
+                 ("links.01.length_m", "links.1.length_m")):
         with pytest.raises(CaseFileError, match="give each case field once"):
             designs([(a, [1.0, 2.0]), (b, [3.0])])
     assert len(designs([("links.0.length_m", [1.0]), ("links.1.length_m", [2.0, 3.0])])) == 2

@@ -27,7 +27,7 @@ class RunDifference:
     max_difference_m, rms_difference_m : float
         Of |deviation A − deviation B| [m] over the compared samples.
     deviation_nrmse : float
-        ``rms_difference_m`` over ``peak_deviation_a_m`` (0 where that peak is 0).
+        ``rms_difference_m`` over ``peak_deviation_a_m`` (0 where both are 0; NaN where a deviation is not finite).
     compared_from_s, compared_to_s : float
         The common time span [s].
     samples : int
@@ -74,8 +74,9 @@ def compare_run(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarra
     diff = np.hypot(*(d[inside] - other).T)
     peak_a = float(np.hypot(*da.T).max())
     rms = float(np.sqrt(np.mean(diff**2)))
-    return RunDifference(peak_a, float(np.hypot(*db.T).max()), float(diff.max()), rms,
-                         rms / peak_a if peak_a > 0 else 0.0, float(lo), float(hi), int(inside.sum()))
+    nrmse = rms / peak_a if peak_a > 0 else (0.0 if peak_a == 0.0 and rms == 0.0 else float("nan"))  # NaN stays
+    return RunDifference(peak_a, float(np.hypot(*db.T).max()), float(diff.max()), rms, nrmse, float(lo), float(hi),
+                         int(inside.sum()))
 
 
 def _case_note(a: LogContents, b: LogContents) -> list[str]:
@@ -110,8 +111,9 @@ def overlay(a: LogContents, b: LogContents, out_dir: Path) -> Overlay:
             notes.append(f"{label}: not compared, the runs share fewer than two samples in time ({spans})")
             continue
         runs[label] = found
+        # a log thinned to every k-th sample ends up to k - 1 samples before the full run: within one coarse step
         step = max(np.median(np.diff(s[0])) if len(s[0]) > 1 else 0.0 for s in (sa, sb))
-        if abs(sa[0][-1] - sb[0][-1]) > step / 2 or abs(sa[0][0] - sb[0][0]) > step / 2:
+        if abs(sa[0][-1] - sb[0][-1]) >= 0.999 * step or abs(sa[0][0] - sb[0][0]) >= 0.999 * step:
             notes.append(f"{label}: compared over t = {found.compared_from_s:.4g}–{found.compared_to_s:.4g} s "
                          f"only ({spans})")
     figure = _draw(a, b, series, out_dir)
