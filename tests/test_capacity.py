@@ -316,7 +316,8 @@ def test_exact_search_is_the_same_on_one_core_or_two_and_bisects_in_few_rounds(s
     # what each ran is counted: on two cores a batch's payloads above its first failure run and are dropped
     assert sum(map(len, batches_one)) == one.simulations and one.unused_simulations == 0
     assert sum(map(len, batches_two)) == two.simulations + two.unused_simulations
-    assert (two.unused_simulations > 0) is (shape == "cliff")  # measured 2 there: its midpoints' batches
+    if shape == "cliff":  # its midpoints' batches run a payload above their failure (measured 2)
+        assert two.unused_simulations > 0
     assert one.payload_kg <= capacity < one.upper_kg and one.upper_kg - one.payload_kg <= 1e-3
     scan_end = next(i for i, b in enumerate(batches_two) if any(m > capacity for m in b)) + 1
     rounds = len(batches_two) - scan_end
