@@ -32,6 +32,29 @@ def test_joint_space_reference_drives_any_number_of_links(n_links):
     assert np.abs(err).max() < 1e-7
 
 
+def test_the_payloads_gyration_radius_gives_the_tip_inertia_of_the_frequency_equation():
+    """One link, joint locked, carrying m with gyration radius k: the clamped–free beam with tip mass m and rotary
+    inertia m k² (Blevins' frequency equation); 16 elements: discretization error < 2e-4 (tests/test_beam.py)."""
+    from fem_model.modes import euler_bernoulli_frequencies_hz, locked_joint_frequencies_hz
+
+    data = copy.deepcopy(case_dict("case1"))
+    link = data["links"][0]
+    link["n_elements"] = 16
+    data["links"] = [link]
+    data["path"].pop("end_effector")
+    data["path"]["joints"] = [{"type": "sinusoid", "amplitude": 0.3, "frequency_hz": 1.0}]
+    data["dlcc"]["payload_gyration_radius_m"] = 0.3
+    p = build_problem(parse_case(data))
+    arm = p.arm_with_payload(0.8)
+    fe = locked_joint_frequencies_hz(arm, np.zeros(arm.n_q))[:3]
+    ei = link["youngs_modulus_pa"] * link["area_moment_m4"]
+    rho_a, length = link["mass_per_length_kg_m"], link["length_m"]
+    exact = euler_bernoulli_frequencies_hz(length, rho_a, ei, 3, 0.8, 0.8 * 0.3**2)
+    np.testing.assert_allclose(fe, exact, rtol=2e-4)
+    point_mass = euler_bernoulli_frequencies_hz(length, rho_a, ei, 3, 0.8, 0.0)
+    assert np.all(np.abs(point_mass / exact - 1.0) > 1e-2)  # the inertia moves every frequency: the test sees it
+
+
 def test_modal_damping_gives_the_requested_ratio_on_every_mode():
     spec = LinkSpec(1.2, 0.8, 2e11, 5.5e-8, n_elements=4, damping_ratio=0.05, damping_stiffness_s=1e-4)
     g = link_integrals(1.2, 0.8, spec.flexural_rigidity_nm2, 4)

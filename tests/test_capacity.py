@@ -504,3 +504,22 @@ def test_a_search_whose_infeasible_runs_stop_after_their_first_violation_is_the_
     assert (one.payload_kg, one.upper_kg) == (two.payload_kg, two.upper_kg) == (reference.payload_kg,
                                                                                reference.upper_kg)
     assert one.status == "found" and one.payload_kg <= capacity < one.upper_kg
+
+
+def test_a_runs_motor_bounds_are_eq_14_at_its_joint_rates():
+    """U± = ±k1 − k2 θ̇ of each joint's own motor (eq. 14), on a run's simulated joint rates."""
+    from dlcc.case import parse_case
+    from dlcc.problem import build_problem
+    from dlcc.simulation import simulate
+    from tests.cases import case_dict
+
+    data = case_dict("case1")
+    data["path"]["duration_s"] = 0.3
+    data["links"][1]["motor"] = {"stall_torque_nm": 120.0, "speed_coefficient_nm_s_rad": 7.0}
+    p = build_problem(parse_case(data))
+    run = simulate(p, 0.5)
+    rate = run.qd[:, p.arm.theta_index]
+    k1, k2 = np.array([160.0, 120.0]), np.array([10.0, 7.0])  # the case file's motors of joints 1 and 2
+    np.testing.assert_allclose(run.upper_bound_nm, k1 - k2 * rate, rtol=1e-15, atol=0.0)
+    np.testing.assert_allclose(run.lower_bound_nm, -k1 - k2 * rate, rtol=1e-15, atol=0.0)
+    assert np.ptp(rate, axis=0).min() > 0.3  # the joints do turn (measured 0.47 rad/s): the rate term is seen

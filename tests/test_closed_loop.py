@@ -296,27 +296,6 @@ def test_the_rigid_open_loop_runs_on_the_measured_state_right_hand_side():
     assert np.ptp(np.array(taus), axis=0).min() > 0.0  # the reference moves: the check is not of one constant
 
 
-def test_a_runs_motor_bounds_are_eq_14_at_its_joint_rates():
-    """U± = ±k1 − k2 θ̇ of each joint's own motor (eq. 14), on a run's simulated joint rates."""
-    data = case_dict("case1")
-    data["path"]["duration_s"] = 0.3
-    data["links"][1]["motor"] = {"stall_torque_nm": 120.0, "speed_coefficient_nm_s_rad": 7.0}
-    p = build_problem(parse_case(data))
-    run = simulate(p, 0.5)
-    rate = run.qd[:, p.arm.theta_index]
-    k1, k2 = np.array([160.0, 120.0]), np.array([10.0, 7.0])  # the case file's motors of joints 1 and 2
-    np.testing.assert_allclose(run.upper_bound_nm, k1 - k2 * rate, rtol=1e-15, atol=0.0)
-    np.testing.assert_allclose(run.lower_bound_nm, -k1 - k2 * rate, rtol=1e-15, atol=0.0)
-    assert np.ptp(rate, axis=0).min() > 0.3  # the joints do turn (measured 0.47 rad/s): the rate term is seen
-
-
-def test_the_payloads_rotary_inertia_is_its_mass_times_the_gyration_radius_squared():
-    p = reduced_problem("case1", duration_s=0.3, dlcc={"payload_gyration_radius_m": 0.05})
-    arm = p.arm_with_payload(0.8)
-    assert arm.payload_inertia_kg_m2 == pytest.approx(0.8 * 0.05**2, rel=1e-15)
-    assert tuple(arm.arrays.payload) == (0.8, arm.payload_inertia_kg_m2)  # what the kernels read
-
-
 def test_the_base_mass_adds_its_mass_times_the_base_acceleration_to_the_base_force():
     """The base's own term of row 1 of eq. 1; the arm's is checked against Newton's law in
     tests/test_dynamics.py::test_base_force_is_the_rate_of_the_linear_momentum."""
