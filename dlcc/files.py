@@ -110,4 +110,3 @@ def stale_outputs_note(folder: Path, before: set[str], written: list[Path]) -> s
         return ""
     shown = ", ".join(left[:6]) + (f" and {len(left) - 6} more" if len(left) > 6 else "")
     return f"note: {folder} also holds {shown}, which this run did not write (an earlier run's?)"
-
