@@ -26,6 +26,7 @@ Metrics (on the common output grid):
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -114,7 +115,7 @@ class ValidationResult:
                     "exact_binding": None if e is None or e.binding is None else _binding(e.binding),
                     # what ended the capacity, where no constraint did (dlcc.capacity.capacity_ending)
                     "exact_status": None if e is None else e.status,
-                    "exact_upper_kg": None if e is None else e.upper_kg,
+                    "exact_upper_kg": None if e is None or not math.isfinite(e.upper_kg) else e.upper_kg,
                     "exact_upper_failure": "" if e is None else e.upper_failure,
                     "timing_s": study.timing_s["total"]}
 
