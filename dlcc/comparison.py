@@ -61,6 +61,10 @@ class LoopSummary:
         Peak |τ| / bound per joint at m_e.
     initial_load_peak_joint_error_rad : float
         Peak |θ − θ_d| at m_e [rad].
+    exact_upper_kg : float or None
+        The exact search's smallest infeasible payload [kg] (inf where it stopped at its limit).
+    exact_upper_failure : str
+        :attr:`dlcc.capacity.ExactCapacity.upper_failure`: why the run there did not complete, if it did not.
     """
 
     control: TorqueSource
@@ -75,6 +79,8 @@ class LoopSummary:
     initial_load_peak_deviation_m: float | None
     initial_load_peak_torque_usage: tuple[float, ...] | None
     initial_load_peak_joint_error_rad: float
+    exact_upper_kg: float | None = None
+    exact_upper_failure: str = ""
 
     @property
     def has_paper_method(self) -> bool:
@@ -95,7 +101,8 @@ def loop_summary(study: StudyResult) -> LoopSummary:
         initial_load_peak_deviation_m=loaded.peak_deviation_m if loaded.completed else None,
         initial_load_peak_torque_usage=tuple(loaded.torque_usage.max(axis=0).tolist()) if loaded.completed else None,
         initial_load_peak_joint_error_rad=float(np.abs(
-            loaded.q[:, joints] - study.problem.joint_ref[: len(loaded.t_s), 0]).max()))
+            loaded.q[:, joints] - study.problem.joint_ref[: len(loaded.t_s), 0]).max()),
+        exact_upper_kg=None if e is None else e.upper_kg, exact_upper_failure="" if e is None else e.upper_failure)
 
 
 @dataclass(frozen=True)
@@ -213,14 +220,13 @@ def compare_table(comparison: Comparison) -> str:
     def paper(s: LoopSummary, name: str) -> str:
         return f(getattr(s, name)) if s.has_paper_method else "none"
 
-    def exact(study: StudyResult | None, s: LoopSummary) -> tuple[str, str]:  # (capacity, what ended it)
-        e = getattr(study, "exact", None)  # a comparison built from summaries alone has no studies
-        if e is None:
-            return f(s.exact_dlcc_kg), b(s.exact_binding)
-        prefix, ending = capacity_ending(e.status, b(e.binding), e.upper_failure, e.upper_kg, detail=False)
+    def exact(s: LoopSummary) -> tuple[str, str]:  # (capacity, what ended it)
+        upper_kg = float("nan") if s.exact_upper_kg is None else s.exact_upper_kg
+        prefix, ending = capacity_ending(s.exact_status, b(s.exact_binding), s.exact_upper_failure, upper_kg,
+                                         detail=False)
         return prefix + f(s.exact_dlcc_kg), ending
 
-    (exact_c, ending_c), (exact_o, ending_o) = exact(comparison.closed, c), exact(comparison.opened, o)
+    (exact_c, ending_c), (exact_o, ending_o) = exact(c), exact(o)
 
     rows = [("", "closed loop", "open loop", "closed/open"),
             ("DLCC C m_e [kg]", paper(c, "dlcc_kg"), paper(o, "dlcc_kg"), f(comparison.closed_over_open("dlcc_kg"))),

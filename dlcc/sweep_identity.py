@@ -42,9 +42,11 @@ def case_record(data: dict) -> dict[str, Any]:
 
 def sweep_identity(base_case: dict, exact: bool, varied: list[str]) -> dict[str, Any]:
     """The record of a sweep of ``base_case`` (its controller applied) over the fields ``varied`` (dotted paths)."""
+    from dlcc.sweep import set_field  # the sweep's own path walk (dlcc.sweep imports this module)
+
     case = case_record(base_case)
-    for path in varied:
-        _blank(case, path.split("."))
+    for path in varied:  # the record holds every field, defaults filled: each varied path is there
+        set_field(case, path, _VARIED)
     return {"exact_search": exact, "case": case}
 
 
@@ -82,23 +84,6 @@ def check_resume(table: Path, identity: dict[str, Any]) -> None:
 
 #: What stands in the record for a varied field's base value.
 _VARIED = "(varied)"
-
-
-def _blank(node: Any, parts: list[str]) -> None:
-    """Replace the leaves at the dotted path ``parts`` (``*``: every list entry) by :data:`_VARIED`, in place;
-    a path the record does not hold changes nothing."""
-    key, rest = parts[0], parts[1:]
-    if isinstance(node, list):
-        indices = range(len(node)) if key == "*" else [int(key)] if key.isdigit() and int(key) < len(node) else []
-    elif isinstance(node, dict):
-        indices = [key] if key in node else []
-    else:
-        return
-    for i in indices:
-        if rest:
-            _blank(node[i], rest)
-        else:
-            node[i] = _VARIED
 
 
 class _Missing:
